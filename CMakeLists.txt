@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled as well: ITK's CMake config probes HDF5 with a C compiler (DESIGN.md §6).
+project(sculptor VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(SCULPTOR_NATIVE "Optimise for the building machine's CPU (-march=native)" ON)
+option(SCULPTOR_WERROR "Treat warnings as errors" OFF)
+option(SCULPTOR_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(SCULPTOR_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SCULPTOR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+set(SCULPTOR_PYTHON "/usr/bin/python3" CACHE FILEPATH
+    "Python with numpy used by the reference tests (Debian's python3-numpy)")
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(libzip REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Threads REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(SCULPTOR_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(SCULPTOR_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(SCULPTOR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# One static library per module; sources are src/<module>/*.cpp, public headers
+# include/sculptor/<module>/*.hpp. Dependencies point one way: core <- io <- model.
+function(sculptor_add_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
+  add_library(sculptor_${name} STATIC ${sources})
+  add_library(sculptor::${name} ALIAS sculptor_${name})
+  target_include_directories(sculptor_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include
+                             PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(sculptor_${name} PUBLIC ${M_DEPS})
+endfunction()
+
+sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::OpenMP_CXX)
+sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json libzip::zip
+                    TinyGLTF::TinyGLTF)
+sculptor_add_module(model DEPS sculptor::io)
+
+add_subdirectory(cli)
+if(SCULPTOR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SCULPTOR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,47 @@
+#pragma once
+// Mesh files: OBJ, PLY (ASCII, binary LE/BE), STL (ASCII, binary) read and write; GLB write.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sculptor/core/mesh.hpp"
+
+namespace sculptor::io {
+
+enum class MeshFormat { Obj, Ply, Stl, Glb };
+enum class PlyEncoding { Ascii, BinaryLittleEndian, BinaryBigEndian };
+
+// By extension (case-insensitive); throws InvalidArgument naming the path otherwise.
+MeshFormat mesh_format_from_path(const std::filesystem::path& path);
+MeshFormat mesh_format_from_name(const std::string& name);  // "obj", "ply", "stl", "glb"
+
+// Reads OBJ/PLY/STL by extension. Polygons are fan-triangulated. Throws FormatError naming the
+// file, the line or element, what was found and what was expected.
+TriMesh read_mesh(const std::filesystem::path& path);
+// Writes by extension, atomically (temp file + rename). GLB writes one node.
+void write_mesh(const std::filesystem::path& path, const TriMesh& mesh);
+
+TriMesh read_obj(const std::filesystem::path& path);
+void write_obj(const std::filesystem::path& path, const TriMesh& mesh);
+TriMesh read_ply(const std::filesystem::path& path);
+void write_ply(const std::filesystem::path& path, const TriMesh& mesh,
+               PlyEncoding encoding = PlyEncoding::BinaryLittleEndian);
+TriMesh read_stl(const std::filesystem::path& path);  // duplicate corners are merged
+void write_stl(const std::filesystem::path& path, const TriMesh& mesh, bool binary = true);
+
+// glTF 2.0 binary: one node (and mesh) per part, optional morph targets (vertex offsets).
+struct GlbMorphTarget {
+  std::string name;
+  Eigen::MatrixX3d offsets;  // same rows as the part's V
+};
+struct GlbPart {
+  std::string name;
+  TriMesh mesh;
+  std::vector<GlbMorphTarget> morph_targets;
+  Eigen::Vector4d base_color{0.8, 0.8, 0.8, 1.0};  // RGBA, linear
+};
+void write_glb(const std::filesystem::path& path, const std::vector<GlbPart>& parts);
+
+}  // namespace sculptor::io

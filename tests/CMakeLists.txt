@@ -1,0 +1,24 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary per module: tests/<module>/*.cpp -> test_<module>.
+# Tests run from the repository root so that ../shared/data resolves as documented.
+function(sculptor_add_test_suite module)
+  cmake_parse_arguments(T "" "" "DEPS;LABELS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(test_${module} ${sources})
+  target_link_libraries(test_${module} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(test_${module} PRIVATE
+    SCULPTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SCULPTOR_PYTHON="${SCULPTOR_PYTHON}")
+  gtest_discover_tests(test_${module} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                       DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${module};${T_LABELS}")
+endfunction()
+
+sculptor_add_test_suite(core DEPS sculptor::core LABELS asan)
+sculptor_add_test_suite(io DEPS sculptor::io LABELS asan)
+sculptor_add_test_suite(model DEPS sculptor::model LABELS asan)
+sculptor_add_test_suite(cli DEPS sculptor::model)
