@@ -29,12 +29,19 @@ find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(libzip REQUIRED)
+# Debian's libzip CMake config requires the zipcmp tools; pkg-config needs only the library.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(TinyGLTF REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 reports false 'may be used uninitialized' inside its own AVX-512 intrinsics when
+# Eigen's vectorised kernels are inlined (GCC bug 105593).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 if(SCULPTOR_WERROR)
   add_compile_options(-Werror)
 endif()
@@ -59,7 +66,7 @@ function(sculptor_add_module name)
 endfunction()
 
 sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::OpenMP_CXX)
-sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json libzip::zip
+sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
 

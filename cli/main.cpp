@@ -1,6 +1,39 @@
-#include <CLI/CLI.hpp>
+// The `sculptor` command: one subcommand per job (cli/<name>.cpp).
+#include <spdlog/spdlog.h>
+
+#include "commands.hpp"
+#include "sculptor/core/error.hpp"
+
 int main(int argc, char** argv) {
-  CLI::App app{"sculptor"};
+  CLI::App app{"sculptor: skeleton-consistent parametric head model (SCULPTOR, TOG 2022)"};
+  app.require_subcommand(1);
+  bool verbose = false, quiet = false;
+  app.add_flag("-v,--verbose", verbose, "Log details");
+  app.add_flag("-q,--quiet", quiet, "Only print errors");
+  std::vector<std::pair<CLI::App*, sculptor::cli::Run>> commands;
+  for (auto add : {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
+                   sculptor::cli::add_import_official, sculptor::cli::add_bench}) {
+    const std::size_t before = app.get_subcommands({}).size();
+    sculptor::cli::Run run = add(app);
+    commands.emplace_back(app.get_subcommands({})[before], std::move(run));
+  }
+  // Global flags may also be given after the subcommand.
+  for (auto& [sub, run] : commands) {
+    sub->add_flag("-v,--verbose", verbose, "Log details");
+    sub->add_flag("-q,--quiet", quiet, "Only print errors");
+  }
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_pattern("%^[%l]%$ %v");
+  spdlog::set_level(quiet ? spdlog::level::err : verbose ? spdlog::level::debug : spdlog::level::info);
+  try {
+    for (auto& [sub, run] : commands)
+      if (sub->parsed()) return run();
+  } catch (const sculptor::Error& e) {
+    fmt::print(stderr, "sculptor: error: {}\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "sculptor: unexpected error: {}\n", e.what());
+    return 1;
+  }
   return 0;
 }

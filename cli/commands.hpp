@@ -1,0 +1,17 @@
+#pragma once
+// Each subcommand registers itself on the app and returns the callback that runs it.
+#include <functional>
+
+#include <CLI/CLI.hpp>
+
+namespace sculptor::cli {
+
+using Run = std::function<int()>;
+
+Run add_info(CLI::App& app);
+Run add_forward(CLI::App& app);
+Run add_convert(CLI::App& app);
+Run add_import_official(CLI::App& app);
+Run add_bench(CLI::App& app);
+
+}  // namespace sculptor::cli

@@ -1,0 +1,43 @@
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "sculptor/model/model_io.hpp"
+
+namespace sculptor::cli {
+
+Run add_info(CLI::App& app) {
+  auto* cmd = app.add_subcommand("info", "Describe a model: parts, counts, units, version, landmarks");
+  cmd->footer("Example:\n  sculptor info model.npz --json");
+  auto model_path = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("model", *model_path, "Model file (.npz, or official paradict.npy)")->required();
+  cmd->add_flag("--json", *json, "Print JSON");
+  return [=] {
+    const SculptorModel model = load_model(*model_path);
+    nlohmann::json meta = model_meta(model);
+    meta["file"] = *model_path;
+    meta["array_bytes"] = model.array_bytes();
+    if (*json) {
+      fmt::print("{}\n", meta.dump(2));
+      return 0;
+    }
+    fmt::print("model      {} ({})\n", *model_path, model.name);
+    fmt::print("format     {} {}, units {}, axes {}\n", meta["format"].get<std::string>(),
+               meta["format_version"].get<std::string>(), meta["units"].get<std::string>(),
+               meta["axes"].get<std::string>());
+    fmt::print("vertices   {}\n", model.num_vertices());
+    for (const ModelPart& p : model.parts)
+      fmt::print("  {:<9} {:>7} vertices {:>7} triangles (from vertex {})\n", p.name,
+                 p.num_vertices, p.faces.rows(), p.first_vertex);
+    fmt::print("components shape {}, trait {}, expression {}, appearance {}\n", model.num_shape(),
+               model.num_trait(), model.num_expression(), model.num_appearance());
+    fmt::print("pose       root + jaw (6-DoF about the condyle midpoint); correctives {}\n",
+               model.posedirs_learned ? "learned" : "not learned (P = 0)");
+    for (const LandmarkGroup& g : model.landmarks)
+      fmt::print("landmarks  {} ({} points)\n", g.name, g.names.size());
+    if (!model.provenance.empty()) fmt::print("provenance {}\n", model.provenance);
+    return 0;
+  };
+}
+
+}  // namespace sculptor::cli
