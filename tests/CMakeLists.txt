@@ -22,3 +22,22 @@ sculptor_add_test_suite(core DEPS sculptor::core LABELS asan)
 sculptor_add_test_suite(io DEPS sculptor::io LABELS asan)
 sculptor_add_test_suite(model DEPS sculptor::model LABELS asan)
 sculptor_add_test_suite(cli DEPS sculptor::model)
+if(TARGET test_cli)
+  target_compile_definitions(test_cli PRIVATE SCULPTOR_BIN="$<TARGET_FILE:sculptor>")
+  add_dependencies(test_cli sculptor)
+endif()
+
+# The official forward formula, re-implemented in numpy, against `sculptor forward`
+# (exit 77 = skipped: no numpy in SCULPTOR_PYTHON).
+foreach(size small full)
+  add_test(NAME reference.forward_${size}
+           COMMAND ${SCULPTOR_PYTHON} ${PROJECT_SOURCE_DIR}/tests/reference/compare_forward.py
+                   $<TARGET_FILE:sculptor> ${CMAKE_BINARY_DIR}/reference_${size} --size ${size}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(reference.forward_${size} PROPERTIES SKIP_RETURN_CODE 77 LABELS reference)
+endforeach()
+
+# Every ```bash block of the README runs, except the test command itself.
+add_test(NAME readme.examples COMMAND bash ${PROJECT_SOURCE_DIR}/tests/readme_examples.sh
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(readme.examples PROPERTIES LABELS "readme;slow" TIMEOUT 1800)

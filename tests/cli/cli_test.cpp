@@ -1,0 +1,128 @@
+// The `sculptor` command end to end: help texts, exit codes, one-line errors, outputs.
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "sculptor/io/npz.hpp"
+#include "sculptor/model/model_io.hpp"
+#include "sculptor/model/random_model.hpp"
+
+namespace sculptor {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout + stderr
+};
+
+RunResult run(const std::string& args) {
+  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
+  RunResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / fmt::format("sculptor_cli_{}", getpid());
+    fs::create_directories(dir_);
+    RandomModelOptions o;
+    o.mandible_rows = 6, o.mandible_cols = 7, o.maxilla_rows = 7, o.maxilla_cols = 8;
+    o.face_rows = 8, o.face_cols = 9, o.num_shape = 4, o.num_trait = 2;
+    save_model(dir_ / "model.npz", make_random_model(o));
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static std::string path(const std::string& name) { return (dir_ / name).string(); }
+  static void write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+  }
+  static fs::path dir_;
+};
+fs::path Cli::dir_;
+
+TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
+  for (const char* sub : {"info", "forward", "convert", "import-official", "bench forward", "bench load"}) {
+    const RunResult r = run(std::string(sub) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << sub;
+    EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
+  }
+}
+
+TEST_F(Cli, InfoJsonDescribesTheModel) {
+  const RunResult r = run("info " + path("model.npz") + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["n_shape"], 4);
+  EXPECT_EQ(j["n_trait"], 2);
+  EXPECT_EQ(j["units"], "mm");
+  EXPECT_EQ(j["parts"].size(), 3u);
+  EXPECT_EQ(j["parts"][0]["name"], "mandible");
+}
+
+TEST_F(Cli, ForwardWritesVerticesJointsAndMeshes) {
+  write("params.json", R"([{"shape":[1,0.5]},{"trait":[1],"jaw_rot":[0.2,0,0]}])");
+  const RunResult r = run("forward --quiet --model " + path("model.npz") + " --params " +
+                          path("params.json") + " -o " + path("out.npz") + " --meshes " +
+                          path("meshes") + " --format ply");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const io::NpzArchive out = io::read_npz(path("out.npz"));
+  const int V = 6 * 7 + 7 * 8 + 8 * 9;
+  EXPECT_EQ(out.at("vertices").shape, (std::vector<std::int64_t>{2, V, 3}));
+  EXPECT_EQ(out.at("joints").shape, (std::vector<std::int64_t>{2, 2, 3}));
+  for (const char* part : {"mandible", "maxilla", "face"}) {
+    EXPECT_TRUE(fs::exists(dir_ / "meshes" / "000" / (std::string(part) + ".ply"))) << part;
+    EXPECT_TRUE(fs::exists(dir_ / "meshes" / "001" / (std::string(part) + ".ply"))) << part;
+  }
+}
+
+TEST_F(Cli, BadInputGivesOneLineErrorNamingTheFieldAndNoOutput) {
+  write("bad.json", R"({"shape":[1,"x"]})");
+  RunResult r = run("forward --model " + path("model.npz") + " --params " + path("bad.json") +
+                    " -o " + path("bad_out.npz"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("shape[1]"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "bad_out.npz"));
+
+  write("typo.json", R"({"jaw_rotation":[0,0,0]})");
+  r = run("forward --model " + path("model.npz") + " --params " + path("typo.json") + " -o " + path("x.npz"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("jaw_rotation"), std::string::npos) << r.output;
+
+  write("long.json", R"({"shape":[1,2,3,4,5]})");
+  r = run("forward --model " + path("model.npz") + " --params " + path("long.json") + " -o " + path("x.npz"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("only 4 components"), std::string::npos) << r.output;
+
+  r = run("info " + path("missing.npz"));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("missing.npz"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+}
+
+TEST_F(Cli, BenchPrintsMedianAsLastLine) {
+  const RunResult r = run("bench forward --quiet --model " + path("model.npz") + " --batch 4 --runs 3");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string text = r.output;
+  while (!text.empty() && text.back() == '\n') text.pop_back();
+  const std::string last = text.substr(text.find_last_of('\n') + 1);
+  ASSERT_EQ(last.rfind("median_ms=", 0), 0u) << r.output;
+  EXPECT_GT(std::stod(last.substr(10)), 0.0);
+}
+
+}  // namespace
+}  // namespace sculptor

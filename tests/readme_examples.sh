@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs every ```bash and ```python block of README.md in order (from the repository root), so
+# that the README cannot go stale. Blocks that run the test suite itself (ctest) are skipped.
+# Python blocks run with Debian's /usr/bin/python3 (python3-numpy).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+blocks=$(mktemp -d)
+trap 'rm -rf "$blocks"' EXIT
+awk -v dir="$blocks" '
+  /^```bash[[:space:]]*$/ { n++; inside = 1; file = sprintf("%s/%03d.sh", dir, n); next }
+  /^```python[[:space:]]*$/ { n++; inside = 1; file = sprintf("%s/%03d.py", dir, n); next }
+  /^```/ { inside = 0; next }
+  inside { print > file }
+' README.md
+count=0
+for block in "$blocks"/*; do
+  if grep -q 'ctest' "$block"; then
+    echo "readme: skipping $(basename "$block") (runs the tests)"
+    continue
+  fi
+  echo "readme: running block $(basename "$block"):"
+  sed 's/^/    /' "$block"
+  case "$block" in
+    *.py) /usr/bin/python3 "$block" ;;
+    *) bash -euo pipefail "$block" ;;
+  esac
+  count=$((count + 1))
+done
+if ((count == 0)); then
+  echo "readme: no bash blocks found" >&2
+  exit 1
+fi
+echo "readme: $count blocks ran"
