@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <string_view>
 
 #include "sculptor/io/npy.hpp"
 
@@ -10,6 +11,10 @@ namespace sculptor::io {
 
 // Key = member name without the ".npy" suffix, as numpy.load shows it.
 using NpzArchive = std::map<std::string, NpyArray>;
+
+// In-memory forms of read_npz/write_npz; `context` names the source in error messages.
+NpzArchive parse_npz(std::string_view bytes, const std::string& context);
+std::string serialize_npz(const NpzArchive& archive, bool compress = true);
 
 NpzArchive read_npz(const std::filesystem::path& path);
 // Writes atomically (temp file + rename). compress = deflate, as numpy.savez_compressed.
