@@ -2,11 +2,16 @@
 
 #include <zip.h>
 
+#include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
+#include <map>
 #include <memory>
 #include <vector>
 
+#include "io/npy_detail.hpp"
 #include "sculptor/core/file.hpp"
 
 namespace sculptor::io {
@@ -215,6 +220,160 @@ NpzArchive read_npz(const std::filesystem::path& path) {
 void write_npz(const std::filesystem::path& path, const NpzArchive& archive, bool compress) {
   const std::string bytes = serialize_npz(archive, compress);
   write_bytes_atomic(path, bytes);
+}
+
+}  // namespace sculptor::io
+
+// ---- NpzReader: member-by-member reads from the file ----------------------------------------
+
+namespace sculptor::io {
+
+struct NpzReader::Impl {
+  std::string path;
+  ZipPtr archive;
+  std::uint64_t archive_size = 0;
+  std::vector<std::string> keys;
+  std::map<std::string, zip_uint64_t> index;
+
+  std::string member(const std::string& key) const {
+    return fmt::format("{}: member '{}.npy'", path, key);
+  }
+  zip_uint64_t find(const std::string& key) const {
+    const auto it = index.find(key);
+    if (it == index.end()) throw FormatError(fmt::format("{}: key '{}' is missing", path, key));
+    return it->second;
+  }
+  // Opens the member and reads its .npy preamble; the file is left at the first data byte.
+  ZipFilePtr open(const std::string& key, NpyInfo& info) const {
+    const zip_uint64_t i = find(key);
+    const std::string where = member(key);
+    ZipFilePtr file(zip_fopen_index(archive.get(), i, 0));
+    if (!file) throw FormatError(fmt::format("{}: cannot open: {}", where, zip_strerror(archive.get())));
+    auto read_exact = [&](char* dst, std::size_t n) {
+      std::size_t got = 0;
+      while (got < n) {
+        const zip_int64_t r = zip_fread(file.get(), dst + got, n - got);
+        if (r < 0) throw FormatError(fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
+        if (r == 0) throw FormatError(fmt::format("{}: ends inside the .npy header", where));
+        got += static_cast<std::size_t>(r);
+      }
+    };
+    char pre[12];
+    read_exact(pre, 8);
+    if (std::string_view(pre, 6) != "\x93NUMPY") {
+      throw FormatError(fmt::format("{}: does not start with the .npy magic", where));
+    }
+    const int major = static_cast<unsigned char>(pre[6]);
+    std::uint32_t header_len = 0;
+    if (major == 1) {
+      read_exact(pre + 8, 2);
+      header_len = static_cast<unsigned char>(pre[8]) | (static_cast<unsigned char>(pre[9]) << 8);
+    } else if (major == 2 || major == 3) {
+      read_exact(pre + 8, 4);
+      for (int b = 3; b >= 0; --b) header_len = (header_len << 8) | static_cast<unsigned char>(pre[8 + b]);
+    } else {
+      throw FormatError(fmt::format("{}: .npy version {} is not 1, 2 or 3", where, major));
+    }
+    zip_stat_t stat;
+    zip_stat_init(&stat);
+    zip_stat_index(archive.get(), i, 0, &stat);
+    if (header_len > stat.size) {
+      throw FormatError(fmt::format("{}: header length {} exceeds the member size {}", where, header_len, stat.size));
+    }
+    std::string text(header_len, '\0');
+    read_exact(text.data(), header_len);
+    const detail::NpyHeader h = detail::parse_npy_header(text, where);
+    info.dtype = h.dtype;
+    info.shape = h.shape;
+    info.big_endian = h.big_endian;
+    info.fortran_order = h.fortran_order;
+    const auto bytes = detail::byte_count(h.shape, dtype_size(h.dtype));
+    const std::uint64_t preamble = (major == 1 ? 10 : 12) + std::uint64_t{header_len};
+    if (!bytes || h.dtype == DType::Object || *bytes + preamble != stat.size) {
+      throw FormatError(fmt::format("{}: shape {} of {} needs {} data bytes, the member has {}", where,
+                                    detail::format_shape(h.shape), dtype_name(h.dtype),
+                                    bytes ? *bytes : 0, stat.size - std::min(stat.size, preamble)));
+    }
+    info.data_bytes = *bytes;
+    return file;
+  }
+};
+
+NpzReader::NpzReader(const std::filesystem::path& path) : impl_(std::make_unique<Impl>()) {
+  impl_->path = path.string();
+  std::error_code ec;
+  impl_->archive_size = std::filesystem::file_size(path, ec);
+  if (ec) throw IoError(fmt::format("{}: no such file", impl_->path));
+  if (impl_->archive_size == 0) {
+    throw FormatError(fmt::format("{}: file is empty, expected a zip archive of .npy members", impl_->path));
+  }
+  int err = 0;
+  impl_->archive.reset(zip_open(impl_->path.c_str(), ZIP_RDONLY | ZIP_CHECKCONS, &err));
+  if (!impl_->archive) {
+    ZipError error;
+    zip_error_set(&error.error, err, errno);
+    throw FormatError(fmt::format("{}: not a readable zip archive: {}", impl_->path, error.message()));
+  }
+  const zip_int64_t count = zip_get_num_entries(impl_->archive.get(), 0);
+  for (zip_int64_t i = 0; i < count; ++i) {
+    const char* name = zip_get_name(impl_->archive.get(), static_cast<zip_uint64_t>(i), 0);
+    const std::string n = name ? name : "";
+    if (!n.ends_with(kSuffix)) {
+      throw FormatError(fmt::format("{}: member '{}' is not a .npy file", impl_->path, n));
+    }
+    const std::string key = n.substr(0, n.size() - kSuffix.size());
+    if (!impl_->index.emplace(key, static_cast<zip_uint64_t>(i)).second) {
+      throw FormatError(fmt::format("{}: member '{}' appears twice", impl_->path, n));
+    }
+    impl_->keys.push_back(key);
+  }
+}
+
+NpzReader::~NpzReader() = default;
+
+const std::vector<std::string>& NpzReader::keys() const { return impl_->keys; }
+
+bool NpzReader::contains(const std::string& key) const { return impl_->index.count(key) > 0; }
+
+NpyInfo NpzReader::info(const std::string& key) const {
+  NpyInfo info;
+  impl_->open(key, info);
+  return info;
+}
+
+NpyArray NpzReader::read(const std::string& key) const {
+  const zip_uint64_t i = impl_->find(key);
+  zip_stat_t stat;
+  zip_stat_init(&stat);
+  if (zip_stat_index(impl_->archive.get(), i, 0, &stat) != 0) {
+    throw FormatError(fmt::format("{}: cannot stat: {}", impl_->member(key), zip_strerror(impl_->archive.get())));
+  }
+  const std::string data = read_member(impl_->archive.get(), i, stat, impl_->archive_size, impl_->member(key));
+  return parse_npy(data, impl_->member(key));
+}
+
+void NpzReader::read_data(const std::string& key, void* dst, std::size_t bytes) const {
+  NpyInfo info;
+  ZipFilePtr file = impl_->open(key, info);
+  const std::string where = impl_->member(key);
+  if (info.big_endian || info.fortran_order) {
+    throw FormatError(fmt::format("{}: is big-endian or Fortran-ordered; read() converts it", where));
+  }
+  if (bytes != info.data_bytes) {
+    throw FormatError(fmt::format("{}: holds {} data bytes, the caller expected {}", where, info.data_bytes, bytes));
+  }
+  auto* out = static_cast<char*>(dst);
+  std::size_t got = 0;
+  while (got < bytes) {
+    const zip_int64_t n = zip_fread(file.get(), out + got, bytes - got);
+    if (n < 0) throw FormatError(fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
+    if (n == 0) throw FormatError(fmt::format("{}: ends after {} of {} data bytes", where, got, bytes));
+    got += static_cast<std::size_t>(n);
+  }
+  char extra;
+  if (zip_fread(file.get(), &extra, 1) != 0) {  // reaching the end makes libzip check the CRC
+    throw FormatError(fmt::format("{}: CRC mismatch or trailing bytes after the data", where));
+  }
 }
 
 }  // namespace sculptor::io

@@ -37,16 +37,21 @@ const NpyArray& require(const NpzArchive& npz, const std::string& key, const std
   return it->second;
 }
 
-// Copies a numeric array into a row-major float matrix of rows x cols (C order).
+// Copies a numeric array (C order) into a matrix of rows x cols of any storage order.
 template <class Matrix>
 Matrix to_matrix(const NpyArray& a, Eigen::Index rows, Eigen::Index cols, const std::string& what) {
   using Scalar = typename Matrix::Scalar;
+  using RowMajor = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Matrix m(rows, cols);
   if (a.dtype == io::dtype_of<Scalar>()) {
-    std::memcpy(m.data(), a.as<Scalar>(what), sizeof(Scalar) * static_cast<std::size_t>(m.size()));
+    if constexpr (Matrix::IsRowMajor) {
+      std::memcpy(m.data(), a.as<Scalar>(what), sizeof(Scalar) * static_cast<std::size_t>(m.size()));
+    } else {
+      m = Eigen::Map<const RowMajor>(a.as<Scalar>(what), rows, cols);
+    }
   } else {
     const std::vector<Scalar> values = a.to_vector<Scalar>(what);
-    std::copy(values.begin(), values.end(), m.data());
+    m = Eigen::Map<const RowMajor>(values.data(), rows, cols);
   }
   if constexpr (std::is_floating_point_v<Scalar>) {
     SCULPTOR_CHECK(m.allFinite(), FormatError, "{}: contains NaN or Inf", what);
@@ -140,9 +145,42 @@ void save_model(const std::filesystem::path& path, const SculptorModel& m) {
 
 namespace {
 
-SculptorModel model_from_npz(NpzArchive& npz, const std::string& ctx) {
-  const NpyArray& meta_bytes = require(npz, "meta", ctx);
-  const std::vector<std::uint8_t> raw = meta_bytes.to_vector<std::uint8_t>(ctx + ": key 'meta'");
+void check_info_shape(const io::NpyInfo& info, const Shape& expected, const std::string& ctx,
+                      const std::string& key, const std::string& why = "") {
+  NpyArray probe;
+  probe.shape = info.shape;
+  check_shape(probe, expected, ctx, key, why);
+}
+
+// Reads a member into a matrix; float32/int32 little-endian C-order members (everything we
+// write) go straight from the file into the matrix, so a load holds each array once.
+template <class Matrix>
+Matrix read_matrix(const io::NpzReader& reader, const std::string& key, const Shape& expected,
+                   const std::string& ctx, const std::string& why = "") {
+  if (!reader.contains(key)) throw FormatError(fmt::format("{}: key '{}' is missing", ctx, key));
+  const io::NpyInfo info = reader.info(key);
+  check_info_shape(info, expected, ctx, key, why);
+  const Eigen::Index rows = info.shape.empty() ? 1 : info.shape[0];
+  Eigen::Index cols = 1;
+  for (std::size_t i = 1; i < info.shape.size(); ++i) cols *= info.shape[i];
+  using Scalar = typename Matrix::Scalar;
+  const std::string what = fmt::format("{}: key '{}'", ctx, key);
+  if constexpr (Matrix::IsRowMajor || Matrix::ColsAtCompileTime == 1) {
+    if (info.dtype == io::dtype_of<Scalar>() && !info.big_endian && !info.fortran_order) {
+      Matrix m(rows, cols);
+      reader.read_data(key, m.data(), sizeof(Scalar) * static_cast<std::size_t>(m.size()));
+      if constexpr (std::is_floating_point_v<Scalar>) {
+        SCULPTOR_CHECK(m.allFinite(), FormatError, "{}: contains NaN or Inf", what);
+      }
+      return m;
+    }
+  }
+  return to_matrix<Matrix>(reader.read(key), rows, cols, what);
+}
+
+SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
+  if (!npz.contains("meta")) throw FormatError(fmt::format("{}: key 'meta' is missing", ctx));
+  const std::vector<std::uint8_t> raw = npz.read("meta").to_vector<std::uint8_t>(ctx + ": key 'meta'");
   nlohmann::json meta = nlohmann::json::parse(raw.begin(), raw.end(), nullptr, false);
   SCULPTOR_CHECK(!meta.is_discarded() && meta.is_object(), FormatError,
                  "{}: key 'meta' is not a JSON object", ctx);
@@ -160,97 +198,83 @@ SculptorModel model_from_npz(NpzArchive& npz, const std::string& ctx) {
   m.name = meta.value("name", "sculptor");
   m.provenance = meta.value("provenance", "");
   m.posedirs_learned = meta.value("posedirs_learned", false);
-  auto key_ctx = [&](const std::string& key) { return fmt::format("{}: key '{}'", ctx, key); };
-  // Each array is dropped from the archive once converted, to keep peak memory near 1x.
-  auto take = [&](const std::string& key) {
-    auto node = npz.extract(key);
-    if (node.empty()) throw FormatError(fmt::format("{}: key '{}' is missing", ctx, key));
-    return std::move(node.mapped());
-  };
 
-  NpyArray a = take("v_template");
-  check_shape(a, {-1, 3}, ctx, "v_template");
-  const std::int64_t V = a.shape[0];
-  m.v_template = to_matrix<VerticesF>(a, V, 3, key_ctx("v_template"));
+  m.v_template = read_matrix<VerticesF>(npz, "v_template", {-1, 3}, ctx);
+  const std::int64_t V = m.v_template.rows();
 
   const nlohmann::json parts = meta.value("parts", nlohmann::json::array());
-  a = take("part_ranges");
-  check_shape(a, {static_cast<std::int64_t>(parts.size()), 2}, ctx, "part_ranges",
-              " (one row per entry of meta.parts)");
-  const RowMatrixI ranges = to_matrix<RowMatrixI>(a, a.shape[0], 2, key_ctx("part_ranges"));
+  SCULPTOR_CHECK(parts.is_array(), FormatError, "{}: meta.parts is not a list", ctx);
+  const RowMatrixI ranges = read_matrix<RowMatrixI>(
+      npz, "part_ranges", {static_cast<std::int64_t>(parts.size()), 2}, ctx,
+      " (one row per entry of meta.parts)");
   for (std::size_t i = 0; i < parts.size(); ++i) {
     ModelPart p;
-    p.name = parts[i].value("name", "");
+    p.name = parts[i].is_object() ? parts[i].value("name", "") : "";
     SCULPTOR_CHECK(!p.name.empty(), FormatError, "{}: meta.parts[{}] has no name", ctx, i);
     p.first_vertex = ranges(static_cast<Eigen::Index>(i), 0);
     p.num_vertices = ranges(static_cast<Eigen::Index>(i), 1);
-    const std::string fk = "faces_" + p.name;
-    a = take(fk);
-    check_shape(a, {-1, 3}, ctx, fk);
-    p.faces = to_matrix<Eigen::MatrixX3i>(a, a.shape[0], 3, key_ctx(fk));
+    p.faces = read_matrix<RowMatrixI>(npz, "faces_" + p.name, {-1, 3}, ctx);
     m.parts.push_back(std::move(p));
   }
 
   auto basis = [&](const std::string& key, std::int64_t rows_v, std::int64_t cols) {
-    NpyArray b = take(key);
-    check_shape(b, {rows_v, 3, cols}, ctx, key);
-    return to_matrix<BasisMatrix>(b, 3 * rows_v, b.shape[2], key_ctx(key));
+    BasisMatrix b = read_matrix<BasisMatrix>(npz, key, {rows_v, 3, cols}, ctx);
+    return b;  // [V, 3*K] as read; the [3V, K] view is the same bytes
   };
-  m.shapedirs = basis("shapedirs", V, meta.value("n_shape", -1));
-  m.traitdirs = basis("traitdirs", V, meta.value("n_trait", -1));
+  auto as_basis = [](BasisMatrix b, std::int64_t rows_v) {
+    const Eigen::Index K = rows_v > 0 ? b.cols() / 3 : 0;
+    b.resize(3 * rows_v, K);  // row-major: [V, 3K] and [3V, K] share the layout
+    return b;
+  };
+  m.shapedirs = as_basis(basis("shapedirs", V, meta.value("n_shape", -1)), V);
+  m.traitdirs = as_basis(basis("traitdirs", V, meta.value("n_trait", -1)), V);
   const int face = m.find_part("face");
   const std::int64_t n_expr = meta.value("n_expression", 0);
-  if (npz.count("exprdirs") && face >= 0) {
-    m.exprdirs = basis("exprdirs", m.parts[face].num_vertices, n_expr);
-    if (n_expr == 0) m.exprdirs.resize(0, 0);
+  if (npz.contains("exprdirs") && face >= 0 && n_expr > 0) {
+    const std::int64_t Vf = m.parts[face].num_vertices;
+    m.exprdirs = as_basis(basis("exprdirs", Vf, n_expr), Vf);
   }
-  m.posedirs = basis("posedirs", V, kNumPoseFeatures);
+  m.posedirs = as_basis(basis("posedirs", V, kNumPoseFeatures), V);
 
-  a = take("lbs_weights");
-  check_shape(a, {V, kNumJoints}, ctx, "lbs_weights");
-  m.lbs_weights = to_matrix<decltype(m.lbs_weights)>(a, V, kNumJoints, key_ctx("lbs_weights"));
-  a = take("joint_regressor");
-  check_shape(a, {kNumJoints, V}, ctx, "joint_regressor");
-  m.joint_regressor = sparse_from_dense(to_matrix<RowMatrixF>(a, kNumJoints, V, key_ctx("joint_regressor")));
-  if (npz.count("parents")) {
-    const std::vector<std::int64_t> parents = take("parents").to_vector<std::int64_t>(key_ctx("parents"));
+  m.lbs_weights = read_matrix<decltype(m.lbs_weights)>(npz, "lbs_weights", {V, kNumJoints}, ctx);
+  m.joint_regressor = sparse_from_dense(read_matrix<RowMatrixF>(npz, "joint_regressor", {kNumJoints, V}, ctx));
+  if (npz.contains("parents")) {
+    const std::vector<std::int64_t> parents =
+        npz.read("parents").to_vector<std::int64_t>(ctx + ": key 'parents'");
     SCULPTOR_CHECK(parents == std::vector<std::int64_t>({-1, 0}), FormatError,
                    "{}: key 'parents' is not [-1, 0] (root, jaw)", ctx);
   }
 
   const nlohmann::json lm = meta.value("landmarks", nlohmann::json::object());
+  SCULPTOR_CHECK(lm.is_object(), FormatError, "{}: meta.landmarks is not an object", ctx);
   for (auto it = lm.begin(); it != lm.end(); ++it) {
     LandmarkGroup g;
     g.name = it.key();
-    g.names = it.value().get<std::vector<std::string>>();
+    SCULPTOR_CHECK(it.value().is_array(), FormatError, "{}: meta.landmarks.{} is not a list of names", ctx, g.name);
+    for (const auto& n : it.value()) {
+      SCULPTOR_CHECK(n.is_string(), FormatError, "{}: meta.landmarks.{} has a non-string name", ctx, g.name);
+      g.names.push_back(n.get<std::string>());
+    }
     const auto n = static_cast<std::int64_t>(g.names.size());
-    const std::string vk = "landmarks_" + g.name + "_vertices", wk = "landmarks_" + g.name + "_weights";
-    a = take(vk);
-    check_shape(a, {n, 3}, ctx, vk, " (one row per name in meta.landmarks)");
-    g.vertices = to_matrix<Eigen::MatrixX3i>(a, n, 3, key_ctx(vk));
-    a = take(wk);
-    check_shape(a, {n, 3}, ctx, wk);
-    g.weights = to_matrix<Eigen::MatrixX3f>(a, n, 3, key_ctx(wk));
+    g.vertices = read_matrix<RowMatrixI>(npz, "landmarks_" + g.name + "_vertices", {n, 3}, ctx,
+                                         " (one row per name in meta.landmarks)");
+    g.weights = read_matrix<RowMatrixF>(npz, "landmarks_" + g.name + "_weights", {n, 3}, ctx);
     m.landmarks.push_back(std::move(g));
   }
 
-  if (npz.count("uv")) {
-    a = take("uv");
-    check_shape(a, {-1, 2}, ctx, "uv");
-    m.uv = to_matrix<Eigen::MatrixX2f>(a, a.shape[0], 2, key_ctx("uv"));
-  }
-  if (npz.count("tex_mean")) {
-    a = take("tex_mean");
-    check_shape(a, {-1, -1, 3}, ctx, "tex_mean");
-    m.tex_height = static_cast<int>(a.shape[0]);
-    m.tex_width = static_cast<int>(a.shape[1]);
-    m.tex_mean = to_matrix<RowMatrixF>(a, 1, a.size(), key_ctx("tex_mean"));
-    if (npz.count("tex_basis")) {
-      a = take("tex_basis");
-      check_shape(a, {-1, m.tex_height, m.tex_width, 3}, ctx, "tex_basis");
-      m.tex_basis = to_matrix<RowMatrixF>(a, a.shape[0], a.size() / std::max<std::int64_t>(1, a.shape[0]),
-                                          key_ctx("tex_basis"))
-                        .transpose();
+  if (npz.contains("uv")) m.uv = read_matrix<RowMatrixF>(npz, "uv", {-1, 2}, ctx);
+  if (npz.contains("tex_mean")) {
+    const io::NpyInfo info = npz.info("tex_mean");
+    check_info_shape(info, {-1, -1, 3}, ctx, "tex_mean");
+    m.tex_height = static_cast<int>(info.shape[0]);
+    m.tex_width = static_cast<int>(info.shape[1]);
+    RowMatrixF mean = read_matrix<RowMatrixF>(npz, "tex_mean", {-1, -1, 3}, ctx);
+    mean.resize(1, mean.size());
+    m.tex_mean = mean;
+    if (npz.contains("tex_basis")) {
+      const RowMatrixF basis_t =
+          read_matrix<RowMatrixF>(npz, "tex_basis", {-1, m.tex_height, m.tex_width, 3}, ctx);
+      m.tex_basis = basis_t.transpose();
     }
   }
   validate_model(m, ctx);
@@ -267,7 +291,7 @@ SculptorModel load_model(const std::filesystem::path& path) {
   SCULPTOR_CHECK(ext == "npz", InvalidArgument,
                  "{}: unknown model file type '.{}', expected .npz (sculptor) or .npy (official)",
                  path.string(), ext);
-  NpzArchive npz = io::read_npz(path);
+  const io::NpzReader npz(path);
   return model_from_npz(npz, path.string());
 }
 
