@@ -32,6 +32,12 @@ TriMesh read_stl(const std::filesystem::path& path);  // duplicate corners are m
 void write_stl(const std::filesystem::path& path, const TriMesh& mesh, bool binary = true);
 
 // glTF 2.0 binary: one node (and mesh) per part, optional morph targets (vertex offsets).
+// Units: our meshes are in millimetres and glTF is in metres, so positions and offsets are
+// scaled by 0.001; the model frame (+Y up, +Z out of the face) is glTF's, so no rotation.
+// Writes float32 POSITION (with min/max), unit NORMAL (the mesh's per-vertex N, else
+// area-weighted face normals), TEXCOORD_0 only for per-vertex UVs (v flipped to glTF's
+// top-down convention), uint32 indices, a PBR material from base_color, and morph targets as
+// POSITION displacements named in mesh.extras.targetNames.
 struct GlbMorphTarget {
   std::string name;
   Eigen::MatrixX3d offsets;  // same rows as the part's V
