@@ -22,10 +22,14 @@ struct Landmarks2D {
 };
 
 // By extension: ".mrk.json" (Slicer markups), ".json" (plain: {"landmarks":[{"name","x","y","z"}]}),
-// ".fcsv" (Slicer), ".csv" (name,x,y,z with a header row).
+// ".fcsv" (Slicer), ".csv" (name,x,y,z with a header row). Slicer files are read in LPS or RAS
+// (an .fcsv without a CoordinateSystem line, or with "= 0", is RAS) and written in LPS.
+// Control points whose positionStatus is "undefined" have no position and are skipped.
 LandmarkSet read_landmarks(const std::filesystem::path& path);
 void write_landmarks(const std::filesystem::path& path, const LandmarkSet& landmarks);  // atomic
 
+// iBUG .pts files ("version: 1", "n_points: N", "{ x y ... }") are 1-based, as in the 300-W
+// annotations (and menpo's reader): read subtracts 1, write adds 1.
 Landmarks2D read_pts(const std::filesystem::path& path);
 void write_pts(const std::filesystem::path& path, const Landmarks2D& landmarks);  // atomic
 
