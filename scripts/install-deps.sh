@@ -8,7 +8,6 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
   libzip-dev zlib1g-dev libtinygltf-dev libstb-dev libnanoflann-dev
-  zipcmp zipmerge ziptool  # libzip-dev's CMake config imports these; configure fails without
   libgtest-dev libgmock-dev libbenchmark-dev
   python3 python3-numpy
 )
