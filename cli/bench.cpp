@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include "commands.hpp"
+#include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/model_io.hpp"
 
 namespace sculptor::cli {

@@ -17,11 +17,13 @@ int main(int argc, char** argv) {
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));
   }
-  // Global flags may also be given after the subcommand.
-  for (auto& [sub, run] : commands) {
+  // Global flags may also be given after the subcommand, at any depth.
+  std::function<void(CLI::App*)> add_global_flags = [&](CLI::App* sub) {
     sub->add_flag("-v,--verbose", verbose, "Log details");
     sub->add_flag("-q,--quiet", quiet, "Only print errors");
-  }
+    for (CLI::App* child : sub->get_subcommands({})) add_global_flags(child);
+  };
+  for (auto& [sub, run] : commands) add_global_flags(sub);
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(quiet ? spdlog::level::err : verbose ? spdlog::level::debug : spdlog::level::info);
