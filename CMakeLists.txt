@@ -66,6 +66,9 @@ function(sculptor_add_module name)
 endfunction()
 
 sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::OpenMP_CXX)
+# Our loops own the threads: Eigen must not start its own OpenMP team inside them (with
+# num_threads(1) regions it would, and oversubscribe).
+target_compile_definitions(sculptor_core PUBLIC EIGEN_DONT_PARALLELIZE)
 sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)

@@ -79,8 +79,15 @@ void BM_StreamBasisBytes(benchmark::State& state) {
   std::vector<float> data(n, 1.0f);
   for (auto _ : state) {
     float total = 0.0f;
-#pragma omp parallel for num_threads(threads) reduction(+ : total) schedule(static)
-    for (std::size_t i = 0; i < n; ++i) total += data[i];
+    // Eigen's vectorised sum keeps several partial sums, so each chunk is bound by memory and
+    // not by the latency of one floating-point add chain.
+#pragma omp parallel num_threads(threads) reduction(+ : total)
+    {
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t nt = static_cast<std::size_t>(omp_get_num_threads());
+      const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
+      total += Eigen::Map<const Eigen::VectorXf>(data.data() + begin, static_cast<Eigen::Index>(end - begin)).sum();
+    }
     benchmark::DoNotOptimize(total);
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * n * sizeof(float)));

@@ -119,12 +119,13 @@ void save_model(const std::filesystem::path& path, const SculptorModel& m) {
     npz["faces_" + m.parts[i].name] = to_npy(m.parts[i].faces, {m.parts[i].faces.rows(), 3});
   }
   npz["part_ranges"] = to_npy(ranges, {ranges.rows(), 2});
-  npz["shapedirs"] = NpyArray::from<float>(m.shapedirs.data(), {V, 3, m.shapedirs.cols()});
-  npz["traitdirs"] = NpyArray::from<float>(m.traitdirs.data(), {V, 3, m.traitdirs.cols()});
-  npz["exprdirs"] = NpyArray::from<float>(m.exprdirs.data(), {m.exprdirs.rows() / 3, 3, m.exprdirs.cols()});
+  // Bases are [K, V, 3]: component-major, the bytes of the column-major BasisMatrix.
+  npz["shapedirs"] = NpyArray::from<float>(m.shapedirs.data(), {m.shapedirs.cols(), V, 3});
+  npz["traitdirs"] = NpyArray::from<float>(m.traitdirs.data(), {m.traitdirs.cols(), V, 3});
+  npz["exprdirs"] = NpyArray::from<float>(m.exprdirs.data(), {m.exprdirs.cols(), m.exprdirs.rows() / 3, 3});
   BasisMatrix posedirs = m.posedirs;
   if (posedirs.size() == 0) posedirs.setZero(3 * V, kNumPoseFeatures);
-  npz["posedirs"] = NpyArray::from<float>(posedirs.data(), {V, 3, kNumPoseFeatures});
+  npz["posedirs"] = NpyArray::from<float>(posedirs.data(), {kNumPoseFeatures, V, 3});
   npz["lbs_weights"] = NpyArray::from<float>(m.lbs_weights.data(), {V, kNumJoints});
   const RowMatrixF J = RowMatrixF(m.joint_regressor);
   npz["joint_regressor"] = NpyArray::from<float>(J.data(), {kNumJoints, V});
@@ -217,24 +218,30 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
     m.parts.push_back(std::move(p));
   }
 
+  // [K, V, 3] members are read straight into the column-major [3V, K] matrix.
   auto basis = [&](const std::string& key, std::int64_t rows_v, std::int64_t cols) {
-    BasisMatrix b = read_matrix<BasisMatrix>(npz, key, {rows_v, 3, cols}, ctx);
-    return b;  // [V, 3*K] as read; the [3V, K] view is the same bytes
-  };
-  auto as_basis = [](BasisMatrix b, std::int64_t rows_v) {
-    const Eigen::Index K = rows_v > 0 ? b.cols() / 3 : 0;
-    b.resize(3 * rows_v, K);  // row-major: [V, 3K] and [3V, K] share the layout
+    if (!npz.contains(key)) throw FormatError(fmt::format("{}: key '{}' is missing", ctx, key));
+    const io::NpyInfo info = npz.info(key);
+    check_info_shape(info, {cols, rows_v, 3}, ctx, key);
+    BasisMatrix b(3 * rows_v, info.shape[0]);
+    if (info.dtype == io::DType::Float32 && !info.big_endian && !info.fortran_order) {
+      npz.read_data(key, b.data(), sizeof(float) * static_cast<std::size_t>(b.size()));
+    } else {
+      const std::vector<float> values = npz.read(key).to_vector<float>(fmt::format("{}: key '{}'", ctx, key));
+      std::copy(values.begin(), values.end(), b.data());
+    }
+    SCULPTOR_CHECK(b.allFinite(), FormatError, "{}: key '{}' contains NaN or Inf", ctx, key);
     return b;
   };
-  m.shapedirs = as_basis(basis("shapedirs", V, meta.value("n_shape", -1)), V);
-  m.traitdirs = as_basis(basis("traitdirs", V, meta.value("n_trait", -1)), V);
+  m.shapedirs = basis("shapedirs", V, meta.value("n_shape", -1));
+  m.traitdirs = basis("traitdirs", V, meta.value("n_trait", -1));
   const int face = m.find_part("face");
   const std::int64_t n_expr = meta.value("n_expression", 0);
   if (npz.contains("exprdirs") && face >= 0 && n_expr > 0) {
     const std::int64_t Vf = m.parts[face].num_vertices;
-    m.exprdirs = as_basis(basis("exprdirs", Vf, n_expr), Vf);
+    m.exprdirs = basis("exprdirs", Vf, n_expr);
   }
-  m.posedirs = as_basis(basis("posedirs", V, kNumPoseFeatures), V);
+  m.posedirs = basis("posedirs", V, kNumPoseFeatures);
 
   m.lbs_weights = read_matrix<decltype(m.lbs_weights)>(npz, "lbs_weights", {V, kNumJoints}, ctx);
   m.joint_regressor = sparse_from_dense(read_matrix<RowMatrixF>(npz, "joint_regressor", {kNumJoints, V}, ctx));

@@ -12,8 +12,10 @@
 namespace sculptor {
 
 // Dense blend-shape basis with one row per vertex coordinate (3v + xyz) and one column per
-// component; row-major so that it is the [V,3,K] C-order array of the model file verbatim.
-using BasisMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// component. Column-major: each component's displacement field is contiguous, which is the
+// [K,V,3] C-order array of the model file (and of the official release) verbatim, and lets a
+// batch-1 evaluation stream each component once with vectorised multiply-adds.
+using BasisMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
 using VerticesF = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
 inline constexpr int kNumJoints = 2;   // root (global head) and jaw

@@ -4,8 +4,10 @@
 //
 // .npz keys (format 1.x): meta (UTF-8 JSON as uint8 bytes: json.loads(bytes(f['meta']))),
 // v_template f4[V,3], part_ranges i4[P,2] (first vertex, count; names in meta.parts),
-// faces_<part> i4[F,3] (part-local), shapedirs f4[V,3,S], traitdirs f4[V,3,D],
-// exprdirs f4[V_face,3,E], posedirs f4[V,3,9], lbs_weights f4[V,2], joint_regressor f4[2,V],
+// faces_<part> i4[F,3] (part-local), shapedirs f4[S,V,3], traitdirs f4[D,V,3],
+// exprdirs f4[E,V_face,3], posedirs f4[9,V,3] (bases component-major, as the official release
+// stores them: v = v_template + np.tensordot(betas, shapedirs, 1)), lbs_weights f4[V,2],
+// joint_regressor f4[2,V],
 // parents i4[2], landmarks_<group>_vertices i4[n,3] and _weights f4[n,3] (names in
 // meta.landmarks), and optionally uv f4[V_face,2], tex_mean f4[H,W,3], tex_basis f4[A,H,W,3].
 #include <filesystem>
