@@ -16,7 +16,7 @@ using Affine34f = Eigen::Matrix<float, 3, 4>;
 
 // Vertices per work item: 256 vertices of a 60-component basis are 184 KiB, which stays in L2
 // while the batch's coefficients are applied and the block is skinned.
-constexpr int kBlockVertices = 256;
+constexpr int kBlockVertices = 512;
 
 void copy_padded(const Eigen::VectorXf& values, int count, const char* field, int b,
                  Eigen::Ref<RowMatrixF> out_row) {
@@ -134,13 +134,17 @@ void ModelEvaluator::evaluate(const std::vector<ModelParams>& params, ForwardBat
   const int face_first = (ne > 0 && face_part >= 0) ? m.parts[face_part].first_vertex : 0;
   const int face_end = (ne > 0 && face_part >= 0) ? face_first + m.parts[face_part].num_vertices : 0;
   const bool has_pose = has_pose_correctives_;
-  const int num_blocks = (V + kBlockVertices - 1) / kBlockVertices;
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  // One subject: a single block per thread, so that each basis column is read as one long
+  // contiguous stream (the output segment, 3 x 4 bytes per vertex, stays in L2). Batches: small
+  // blocks, so that a block of the bases stays in L2 while the GEMM applies all coefficients.
+  const int block_vertices = B == 1 ? (V + threads - 1) / threads : kBlockVertices;
+  const int num_blocks = (V + block_vertices - 1) / block_vertices;
 
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int blk = 0; blk < num_blocks; ++blk) {
-    const int v0 = blk * kBlockVertices;
-    const int nv = std::min(kBlockVertices, V - v0);
+    const int v0 = blk * block_vertices;
+    const int nv = std::min(block_vertices, V - v0);
     const int r0 = 3 * v0, nr = 3 * nv;
     auto Tp = out.vertices.middleCols(r0, nr);
     // T_p = T + D gamma + S beta + P (R - I) + E phi, for this block's rows of every subject.
