@@ -69,6 +69,7 @@ sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::Open
 sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
+sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)
