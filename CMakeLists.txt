@@ -72,6 +72,7 @@ target_compile_definitions(sculptor_core PUBLIC EIGEN_DONT_PARALLELIZE)
 sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
+sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)
