@@ -1,10 +1,11 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test binary per module: tests/<module>/*.cpp -> test_<module>.
+# One test binary per module: tests/<module>/*.cpp -> test_<module>, labelled <module>
+# (the asan preset selects core|io|model|render by label).
 # Tests run from the repository root so that ../shared/data resolves as documented.
 function(sculptor_add_test_suite module)
-  cmake_parse_arguments(T "" "" "DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cpp)
   if(NOT sources)
     return()
@@ -15,13 +16,13 @@ function(sculptor_add_test_suite module)
   target_compile_definitions(test_${module} PRIVATE
     SCULPTOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SCULPTOR_PYTHON="${SCULPTOR_PYTHON}")
   gtest_discover_tests(test_${module} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       DISCOVERY_MODE PRE_TEST PROPERTIES LABELS "${module};${T_LABELS}")
+                       DISCOVERY_MODE PRE_TEST PROPERTIES LABELS ${module})
 endfunction()
 
-sculptor_add_test_suite(core DEPS sculptor::core LABELS asan)
-sculptor_add_test_suite(io DEPS sculptor::io LABELS asan)
-sculptor_add_test_suite(model DEPS sculptor::model LABELS asan)
-sculptor_add_test_suite(render DEPS sculptor::render LABELS asan)
+sculptor_add_test_suite(core DEPS sculptor::core)
+sculptor_add_test_suite(io DEPS sculptor::io)
+sculptor_add_test_suite(model DEPS sculptor::model)
+sculptor_add_test_suite(render DEPS sculptor::render)
 sculptor_add_test_suite(cli DEPS sculptor::model)
 if(TARGET test_cli)
   target_compile_definitions(test_cli PRIVATE SCULPTOR_BIN="$<TARGET_FILE:sculptor>")
