@@ -19,7 +19,9 @@ $bin/sculptor import-official --quiet "$out/paradict.npy" -o "$out/model.npz"
 SCULPTOR_BENCH_MODEL="$out/model.npz" $bin/bench_forward --benchmark_repetitions=5 \
   --benchmark_report_aggregates_only=true --benchmark_out="$out/bench_forward.json" \
   --benchmark_out_format=json > "$out/bench_forward.txt"
-$py bench/torch_forward.py "$out/paradict.npy" --runs 20 > "$out/torch.jsonl"
+# This workplace sets OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE for old OpenBLAS builds; they slow a
+# current one, so the baseline runs without them (as the machine notes advise for benchmarks).
+env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE $py bench/torch_forward.py "$out/paradict.npy" --runs 20 > "$out/torch.jsonl"
 $bin/sculptor bench load --model "$out/model.npz" > "$out/load.txt"
 
 $py - "$out" <<'PY'
