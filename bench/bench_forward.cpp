@@ -4,14 +4,14 @@
 // version of the official layer and prints the ratios.
 //
 // The model is SCULPTOR_BENCH_MODEL (a .npz or paradict.npy) when set, else make_random_model().
+#include <benchmark/benchmark.h>
+#include <omp.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <random>
-
-#include <benchmark/benchmark.h>
-#include <omp.h>
 
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/model_io.hpp"
@@ -86,18 +86,26 @@ void BM_StreamBasisBytes(benchmark::State& state) {
       const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
       const std::size_t nt = static_cast<std::size_t>(omp_get_num_threads());
       const std::size_t begin = n * t / nt, end = n * (t + 1) / nt;
-      total += Eigen::Map<const Eigen::VectorXf>(data.data() + begin, static_cast<Eigen::Index>(end - begin)).sum();
+      total += Eigen::Map<const Eigen::VectorXf>(data.data() + begin,
+                                                 static_cast<Eigen::Index>(end - begin))
+                   .sum();
     }
     benchmark::DoNotOptimize(total);
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * n * sizeof(float)));
 }
-BENCHMARK(BM_StreamBasisBytes)->ArgNames({"threads"})->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_StreamBasisBytes)
+    ->ArgNames({"threads"})
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // Load time of the full-size model from our .npz (peak memory of a load is measured in a fresh
 // process by `sculptor bench load`, where the high-water mark is not raised by this setup).
 void BM_LoadModel(benchmark::State& state) {
-  const std::filesystem::path path = std::filesystem::temp_directory_path() / "sculptor_bench_model.npz";
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "sculptor_bench_model.npz";
   save_model(path, bench_model());
   for (auto _ : state) {
     SculptorModel loaded = load_model(path);

@@ -1,10 +1,9 @@
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <random>
-
-#include <sys/resource.h>
-
-#include <spdlog/spdlog.h>
 
 #include "commands.hpp"
 #include "sculptor/model/evaluate.hpp"
@@ -15,8 +14,11 @@ namespace sculptor::cli {
 Run add_bench(CLI::App& app) {
   auto* cmd = app.add_subcommand("bench", "Time model evaluation");
   cmd->require_subcommand(1);
-  auto* fwd = cmd->add_subcommand("forward", "Median time of one batched evaluation (model loaded)");
-  fwd->footer("Last line: median_ms=<number>.\n\nExample:\n  sculptor bench forward --model model.npz --batch 16 --runs 50 --threads 2");
+  auto* fwd =
+      cmd->add_subcommand("forward", "Median time of one batched evaluation (model loaded)");
+  fwd->footer(
+      "Last line: median_ms=<number>.\n\nExample:\n  sculptor bench forward --model model.npz "
+      "--batch 16 --runs 50 --threads 2");
   struct Options {
     std::string model;
     int batch = 1, runs = 30, threads = 0;
@@ -26,9 +28,11 @@ Run add_bench(CLI::App& app) {
   fwd->add_option("--batch", o->batch, "Batch size")->check(CLI::PositiveNumber);
   fwd->add_option("--runs", o->runs, "Timed runs")->check(CLI::PositiveNumber);
   fwd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
-  auto* load = cmd->add_subcommand("load", "Time a model load and its peak memory against the array bytes");
-  load->footer("Run in a fresh process: peak RSS growth is measured from the process start.\n\n"
-               "Example:\n  sculptor bench load --model model.npz");
+  auto* load =
+      cmd->add_subcommand("load", "Time a model load and its peak memory against the array bytes");
+  load->footer(
+      "Run in a fresh process: peak RSS growth is measured from the process start.\n\n"
+      "Example:\n  sculptor bench load --model model.npz");
   auto load_model_path = std::make_shared<std::string>();
   load->add_option("--model", *load_model_path, "Model file")->required()->check(CLI::ExistingFile);
   auto run_load = [load_model_path] {
@@ -37,7 +41,8 @@ Run add_bench(CLI::App& app) {
     const long before_kib = usage.ru_maxrss;
     const auto t0 = std::chrono::steady_clock::now();
     const SculptorModel model = load_model(*load_model_path);
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     getrusage(RUSAGE_SELF, &usage);
     const double growth_mb = static_cast<double>(usage.ru_maxrss - before_kib) * 1024.0 / 1e6;
     const double array_mb = static_cast<double>(model.array_bytes()) / 1e6;
@@ -49,7 +54,8 @@ Run add_bench(CLI::App& app) {
     if (load->parsed()) return run_load();
     const auto t0 = std::chrono::steady_clock::now();
     const SculptorModel model = load_model(o->model);
-    const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const double load_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::mt19937 rng(1);
     std::normal_distribution<float> normal(0.0f, 1.0f);
     std::vector<ModelParams> params(static_cast<std::size_t>(o->batch));
@@ -66,11 +72,13 @@ Run add_bench(CLI::App& app) {
     for (int r = 0; r < o->runs; ++r) {
       const auto a = std::chrono::steady_clock::now();
       evaluator.evaluate(params, out, {o->threads});
-      times.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
+      times.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
     }
     std::sort(times.begin(), times.end());
-    spdlog::info("bench forward: {} vertices, batch {}, threads {}, {} runs; load {:.1f} ms; min {:.3f} ms",
-                 model.num_vertices(), o->batch, o->threads, o->runs, load_ms, times.front());
+    spdlog::info(
+        "bench forward: {} vertices, batch {}, threads {}, {} runs; load {:.1f} ms; min {:.3f} ms",
+        model.num_vertices(), o->batch, o->threads, o->runs, load_ms, times.front());
     fmt::print("median_ms={:.4f}\n", times[times.size() / 2]);
     return 0;
   };

@@ -1,8 +1,7 @@
 #pragma once
 // Each subcommand registers itself on the app and returns the callback that runs it.
-#include <functional>
-
 #include <CLI/CLI.hpp>
+#include <functional>
 
 namespace sculptor::cli {
 

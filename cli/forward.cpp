@@ -1,6 +1,6 @@
-#include <chrono>
-
 #include <spdlog/spdlog.h>
+
+#include <chrono>
 
 #include "commands.hpp"
 #include "sculptor/core/error.hpp"
@@ -12,14 +12,16 @@
 namespace sculptor::cli {
 
 Run add_forward(CLI::App& app) {
-  auto* cmd = app.add_subcommand("forward", "Evaluate the model for one or a batch of parameter sets");
+  auto* cmd =
+      app.add_subcommand("forward", "Evaluate the model for one or a batch of parameter sets");
   cmd->footer(
       "PARAMS.json is one object or a list with optional keys shape, trait, expression (arrays;\n"
       "missing or short => zeros), global_rot, jaw_rot (axis-angle, rad), jaw_trans, transl (mm).\n"
       "OUT.npz holds vertices float32 [B,V,3] (model vertex order) and joints [B,2,3].\n"
       "With --meshes, one set of part meshes is written per parameter set (DIR/000/, DIR/001/...;\n"
       "a single set goes straight into DIR).\n\n"
-      "Example:\n  sculptor forward --model model.npz --params params.json -o out.npz --meshes out --format obj");
+      "Example:\n  sculptor forward --model model.npz --params params.json -o out.npz --meshes out "
+      "--format obj");
   struct Options {
     std::string model, params, out, meshes, format = "obj";
     int threads = 0;
@@ -29,7 +31,8 @@ Run add_forward(CLI::App& app) {
   cmd->add_option("--params", o->params, "Parameters JSON")->required()->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", o->out, "Output .npz")->required();
   cmd->add_option("--meshes", o->meshes, "Also write part meshes into this folder");
-  cmd->add_option("--format", o->format, "Mesh format")->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
+  cmd->add_option("--format", o->format, "Mesh format")
+      ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
   return [o] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -49,13 +52,15 @@ Run add_forward(CLI::App& app) {
       const io::MeshFormat format = io::mesh_format_from_name(o->format);
       for (std::int64_t b = 0; b < B; ++b) {
         const std::filesystem::path dir =
-            B == 1 ? std::filesystem::path(o->meshes) : std::filesystem::path(o->meshes) / fmt::format("{:03d}", b);
+            B == 1 ? std::filesystem::path(o->meshes)
+                   : std::filesystem::path(o->meshes) / fmt::format("{:03d}", b);
         write_part_meshes(dir, model, out.vertices.row(b).data(), format);
       }
     }
     using ms = std::chrono::duration<double, std::milli>;
-    spdlog::info("forward: {} parameter set(s), {} vertices; load {:.1f} ms, evaluate {:.2f} ms -> {}",
-                 B, V, ms(t1 - t0).count(), ms(t2 - t1).count(), o->out);
+    spdlog::info(
+        "forward: {} parameter set(s), {} vertices; load {:.1f} ms, evaluate {:.2f} ms -> {}", B, V,
+        ms(t1 - t0).count(), ms(t2 - t1).count(), o->out);
     return 0;
   };
 }

@@ -6,7 +6,8 @@
 namespace sculptor::cli {
 
 Run add_info(CLI::App& app) {
-  auto* cmd = app.add_subcommand("info", "Describe a model: parts, counts, units, version, landmarks");
+  auto* cmd =
+      app.add_subcommand("info", "Describe a model: parts, counts, units, version, landmarks");
   cmd->footer("Example:\n  sculptor info model.npz --json");
   auto model_path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);

@@ -11,9 +11,9 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", verbose, "Log details");
   app.add_flag("-q,--quiet", quiet, "Only print errors");
   std::vector<std::pair<CLI::App*, sculptor::cli::Run>> commands;
-  for (auto add : {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
-                   sculptor::cli::add_import_official, sculptor::cli::add_bench,
-                   sculptor::cli::add_render}) {
+  for (auto add :
+       {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
+        sculptor::cli::add_import_official, sculptor::cli::add_bench, sculptor::cli::add_render}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));
@@ -27,7 +27,9 @@ int main(int argc, char** argv) {
   for (auto& [sub, run] : commands) add_global_flags(sub);
   CLI11_PARSE(app, argc, argv);
   spdlog::set_pattern("%^[%l]%$ %v");
-  spdlog::set_level(quiet ? spdlog::level::err : verbose ? spdlog::level::debug : spdlog::level::info);
+  spdlog::set_level(quiet     ? spdlog::level::err
+                    : verbose ? spdlog::level::debug
+                              : spdlog::level::info);
   try {
     for (auto& [sub, run] : commands)
       if (sub->parsed()) return run();

@@ -1,14 +1,15 @@
-#include <filesystem>
-#include <fstream>
+#include "sculptor/render/render.hpp"
 
 #include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "commands.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/io/npy.hpp"
 #include "sculptor/render/contact_sheet.hpp"
-#include "sculptor/render/render.hpp"
 
 namespace sculptor::cli {
 namespace {
@@ -96,11 +97,14 @@ Run add_render(CLI::App& app) {
     double opacity = 0.35;
   };
   auto o = std::make_shared<Options>();
-  cmd->add_option("inputs", o->inputs, "Meshes or head folders")->required()->check(CLI::ExistingPath);
+  cmd->add_option("inputs", o->inputs, "Meshes or head folders")
+      ->required()
+      ->check(CLI::ExistingPath);
   cmd->add_option("-o,--output", o->out, "Output PNG")->required();
   cmd->add_option("--view", o->view, "front | side | three-quarter | top | turntable");
   cmd->add_flag("--overlay-skull", o->overlay, "Face translucent over the skull");
-  cmd->add_option("--face-opacity", o->opacity, "Face opacity with --overlay-skull")->check(CLI::Range(0.01, 1.0));
+  cmd->add_option("--face-opacity", o->opacity, "Face opacity with --overlay-skull")
+      ->check(CLI::Range(0.01, 1.0));
   cmd->add_option("--heatmap", o->heatmap, "Per-vertex values for the first mesh");
   cmd->add_option("--range", o->range, "Colour map range lo,hi");
   cmd->add_option("--colormap", o->colormap, "viridis | blue-white-red");
@@ -123,7 +127,9 @@ Run add_render(CLI::App& app) {
         RenderItem item;
         item.name = name;
         const bool is_face = name == "face";
-        item.color = is_face ? kSkinColor : (name == "mandible" || name == "maxilla") ? kBoneColor : kDefaultMeshColor;
+        item.color = is_face                                     ? kSkinColor
+                     : (name == "mandible" || name == "maxilla") ? kBoneColor
+                                                                 : kDefaultMeshColor;
         if (o->overlay && is_face) item.opacity = o->opacity;
         item.mesh = std::move(mesh);
         items.push_back(std::move(item));
@@ -143,9 +149,11 @@ Run add_render(CLI::App& app) {
       cells.push_back(turntable_view ? turntable(items, options) : render(items, options));
       labels.push_back(s.label);
     }
-    const Image picture = cells.size() == 1 ? cells.front() : contact_sheet(cells, {.labels = labels});
+    const Image picture =
+        cells.size() == 1 ? cells.front() : contact_sheet(cells, {.labels = labels});
     write_png(o->out, picture);
-    spdlog::info("render: {} input(s) -> {} ({}x{})", o->inputs.size(), o->out, picture.width, picture.height);
+    spdlog::info("render: {} input(s) -> {} ({}x{})", o->inputs.size(), o->out, picture.width,
+                 picture.height);
     return 0;
   };
 }

@@ -1,8 +1,7 @@
 #include "sculptor/core/rotation.hpp"
 
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace sculptor {
 

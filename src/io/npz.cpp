@@ -248,12 +248,15 @@ struct NpzReader::Impl {
     const zip_uint64_t i = find(key);
     const std::string where = member(key);
     ZipFilePtr file(zip_fopen_index(archive.get(), i, 0));
-    if (!file) throw FormatError(fmt::format("{}: cannot open: {}", where, zip_strerror(archive.get())));
+    if (!file)
+      throw FormatError(fmt::format("{}: cannot open: {}", where, zip_strerror(archive.get())));
     auto read_exact = [&](char* dst, std::size_t n) {
       std::size_t got = 0;
       while (got < n) {
         const zip_int64_t r = zip_fread(file.get(), dst + got, n - got);
-        if (r < 0) throw FormatError(fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
+        if (r < 0)
+          throw FormatError(
+              fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
         if (r == 0) throw FormatError(fmt::format("{}: ends inside the .npy header", where));
         got += static_cast<std::size_t>(r);
       }
@@ -270,7 +273,8 @@ struct NpzReader::Impl {
       header_len = static_cast<unsigned char>(pre[8]) | (static_cast<unsigned char>(pre[9]) << 8);
     } else if (major == 2 || major == 3) {
       read_exact(pre + 8, 4);
-      for (int b = 3; b >= 0; --b) header_len = (header_len << 8) | static_cast<unsigned char>(pre[8 + b]);
+      for (int b = 3; b >= 0; --b)
+        header_len = (header_len << 8) | static_cast<unsigned char>(pre[8 + b]);
     } else {
       throw FormatError(fmt::format("{}: .npy version {} is not 1, 2 or 3", where, major));
     }
@@ -278,7 +282,8 @@ struct NpzReader::Impl {
     zip_stat_init(&stat);
     zip_stat_index(archive.get(), i, 0, &stat);
     if (header_len > stat.size) {
-      throw FormatError(fmt::format("{}: header length {} exceeds the member size {}", where, header_len, stat.size));
+      throw FormatError(fmt::format("{}: header length {} exceeds the member size {}", where,
+                                    header_len, stat.size));
     }
     std::string text(header_len, '\0');
     read_exact(text.data(), header_len);
@@ -290,8 +295,8 @@ struct NpzReader::Impl {
     const auto bytes = detail::byte_count(h.shape, dtype_size(h.dtype));
     const std::uint64_t preamble = (major == 1 ? 10 : 12) + std::uint64_t{header_len};
     if (!bytes || h.dtype == DType::Object || *bytes + preamble != stat.size) {
-      throw FormatError(fmt::format("{}: shape {} of {} needs {} data bytes, the member has {}", where,
-                                    detail::format_shape(h.shape), dtype_name(h.dtype),
+      throw FormatError(fmt::format("{}: shape {} of {} needs {} data bytes, the member has {}",
+                                    where, detail::format_shape(h.shape), dtype_name(h.dtype),
                                     bytes ? *bytes : 0, stat.size - std::min(stat.size, preamble)));
     }
     info.data_bytes = *bytes;
@@ -305,14 +310,16 @@ NpzReader::NpzReader(const std::filesystem::path& path) : impl_(std::make_unique
   impl_->archive_size = std::filesystem::file_size(path, ec);
   if (ec) throw IoError(fmt::format("{}: no such file", impl_->path));
   if (impl_->archive_size == 0) {
-    throw FormatError(fmt::format("{}: file is empty, expected a zip archive of .npy members", impl_->path));
+    throw FormatError(
+        fmt::format("{}: file is empty, expected a zip archive of .npy members", impl_->path));
   }
   int err = 0;
   impl_->archive.reset(zip_open(impl_->path.c_str(), ZIP_RDONLY | ZIP_CHECKCONS, &err));
   if (!impl_->archive) {
     ZipError error;
     zip_error_set(&error.error, err, errno);
-    throw FormatError(fmt::format("{}: not a readable zip archive: {}", impl_->path, error.message()));
+    throw FormatError(
+        fmt::format("{}: not a readable zip archive: {}", impl_->path, error.message()));
   }
   const zip_int64_t count = zip_get_num_entries(impl_->archive.get(), 0);
   for (zip_int64_t i = 0; i < count; ++i) {
@@ -331,9 +338,13 @@ NpzReader::NpzReader(const std::filesystem::path& path) : impl_(std::make_unique
 
 NpzReader::~NpzReader() = default;
 
-const std::vector<std::string>& NpzReader::keys() const { return impl_->keys; }
+const std::vector<std::string>& NpzReader::keys() const {
+  return impl_->keys;
+}
 
-bool NpzReader::contains(const std::string& key) const { return impl_->index.count(key) > 0; }
+bool NpzReader::contains(const std::string& key) const {
+  return impl_->index.count(key) > 0;
+}
 
 NpyInfo NpzReader::info(const std::string& key) const {
   NpyInfo info;
@@ -346,9 +357,11 @@ NpyArray NpzReader::read(const std::string& key) const {
   zip_stat_t stat;
   zip_stat_init(&stat);
   if (zip_stat_index(impl_->archive.get(), i, 0, &stat) != 0) {
-    throw FormatError(fmt::format("{}: cannot stat: {}", impl_->member(key), zip_strerror(impl_->archive.get())));
+    throw FormatError(
+        fmt::format("{}: cannot stat: {}", impl_->member(key), zip_strerror(impl_->archive.get())));
   }
-  const std::string data = read_member(impl_->archive.get(), i, stat, impl_->archive_size, impl_->member(key));
+  const std::string data =
+      read_member(impl_->archive.get(), i, stat, impl_->archive_size, impl_->member(key));
   return parse_npy(data, impl_->member(key));
 }
 
@@ -357,17 +370,21 @@ void NpzReader::read_data(const std::string& key, void* dst, std::size_t bytes) 
   ZipFilePtr file = impl_->open(key, info);
   const std::string where = impl_->member(key);
   if (info.big_endian || info.fortran_order) {
-    throw FormatError(fmt::format("{}: is big-endian or Fortran-ordered; read() converts it", where));
+    throw FormatError(
+        fmt::format("{}: is big-endian or Fortran-ordered; read() converts it", where));
   }
   if (bytes != info.data_bytes) {
-    throw FormatError(fmt::format("{}: holds {} data bytes, the caller expected {}", where, info.data_bytes, bytes));
+    throw FormatError(fmt::format("{}: holds {} data bytes, the caller expected {}", where,
+                                  info.data_bytes, bytes));
   }
   auto* out = static_cast<char*>(dst);
   std::size_t got = 0;
   while (got < bytes) {
     const zip_int64_t n = zip_fread(file.get(), out + got, bytes - got);
-    if (n < 0) throw FormatError(fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
-    if (n == 0) throw FormatError(fmt::format("{}: ends after {} of {} data bytes", where, got, bytes));
+    if (n < 0)
+      throw FormatError(fmt::format("{}: cannot read: {}", where, zip_file_strerror(file.get())));
+    if (n == 0)
+      throw FormatError(fmt::format("{}: ends after {} of {} data bytes", where, got, bytes));
     got += static_cast<std::size_t>(n);
   }
   char extra;

@@ -1,9 +1,9 @@
 #include "sculptor/model/evaluate.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <omp.h>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rotation.hpp"
@@ -21,9 +21,9 @@ constexpr int kBlockVertices = 512;
 void copy_padded(const Eigen::VectorXf& values, int count, const char* field, int b,
                  Eigen::Ref<RowMatrixF> out_row) {
   if (values.size() > count) {
-    throw InvalidArgument(fmt::format(
-        "params[{}].{}: has {} values, the model has only {} components", b, field,
-        values.size(), count));
+    throw InvalidArgument(
+        fmt::format("params[{}].{}: has {} values, the model has only {} components", b, field,
+                    values.size(), count));
   }
   if (!values.allFinite()) {
     throw InvalidArgument(fmt::format("params[{}].{}: contains NaN or Inf", b, field));
@@ -40,9 +40,9 @@ void check_finite(const Eigen::Vector3f& v, const char* field, int b) {
 
 // Skinning matrices A_j = G_j - [0 | G_j (J_j, 0)] of the two-joint chain with parents [-1, 0]:
 // G0 = [R0 | J0], G1 = G0 [R1 | J1 - J0 + jaw_trans]. The global translation is added last.
-void skinning_transforms(const ModelParams& p, const Eigen::Vector3d& J0,
-                         const Eigen::Vector3d& J1, Affine34f& A0, Affine34f& A1,
-                         Eigen::Vector3d& posed_J0, Eigen::Vector3d& posed_J1) {
+void skinning_transforms(const ModelParams& p, const Eigen::Vector3d& J0, const Eigen::Vector3d& J1,
+                         Affine34f& A0, Affine34f& A1, Eigen::Vector3d& posed_J0,
+                         Eigen::Vector3d& posed_J1) {
   const Eigen::Matrix3d R0 = rodrigues(p.global_rot.cast<double>());
   const Eigen::Matrix3d R1 = rodrigues(p.jaw_rot.cast<double>());
   const Eigen::Vector3d transl = p.transl.cast<double>();
@@ -79,8 +79,10 @@ ModelEvaluator::ModelEvaluator(const SculptorModel& model) : model_(model) {
       const float w = it.value();
       for (int c = 0; c < 3; ++c) {
         joint_template_(3 * j + c) += w * model.v_template(v, c);
-        if (model.num_shape() > 0) joint_shapedirs_.row(3 * j + c) += w * model.shapedirs.row(3 * v + c);
-        if (model.num_trait() > 0) joint_traitdirs_.row(3 * j + c) += w * model.traitdirs.row(3 * v + c);
+        if (model.num_shape() > 0)
+          joint_shapedirs_.row(3 * j + c) += w * model.shapedirs.row(3 * v + c);
+        if (model.num_trait() > 0)
+          joint_traitdirs_.row(3 * j + c) += w * model.traitdirs.row(3 * v + c);
       }
     }
   }
@@ -132,7 +134,8 @@ void ModelEvaluator::evaluate(const std::vector<ModelParams>& params, ForwardBat
 
   const int face_part = m.find_part("face");
   const int face_first = (ne > 0 && face_part >= 0) ? m.parts[face_part].first_vertex : 0;
-  const int face_end = (ne > 0 && face_part >= 0) ? face_first + m.parts[face_part].num_vertices : 0;
+  const int face_end =
+      (ne > 0 && face_part >= 0) ? face_first + m.parts[face_part].num_vertices : 0;
   const bool has_pose = has_pose_correctives_;
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   // One subject: a single block per thread, so that each basis column is read as one long

@@ -37,7 +37,9 @@ void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& mo
     io::write_glb(dir / "head.glb", parts);
     return;
   }
-  const char* ext = format == io::MeshFormat::Obj ? ".obj" : format == io::MeshFormat::Ply ? ".ply" : ".stl";
+  const char* ext = format == io::MeshFormat::Obj   ? ".obj"
+                    : format == io::MeshFormat::Ply ? ".ply"
+                                                    : ".stl";
   for (std::size_t i = 0; i < meshes.size(); ++i)
     io::write_mesh(dir / (model.parts[i].name + ext), meshes[i]);
 }

@@ -34,8 +34,9 @@ namespace {
 void check_basis(const BasisMatrix& basis, Eigen::Index rows, const std::string& context,
                  const char* field) {
   if (basis.cols() == 0 && basis.rows() == 0) return;
-  SCULPTOR_CHECK(basis.rows() == rows, FormatError, "{}: '{}' has {} rows, expected {} (3 x vertices)",
-                 context, field, basis.rows(), rows);
+  SCULPTOR_CHECK(basis.rows() == rows, FormatError,
+                 "{}: '{}' has {} rows, expected {} (3 x vertices)", context, field, basis.rows(),
+                 rows);
   SCULPTOR_CHECK(basis.allFinite(), FormatError, "{}: '{}' contains NaN or Inf", context, field);
 }
 
@@ -106,9 +107,10 @@ void validate_model(const SculptorModel& m, const std::string& context) {
 
 Eigen::SparseMatrix<float, Eigen::RowMajor> condyle_midpoint_regressor(
     int num_vertices, const std::vector<int>& condyle_left, const std::vector<int>& condyle_right) {
-  SCULPTOR_CHECK(!condyle_left.empty() && !condyle_right.empty(), InvalidArgument,
-                 "condyle vertex sets: left has {}, right has {} vertices, expected at least one each",
-                 condyle_left.size(), condyle_right.size());
+  SCULPTOR_CHECK(
+      !condyle_left.empty() && !condyle_right.empty(), InvalidArgument,
+      "condyle vertex sets: left has {}, right has {} vertices, expected at least one each",
+      condyle_left.size(), condyle_right.size());
   std::vector<Eigen::Triplet<float>> triplets;
   for (int joint = 0; joint < kNumJoints; ++joint) {
     for (const auto* set : {&condyle_left, &condyle_right}) {

@@ -1,9 +1,9 @@
 #include "sculptor/model/model_io.hpp"
 
+#include <fmt/ranges.h>
+
 #include <algorithm>
 #include <cstring>
-
-#include <fmt/ranges.h>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
@@ -16,7 +16,9 @@ using io::NpyArray;
 using io::NpzArchive;
 using Shape = std::vector<std::int64_t>;
 
-std::string shape_str(const Shape& s) { return fmt::format("[{}]", fmt::join(s, ",")); }
+std::string shape_str(const Shape& s) {
+  return fmt::format("[{}]", fmt::join(s, ","));
+}
 
 // Expected shape with -1 as "any size".
 void check_shape(const NpyArray& a, const Shape& expected, const std::string& context,
@@ -45,7 +47,8 @@ Matrix to_matrix(const NpyArray& a, Eigen::Index rows, Eigen::Index cols, const 
   Matrix m(rows, cols);
   if (a.dtype == io::dtype_of<Scalar>()) {
     if constexpr (Matrix::IsRowMajor) {
-      std::memcpy(m.data(), a.as<Scalar>(what), sizeof(Scalar) * static_cast<std::size_t>(m.size()));
+      std::memcpy(m.data(), a.as<Scalar>(what),
+                  sizeof(Scalar) * static_cast<std::size_t>(m.size()));
     } else {
       m = Eigen::Map<const RowMajor>(a.as<Scalar>(what), rows, cols);
     }
@@ -94,8 +97,10 @@ nlohmann::json model_meta(const SculptorModel& m) {
   meta["pose_feature"] = "(R_jaw - I) row-major, 9 values";
   nlohmann::json parts = nlohmann::json::array();
   for (const ModelPart& p : m.parts)
-    parts.push_back({{"name", p.name}, {"first_vertex", p.first_vertex},
-                     {"n_vertices", p.num_vertices}, {"n_faces", p.faces.rows()}});
+    parts.push_back({{"name", p.name},
+                     {"first_vertex", p.first_vertex},
+                     {"n_vertices", p.num_vertices},
+                     {"n_faces", p.faces.rows()}});
   meta["parts"] = parts;
   nlohmann::json lm = nlohmann::json::object();
   for (const LandmarkGroup& g : m.landmarks) lm[g.name] = g.names;
@@ -122,7 +127,8 @@ void save_model(const std::filesystem::path& path, const SculptorModel& m) {
   // Bases are [K, V, 3]: component-major, the bytes of the column-major BasisMatrix.
   npz["shapedirs"] = NpyArray::from<float>(m.shapedirs.data(), {m.shapedirs.cols(), V, 3});
   npz["traitdirs"] = NpyArray::from<float>(m.traitdirs.data(), {m.traitdirs.cols(), V, 3});
-  npz["exprdirs"] = NpyArray::from<float>(m.exprdirs.data(), {m.exprdirs.cols(), m.exprdirs.rows() / 3, 3});
+  npz["exprdirs"] =
+      NpyArray::from<float>(m.exprdirs.data(), {m.exprdirs.cols(), m.exprdirs.rows() / 3, 3});
   BasisMatrix posedirs = m.posedirs;
   if (posedirs.size() == 0) posedirs.setZero(3 * V, kNumPoseFeatures);
   npz["posedirs"] = NpyArray::from<float>(posedirs.data(), {kNumPoseFeatures, V, 3});
@@ -181,19 +187,22 @@ Matrix read_matrix(const io::NpzReader& reader, const std::string& key, const Sh
 
 SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   if (!npz.contains("meta")) throw FormatError(fmt::format("{}: key 'meta' is missing", ctx));
-  const std::vector<std::uint8_t> raw = npz.read("meta").to_vector<std::uint8_t>(ctx + ": key 'meta'");
+  const std::vector<std::uint8_t> raw =
+      npz.read("meta").to_vector<std::uint8_t>(ctx + ": key 'meta'");
   nlohmann::json meta = nlohmann::json::parse(raw.begin(), raw.end(), nullptr, false);
   SCULPTOR_CHECK(!meta.is_discarded() && meta.is_object(), FormatError,
                  "{}: key 'meta' is not a JSON object", ctx);
   SCULPTOR_CHECK(meta.value("format", "") == "sculptor-model", FormatError,
-                 "{}: meta.format is '{}', expected 'sculptor-model'", ctx, meta.value("format", ""));
+                 "{}: meta.format is '{}', expected 'sculptor-model'", ctx,
+                 meta.value("format", ""));
   const std::string version = meta.value("format_version", "");
   int major = -1, minor = -1;
   SCULPTOR_CHECK(std::sscanf(version.c_str(), "%d.%d", &major, &minor) == 2, FormatError,
                  "{}: meta.format_version is '{}', expected 'MAJOR.MINOR'", ctx, version);
-  SCULPTOR_CHECK(major <= kModelFormatMajor, FormatError,
-                 "{}: model format version {} is newer than this build reads ({}.x); update sculptor",
-                 ctx, version, kModelFormatMajor);
+  SCULPTOR_CHECK(
+      major <= kModelFormatMajor, FormatError,
+      "{}: model format version {} is newer than this build reads ({}.x); update sculptor", ctx,
+      version, kModelFormatMajor);
 
   SculptorModel m;
   m.name = meta.value("name", "sculptor");
@@ -205,9 +214,9 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
 
   const nlohmann::json parts = meta.value("parts", nlohmann::json::array());
   SCULPTOR_CHECK(parts.is_array(), FormatError, "{}: meta.parts is not a list", ctx);
-  const RowMatrixI ranges = read_matrix<RowMatrixI>(
-      npz, "part_ranges", {static_cast<std::int64_t>(parts.size()), 2}, ctx,
-      " (one row per entry of meta.parts)");
+  const RowMatrixI ranges =
+      read_matrix<RowMatrixI>(npz, "part_ranges", {static_cast<std::int64_t>(parts.size()), 2}, ctx,
+                              " (one row per entry of meta.parts)");
   for (std::size_t i = 0; i < parts.size(); ++i) {
     ModelPart p;
     p.name = parts[i].is_object() ? parts[i].value("name", "") : "";
@@ -227,7 +236,8 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
     if (info.dtype == io::DType::Float32 && !info.big_endian && !info.fortran_order) {
       npz.read_data(key, b.data(), sizeof(float) * static_cast<std::size_t>(b.size()));
     } else {
-      const std::vector<float> values = npz.read(key).to_vector<float>(fmt::format("{}: key '{}'", ctx, key));
+      const std::vector<float> values =
+          npz.read(key).to_vector<float>(fmt::format("{}: key '{}'", ctx, key));
       std::copy(values.begin(), values.end(), b.data());
     }
     SCULPTOR_CHECK(b.allFinite(), FormatError, "{}: key '{}' contains NaN or Inf", ctx, key);
@@ -244,7 +254,8 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   m.posedirs = basis("posedirs", V, kNumPoseFeatures);
 
   m.lbs_weights = read_matrix<decltype(m.lbs_weights)>(npz, "lbs_weights", {V, kNumJoints}, ctx);
-  m.joint_regressor = sparse_from_dense(read_matrix<RowMatrixF>(npz, "joint_regressor", {kNumJoints, V}, ctx));
+  m.joint_regressor =
+      sparse_from_dense(read_matrix<RowMatrixF>(npz, "joint_regressor", {kNumJoints, V}, ctx));
   if (npz.contains("parents")) {
     const std::vector<std::int64_t> parents =
         npz.read("parents").to_vector<std::int64_t>(ctx + ": key 'parents'");
@@ -257,9 +268,11 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   for (auto it = lm.begin(); it != lm.end(); ++it) {
     LandmarkGroup g;
     g.name = it.key();
-    SCULPTOR_CHECK(it.value().is_array(), FormatError, "{}: meta.landmarks.{} is not a list of names", ctx, g.name);
+    SCULPTOR_CHECK(it.value().is_array(), FormatError,
+                   "{}: meta.landmarks.{} is not a list of names", ctx, g.name);
     for (const auto& n : it.value()) {
-      SCULPTOR_CHECK(n.is_string(), FormatError, "{}: meta.landmarks.{} has a non-string name", ctx, g.name);
+      SCULPTOR_CHECK(n.is_string(), FormatError, "{}: meta.landmarks.{} has a non-string name", ctx,
+                     g.name);
       g.names.push_back(n.get<std::string>());
     }
     const auto n = static_cast<std::int64_t>(g.names.size());

@@ -44,7 +44,8 @@ void place_dirs(const NpyArray& a, int v0, int col0, BasisMatrix& out, const std
 }
 
 Eigen::MatrixX3i faces_of(const NpyArray& a, const std::string& ctx, const char* key) {
-  const std::vector<std::int64_t> f = a.to_vector<std::int64_t>(fmt::format("{}: key '{}'", ctx, key));
+  const std::vector<std::int64_t> f =
+      a.to_vector<std::int64_t>(fmt::format("{}: key '{}'", ctx, key));
   Eigen::MatrixX3i F(a.shape[0], 3);
   for (Eigen::Index i = 0; i < F.size(); ++i) {
     SCULPTOR_CHECK(f[i] >= 0 && f[i] < (std::int64_t{1} << 31), FormatError,
@@ -122,13 +123,17 @@ SculptorModel import_official(const io::PyValue& paradict, const std::string& ct
   }
   SCULPTOR_CHECK(count > 0 && count < Vs, FormatError,
                  "{}: found {} of {} skull vertices with jaw weight > 0.5; cannot tell mandible "
-                 "from maxilla", ctx, count, Vs);
+                 "from maxilla",
+                 ctx, count, Vs);
   SCULPTOR_CHECK(last - first + 1 == count && (first == 0 || last == Vs - 1), FormatError,
                  "{}: the mandible vertices (jaw weight > 0.5) are not one run at the start or end "
-                 "of the skull (first {}, last {}, count {})", ctx, first, last, count);
-  const Eigen::MatrixX3i skull_faces = faces_of(get_array(paradict, "skullmesh_face", ctx, 2, -1, 3), ctx, "skullmesh_face");
-  SCULPTOR_CHECK(skull_faces.size() == 0 || (skull_faces.minCoeff() >= 0 && skull_faces.maxCoeff() < Vs),
-                 FormatError, "{}: key 'skullmesh_face' indexes vertices outside 0..{}", ctx, Vs - 1);
+                 "of the skull (first {}, last {}, count {})",
+                 ctx, first, last, count);
+  const Eigen::MatrixX3i skull_faces =
+      faces_of(get_array(paradict, "skullmesh_face", ctx, 2, -1, 3), ctx, "skullmesh_face");
+  SCULPTOR_CHECK(
+      skull_faces.size() == 0 || (skull_faces.minCoeff() >= 0 && skull_faces.maxCoeff() < Vs),
+      FormatError, "{}: key 'skullmesh_face' indexes vertices outside 0..{}", ctx, Vs - 1);
   ModelPart mandible{"mandible", first, count, {}};
   ModelPart maxilla{"maxilla", first == 0 ? count : 0, Vs - count, {}};
   std::vector<Eigen::RowVector3i> fm, fx;
@@ -141,12 +146,14 @@ SculptorModel import_official(const io::PyValue& paradict, const std::string& ct
   }
   auto to_local = [](const std::vector<Eigen::RowVector3i>& tris, int offset) {
     Eigen::MatrixX3i F(static_cast<Eigen::Index>(tris.size()), 3);
-    for (std::size_t i = 0; i < tris.size(); ++i) F.row(static_cast<Eigen::Index>(i)) = tris[i].array() - offset;
+    for (std::size_t i = 0; i < tris.size(); ++i)
+      F.row(static_cast<Eigen::Index>(i)) = tris[i].array() - offset;
     return F;
   };
   mandible.faces = to_local(fm, mandible.first_vertex);
   maxilla.faces = to_local(fx, maxilla.first_vertex);
-  Eigen::MatrixX3i face_faces = faces_of(get_array(paradict, "facialmesh_face", ctx, 2, -1, 3), ctx, "facialmesh_face");
+  Eigen::MatrixX3i face_faces =
+      faces_of(get_array(paradict, "facialmesh_face", ctx, 2, -1, 3), ctx, "facialmesh_face");
   // The face triangles may index the face alone or the whole vertex array.
   if (face_faces.size() > 0 && face_faces.minCoeff() >= Vs) face_faces.array() -= Vs;
   ModelPart face{"face", Vs, Vf, face_faces};

@@ -33,7 +33,8 @@ ModelParams one(const nlohmann::json& obj, const std::string& where) {
   for (auto it = obj.begin(); it != obj.end(); ++it) {
     SCULPTOR_CHECK(known.count(it.key()), FormatError,
                    "{}: unknown key '{}', expected one of shape, trait, expression, global_rot, "
-                   "jaw_rot, jaw_trans, transl", where, it.key());
+                   "jaw_rot, jaw_trans, transl",
+                   where, it.key());
   }
   ModelParams p;
   auto vec = [&](const char* key, int n) -> Eigen::VectorXf {
@@ -71,9 +72,9 @@ std::vector<ModelParams> read_params(const std::filesystem::path& path) {
 
 nlohmann::json params_to_json(const ModelParams& p) {
   auto arr = [](const auto& v) { return std::vector<float>(v.data(), v.data() + v.size()); };
-  return {{"shape", arr(p.shape)},          {"trait", arr(p.trait)},
+  return {{"shape", arr(p.shape)},           {"trait", arr(p.trait)},
           {"expression", arr(p.expression)}, {"global_rot", arr(p.global_rot)},
-          {"jaw_rot", arr(p.jaw_rot)},      {"jaw_trans", arr(p.jaw_trans)},
+          {"jaw_rot", arr(p.jaw_rot)},       {"jaw_trans", arr(p.jaw_trans)},
           {"transl", arr(p.transl)}};
 }
 

@@ -46,7 +46,8 @@ SculptorModel make_random_model(const RandomModelOptions& o) {
                           {o.face_rows, o.face_cols}};
   for (const auto& g : grid)
     SCULPTOR_CHECK(g[0] >= 2 && g[1] >= 2, InvalidArgument,
-                   "RandomModelOptions: part grids need at least 2x2 vertices, got {}x{}", g[0], g[1]);
+                   "RandomModelOptions: part grids need at least 2x2 vertices, got {}x{}", g[0],
+                   g[1]);
   SculptorModel m;
   m.name = "random-official-layout";
   m.provenance = fmt::format("make_random_model(seed={})", o.seed);
@@ -86,7 +87,8 @@ SculptorModel make_random_model(const RandomModelOptions& o) {
   m.shapedirs = smooth_basis(V, 0, o.num_shape, 3.0);
   m.traitdirs = smooth_basis(V, 0, o.num_trait, 2.0);
   const ModelPart& face = m.parts[2];
-  if (o.num_expression > 0) m.exprdirs = smooth_basis(face.num_vertices, face.first_vertex, o.num_expression, 1.5);
+  if (o.num_expression > 0)
+    m.exprdirs = smooth_basis(face.num_vertices, face.first_vertex, o.num_expression, 1.5);
 
   const ModelPart& mandible = m.parts[0];
   m.lbs_weights.setZero(V, kNumJoints);
@@ -119,7 +121,8 @@ SculptorModel make_random_model(const RandomModelOptions& o) {
     for (int v = 0; v < V; ++v)
       for (int c = 0; c < 3; ++c)
         for (int k = 0; k < kNumPoseFeatures; ++k)
-          m.posedirs(3 * v + c, k) = static_cast<float>(0.5 * normal(rng)) * m.lbs_weights(v, kJawJoint);
+          m.posedirs(3 * v + c, k) =
+              static_cast<float>(0.5 * normal(rng)) * m.lbs_weights(v, kJawJoint);
     m.posedirs_learned = true;
   }
   return m;

@@ -1,12 +1,11 @@
 // The `sculptor` command end to end: help texts, exit codes, one-line errors, outputs.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "sculptor/io/npz.hpp"
@@ -56,7 +55,8 @@ class Cli : public ::testing::Test {
 fs::path Cli::dir_;
 
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
-  for (const char* sub : {"info", "forward", "convert", "import-official", "bench forward", "bench load"}) {
+  for (const char* sub :
+       {"info", "forward", "convert", "import-official", "bench forward", "bench load"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
@@ -76,9 +76,9 @@ TEST_F(Cli, InfoJsonDescribesTheModel) {
 
 TEST_F(Cli, ForwardWritesVerticesJointsAndMeshes) {
   write("params.json", R"([{"shape":[1,0.5]},{"trait":[1],"jaw_rot":[0.2,0,0]}])");
-  const RunResult r = run("forward --quiet --model " + path("model.npz") + " --params " +
-                          path("params.json") + " -o " + path("out.npz") + " --meshes " +
-                          path("meshes") + " --format ply");
+  const RunResult r =
+      run("forward --quiet --model " + path("model.npz") + " --params " + path("params.json") +
+          " -o " + path("out.npz") + " --meshes " + path("meshes") + " --format ply");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const io::NpzArchive out = io::read_npz(path("out.npz"));
   const int V = 6 * 7 + 7 * 8 + 8 * 9;
@@ -99,12 +99,14 @@ TEST_F(Cli, BadInputGivesOneLineErrorNamingTheFieldAndNoOutput) {
   EXPECT_FALSE(fs::exists(dir_ / "bad_out.npz"));
 
   write("typo.json", R"({"jaw_rotation":[0,0,0]})");
-  r = run("forward --model " + path("model.npz") + " --params " + path("typo.json") + " -o " + path("x.npz"));
+  r = run("forward --model " + path("model.npz") + " --params " + path("typo.json") + " -o " +
+          path("x.npz"));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("jaw_rotation"), std::string::npos) << r.output;
 
   write("long.json", R"({"shape":[1,2,3,4,5]})");
-  r = run("forward --model " + path("model.npz") + " --params " + path("long.json") + " -o " + path("x.npz"));
+  r = run("forward --model " + path("model.npz") + " --params " + path("long.json") + " -o " +
+          path("x.npz"));
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.output.find("only 4 components"), std::string::npos) << r.output;
 
@@ -115,7 +117,8 @@ TEST_F(Cli, BadInputGivesOneLineErrorNamingTheFieldAndNoOutput) {
 }
 
 TEST_F(Cli, BenchPrintsMedianAsLastLine) {
-  const RunResult r = run("bench forward --quiet --model " + path("model.npz") + " --batch 4 --runs 3");
+  const RunResult r =
+      run("bench forward --quiet --model " + path("model.npz") + " --batch 4 --runs 3");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   std::string text = r.output;
   while (!text.empty() && text.back() == '\n') text.pop_back();

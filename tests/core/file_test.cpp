@@ -1,9 +1,9 @@
 #include "sculptor/core/file.hpp"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "sculptor/core/error.hpp"
 
@@ -13,7 +13,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path temp_dir(const char* name) {
-  const fs::path dir = fs::temp_directory_path() / fmt::format("sculptor_test_{}_{}", name, getpid());
+  const fs::path dir =
+      fs::temp_directory_path() / fmt::format("sculptor_test_{}_{}", name, getpid());
   fs::create_directories(dir);
   return dir;
 }

@@ -1,7 +1,8 @@
 #include "sculptor/core/rotation.hpp"
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 
 namespace sculptor {
 namespace {

@@ -32,7 +32,8 @@ Eigen::MatrixX3d naive_forward(const SculptorModel& m, const ModelParams& p) {
   T += m.shapedirs.cast<double>() * pad(p.shape, m.num_shape());
   T += m.traitdirs.cast<double>() * pad(p.trait, m.num_trait());
   Eigen::MatrixXd Jreg = Eigen::MatrixXf(m.joint_regressor).cast<double>();
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> TV(T.data(), V, 3);
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> TV(T.data(), V,
+                                                                                       3);
   const Eigen::MatrixXd J = Jreg * TV;
   const ModelPart& face = m.parts[m.find_part("face")];
   if (m.num_expression() > 0)

@@ -1,8 +1,8 @@
 #include "sculptor/model/model_io.hpp"
 
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/io/npz.hpp"
@@ -105,34 +105,43 @@ TEST_F(ModelIo, NaNInABasisIsRefused) {
 
 // Builds the official dict layout in memory from one of our models.
 io::PyValue official_dict(const SculptorModel& m) {
-  const int Vm = m.parts[0].num_vertices, Vx = m.parts[1].num_vertices, Vf = m.parts[2].num_vertices;
+  const int Vm = m.parts[0].num_vertices, Vx = m.parts[1].num_vertices,
+            Vf = m.parts[2].num_vertices;
   const int Vs = Vm + Vx, V = Vs + Vf;
   io::PyDict d;
-  auto put = [&](const char* key, io::NpyArray a) { d.emplace_back(io::PyValue{std::string(key)}, io::PyValue{std::move(a)}); };
+  auto put = [&](const char* key, io::NpyArray a) {
+    d.emplace_back(io::PyValue{std::string(key)}, io::PyValue{std::move(a)});
+  };
   put("template_skull", io::NpyArray::from<float>(m.v_template.data(), {Vs, 3}));
   put("template_face", io::NpyArray::from<float>(m.v_template.data() + 3 * Vs, {Vf, 3}));
   auto dirs = [&](const BasisMatrix& B, int v0, int nv) {
     std::vector<float> out(static_cast<std::size_t>(B.cols()) * nv * 3);
     for (int k = 0; k < B.cols(); ++k)
       for (int v = 0; v < nv; ++v)
-        for (int c = 0; c < 3; ++c) out[(static_cast<std::size_t>(k) * nv + v) * 3 + c] = B(3 * (v0 + v) + c, k);
+        for (int c = 0; c < 3; ++c)
+          out[(static_cast<std::size_t>(k) * nv + v) * 3 + c] = B(3 * (v0 + v) + c, k);
     return io::NpyArray::from<float>(out.data(), {B.cols(), nv, 3});
   };
   put("skull_shape", dirs(m.shapedirs, 0, Vs));
   put("face_shape", dirs(m.shapedirs, Vs, Vf));
   put("skull_div", dirs(m.traitdirs, 0, Vs));
   put("face_div", dirs(m.traitdirs, Vs, Vf));
-  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P = m.posedirs.transpose();
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P =
+      m.posedirs.transpose();
   put("pose_dir", io::NpyArray::from<float>(P.data(), {9, 3 * V}));
   put("lbs_weights", io::NpyArray::from<float>(m.lbs_weights.data(), {V, 2}));
-  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J = Eigen::MatrixXf(m.joint_regressor);
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J =
+      Eigen::MatrixXf(m.joint_regressor);
   put("J_reg", io::NpyArray::from<float>(J.data(), {2, V}));
   const std::int64_t parents[2] = {-1, 0};
   put("parents", io::NpyArray::from<std::int64_t>(parents, {2}));
-  Eigen::Matrix<std::int64_t, Eigen::Dynamic, 3, Eigen::RowMajor> skull(m.parts[0].faces.rows() + m.parts[1].faces.rows(), 3);
-  skull << m.parts[0].faces.cast<std::int64_t>(), (m.parts[1].faces.array() + Vm).cast<std::int64_t>();
+  Eigen::Matrix<std::int64_t, Eigen::Dynamic, 3, Eigen::RowMajor> skull(
+      m.parts[0].faces.rows() + m.parts[1].faces.rows(), 3);
+  skull << m.parts[0].faces.cast<std::int64_t>(),
+      (m.parts[1].faces.array() + Vm).cast<std::int64_t>();
   put("skullmesh_face", io::NpyArray::from<std::int64_t>(skull.data(), {skull.rows(), 3}));
-  const Eigen::Matrix<std::int64_t, Eigen::Dynamic, 3, Eigen::RowMajor> face = m.parts[2].faces.cast<std::int64_t>();
+  const Eigen::Matrix<std::int64_t, Eigen::Dynamic, 3, Eigen::RowMajor> face =
+      m.parts[2].faces.cast<std::int64_t>();
   put("facialmesh_face", io::NpyArray::from<std::int64_t>(face.data(), {face.rows(), 3}));
   return io::PyValue{std::move(d)};
 }
@@ -163,7 +172,9 @@ TEST(OfficialImport, MissingKeyAndBadWeightsAreClearErrors) {
   io::PyValue no_weights{io::PyDict(dict.begin(), dict.end())};
   auto& nw = std::get<io::PyDict>(no_weights.value);
   nw.erase(std::remove_if(nw.begin(), nw.end(),
-                          [](const auto& kv) { return std::get<std::string>(kv.first.value) == "lbs_weights"; }),
+                          [](const auto& kv) {
+                            return std::get<std::string>(kv.first.value) == "lbs_weights";
+                          }),
            nw.end());
   try {
     import_official(no_weights, "paradict.npy");

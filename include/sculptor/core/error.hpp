@@ -1,10 +1,10 @@
 #pragma once
 // One exception hierarchy for the whole library (STYLE.md "Errors").
 // A message names the file, the field, what was found and what was expected.
+#include <fmt/format.h>
+
 #include <stdexcept>
 #include <string>
-
-#include <fmt/format.h>
 
 namespace sculptor {
 
@@ -36,7 +36,7 @@ class NumericalError : public Error {
 }  // namespace sculptor
 
 // Throws ExceptionType with a fmt-formatted message when cond is false.
-#define SCULPTOR_CHECK(cond, ExceptionType, ...) \
-  do {                                           \
+#define SCULPTOR_CHECK(cond, ExceptionType, ...)                \
+  do {                                                          \
     if (!(cond)) throw ExceptionType(fmt::format(__VA_ARGS__)); \
   } while (0)

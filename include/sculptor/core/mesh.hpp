@@ -1,11 +1,10 @@
 #pragma once
 // Plain mesh data (STYLE.md: a V,F pair with optional attributes).
+#include <Eigen/Core>
 #include <cstdint>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace sculptor {
 

@@ -4,11 +4,10 @@
 // Frames: our model frame has +X to the subject's left, +Y up, +Z out of the face (DESIGN.md
 // §2). Slicer files store LPS or RAS; we write LPS and convert on read:
 //   L = x, P = -z, S = y   (RAS: R = -x, A = z, S = y).
+#include <Eigen/Core>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace sculptor::io {
 
@@ -21,7 +20,8 @@ struct Landmarks2D {
   Eigen::MatrixX2d points;  // pixels, x right, y down (iBUG convention, 0-based)
 };
 
-// By extension: ".mrk.json" (Slicer markups), ".json" (plain: {"landmarks":[{"name","x","y","z"}]}),
+// By extension: ".mrk.json" (Slicer markups), ".json" (plain:
+// {"landmarks":[{"name","x","y","z"}]}),
 // ".fcsv" (Slicer), ".csv" (name,x,y,z with a header row). Slicer files are read in LPS or RAS
 // (an .fcsv without a CoordinateSystem line, or with "= 0", is RAS) and written in LPS.
 // Control points whose positionStatus is "undefined" have no position and are skipped.

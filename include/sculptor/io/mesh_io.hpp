@@ -1,10 +1,9 @@
 #pragma once
 // Mesh files: OBJ, PLY (ASCII, binary LE/BE), STL (ASCII, binary) read and write; GLB write.
+#include <Eigen/Core>
 #include <filesystem>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sculptor/core/mesh.hpp"
 

@@ -12,29 +12,51 @@
 namespace sculptor::io {
 
 enum class DType : std::uint8_t {
-  Bool, Int8, Int16, Int32, Int64, UInt8, UInt16, UInt32, UInt64, Float32, Float64,
+  Bool,
+  Int8,
+  Int16,
+  Int32,
+  Int64,
+  UInt8,
+  UInt16,
+  UInt32,
+  UInt64,
+  Float32,
+  Float64,
   Object,  // pickled Python objects ('|O'); NpyArray::data then holds the raw pickle bytes
 };
 
-std::size_t dtype_size(DType dtype);     // bytes per element (Object: 0)
+std::size_t dtype_size(DType dtype);       // bytes per element (Object: 0)
 std::string_view dtype_name(DType dtype);  // "float32", "int64", ...
 
 // Defined here rather than instantiated in npy.cpp so that it works in constant expressions.
 template <class T>
 constexpr DType dtype_of() {
   using U = std::remove_cv_t<T>;
-  if constexpr (std::is_same_v<U, bool>) return DType::Bool;
-  else if constexpr (std::is_same_v<U, std::int8_t>) return DType::Int8;
-  else if constexpr (std::is_same_v<U, std::int16_t>) return DType::Int16;
-  else if constexpr (std::is_same_v<U, std::int32_t>) return DType::Int32;
-  else if constexpr (std::is_same_v<U, std::int64_t>) return DType::Int64;
-  else if constexpr (std::is_same_v<U, std::uint8_t>) return DType::UInt8;
-  else if constexpr (std::is_same_v<U, std::uint16_t>) return DType::UInt16;
-  else if constexpr (std::is_same_v<U, std::uint32_t>) return DType::UInt32;
-  else if constexpr (std::is_same_v<U, std::uint64_t>) return DType::UInt64;
-  else if constexpr (std::is_same_v<U, float>) return DType::Float32;
-  else if constexpr (std::is_same_v<U, double>) return DType::Float64;
-  else static_assert(sizeof(U) == 0, "dtype_of: no numpy dtype for this C++ type");
+  if constexpr (std::is_same_v<U, bool>)
+    return DType::Bool;
+  else if constexpr (std::is_same_v<U, std::int8_t>)
+    return DType::Int8;
+  else if constexpr (std::is_same_v<U, std::int16_t>)
+    return DType::Int16;
+  else if constexpr (std::is_same_v<U, std::int32_t>)
+    return DType::Int32;
+  else if constexpr (std::is_same_v<U, std::int64_t>)
+    return DType::Int64;
+  else if constexpr (std::is_same_v<U, std::uint8_t>)
+    return DType::UInt8;
+  else if constexpr (std::is_same_v<U, std::uint16_t>)
+    return DType::UInt16;
+  else if constexpr (std::is_same_v<U, std::uint32_t>)
+    return DType::UInt32;
+  else if constexpr (std::is_same_v<U, std::uint64_t>)
+    return DType::UInt64;
+  else if constexpr (std::is_same_v<U, float>)
+    return DType::Float32;
+  else if constexpr (std::is_same_v<U, double>)
+    return DType::Float64;
+  else
+    static_assert(sizeof(U) == 0, "dtype_of: no numpy dtype for this C++ type");
 }
 
 // An n-d array as numpy holds it. `data` is always in native little-endian byte order and C

@@ -1,8 +1,7 @@
 #pragma once
 // Forward evaluation of the model (paper eq. (2); official forward layer, DESIGN.md §2).
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "sculptor/model/model.hpp"
 
@@ -11,9 +10,9 @@ namespace sculptor {
 // One set of model parameters. Coefficient vectors shorter than the model's component count are
 // padded with zeros; longer ones are an error.
 struct ModelParams {
-  Eigen::VectorXf shape;       // beta
-  Eigen::VectorXf trait;       // gamma
-  Eigen::VectorXf expression;  // phi
+  Eigen::VectorXf shape;                                 // beta
+  Eigen::VectorXf trait;                                 // gamma
+  Eigen::VectorXf expression;                            // phi
   Eigen::Vector3f global_rot = Eigen::Vector3f::Zero();  // axis-angle, rad, about the root joint
   Eigen::Vector3f jaw_rot = Eigen::Vector3f::Zero();     // axis-angle, rad, about the jaw joint
   Eigen::Vector3f jaw_trans = Eigen::Vector3f::Zero();   // mm, in the head frame
@@ -46,7 +45,7 @@ class ModelEvaluator {
  private:
   const SculptorModel& model_;
   bool has_pose_correctives_ = false;
-  Eigen::Matrix<float, 3 * kNumJoints, 1> joint_template_;  // Jreg T
+  Eigen::Matrix<float, 3 * kNumJoints, 1> joint_template_;                // Jreg T
   Eigen::Matrix<float, 3 * kNumJoints, Eigen::Dynamic> joint_shapedirs_;  // Jreg S
   Eigen::Matrix<float, 3 * kNumJoints, Eigen::Dynamic> joint_traitdirs_;  // Jreg D
 };

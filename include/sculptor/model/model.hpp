@@ -3,11 +3,10 @@
 //   G = LBS(W, J(beta, gamma), T_p),  T_p = T + S beta + D gamma + P (R(theta_jaw) - I) + E phi,
 //   J(beta, gamma) = Jreg (T + S beta + D gamma).
 // Units are millimetres; +X to the subject's left, +Y up, +Z out of the face.
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
+#include <string>
+#include <vector>
 
 namespace sculptor {
 
@@ -18,7 +17,7 @@ namespace sculptor {
 using BasisMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
 using VerticesF = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-inline constexpr int kNumJoints = 2;   // root (global head) and jaw
+inline constexpr int kNumJoints = 2;  // root (global head) and jaw
 inline constexpr int kRootJoint = 0;
 inline constexpr int kJawJoint = 1;
 inline constexpr int kNumPoseFeatures = 9;  // (R_jaw - I), row-major
@@ -43,20 +42,20 @@ struct LandmarkGroup {
 };
 
 struct SculptorModel {
-  VerticesF v_template;   // T [V,3], mm
+  VerticesF v_template;  // T [V,3], mm
   std::vector<ModelPart> parts;
   BasisMatrix shapedirs;  // S [3V, n_shape]
   BasisMatrix traitdirs;  // D [3V, n_trait]
   BasisMatrix exprdirs;   // E [3*V_face, n_expr], rows of the face part only; may be empty
   BasisMatrix posedirs;   // P [3V, 9], driven by (R_jaw - I)
   Eigen::Matrix<float, Eigen::Dynamic, kNumJoints, Eigen::RowMajor> lbs_weights;  // W [V,2]
-  Eigen::SparseMatrix<float, Eigen::RowMajor> joint_regressor;  // Jreg [2, V]
+  Eigen::SparseMatrix<float, Eigen::RowMajor> joint_regressor;                    // Jreg [2, V]
   std::vector<LandmarkGroup> landmarks;
 
   // Appearance A(alpha) = tex_mean + tex_basis alpha in the face's UV layout; may be empty.
-  Eigen::MatrixX2f uv;            // per face-part vertex
-  Eigen::MatrixXf tex_mean;       // [1, H*W*3]
-  Eigen::MatrixXf tex_basis;      // [H*W*3, n_appearance]
+  Eigen::MatrixX2f uv;        // per face-part vertex
+  Eigen::MatrixXf tex_mean;   // [1, H*W*3]
+  Eigen::MatrixXf tex_basis;  // [H*W*3, n_appearance]
   int tex_width = 0, tex_height = 0;
 
   // Provenance and notes carried in the file's meta JSON.

@@ -11,9 +11,8 @@
 // parents i4[2], landmarks_<group>_vertices i4[n,3] and _weights f4[n,3] (names in
 // meta.landmarks), and optionally uv f4[V_face,2], tex_mean f4[H,W,3], tex_basis f4[A,H,W,3].
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "sculptor/io/pickle.hpp"
 #include "sculptor/model/model.hpp"

@@ -3,10 +3,9 @@
 // shape, trait, expression (arrays; missing or short => zeros), global_rot, jaw_rot
 // (axis-angle, rad), jaw_trans, transl (mm).
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "sculptor/model/evaluate.hpp"
 

@@ -13,8 +13,8 @@ struct RandomModelOptions {
   int mandible_rows = 92, mandible_cols = 103;
   int maxilla_rows = 95, maxilla_cols = 185;
   int face_rows = 102, face_cols = 105;
-  int num_shape = 50;   // official: 50 shape components
-  int num_trait = 10;   // official: 10 trait components
+  int num_shape = 50;  // official: 50 shape components
+  int num_trait = 10;  // official: 10 trait components
   int num_expression = 0;
   bool pose_correctives = true;
   std::uint64_t seed = 0;
