@@ -14,62 +14,19 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/landmarks_io.hpp"
+#include "support/test_support.hpp"
 
 namespace sculptor::io {
 namespace {
 namespace fs = std::filesystem;
 
-using Edits = std::vector<std::pair<std::string, std::string>>;
-
-// Same scheme as mesh_fuzz_test.cpp: truncations, seeded byte overwrites, targeted edits.
-std::vector<std::string> corrupt_variants(const std::string& base, const Edits& edits,
-                                          std::uint32_t seed) {
-  std::vector<std::string> out;
-  for (int k = 0; k < 90; ++k) out.push_back(base.substr(0, base.size() * k / 90));
-  std::mt19937 rng(seed);
-  for (int k = 0; k < 110; ++k) {
-    std::string v = base;
-    const int flips = 1 + static_cast<int>(rng() % 4);
-    for (int f = 0; f < flips && !v.empty(); ++f) v[rng() % v.size()] = static_cast<char>(rng());
-    out.push_back(std::move(v));
-  }
-  for (const auto& [from, to] : edits) {
-    const std::size_t at = base.find(from);
-    if (at == std::string::npos) continue;
-    std::string first = base;
-    out.push_back(first.replace(at, from.size(), to));
-    std::string all = base;
-    for (std::size_t p = all.find(from); p != std::string::npos;
-         p = all.find(from, p + to.size())) {
-      all.replace(p, from.size(), to);
-    }
-    out.push_back(std::move(all));
-  }
-  return out;
-}
-
-class FuzzDir {
- public:
-  FuzzDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("sculptor_landmarks_fuzz_" + std::to_string(rd()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~FuzzDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+using test::corrupt_variants;
+using test::Edits;
 
 // Runs `read_and_check` on every variant written as `name`; returns how many were exercised.
 int fuzz(const std::vector<std::string>& variants, const std::string& name,
          const std::function<void(const fs::path&, const std::string&)>& read_and_check) {
-  FuzzDir dir;
+  test::TempDir dir("sculptor_landmarks_fuzz");
   int exercised = 0, accepted = 0;
   for (std::size_t i = 0; i < variants.size(); ++i) {
     const fs::path sub = dir.path() / fmt::format("v{}", i);
@@ -111,7 +68,7 @@ LandmarkSet make_landmarks() {
 }
 
 std::string written(const std::string& name) {
-  FuzzDir dir;
+  test::TempDir dir("sculptor_landmarks_fuzz");
   write_landmarks(dir.path() / name, make_landmarks());
   return read_file_bytes(dir.path() / name);
 }
@@ -199,7 +156,7 @@ TEST(LandmarksFuzz, IbugPts) {
   Landmarks2D pts;
   pts.points.resize(7, 2);
   pts.points << 10, 20, 30.5, 40.25, 50, 60, 70, 80, 90, 100, 110, 120, 130, 140;
-  FuzzDir dir;
+  test::TempDir dir("sculptor_landmarks_fuzz");
   write_pts(dir.path() / "a.pts", pts);
   const std::string base = read_file_bytes(dir.path() / "a.pts");
   const Edits edits = kTextEdits + Edits{{"n_points: 7", "n_points: 99999999999"},

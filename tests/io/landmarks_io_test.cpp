@@ -12,28 +12,11 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "support/test_support.hpp"
 
 namespace sculptor::io {
 namespace {
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("sculptor_landmarks_" + std::to_string(rd()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-
- private:
-  fs::path path_;
-};
 
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
@@ -65,7 +48,7 @@ std::string error_message(Fn&& fn) {
 }
 
 TEST(LandmarksIo, EveryFormatRoundTripsBitExact) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   const LandmarkSet l = make_landmarks();
   for (const char* name : {"a.json", "a.mrk.json", "a.fcsv", "a.csv", "UPPER.CSV"}) {
     write_landmarks(dir / name, l);
@@ -86,7 +69,7 @@ TEST(LandmarksIo, EveryFormatRoundTripsBitExact) {
 }
 
 TEST(LandmarksIo, SlicerFilesAreWrittenInLps) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   LandmarkSet l;
   l.names = {"p"};
   l.points.resize(1, 3);
@@ -108,7 +91,7 @@ TEST(LandmarksIo, SlicerFilesAreWrittenInLps) {
 }
 
 TEST(LandmarksIo, ReadsRasAndOldFcsvCoordinateCodes) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   const Eigen::RowVector3d expected(1.0, 2.0, 3.0);  // model: R = -x, A = z, S = y
   write_text(dir / "r.mrk.json",
              R"({"@schema": "markups-schema-v1.0.0.json#", "markups": [{"type": "Fiducial",
@@ -142,7 +125,7 @@ TEST(LandmarksIo, ReadsRasAndOldFcsvCoordinateCodes) {
 }
 
 TEST(LandmarksIo, PlainJsonUnitsAndFrame) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   write_text(dir / "cm.json",
              R"({"units": "cm", "landmarks": [{"name": "n", "x": 1, "y": 2.5, "z": -3}]})");
   const LandmarkSet l = read_landmarks(dir / "cm.json");
@@ -157,7 +140,7 @@ TEST(LandmarksIo, PlainJsonUnitsAndFrame) {
 
 // Error messages must not recurse into a deeply nested value (a stack overflow, not an error).
 TEST(LandmarksIo, DeeplyNestedJsonIsAnErrorNotACrash) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   const std::string deep = std::string(200000, '[') + std::string(200000, ']');
   write_text(dir / "d.json", "{\"landmarks\": [" + deep + "]}");
   EXPECT_NE(
@@ -170,7 +153,7 @@ TEST(LandmarksIo, DeeplyNestedJsonIsAnErrorNotACrash) {
 }
 
 TEST(LandmarksIo, CsvErrorsNameTheLine) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   write_text(dir / "a.csv", "name,x,y,z\nn,1,2,3\nm,1,nan,3\n");
   const std::string msg = error_message([&] { read_landmarks(dir / "a.csv"); });
   EXPECT_NE(msg.find("line 3: y is 'nan'"), std::string::npos) << msg;
@@ -183,7 +166,7 @@ TEST(LandmarksIo, CsvErrorsNameTheLine) {
 }
 
 TEST(LandmarksIo, WriteRejectsInconsistentSetsAndUnknownExtensions) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   LandmarkSet l = make_landmarks();
   l.names.pop_back();
   EXPECT_THROW(write_landmarks(dir / "x.json", l), InvalidArgument);
@@ -196,7 +179,7 @@ TEST(LandmarksIo, WriteRejectsInconsistentSetsAndUnknownExtensions) {
 }
 
 TEST(LandmarksIo, PtsIsOneBasedOnDisk) {
-  TempDir dir;
+  test::TempDir dir("sculptor_landmarks");
   write_text(dir / "a.pts", "version: 1\nn_points:  3\n{\n1 1\n100.5 20.25\r\n  7 8  \n}\n");
   const Landmarks2D p = read_pts(dir / "a.pts");
   ASSERT_EQ(p.points.rows(), 3);

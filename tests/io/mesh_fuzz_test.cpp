@@ -16,43 +16,14 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/mesh_io.hpp"
+#include "support/test_support.hpp"
 
 namespace sculptor::io {
 namespace {
 namespace fs = std::filesystem;
 
-using Edits = std::vector<std::pair<std::string, std::string>>;
-
-// Truncations at many lengths, 1-4 bytes overwritten at seeded random positions, and each edit
-// applied to the first and to every occurrence of its target.
-std::vector<std::string> corrupt_variants(const std::string& base, const Edits& edits,
-                                          std::uint32_t seed) {
-  std::vector<std::string> out;
-  for (int k = 0; k < 90; ++k) out.push_back(base.substr(0, base.size() * k / 90));
-  for (std::size_t cut : {std::size_t{1}, std::size_t{2}, std::size_t{3}, std::size_t{7}}) {
-    if (cut < base.size()) out.push_back(base.substr(0, base.size() - cut));
-  }
-  std::mt19937 rng(seed);
-  for (int k = 0; k < 110; ++k) {
-    std::string v = base;
-    const int flips = 1 + static_cast<int>(rng() % 4);
-    for (int f = 0; f < flips && !v.empty(); ++f) v[rng() % v.size()] = static_cast<char>(rng());
-    out.push_back(std::move(v));
-  }
-  for (const auto& [from, to] : edits) {
-    const std::size_t at = base.find(from);
-    if (at == std::string::npos) continue;
-    std::string first = base;
-    out.push_back(first.replace(at, from.size(), to));
-    std::string all = base;
-    for (std::size_t p = all.find(from); p != std::string::npos;
-         p = all.find(from, p + to.size())) {
-      all.replace(p, from.size(), to);
-    }
-    out.push_back(std::move(all));
-  }
-  return out;
-}
+using test::corrupt_variants;
+using test::Edits;
 
 void expect_valid_mesh(const TriMesh& m, const std::string& what) {
   ASSERT_TRUE(m.V.allFinite()) << what;
@@ -78,28 +49,10 @@ void expect_valid_mesh(const TriMesh& m, const std::string& what) {
   }
 }
 
-class FuzzDir {
- public:
-  FuzzDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("sculptor_mesh_fuzz_" + std::to_string(rd()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~FuzzDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
-
 // Runs `read` on every variant; returns how many were exercised.
 int fuzz(const std::vector<std::string>& variants, const std::string& extension,
          const std::function<TriMesh(const fs::path&)>& read) {
-  FuzzDir dir;
+  test::TempDir dir("sculptor_mesh_fuzz");
   int exercised = 0, accepted = 0;
   for (std::size_t i = 0; i < variants.size(); ++i) {
     const fs::path path = dir.path() / fmt::format("v{}{}", i, extension);
@@ -155,7 +108,7 @@ TriMesh make_grid() {
 }
 
 std::string file_bytes(const std::function<void(const fs::path&)>& write, const std::string& ext) {
-  FuzzDir dir;
+  test::TempDir dir("sculptor_mesh_fuzz");
   const fs::path path = dir.path() / ("base" + ext);
   write(path);
   return read_file_bytes(path);

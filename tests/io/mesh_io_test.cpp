@@ -17,29 +17,11 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "support/test_support.hpp"
 
 namespace sculptor::io {
 namespace {
 namespace fs = std::filesystem;
-
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("sculptor_mesh_io_" + std::to_string(rd()) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
@@ -130,7 +112,7 @@ void expect_same_triangles(const TriMesh& a, const TriMesh& b) {
 }
 
 TEST(MeshIo, ObjRoundTripIsBitExactWithCornerAttributesAndGroups) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   TriMesh mesh = make_icosphere(2);
   // UVs with their own count and per-corner indices (a seam), normals likewise.
   mesh.UV = Eigen::MatrixX2d::Random(mesh.V.rows() + 17, 2);
@@ -156,7 +138,7 @@ TEST(MeshIo, ObjRoundTripIsBitExactWithCornerAttributesAndGroups) {
 }
 
 TEST(MeshIo, ObjPerVertexUvsAreIndexedLikeFaces) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   TriMesh mesh = with_vertex_attributes(make_icosphere(1));
   write_obj(dir / "v.obj", mesh);
   const TriMesh back = read_obj(dir / "v.obj");
@@ -168,7 +150,7 @@ TEST(MeshIo, ObjPerVertexUvsAreIndexedLikeFaces) {
 }
 
 TEST(MeshIo, ObjReadsPolygonsRelativeIndicesGroupsAndComments) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const fs::path path = dir / "poly.obj";
   write_text(path,
              "# a comment\r\n"
@@ -206,7 +188,7 @@ TEST(MeshIo, ObjReadsPolygonsRelativeIndicesGroupsAndComments) {
 }
 
 TEST(MeshIo, ObjErrorsNameFileLineAndWhatWasExpected) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const fs::path path = dir / "bad.obj";
   const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -229,7 +211,7 @@ TEST(MeshIo, ObjErrorsNameFileLineAndWhatWasExpected) {
 }
 
 TEST(MeshIo, PlyRoundTripIsBitExactInEveryEncoding) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const TriMesh mesh = with_vertex_attributes(make_icosphere(2));
   for (const auto enc :
        {PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian}) {
@@ -249,7 +231,7 @@ TEST(MeshIo, PlyRoundTripIsBitExactInEveryEncoding) {
 // A big-endian file as other tools write it: float positions, mixed scalar types, an unknown
 // element with a list before the vertices, int counts, uint indices, a quad.
 TEST(MeshIo, PlyReadsForeignBinaryBigEndian) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   std::string s =
       "ply\r\nformat binary_big_endian 1.0\r\ncomment made by hand\r\n"
       "element material 2\r\nproperty list uchar float rgba\r\n"
@@ -292,7 +274,7 @@ TEST(MeshIo, PlyReadsForeignBinaryBigEndian) {
 }
 
 TEST(MeshIo, PlyRejectsCountsTheFileCannotHold) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const fs::path path = dir / "huge.ply";
   write_text(path,
              "ply\nformat ascii 1.0\nelement vertex 99999999999\nproperty float x\n"
@@ -319,7 +301,7 @@ TEST(MeshIo, PlyRejectsCountsTheFileCannotHold) {
 }
 
 TEST(MeshIo, StlRoundTripGivesTheSameTrianglesAfterMerging) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   TriMesh mesh = make_icosphere(2);
   // Binary STL stores float32: use float-representable positions to compare exactly.
   const TriMesh as_float = float_positions(mesh);
@@ -340,7 +322,7 @@ TEST(MeshIo, StlRoundTripGivesTheSameTrianglesAfterMerging) {
 }
 
 TEST(MeshIo, StlBinaryWhoseHeaderSaysSolidIsStillBinary) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const TriMesh mesh = make_icosphere(0);
   write_stl(dir / "s.stl", float_positions(mesh), true);
   std::string bytes = read_file_bytes(dir / "s.stl");
@@ -352,7 +334,7 @@ TEST(MeshIo, StlBinaryWhoseHeaderSaysSolidIsStillBinary) {
 }
 
 TEST(MeshIo, StlRejectsTruncatedAndHugeCounts) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   std::string bytes(84, '\0');
   const std::uint32_t n = 4000000000u;
   std::memcpy(bytes.data() + 80, &n, 4);
@@ -370,7 +352,7 @@ TEST(MeshIo, StlRejectsTruncatedAndHugeCounts) {
 }
 
 TEST(MeshIo, StlAsciiMergesSharedCorners) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   write_text(dir / "q.stl",
              "solid quad\n"
              " facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"
@@ -384,7 +366,7 @@ TEST(MeshIo, StlAsciiMergesSharedCorners) {
 }
 
 TEST(MeshIo, GlbReadsBackWithTinygltf) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   GlbPart skull{"skull", with_vertex_attributes(make_icosphere(2)), {}, {0.9, 0.85, 0.7, 1.0}};
   skull.mesh.N.resize(0, 3);  // normals are computed
   GlbPart face{"face", make_icosphere(1), {}, {0.8, 0.6, 0.5, 0.5}};
@@ -433,7 +415,7 @@ TEST(MeshIo, GlbReadsBackWithTinygltf) {
 }
 
 TEST(MeshIo, DispatchByExtension) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const TriMesh mesh = make_icosphere(1);
   for (const char* name : {"a.OBJ", "b.Ply", "c.stl", "d.glb"}) {
     write_mesh(dir / name, mesh);
@@ -449,7 +431,7 @@ TEST(MeshIo, DispatchByExtension) {
 }
 
 TEST(MeshIo, InvalidMeshNeverReplacesAnExistingFile) {
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   const fs::path path = dir / "keep.obj";
   write_text(path, "# precious\n");
   TriMesh bad = make_icosphere(0);
@@ -487,7 +469,7 @@ TEST(MeshIo, ReadsIctFaceKitNeutralAndRoundTripsIt) {
   EXPECT_EQ(m.F_uv.rows(), m.F.rows());
   EXPECT_GE(m.F.minCoeff(), 0);
   EXPECT_LT(m.F.maxCoeff(), m.V.rows());
-  TempDir dir;
+  test::TempDir dir("sculptor_mesh_io");
   write_obj(dir / "ict.obj", m);
   const TriMesh back = read_obj(dir / "ict.obj");
   EXPECT_EQ(back.V, m.V);
