@@ -35,6 +35,7 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(TinyGLTF REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # GCC 12 reports false 'may be used uninitialized' inside its own AVX-512 intrinsics when
@@ -69,7 +70,7 @@ sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::Open
 # Our loops own the threads: Eigen must not start its own OpenMP team inside them (with
 # num_threads(1) regions it would, and oversubscribe).
 target_compile_definitions(sculptor_core PUBLIC EIGEN_DONT_PARALLELIZE)
-sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP
+sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP ZLIB::ZLIB
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb

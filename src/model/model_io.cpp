@@ -33,12 +33,6 @@ void check_shape(const NpyArray& a, const Shape& expected, const std::string& co
   }
 }
 
-const NpyArray& require(const NpzArchive& npz, const std::string& key, const std::string& context) {
-  const auto it = npz.find(key);
-  if (it == npz.end()) throw FormatError(fmt::format("{}: key '{}' is missing", context, key));
-  return it->second;
-}
-
 // Copies a numeric array (C order) into a matrix of rows x cols of any storage order.
 template <class Matrix>
 Matrix to_matrix(const NpyArray& a, Eigen::Index rows, Eigen::Index cols, const std::string& what) {
