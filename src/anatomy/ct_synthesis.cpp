@@ -1,0 +1,239 @@
+#include "sculptor/anatomy/ct_synthesis.hpp"
+
+#include <omp.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/voxelize.hpp"
+
+namespace sculptor {
+namespace {
+
+// 1-D squared distance transform of f (0 at sources, +inf elsewhere) with sample spacing h.
+void edt_1d(const std::vector<double>& f, double h, std::vector<double>& d, std::vector<int>& v,
+            std::vector<double>& z) {
+  const int n = static_cast<int>(f.size());
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  int k = -1;
+  for (int q = 0; q < n; ++q) {
+    if (f[q] == kInf) continue;
+    while (k >= 0) {
+      const double s =
+          ((f[q] + q * q * h * h) - (f[v[k]] + v[k] * v[k] * h * h)) / (2 * h * (q - v[k]));
+      if (s > z[k]) {
+        ++k;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = kInf;
+        break;
+      }
+      --k;
+    }
+    if (k < 0) {
+      k = 0;
+      v[0] = q;
+      z[0] = -kInf;
+      z[1] = kInf;
+    }
+  }
+  for (int q = 0; q < n; ++q) {
+    if (k < 0) {
+      d[q] = kInf;
+      continue;
+    }
+    int j = 0;
+    while (z[j + 1] < q * h) ++j;
+    d[q] = (q - v[j]) * (q - v[j]) * h * h + f[v[j]];
+  }
+}
+
+// Deterministic standard normal for voxel `index` (counter-based: a SplitMix64 hash of the seed
+// and the index, then Box-Muller), so noise does not depend on the thread count.
+double normal_at(std::uint64_t seed, std::uint64_t index) {
+  auto mix = [](std::uint64_t x) {
+    x += 0x9E3779B97F4A7C15ull;
+    x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+    x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+    return x ^ (x >> 31);
+  };
+  const std::uint64_t a = mix(seed ^ mix(2 * index)), b = mix(seed ^ mix(2 * index + 1));
+  const double u1 = (static_cast<double>(a >> 11) + 0.5) / 9007199254740992.0;
+  const double u2 = static_cast<double>(b >> 11) / 9007199254740992.0;
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+}
+
+// In-place separable Gaussian blur along `axis` (sigma in voxels).
+void blur_axis(VolumeF& v, int axis, double sigma, int threads) {
+  if (sigma < 0.05) return;
+  const int radius = static_cast<int>(std::ceil(3 * sigma));
+  std::vector<float> kernel(2 * radius + 1);
+  double sum = 0;
+  for (int t = -radius; t <= radius; ++t)
+    sum += kernel[t + radius] = static_cast<float>(std::exp(-0.5 * t * t / (sigma * sigma)));
+  for (float& w : kernel) w = static_cast<float>(w / sum);
+  const int n = v.dims(axis);
+  const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+  const std::size_t stride = axis == 0   ? 1
+                             : axis == 1 ? static_cast<std::size_t>(v.dims.x())
+                                         : static_cast<std::size_t>(v.dims.x()) * v.dims.y();
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int p2 = 0; p2 < v.dims(a2); ++p2) {
+    std::vector<float> line(static_cast<std::size_t>(n));
+    for (int p1 = 0; p1 < v.dims(a1); ++p1) {
+      Eigen::Vector3i idx = Eigen::Vector3i::Zero();
+      idx(a1) = p1;
+      idx(a2) = p2;
+      float* base = v.voxels.data() + v.index(idx.x(), idx.y(), idx.z());
+      for (int q = 0; q < n; ++q) line[q] = base[q * stride];
+      for (int q = 0; q < n; ++q) {
+        float acc = 0;
+        for (int t = -radius; t <= radius; ++t)
+          acc += kernel[t + radius] * line[std::clamp(q + t, 0, n - 1)];
+        base[q * stride] = acc;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void CtSynthesisOptions::validate() const {
+  SCULPTOR_CHECK(spacing_mm.allFinite() && spacing_mm.minCoeff() > 0, InvalidArgument,
+                 "CtSynthesisOptions.spacing_mm must be positive");
+  SCULPTOR_CHECK(dims.x() > 0 && dims.y() > 0 && dims.z() >= 0, InvalidArgument,
+                 "CtSynthesisOptions.dims {}x{}x{}: in-plane sizes must be positive, slices >= 0",
+                 dims.x(), dims.y(), dims.z());
+  SCULPTOR_CHECK(cortical_thickness_mm > 0 && enamel_thickness_mm > 0 && margin_mm >= 0,
+                 InvalidArgument, "CtSynthesisOptions: thicknesses must be positive, margin >= 0");
+  SCULPTOR_CHECK(psf_sigma_mm >= 0 && noise_sigma_hu >= 0, InvalidArgument,
+                 "CtSynthesisOptions: psf_sigma_mm and noise_sigma_hu must be >= 0");
+  SCULPTOR_CHECK(samples >= 1 && samples <= 16 && threads >= 0, InvalidArgument,
+                 "CtSynthesisOptions: samples {} (1..16), threads {} (>= 0)", samples, threads);
+}
+
+VolumeF inside_depth_mm(const VolumeU8& mask, int threads) {
+  threads = threads > 0 ? threads : omp_get_max_threads();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<double> sq(mask.num_voxels());
+  for (std::size_t i = 0; i < sq.size(); ++i) sq[i] = mask.voxels[i] ? kInf : 0.0;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int n = mask.dims(axis), a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+    const std::size_t stride = axis == 0 ? 1
+                               : axis == 1
+                                   ? static_cast<std::size_t>(mask.dims.x())
+                                   : static_cast<std::size_t>(mask.dims.x()) * mask.dims.y();
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int p2 = 0; p2 < mask.dims(a2); ++p2) {
+      std::vector<double> f(n), d(n), z(n + 1);
+      std::vector<int> v(n);
+      for (int p1 = 0; p1 < mask.dims(a1); ++p1) {
+        Eigen::Vector3i idx = Eigen::Vector3i::Zero();
+        idx(a1) = p1;
+        idx(a2) = p2;
+        const std::size_t base = mask.index(idx.x(), idx.y(), idx.z());
+        for (int q = 0; q < n; ++q) f[q] = sq[base + q * stride];
+        edt_1d(f, mask.spacing_mm(axis), d, v, z);
+        for (int q = 0; q < n; ++q) sq[base + q * stride] = d[q];
+      }
+    }
+  }
+  VolumeF depth;
+  depth.dims = mask.dims;
+  depth.spacing_mm = mask.spacing_mm;
+  depth.origin_mm = mask.origin_mm;
+  depth.direction = mask.direction;
+  depth.voxels.resize(sq.size());
+  for (std::size_t i = 0; i < sq.size(); ++i)
+    depth.voxels[i] = std::isinf(sq[i]) ? std::numeric_limits<float>::max()
+                                        : static_cast<float>(std::sqrt(sq[i]));
+  return depth;
+}
+
+SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSynthesisOptions& o) {
+  o.validate();
+  SCULPTOR_CHECK(!structures.empty(), InvalidArgument, "synthesize_ct: no structures given");
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  // Grid: axial, centred on the scene.
+  Eigen::AlignedBox3d box;
+  for (const CtStructure& s : structures)
+    for (Eigen::Index v = 0; v < s.mesh.V.rows(); ++v) box.extend(s.mesh.V.row(v).transpose());
+  SCULPTOR_CHECK(!box.isEmpty(), InvalidArgument, "synthesize_ct: the structures have no vertices");
+  VolumeF grid;
+  grid.spacing_mm = o.spacing_mm;
+  grid.direction = axial_direction();
+  grid.dims = o.dims;
+  const double height = box.sizes().y();  // k runs along +Y
+  if (grid.dims.z() == 0)
+    grid.dims.z() = static_cast<int>(std::ceil((height + 2 * o.margin_mm) / o.spacing_mm.z())) + 1;
+  const Eigen::Vector3d half =
+      grid.direction * o.spacing_mm.cwiseProduct((grid.dims.cast<double>().array() - 1).matrix()) *
+      0.5;
+  grid.origin_mm = box.center() - half;
+
+  const std::size_t N = grid.num_voxels();
+  std::vector<float> hu(N, static_cast<float>(o.hu_air));
+  SyntheticCt ct;
+  ct.labels.dims = grid.dims;
+  ct.labels.spacing_mm = grid.spacing_mm;
+  ct.labels.origin_mm = grid.origin_mm;
+  ct.labels.direction = grid.direction;
+  ct.labels.voxels.assign(N, static_cast<std::uint8_t>(TissueLabel::Air));
+
+  // Structures are composited in label priority, each over what lies beneath it.
+  std::vector<const CtStructure*> order;
+  for (const CtStructure& s : structures) order.push_back(&s);
+  std::stable_sort(order.begin(), order.end(), [](const CtStructure* a, const CtStructure* b) {
+    return static_cast<int>(a->label) < static_cast<int>(b->label);
+  });
+  for (const CtStructure* s : order) {
+    const VolumeF cover = voxel_coverage(s->mesh, grid, {.samples = o.samples, .threads = threads});
+    VolumeF depth;
+    if (s->kind != TissueKind::SoftTissue) {
+      VolumeU8 mask;
+      mask.dims = grid.dims;
+      mask.spacing_mm = grid.spacing_mm;
+      mask.voxels.resize(N);
+      for (std::size_t i = 0; i < N; ++i) mask.voxels[i] = cover.voxels[i] >= 0.5f;
+      depth = inside_depth_mm(mask, threads);
+    }
+    const double shell =
+        s->kind == TissueKind::Bone ? o.cortical_thickness_mm : o.enamel_thickness_mm;
+    const double outer = s->kind == TissueKind::Bone ? o.hu_cortical : o.hu_enamel;
+    const double inner = s->kind == TissueKind::Bone ? o.hu_cancellous : o.hu_dentine;
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(N); ++i) {
+      const float f = cover.voxels[i];
+      if (f <= 0.0f) continue;
+      double value = o.hu_soft_tissue;
+      if (s->kind != TissueKind::SoftTissue) {
+        // Depth of a voxel centre below the surface; partial voxels at the surface are cortex.
+        const double d = depth.voxels[i];
+        value = d <= shell ? outer : inner;
+      }
+      hu[i] = static_cast<float>((1.0 - f) * hu[i] + f * value);
+      if (f >= 0.5f) ct.labels.voxels[i] = static_cast<std::uint8_t>(s->label);
+    }
+  }
+  VolumeF image = grid;
+  image.voxels = std::move(hu);
+  for (int axis = 0; axis < 3; ++axis)
+    blur_axis(image, axis, o.psf_sigma_mm / o.spacing_mm(axis), threads);
+  ct.hu.dims = grid.dims;
+  ct.hu.spacing_mm = grid.spacing_mm;
+  ct.hu.origin_mm = grid.origin_mm;
+  ct.hu.direction = grid.direction;
+  ct.hu.voxels.resize(N);
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(N); ++i) {
+    const double noisy =
+        image.voxels[i] + o.noise_sigma_hu * normal_at(o.seed, static_cast<std::uint64_t>(i));
+    ct.hu.voxels[i] = static_cast<std::int16_t>(std::lround(std::clamp(noisy, -1024.0, 3071.0)));
+  }
+  return ct;
+}
+
+}  // namespace sculptor

@@ -1,0 +1,126 @@
+#include "sculptor/anatomy/ct_synthesis.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sculptor/core/error.hpp"
+
+namespace sculptor {
+namespace {
+
+TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  TriMesh m;
+  m.V.resize(8, 3);
+  for (int c = 0; c < 8; ++c)
+    m.V.row(c) << (c & 1 ? hi.x() : lo.x()), (c & 2 ? hi.y() : lo.y()), (c & 4 ? hi.z() : lo.z());
+  m.F.resize(12, 3);
+  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6,
+      1, 3, 5, 3, 7, 5;
+  return m;
+}
+
+CtSynthesisOptions small_options() {
+  CtSynthesisOptions o;
+  o.spacing_mm = {0.5, 0.5, 0.5};
+  o.dims = {80, 80, 0};
+  o.margin_mm = 4;
+  return o;
+}
+
+// Soft tissue 30 mm cube with a 16 mm bone cube inside and a tooth box on it.
+std::vector<CtStructure> scene() {
+  return {{box({-15, -15, -15}, {15, 15, 15}), TissueLabel::SoftTissue, TissueKind::SoftTissue},
+          {box({-8, -8, -8}, {8, 8, 8}), TissueLabel::Mandible, TissueKind::Bone},
+          {box({-3, 8, -3}, {3, 12, 3}), TissueLabel::Teeth, TissueKind::Tooth}};
+}
+
+// Mean and standard deviation of HU over voxels whose centres lie within `radius` mm of `p`.
+std::pair<double, double> stats_near(const SyntheticCt& ct, const Eigen::Vector3d& p,
+                                     double radius) {
+  double s = 0, s2 = 0;
+  int n = 0;
+  for (int k = 0; k < ct.hu.dims.z(); ++k)
+    for (int j = 0; j < ct.hu.dims.y(); ++j)
+      for (int i = 0; i < ct.hu.dims.x(); ++i)
+        if ((ct.hu.world(i, j, k) - p).norm() <= radius) {
+          const double v = ct.hu.at(i, j, k);
+          s += v, s2 += v * v, ++n;
+        }
+  const double mean = s / n;
+  return {mean, std::sqrt(std::max(0.0, s2 / n - mean * mean))};
+}
+
+TEST(CtSynthesis, TissuesHaveTheirHounsfieldValuesAndLabels) {
+  const SyntheticCt ct = synthesize_ct(scene(), small_options());
+  ASSERT_EQ(ct.hu.dims.x(), 80);
+  // dims.z: 30 mm of scene height + 2 x 4 mm margin, at 0.5 mm, + 1.
+  EXPECT_EQ(ct.hu.dims.z(), 77);
+  // Spheres of ~270 voxels: the mean of N(mu, 30 HU) noise is within 8 HU at > 4 sigma.
+  const auto [air, air_sd] = stats_near(ct, {0, 0, 18}, 2.0);
+  const auto [soft, soft_sd] = stats_near(ct, {0, 0, 12}, 2.0);
+  const auto [marrow, marrow_sd] = stats_near(ct, {0, 0, 0}, 2.0);
+  // Voxel centres 0.75 mm below the bone and tooth surfaces: inside the cortex and enamel.
+  const auto [cortex, cortex_sd] = stats_near(ct, {0, -7.25, 0}, 0.45);
+  const auto [enamel, enamel_sd] = stats_near(ct, {0, 11.25, 0}, 0.45);
+  EXPECT_NEAR(air, -1000, 8);
+  EXPECT_LT(air_sd, 30);        // air noise is cut at -1024 HU, the scanner floor
+  EXPECT_NEAR(soft_sd, 30, 4);  // the configured noise
+  EXPECT_NEAR(soft, 40, 8);
+  EXPECT_NEAR(marrow, 450, 8);
+  EXPECT_GT(cortex, 1200);
+  EXPECT_GT(enamel, 2300);
+  const Eigen::Vector3d c = ct.labels.voxel_coords({0, 0, 0});
+  EXPECT_EQ(ct.labels.at(std::lround(c.x()), std::lround(c.y()), std::lround(c.z())),
+            static_cast<std::uint8_t>(TissueLabel::Mandible));
+  const Eigen::Vector3d t = ct.labels.voxel_coords({0, 10, 0});
+  EXPECT_EQ(ct.labels.at(std::lround(t.x()), std::lround(t.y()), std::lround(t.z())),
+            static_cast<std::uint8_t>(TissueLabel::Teeth));
+}
+
+TEST(CtSynthesis, DeterministicAcrossThreadCountsAndSeedsDiffer) {
+  CtSynthesisOptions o = small_options();
+  o.threads = 1;
+  const SyntheticCt a = synthesize_ct(scene(), o);
+  o.threads = 2;
+  const SyntheticCt b = synthesize_ct(scene(), o);
+  EXPECT_EQ(a.hu.voxels, b.hu.voxels);
+  EXPECT_EQ(a.labels.voxels, b.labels.voxels);
+  o.seed = 5;
+  EXPECT_NE(synthesize_ct(scene(), o).hu.voxels, a.hu.voxels);
+}
+
+TEST(InsideDepth, MatchesBruteForceWithAnisotropicSpacing) {
+  VolumeU8 mask;
+  mask.dims = {9, 7, 5};
+  mask.spacing_mm = {0.5, 0.7, 1.3};
+  mask.voxels.assign(mask.num_voxels(), 0);
+  for (int k = 1; k < 4; ++k)
+    for (int j = 1; j < 6; ++j)
+      for (int i = 1; i < 8; ++i) mask.at(i, j, k) = (i + j) % 5 != 0;
+  const VolumeF d = inside_depth_mm(mask);
+  for (int k = 0; k < 5; ++k)
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 9; ++i) {
+        double best = 1e300;
+        for (int kk = 0; kk < 5; ++kk)
+          for (int jj = 0; jj < 7; ++jj)
+            for (int ii = 0; ii < 9; ++ii)
+              if (!mask.at(ii, jj, kk))
+                best = std::min(
+                    best,
+                    mask.spacing_mm.cwiseProduct(Eigen::Vector3d(i - ii, j - jj, k - kk)).norm());
+        EXPECT_NEAR(d.at(i, j, k), mask.at(i, j, k) ? best : 0.0, 1e-5)
+            << i << "," << j << "," << k;
+      }
+}
+
+TEST(CtSynthesis, BadOptions) {
+  CtSynthesisOptions o = small_options();
+  o.spacing_mm.x() = 0;
+  EXPECT_THROW(synthesize_ct(scene(), o), InvalidArgument);
+  EXPECT_THROW(synthesize_ct({}, small_options()), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace sculptor
