@@ -190,14 +190,32 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
     return static_cast<int>(a->label) < static_cast<int>(b->label);
   });
   for (const CtStructure* s : order) {
-    const VolumeF cover = voxel_coverage(s->mesh, grid, {.samples = o.samples, .threads = threads});
+    // Work in the sub-grid around the structure (plus two voxels): coverage, depth and
+    // compositing then cost what the structure occupies, not the whole field of view.
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (Eigen::Index v = 0; v < s->mesh.V.rows(); ++v) {
+      const Eigen::Vector3d c = grid.voxel_coords(s->mesh.V.row(v).transpose());
+      lo = lo.cwiseMin(c);
+      hi = hi.cwiseMax(c);
+    }
+    Eigen::Vector3i first, last;
+    for (int a = 0; a < 3; ++a) {
+      first(a) = std::clamp(static_cast<int>(std::floor(lo(a))) - 2, 0, grid.dims(a) - 1);
+      last(a) = std::clamp(static_cast<int>(std::ceil(hi(a))) + 2, 0, grid.dims(a) - 1);
+    }
+    if ((last - first).minCoeff() < 0) continue;
+    VolumeF sub = grid;
+    sub.dims = last - first + Eigen::Vector3i::Ones();
+    sub.origin_mm = grid.world(first.x(), first.y(), first.z());
+    const VolumeF cover = voxel_coverage(s->mesh, sub, {.samples = o.samples, .threads = threads});
+    const std::size_t M = sub.num_voxels();
     VolumeF depth;
     if (s->kind != TissueKind::SoftTissue) {
       VolumeU8 mask;
-      mask.dims = grid.dims;
-      mask.spacing_mm = grid.spacing_mm;
-      mask.voxels.resize(N);
-      for (std::size_t i = 0; i < N; ++i) mask.voxels[i] = cover.voxels[i] >= 0.5f;
+      mask.dims = sub.dims;
+      mask.spacing_mm = sub.spacing_mm;
+      mask.voxels.resize(M);
+      for (std::size_t i = 0; i < M; ++i) mask.voxels[i] = cover.voxels[i] >= 0.5f;
       depth = inside_depth_mm(mask, threads);
     }
     const double shell =
@@ -205,18 +223,21 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
     const double outer = s->kind == TissueKind::Bone ? o.hu_cortical : o.hu_enamel;
     const double inner = s->kind == TissueKind::Bone ? o.hu_cancellous : o.hu_dentine;
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(N); ++i) {
-      const float f = cover.voxels[i];
-      if (f <= 0.0f) continue;
-      double value = o.hu_soft_tissue;
-      if (s->kind != TissueKind::SoftTissue) {
-        // Depth of a voxel centre below the surface; partial voxels at the surface are cortex.
-        const double d = depth.voxels[i];
-        value = d <= shell ? outer : inner;
-      }
-      hu[i] = static_cast<float>((1.0 - f) * hu[i] + f * value);
-      if (f >= 0.5f) ct.labels.voxels[i] = static_cast<std::uint8_t>(s->label);
-    }
+    for (int k = 0; k < sub.dims.z(); ++k)
+      for (int j = 0; j < sub.dims.y(); ++j)
+        for (int i = 0; i < sub.dims.x(); ++i) {
+          const std::size_t si = sub.index(i, j, k);
+          const float f = cover.voxels[si];
+          if (f <= 0.0f) continue;
+          double value = o.hu_soft_tissue;
+          if (s->kind != TissueKind::SoftTissue) {
+            // Depth of a voxel centre below the surface; partial voxels at the surface are cortex.
+            value = depth.voxels[si] <= shell ? outer : inner;
+          }
+          const std::size_t gi = grid.index(first.x() + i, first.y() + j, first.z() + k);
+          hu[gi] = static_cast<float>((1.0 - f) * hu[gi] + f * value);
+          if (f >= 0.5f) ct.labels.voxels[gi] = static_cast<std::uint8_t>(s->label);
+        }
   }
   VolumeF image = grid;
   image.voxels = std::move(hu);
