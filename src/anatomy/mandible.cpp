@@ -1,0 +1,192 @@
+// Mandible: a plate over (u, v) in [0,1]^2 (u from the left posterior ramus border through the
+// symphysis to the right one, v from the lower border to the upper contour), thickened along
+// its normal into two sheets glued at a rounded rim; lower crowns as separate components.
+#include "anatomy/geometry.hpp"
+#include "sculptor/core/error.hpp"
+
+namespace sculptor::anatomy::detail {
+
+namespace {
+double grid_u(double s) { return s - 0.4 * std::sin(2 * kPi * s) / (2 * kPi); }
+double grid_v(double s) { return s - 0.7 * std::sin(2 * kPi * s) / (2 * kPi); }
+double rim(double d, double r) {
+  const double q = 1.0 - std::min(std::max(d, 0.0) / r, 1.0);
+  return std::sqrt(std::max(0.0, 1.0 - q * q));
+}
+
+constexpr double kRamusEnd = 0.11;  // u of the retromolar point
+constexpr double kVB = 0.58, kVPog = 0.24, kVGn = 0.08;
+
+struct Plate {
+  const Layout* lay = nullptr;
+  double body_length = 70;
+  HermiteCurve top;
+
+  double asym_weight(double u) const {
+    const double a = std::min(u, 1.0 - u) / 0.5 * kPi / 2;
+    return std::sin(a) * std::sin(a);
+  }
+  Vector3d lower(double u) const {
+    const bool left = u <= 0.5;
+    const double a = (left ? u : 1.0 - u) / 0.5 * kPi / 2;
+    const double t = std::pow(std::sin(a), 1.4);
+    const Vector3d& go = left ? lay->go_left : lay->go_right;
+    Vector3d p = go + t * body_length * lay->body_dir;
+    p.x() = go.x() * std::cos(a) + lay->p.asymmetry_mm * std::sin(a) * std::sin(a);
+    return p;
+  }
+  Vector3d upper(double u) const {
+    Vector3d p = top(u);
+    p.x() += lay->p.asymmetry_mm * asym_weight(u);
+    return p;
+  }
+  Vector3d mid(double u, double v) const { return (1 - v) * lower(u) + v * upper(u); }
+  // Lateral (+1) or medial (-1) surface point.
+  Vector3d surface(double u, double v, int sheet) const {
+    const double du = 1e-4, dv = 1e-4;
+    const Vector3d mu = mid(std::min(u + du, 1.0), v) - mid(std::max(u - du, 0.0), v);
+    const Vector3d mv = mid(u, std::min(v + dv, 1.0)) - mid(u, std::max(v - dv, 0.0));
+    const Vector3d n = mv.cross(mu).normalized();
+    const Vector3d m = mid(u, v);
+    const double uu = std::min(u, 1.0 - u), um = std::abs(u - 0.5);
+    const double ramus = 1.0 - smoothstep(0.085, 0.15, uu);
+    double t0 = (1 - ramus) * (4.6 + 2.0 * gauss(um, 0.12)) + ramus * 3.0;
+    t0 += 6.5 * (1.0 - smoothstep(0.016, 0.03, uu)) * smoothstep(0.66, 0.86, v);
+    t0 -= 1.2 * gauss(uu - 0.062, 0.012) * smoothstep(0.6, 0.95, v);  // thin coronoid
+    if (sheet > 0) t0 += lay->p.chin_prominence_mm * gauss(um, 0.05) * gauss(v - kVPog, 0.14);
+    const double len = (upper(u) - lower(u)).norm();
+    const double end = u <= 0.5 ? 0.0 : 1.0;
+    const double dp = (m - mid(end, v)).norm();
+    const double tau = t0 * rim(v * len, t0) * rim((1 - v) * len, t0) * rim(dp, t0);
+    return m + sheet * tau * n;
+  }
+};
+
+Plate make_plate(const Layout& lay) {
+  Plate pl;
+  pl.lay = &lay;
+  const AnatomyParams& p = lay.p;
+  const Vector3d rd = lay.ramus_dir;
+  const Vector3d f(0, -rd.z(), rd.y());  // anterior perpendicular to the ramus line
+  const double xc = 0.5 * p.bicondylar_width_mm, xk = 0.5 * p.bigonial_width_mm - 2.5;
+  struct Ctl {
+    double u;
+    Vector3d p;
+  };
+  std::vector<Ctl> left;
+  const Vector3d co = lay.co_left;
+  auto at = [&](double x, double down, double fwd) {
+    Vector3d q = co - down * rd + fwd * f;
+    q.x() = x;
+    return q;
+  };
+  left.push_back({0.0, co});
+  left.push_back({0.012, at(xc - 0.5, 1.2, 6.5)});
+  left.push_back({0.026, at(xc - 2.5, 8.0, 10.5)});
+  left.push_back({0.042, at(0.5 * (xc + xk) - 1.0, 14.0, 17.0)});
+  left.push_back({0.062, at(xk, 3.0, 29.0)});
+  left.push_back({0.082, at(xk - 0.5, 20.0, 31.0)});
+  // Alveolar crest under the left lower crowns (teeth 0..6), distal to mesial.
+  std::vector<Vector3d> crest;
+  const Tooth& m2 = lay.teeth.lower[6];
+  crest.push_back(m2.cervix() + 0.75 * m2.md * m2.mesiodistal + Vector3d(0, 0.5, 0));
+  for (int k = 6; k >= 0; --k) crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, 1.2, 0));
+  const Tooth& c0 = lay.teeth.lower[0];
+  crest.push_back(Vector3d(0, c0.cervix().y() - 1.2, c0.cervix().z()));
+  std::vector<double> arc(crest.size(), 0.0);
+  for (size_t i = 1; i < crest.size(); ++i) arc[i] = arc[i - 1] + (crest[i] - crest[i - 1]).norm();
+  for (size_t i = 0; i < crest.size(); ++i)
+    left.push_back({kRamusEnd + (0.5 - kRamusEnd) * arc[i] / arc.back(), crest[i]});
+  for (const Ctl& c : left) pl.top.add(c.u, c.p);
+  for (int i = static_cast<int>(left.size()) - 2; i >= 0; --i) {
+    Vector3d q = left[i].p;
+    q.x() = -q.x();
+    pl.top.add(1.0 - left[i].u, q);
+  }
+  return pl;
+}
+}  // namespace
+
+int MandibleGrid::vertex(int i, int j, bool lateral) const {
+  const bool on_rim = i == 0 || j == 0 || i == nu - 1 || j == nv - 1;
+  if (lateral || on_rim) return j * nu + i;
+  return nu * nv + (j - 1) * (nu - 2) + (i - 1);
+}
+
+MandibleGrid mandible_grid(int target_vertices) {
+  const double bone = std::max(400.0, target_vertices - 14.0 * kCrownVertices);
+  MandibleGrid g;
+  g.nv = std::max(8, static_cast<int>(std::lround(std::sqrt(bone / (2 * 5.4)))));
+  g.nu = static_cast<int>(std::lround(5.4 * g.nv)) | 1;
+  return g;
+}
+int mandible_col_of(const MandibleGrid& g, double u) {
+  int best = 0;
+  for (int i = 1; i < g.nu; ++i)
+    if (std::abs(grid_u(i / (g.nu - 1.0)) - u) < std::abs(grid_u(best / (g.nu - 1.0)) - u)) best = i;
+  return best;
+}
+int mandible_row_of(const MandibleGrid& g, double v) {
+  int best = 0;
+  for (int j = 1; j < g.nv; ++j)
+    if (std::abs(grid_v(j / (g.nv - 1.0)) - v) < std::abs(grid_v(best / (g.nv - 1.0)) - v)) best = j;
+  return best;
+}
+
+TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
+  Plate pl = make_plate(lay);
+  // SNB is met by the body length: B-point is the lateral vertex of the midline column.
+  const int ib = g.nu / 2, jb = mandible_row_of(g, kVB);
+  const double ub = grid_u(ib / (g.nu - 1.0)), vb = grid_v(jb / (g.nv - 1.0));
+  auto snb_of = [&](double len) {
+    pl.body_length = len;
+    return sagittal_angle_deg(kSella - kNasion, pl.surface(ub, vb, 1) - kNasion);
+  };
+  double l0 = 60, l1 = 80, f0 = snb_of(l0) - lay.p.snb_deg, f1 = snb_of(l1) - lay.p.snb_deg;
+  for (int it = 0; it < 40 && std::abs(f1) > 1e-9; ++it) {
+    const double l2 = l1 - f1 * (l1 - l0) / (f1 - f0);
+    l0 = l1;
+    f0 = f1;
+    l1 = l2;
+    f1 = snb_of(l1) - lay.p.snb_deg;
+  }
+  SCULPTOR_CHECK(std::abs(f1) < 1e-6 && l1 > 30 && l1 < 140, NumericalError,
+                 "generate_subject: no mandibular body length meets snb_deg={} (found {} mm)",
+                 lay.p.snb_deg, l1);
+  pl.body_length = l1;
+
+  const int n_bone = g.bone_vertices();
+  std::vector<Vector3d> V(static_cast<size_t>(n_bone));
+#pragma omp parallel for num_threads(threads) schedule(static)
+  for (int j = 0; j < g.nv; ++j) {
+    const double v = grid_v(j / (g.nv - 1.0));
+    for (int i = 0; i < g.nu; ++i) {
+      const double u = grid_u(i / (g.nu - 1.0));
+      V[g.vertex(i, j, true)] = pl.surface(u, v, 1);
+      if (i > 0 && j > 0 && i < g.nu - 1 && j < g.nv - 1) V[g.vertex(i, j, false)] = pl.surface(u, v, -1);
+    }
+  }
+  std::vector<Eigen::Vector3i> F;
+  F.reserve(static_cast<size_t>(4 * (g.nu - 1) * (g.nv - 1)));
+  for (int sheet = 0; sheet < 2; ++sheet) {
+    const bool lat = sheet == 0;
+    for (int j = 0; j + 1 < g.nv; ++j)
+      for (int i = 0; i + 1 < g.nu; ++i) {
+        const int a = g.vertex(i, j, lat), b = g.vertex(i + 1, j, lat);
+        const int c = g.vertex(i + 1, j + 1, lat), d = g.vertex(i, j + 1, lat);
+        const bool diag_ac = (i < g.nu / 2) == (j < g.nv / 2);
+        // Lateral normal is M_v x M_u: order a, d, c, b.
+        if (diag_ac) {
+          if (lat) { F.emplace_back(a, d, c); F.emplace_back(a, c, b); }
+          else { F.emplace_back(a, c, d); F.emplace_back(a, b, c); }
+        } else {
+          if (lat) { F.emplace_back(a, d, b); F.emplace_back(b, d, c); }
+          else { F.emplace_back(a, b, d); F.emplace_back(b, c, d); }
+        }
+      }
+  }
+  for (const Tooth& t : lay.teeth.lower) append_crown(t, false, kCrownRings, kCrownSegments, V, F);
+  return to_mesh(V, F);
+}
+
+}  // namespace sculptor::anatomy::detail
