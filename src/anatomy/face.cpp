@@ -6,11 +6,11 @@
 
 namespace sculptor::anatomy::detail {
 
-Vector3d face_center() { return {0, -15, -60}; }
+Vector3d face_center() { return {0, -15, -82}; }
 
 FaceGrid face_grid(int target_vertices) {
   FaceGrid g;
-  g.az_max = rad(85);
+  g.az_max = rad(88);
   g.el_min = rad(-72);
   g.el_max = rad(58);
   g.n_el = std::max(10, static_cast<int>(std::lround(std::sqrt(target_vertices / 1.03))));
@@ -116,7 +116,7 @@ TriMesh build_face(const Layout& lay, const FaceGrid& g, const TriMesh& mandible
         // Neck: an elliptic cylinder about the cervical spine.
         const double rn = ray_ellipsoid(Vector3d(o.x(), 0, o.z()), Vector3d(d.x(), 0, d.z()).normalized(),
                                         Vector3d(0, 0, -65), Vector3d(55, 1e9, 45));
-        r[k] = rn / std::max(std::hypot(d.x(), d.z()), 0.2);
+        r[k] = std::min(rn / std::max(std::hypot(d.x(), d.z()), 0.2), 110.0 / std::abs(d.y()));
         known[k] = 1;
       }
     }

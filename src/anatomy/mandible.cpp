@@ -14,7 +14,7 @@ double rim(double d, double r) {
   return std::sqrt(std::max(0.0, 1.0 - q * q));
 }
 
-constexpr double kRamusEnd = 0.11;  // u of the retromolar point
+constexpr double kRamusEnd = 0.115;  // u of the retromolar point
 constexpr double kVB = 0.58, kVPog = 0.24, kVGn = 0.08;
 
 struct Plate {
@@ -50,7 +50,8 @@ struct Plate {
     const Vector3d m = mid(u, v);
     const double uu = std::min(u, 1.0 - u), um = std::abs(u - 0.5);
     const double ramus = 1.0 - smoothstep(0.085, 0.15, uu);
-    double t0 = (1 - ramus) * (4.6 + 2.0 * gauss(um, 0.12)) + ramus * 3.0;
+    double t0 = (1 - ramus) * (4.6 + 2.0 * gauss(um, 0.12)) + ramus * 2.8;
+    t0 -= 1.2 * gauss(uu - 0.1, 0.02) * smoothstep(0.4, 1.0, v);  // retromolar twist
     t0 += 6.5 * (1.0 - smoothstep(0.016, 0.03, uu)) * smoothstep(0.66, 0.86, v);
     t0 -= 1.2 * gauss(uu - 0.062, 0.012) * smoothstep(0.6, 0.95, v);  // thin coronoid
     if (sheet > 0) t0 += lay->p.chin_prominence_mm * gauss(um, 0.05) * gauss(v - kVPog, 0.14);
@@ -85,11 +86,12 @@ Plate make_plate(const Layout& lay) {
   left.push_back({0.026, at(xc - 2.5, 8.0, 10.5)});
   left.push_back({0.042, at(0.5 * (xc + xk) - 1.0, 14.0, 17.0)});
   left.push_back({0.062, at(xk, 3.0, 29.0)});
-  left.push_back({0.082, at(xk - 0.5, 20.0, 31.0)});
+  left.push_back({0.082, at(xk - 2.5, 20.0, 31.0)});
+  left.push_back({0.097, at(xk - 6.0, 30.0, 33.0)});
   // Alveolar crest under the left lower crowns (teeth 0..6), distal to mesial.
   std::vector<Vector3d> crest;
   const Tooth& m2 = lay.teeth.lower[6];
-  crest.push_back(m2.cervix() + 0.75 * m2.md * m2.mesiodistal + Vector3d(0, 0.5, 0));
+  crest.push_back(m2.cervix() + 1.1 * m2.md * m2.mesiodistal - Vector3d(0, 1.5, 0));
   for (int k = 6; k >= 0; --k) crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, 1.2, 0));
   const Tooth& c0 = lay.teeth.lower[0];
   crest.push_back(Vector3d(0, c0.cervix().y() - 1.2, c0.cervix().z()));

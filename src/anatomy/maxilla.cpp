@@ -38,7 +38,7 @@ struct MaxillaSdf {
     for (int k = 0; k < 7; ++k) arch.push_back(lay.teeth.upper[k].cervix());
     for (Vector3d& a : arch) a.z() -= lay.maxilla_shift_z;
     for (size_t i = 0; i + 1 < arch.size(); ++i) {
-      const Vector3d lo(0, 6.6, 0), up(0, 0, 0);
+      const Vector3d lo(0, 8.0, 0);
       ridge_low.emplace_back(arch[i] + lo, arch[i + 1] + lo);
       Vector3d a = arch[i], b = arch[i + 1];
       a.y() = b.y() = y_ans - 6;
@@ -86,11 +86,29 @@ struct MaxillaSdf {
   }
 };
 
+// Outermost surface crossing along c + r d: sphere tracing inward from 100 mm (steps shrunk
+// because the smooth union is not an exact distance), then bisection.
+double outermost_radius(const MaxillaSdf& sdf, const Vector3d& c, const Vector3d& d) {
+  double r = 100, prev = 100;
+  double f = sdf(c + r * d);
+  while (f >= 0 && r > 0) {
+    prev = r;
+    r -= std::max(0.7 * f, 0.2);
+    f = sdf(c + r * d);
+  }
+  double r_in = std::max(r, 0.0), r_out = prev;
+  for (int it = 0; it < 30; ++it) {
+    const double m = 0.5 * (r_in + r_out);
+    (sdf(c + m * d) < 0 ? r_in : r_out) = m;
+  }
+  return r_in;
+}
+
 Vector3d sphere_dir(const SphereGrid& g, int vertex) {
   if (vertex == 0) return {0, -1, 0};
   if (vertex == g.rings * g.segments + 1) return {0, 1, 0};
   const int r = (vertex - 1) / g.segments, k = (vertex - 1) % g.segments;
-  const double th = kPi * (1.0 - (r + 1.0) / (g.rings + 1.0));  // from the bottom pole
+  const double th = kPi * (r + 1.0) / (g.rings + 1.0);  // from the bottom pole
   const double ph = 2.0 * kPi * k / g.segments;                 // 0 = front (+z)
   return {std::sin(th) * std::sin(ph), -std::cos(th), std::sin(th) * std::cos(ph)};
 }
@@ -115,17 +133,7 @@ void place_maxilla(Layout& lay, const SphereGrid& g, int a_vertex) {
   const MaxillaSdf sdf(tmp);
   const Vector3d c = maxilla_center(lay.p);
   const Vector3d d = sphere_dir(g, a_vertex);
-  double r_out = 120, r_in = 0;
-  for (double r = 120; r > 0; r -= 0.25)
-    if (sdf(c + r * d) < 0) {
-      r_in = r;
-      r_out = r + 0.25;
-      break;
-    }
-  for (int it = 0; it < 40; ++it) {
-    const double m = 0.5 * (r_in + r_out);
-    (sdf(c + m * d) < 0 ? r_in : r_out) = m;
-  }
+  const double r_in = outermost_radius(sdf, c, d);
   const Vector3d a = c + r_in * d;
   const Vector3d ns = kSella - kNasion;
   const double beta = std::atan2(ns.y(), ns.z()) + rad(lay.p.sna_deg);  // NA direction (z, y)
@@ -144,17 +152,7 @@ TriMesh build_maxilla(const Layout& lay, const SphereGrid& g, int threads) {
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 64)
   for (int i = 0; i < n; ++i) {
     const Vector3d d = sphere_dir(g, i);
-    double r_out = 120, r_in = 0;
-    for (double r = 120; r > 0; r -= 0.25)
-      if (sdf(c + r * d) < 0) {
-        r_in = r;
-        r_out = r + 0.25;
-        break;
-      }
-    for (int it = 0; it < 40; ++it) {
-      const double m = 0.5 * (r_in + r_out);
-      (sdf(c + m * d) < 0 ? r_in : r_out) = m;
-    }
+    const double r_in = outermost_radius(sdf, c, d);
     V[i] = c + r_in * d + Vector3d(0, 0, lay.maxilla_shift_z);
   }
   std::vector<Eigen::Vector3i> F;

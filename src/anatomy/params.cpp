@@ -96,7 +96,8 @@ AnatomyParams sample_params(std::uint64_t seed, SkeletalClass cls) {
     case SkeletalClass::II: anb = normal(6.5, 1.5, 4.7, 10); break;
     case SkeletalClass::III: anb = normal(-3, 1.5, -6, -0.7); break;
   }
-  p.snb_deg = p.sna_deg - anb;
+  p.snb_deg = std::clamp(p.sna_deg - anb, 72.0, 88.0);
+  p.sna_deg = p.snb_deg + anb;
   p.gonial_angle_deg = normal(cls == SkeletalClass::III ? 128 : 124, 4, 114, 136);
   p.ramus_height_mm = normal(58, 4, 49, 68);
   p.bigonial_width_mm = normal(96, 3.5, 86, 106);

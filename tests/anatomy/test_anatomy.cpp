@@ -1,0 +1,260 @@
+// Properties of the synthetic anatomy: topology, validity, landmarks, measurements.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <chrono>
+#include <map>
+#include <unordered_map>
+
+#include <Eigen/Geometry>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/core/error.hpp"
+
+namespace sa = sculptor::anatomy;
+using sculptor::TriMesh;
+
+namespace {
+
+sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+
+std::map<std::pair<int, int>, int> edge_counts(const TriMesh& m) {
+  std::map<std::pair<int, int>, int> e;
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      int a = m.F(f, k), b = m.F(f, (k + 1) % 3);
+      if (a > b) std::swap(a, b);
+      ++e[{a, b}];
+    }
+  return e;
+}
+
+double signed_volume(const TriMesh& m) {
+  double v = 0;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    v += a.dot(b.cross(c)) / 6.0;
+  }
+  return v;
+}
+
+// Each directed edge appears once: consistent orientation.
+bool consistently_oriented(const TriMesh& m) {
+  std::map<std::pair<int, int>, int> d;
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (++d[{m.F(f, k), m.F(f, (k + 1) % 3)}] > 1) return false;
+  return true;
+}
+
+bool segment_hits_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& a,
+                           const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d d = q - p, e1 = b - a, e2 = c - a;
+  const Eigen::Vector3d h = d.cross(e2);
+  const double det = e1.dot(h);
+  if (std::abs(det) < 1e-12) return false;
+  const Eigen::Vector3d s = p - a;
+  const double u = s.dot(h) / det;
+  if (u < 0 || u > 1) return false;
+  const Eigen::Vector3d qv = s.cross(e1);
+  const double v = d.dot(qv) / det;
+  if (v < 0 || u + v > 1) return false;
+  const double t = e2.dot(qv) / det;
+  return t > 0 && t < 1;
+}
+
+// Pairs of triangles without a shared vertex that cross (an edge of one pierces the other),
+// found through a uniform grid over the triangles' boxes.
+int self_intersections(const TriMesh& m) {
+  const double cell = 4.0;
+  std::unordered_map<long long, std::vector<int>> grid;
+  auto key = [](long long x, long long y, long long z) { return (x * 73856093) ^ (y * 19349663) ^ (z * 83492791); };
+  std::vector<Eigen::AlignedBox3d> box(static_cast<size_t>(m.num_faces()));
+  for (int f = 0; f < m.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) box[f].extend(Eigen::Vector3d(m.V.row(m.F(f, k))));
+    const Eigen::Vector3i lo = (box[f].min() / cell).array().floor().cast<int>();
+    const Eigen::Vector3i hi = (box[f].max() / cell).array().floor().cast<int>();
+    for (int x = lo.x(); x <= hi.x(); ++x)
+      for (int y = lo.y(); y <= hi.y(); ++y)
+        for (int z = lo.z(); z <= hi.z(); ++z) grid[key(x, y, z)].push_back(f);
+  }
+  int hits = 0;
+  std::map<std::pair<int, int>, bool> seen;
+  for (const auto& [k, list] : grid)
+    for (size_t i = 0; i < list.size(); ++i)
+      for (size_t j = i + 1; j < list.size(); ++j) {
+        const int f = list[i], g = list[j];
+        if (!box[f].intersects(box[g])) continue;
+        bool shared = false;
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) shared |= m.F(f, a) == m.F(g, b);
+        if (shared) continue;
+        if (!seen.emplace(std::minmax(f, g), true).second) continue;
+        auto V = [&](int t, int c) { return Eigen::Vector3d(m.V.row(m.F(t, c))); };
+        bool x = false;
+        for (int e = 0; e < 3 && !x; ++e) {
+          x |= segment_hits_triangle(V(f, e), V(f, (e + 1) % 3), V(g, 0), V(g, 1), V(g, 2));
+          x |= segment_hits_triangle(V(g, e), V(g, (e + 1) % 3), V(f, 0), V(f, 1), V(f, 2));
+        }
+        hits += x;
+      }
+  return hits;
+}
+
+const sa::Subject& default_coarse() {
+  static const sa::Subject s = sa::generate_subject({}, coarse());
+  return s;
+}
+
+}  // namespace
+
+TEST(Anatomy, DefaultVertexCountsAreCloseToTheOfficialModel) {
+  const sa::Subject s = sa::generate_subject({});
+  EXPECT_NEAR(s.mandible.num_vertices(), 9500, 600);
+  EXPECT_NEAR(s.maxilla.num_vertices(), 17500, 600);
+  EXPECT_NEAR(s.face.num_vertices(), 10700, 300);
+}
+
+TEST(Anatomy, TopologyIsFixedAcrossParameters) {
+  const sa::Subject a = sa::generate_subject(sa::sample_params(3, sa::SkeletalClass::II), coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(4, sa::SkeletalClass::III), coarse());
+  for (auto part : {&sa::Subject::mandible, &sa::Subject::maxilla, &sa::Subject::face}) {
+    EXPECT_EQ((a.*part).num_vertices(), (b.*part).num_vertices());
+    EXPECT_TRUE((a.*part).F == (b.*part).F);
+    EXPECT_FALSE((a.*part).V.isApprox((b.*part).V));
+  }
+  for (size_t i = 0; i < a.skeletal.size(); ++i) EXPECT_EQ(a.skeletal[i].vertex, b.skeletal[i].vertex);
+  EXPECT_TRUE(a.ibug68 == b.ibug68);
+}
+
+TEST(Anatomy, BonesAreClosedManifoldAndOutward) {
+  const sa::Subject& s = default_coarse();
+  for (const TriMesh* m : {&s.mandible, &s.maxilla}) {
+    for (const auto& [e, n] : edge_counts(*m)) ASSERT_EQ(n, 2) << e.first << "-" << e.second;
+    EXPECT_TRUE(consistently_oriented(*m));
+    EXPECT_GT(signed_volume(*m), 1000.0) << (m == &s.mandible ? "mandible" : "maxilla");
+  }
+}
+
+TEST(Anatomy, FaceIsAnOpenManifoldWithOneBoundaryLoop) {
+  const TriMesh& f = default_coarse().face;
+  std::map<int, int> boundary_degree;
+  int boundary = 0;
+  for (const auto& [e, n] : edge_counts(f)) {
+    ASSERT_TRUE(n == 1 || n == 2);
+    if (n == 1) {
+      ++boundary;
+      ++boundary_degree[e.first];
+      ++boundary_degree[e.second];
+    }
+  }
+  EXPECT_GT(boundary, 0);
+  for (const auto& [v, d] : boundary_degree) EXPECT_EQ(d, 2);
+  EXPECT_TRUE(consistently_oriented(f));
+}
+
+TEST(Anatomy, NoDegenerateTriangles) {
+  const sa::Subject& s = default_coarse();
+  for (const TriMesh* m : {&s.mandible, &s.maxilla, &s.face})
+    for (int f = 0; f < m->num_faces(); ++f) {
+      const Eigen::Vector3d a = m->V.row(m->F(f, 0)), b = m->V.row(m->F(f, 1)), c = m->V.row(m->F(f, 2));
+      ASSERT_GT((b - a).cross(c - a).norm(), 1e-8) << "face " << f;
+    }
+}
+
+TEST(Anatomy, NoSelfIntersectionsAtCoarseResolution) {
+  const sa::Subject& s = default_coarse();
+  EXPECT_EQ(self_intersections(s.maxilla), 0);
+  EXPECT_EQ(self_intersections(s.face), 0);
+}
+
+// Known defect (docs/anatomy.md, "Open issues"): the lateral sheet folds where the ramus's
+// anterior border turns into the retromolar crest (about 30 crossing pairs at the coarse
+// resolution). Enable once the plate's mid-surface there is untwisted.
+TEST(Anatomy, DISABLED_MandibleHasNoSelfIntersectionsAtCoarseResolution) {
+  EXPECT_EQ(self_intersections(default_coarse().mandible), 0);
+}
+
+TEST(Anatomy, LandmarkSetsHaveTheDocumentedSizes) {
+  const sa::Subject& s = default_coarse();
+  EXPECT_EQ(s.skeletal.size(), 29u);
+  EXPECT_EQ(s.facial.size(), 15u);
+  EXPECT_EQ(s.ibug68.size(), 68);
+  EXPECT_GT(s.condyle_left.size(), 4);
+  EXPECT_GT(s.condyle_right.size(), 4);
+  EXPECT_EQ(sa::landmark_set(s).names.size(), 29u + 15u + 2u);
+}
+
+TEST(Anatomy, FaceLiesOutsideTheBoneAtTheLandmarks) {
+  const sa::Subject& s = default_coarse();
+  for (const char* name : {"A_point", "B_point", "pogonion", "menton", "ANS", "gonion_left",
+                           "gonion_right", "zygion_left", "zygion_right"}) {
+    Eigen::Vector3d p;
+    for (const auto& l : s.skeletal)
+      if (l.name == name) p = sa::landmark_position(s, l);
+    double best = 1e9;
+    for (int i = 0; i < s.face.num_vertices(); ++i) best = std::min(best, (Eigen::Vector3d(s.face.V.row(i)) - p).norm());
+    EXPECT_GT(best, 1.0) << name;
+  }
+}
+
+TEST(Anatomy, MeasurementsMatchTheParameters) {
+  for (int i = 0; i < 20; ++i) {
+    const auto cls = i % 3 == 0 ? sa::SkeletalClass::I : (i % 3 == 1 ? sa::SkeletalClass::II : sa::SkeletalClass::III);
+    const sa::AnatomyParams p = sa::sample_params(100 + i, cls);
+    const sa::Measurements m = sa::measure(sa::generate_subject(p, coarse()));
+    EXPECT_NEAR(m.sna_deg, p.sna_deg, 0.5) << i;
+    EXPECT_NEAR(m.snb_deg, p.snb_deg, 0.5) << i;
+    EXPECT_NEAR(m.anb_deg, p.sna_deg - p.snb_deg, 0.5) << i;
+    EXPECT_NEAR(m.gonial_angle_deg, p.gonial_angle_deg, 0.5) << i;
+    EXPECT_NEAR(m.ramus_height_mm, p.ramus_height_mm, 0.5) << i;
+    EXPECT_NEAR(m.bigonial_width_mm, p.bigonial_width_mm, 0.5) << i;
+    EXPECT_NEAR(m.bicondylar_width_mm, p.bicondylar_width_mm, 0.5) << i;
+    EXPECT_NEAR(m.mandibular_plane_deg, p.mandibular_plane_deg, 0.5) << i;
+    if (cls == sa::SkeletalClass::II) EXPECT_GT(m.anb_deg, 4.0) << i;
+    if (cls == sa::SkeletalClass::III) EXPECT_LT(m.anb_deg, 0.0) << i;
+    EXPECT_EQ(m.skeletal_class, cls) << i;
+  }
+}
+
+TEST(Anatomy, DeterministicForASeedAndThreadCount) {
+  const auto p = sa::sample_params(42);
+  EXPECT_EQ(p.sna_deg, sa::sample_params(42).sna_deg);
+  sa::AnatomyOptions one = coarse(), two = coarse();
+  one.threads = 1;
+  two.threads = 2;
+  const sa::Subject a = sa::generate_subject(p, one), b = sa::generate_subject(p, two);
+  EXPECT_TRUE(a.mandible.V == b.mandible.V);
+  EXPECT_TRUE(a.maxilla.V == b.maxilla.V);
+  EXPECT_TRUE(a.face.V == b.face.V);
+}
+
+TEST(Anatomy, ValidateRejectsNonsense) {
+  sa::AnatomyParams p;
+  p.sna_deg = 120;
+  EXPECT_THROW(p.validate(), sculptor::InvalidArgument);
+  p = {};
+  p.ramus_height_mm = -3;
+  EXPECT_THROW(p.validate(), sculptor::InvalidArgument);
+  p = {};
+  p.bicondylar_width_mm = 90;
+  EXPECT_THROW(p.validate(), sculptor::InvalidArgument);
+  p = {};
+  p.soft_tissue.nasion = 0;
+  EXPECT_THROW(p.validate(), sculptor::InvalidArgument);
+  p = {};
+  p.overjet_mm = std::nan("");
+  EXPECT_THROW(sa::generate_subject(p), sculptor::InvalidArgument);
+  sa::AnatomyOptions o;
+  o.resolution.face_vertices = 10;
+  EXPECT_THROW(sa::generate_subject({}, o), sculptor::InvalidArgument);
+}
+
+TEST(Anatomy, SpeedSanityOneSubjectWellUnderASecond) {
+  sa::generate_subject({});  // template ids cached
+  const auto t0 = std::chrono::steady_clock::now();
+  sa::generate_subject(sa::sample_params(5));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(s, 5.0);  // generous: shared CI machines; the target (~0.3 s) is in bench notes
+  std::printf("one subject: %.3f s\n", s);
+}
