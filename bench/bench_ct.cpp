@@ -14,6 +14,7 @@
 namespace {
 
 using namespace sculptor;
+using namespace sculptor::anatomy;
 
 TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   TriMesh m;

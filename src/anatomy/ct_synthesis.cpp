@@ -10,7 +10,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/voxelize.hpp"
 
-namespace sculptor {
+namespace sculptor::anatomy {
 namespace {
 
 // 1-D squared distance transform of f (0 at sources, +inf elsewhere) with sample spacing h.
@@ -257,4 +257,4 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
   return ct;
 }
 
-}  // namespace sculptor
+}  // namespace sculptor::anatomy

@@ -8,6 +8,7 @@
 
 namespace sculptor {
 namespace {
+using namespace sculptor::anatomy;
 
 TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   TriMesh m;

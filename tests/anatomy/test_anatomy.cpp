@@ -211,8 +211,12 @@ TEST(Anatomy, MeasurementsMatchTheParameters) {
     EXPECT_NEAR(m.bigonial_width_mm, p.bigonial_width_mm, 0.5) << i;
     EXPECT_NEAR(m.bicondylar_width_mm, p.bicondylar_width_mm, 0.5) << i;
     EXPECT_NEAR(m.mandibular_plane_deg, p.mandibular_plane_deg, 0.5) << i;
-    if (cls == sa::SkeletalClass::II) EXPECT_GT(m.anb_deg, 4.0) << i;
-    if (cls == sa::SkeletalClass::III) EXPECT_LT(m.anb_deg, 0.0) << i;
+    if (cls == sa::SkeletalClass::II) {
+      EXPECT_GT(m.anb_deg, 4.0) << i;
+    }
+    if (cls == sa::SkeletalClass::III) {
+      EXPECT_LT(m.anb_deg, 0.0) << i;
+    }
     EXPECT_EQ(m.skeletal_class, cls) << i;
   }
 }

@@ -10,7 +10,7 @@
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/core/volume.hpp"
 
-namespace sculptor {
+namespace sculptor::anatomy {
 
 // Ground-truth labels, in the order they win where structures overlap (higher wins).
 enum class TissueLabel : std::uint8_t {
@@ -68,4 +68,4 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures,
 // outside it (0 outside); exact Euclidean, anisotropic spacing (Felzenszwalb & Huttenlocher 2012).
 VolumeF inside_depth_mm(const VolumeU8& mask, int threads = 0);
 
-}  // namespace sculptor
+}  // namespace sculptor::anatomy
