@@ -13,5 +13,6 @@ Run add_convert(CLI::App& app);
 Run add_import_official(CLI::App& app);
 Run add_bench(CLI::App& app);
 Run add_render(CLI::App& app);
+Run add_synth(CLI::App& app);
 
 }  // namespace sculptor::cli
