@@ -25,7 +25,8 @@ struct Subject {
 // meshes (any of .ply/.obj/.stl), or every mesh in it when it has none of those names.
 Subject load_subject(const fs::path& input) {
   Subject s;
-  s.label = input.filename().string();
+  // "dir/" has an empty filename(); its label is the folder's name.
+  s.label = (input.filename().empty() ? input.parent_path() : input).filename().string();
   if (!fs::is_directory(input)) {
     s.parts.emplace_back(input.stem().string(), io::read_mesh(input));
     return s;
