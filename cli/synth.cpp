@@ -1,19 +1,26 @@
-#include <chrono>
-
 #include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <mutex>
 
 #include "commands.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
 
 namespace sculptor::cli {
 
 Run add_synth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "Synthetic anatomy (the virtual LUCY)");
   cmd->require_subcommand(1);
-  auto* subj = cmd->add_subcommand("subject", "Generate procedural subjects (mandible, maxilla, face)");
+  auto* subj =
+      cmd->add_subcommand("subject", "Generate procedural subjects (mandible, maxilla, face)");
   subj->footer(
-      "Writes DIR/<class>_<seed>/ with mandible.ply, maxilla.ply, face.ply (fixed topology: vertex\n"
+      "Writes DIR/<class>_<seed>/ with mandible.ply, maxilla.ply, face.ply (fixed topology: "
+      "vertex\n"
       "i is the same anatomical point in every subject), landmarks.mrk.json (29 skeletal + 15\n"
       "facial points, LPS), params.json and measurements.json (measured from the geometry).\n\n"
       "Example:\n  sculptor synth subject --class III --seed 4 --count 2 -o out/subjects");
@@ -28,25 +35,87 @@ Run add_synth(CLI::App& app) {
       ->check(CLI::IsMember({"I", "II", "III", "mix"}));
   subj->add_option("--seed", o->seed, "First seed");
   subj->add_option("--count", o->count, "Number of subjects")->check(CLI::PositiveNumber);
-  return [o] {
+  auto* pop =
+      cmd->add_subcommand("population", "A virtual LUCY: subjects with pre- and post-op states");
+  pop->footer(
+      "For each subject: a mix of skeletal classes I/II/III (60/30/10 %), a class-typical\n"
+      "surgery plan (BSSO advancement/setback, Le Fort I advancement/impaction, genioplasty,\n"
+      "bimaxillary), the bone moved by the plan and the face by soft-tissue response ratios.\n"
+      "Writes DIR/subject_NNN/{pre,post}/ (meshes, landmarks, params, measurements) and\n"
+      "DIR/subject_NNN/plan.json. Existing subject folders are kept (resumable).\n\n"
+      "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy");
+  struct PopOptions {
+    std::string out, resolution = "default";
+    std::uint64_t seed = 0;
+    int subjects = 72;
+  };
+  auto po = std::make_shared<PopOptions>();
+  pop->add_option("-o,--output", po->out, "Output folder")->required();
+  pop->add_option("--subjects", po->subjects, "Number of subjects")->check(CLI::PositiveNumber);
+  pop->add_option("--seed", po->seed, "Seed of the first subject");
+  pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
+      ->check(CLI::IsMember({"default", "coarse"}));
+  auto run_population = [po] {
+    namespace fs = std::filesystem;
+    const auto t0 = std::chrono::steady_clock::now();
+    anatomy::AnatomyOptions options;
+    if (po->resolution == "coarse") options.resolution = anatomy::AnatomyResolution::coarse();
+    options.threads = 1;  // subjects run in parallel instead
+    std::atomic<int> done{0};
+    std::exception_ptr error;
+    std::mutex error_mutex;
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int n = 0; n < po->subjects; ++n) {
+      try {
+        const std::uint64_t seed = po->seed + static_cast<std::uint64_t>(n);
+        const fs::path dir = fs::path(po->out) / fmt::format("subject_{:03d}", n);
+        if (!fs::exists(dir / "plan.json")) {
+          const anatomy::Subject pre =
+              anatomy::generate_subject(anatomy::sample_params(seed), options);
+          const anatomy::SkeletalClass cls = anatomy::measure(pre).skeletal_class;
+          const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, cls);
+          const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
+          anatomy::write_subject(dir / "pre", pre);
+          anatomy::write_subject(dir / "post", post);
+          nlohmann::json j = plan.to_json();
+          j["seed"] = seed;
+          j["skeletal_class"] = anatomy::to_string(cls);
+          write_bytes_atomic(dir / "plan.json", j.dump(2));  // last: marks the subject complete
+        }
+        spdlog::info("synth population: {}/{} subject_{:03d}", ++done, po->subjects, n);
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+      }
+    }
+    if (error) std::rethrow_exception(error);
+    spdlog::info("synth population: {} subjects in {:.1f} s -> {}", po->subjects,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                 po->out);
+    return 0;
+  };
+  return [o, pop, run_population] {
+    if (pop->parsed()) return run_population();
     const auto t0 = std::chrono::steady_clock::now();
     for (int n = 0; n < o->count; ++n) {
       const std::uint64_t seed = o->seed + static_cast<std::uint64_t>(n);
       const anatomy::AnatomyParams params =
-          o->cls == "mix" ? anatomy::sample_params(seed)
-                          : anatomy::sample_params(seed, o->cls == "I"    ? anatomy::SkeletalClass::I
-                                                         : o->cls == "II" ? anatomy::SkeletalClass::II
-                                                                          : anatomy::SkeletalClass::III);
+          o->cls == "mix"
+              ? anatomy::sample_params(seed)
+              : anatomy::sample_params(seed, o->cls == "I"    ? anatomy::SkeletalClass::I
+                                             : o->cls == "II" ? anatomy::SkeletalClass::II
+                                                              : anatomy::SkeletalClass::III);
       const anatomy::Subject subject = anatomy::generate_subject(params);
       const anatomy::Measurements m = anatomy::measure(subject);
-      const std::string name =
-          fmt::format("{}_{:04d}", anatomy::to_string(anatomy::skeletal_class_of_anb(m.anb_deg)), seed);
+      const std::string name = fmt::format(
+          "{}_{:04d}", anatomy::to_string(anatomy::skeletal_class_of_anb(m.anb_deg)), seed);
       anatomy::write_subject(std::filesystem::path(o->out) / name, subject);
-      spdlog::info("synth subject {}/{}: {} (ANB {:.1f} deg, gonial {:.1f} deg, ramus {:.1f} mm)", n + 1,
-                   o->count, name, m.anb_deg, m.gonial_angle_deg, m.ramus_height_mm);
+      spdlog::info("synth subject {}/{}: {} (ANB {:.1f} deg, gonial {:.1f} deg, ramus {:.1f} mm)",
+                   n + 1, o->count, name, m.anb_deg, m.gonial_angle_deg, m.ramus_height_mm);
     }
     spdlog::info("synth subject: {} subject(s) in {:.1f} s -> {}", o->count,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), o->out);
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                 o->out);
     return 0;
   };
 }
