@@ -14,6 +14,7 @@ namespace sculptor::cli {
 Run add_bench(CLI::App& app) {
   auto* cmd = app.add_subcommand("bench", "Time model evaluation");
   cmd->require_subcommand(1);
+  cmd->footer("Example:\n  sculptor bench forward --model model.npz --batch 60 --threads 2");
   auto* fwd =
       cmd->add_subcommand("forward", "Median time of one batched evaluation (model loaded)");
   fwd->footer(

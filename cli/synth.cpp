@@ -16,6 +16,7 @@ namespace sculptor::cli {
 Run add_synth(CLI::App& app) {
   auto* cmd = app.add_subcommand("synth", "Synthetic anatomy (the virtual LUCY)");
   cmd->require_subcommand(1);
+  cmd->footer("Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy");
   auto* subj =
       cmd->add_subcommand("subject", "Generate procedural subjects (mandible, maxilla, face)");
   subj->footer(
