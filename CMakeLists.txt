@@ -75,6 +75,7 @@ sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfi
 sculptor_add_module(model DEPS sculptor::io)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 sculptor_add_module(anatomy DEPS sculptor::io)
+sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy)
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)

@@ -14,5 +14,6 @@ Run add_import_official(CLI::App& app);
 Run add_bench(CLI::App& app);
 Run add_render(CLI::App& app);
 Run add_synth(CLI::App& app);
+Run add_generate(CLI::App& app);
 
 }  // namespace sculptor::cli

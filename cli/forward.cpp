@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "commands.hpp"
+#include "model_arg.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/io/npz.hpp"
 #include "sculptor/model/mesh_export.hpp"
@@ -27,7 +28,7 @@ Run add_forward(CLI::App& app) {
     int threads = 0;
   };
   auto o = std::make_shared<Options>();
-  cmd->add_option("--model", o->model, "Model file (.npz, or official paradict.npy)")->required();
+  cmd->add_option("--model", o->model, kModelHelp);
   cmd->add_option("--params", o->params, "Parameters JSON")->required()->check(CLI::ExistingFile);
   cmd->add_option("-o,--output", o->out, "Output .npz")->required();
   cmd->add_option("--meshes", o->meshes, "Also write part meshes into this folder");
@@ -36,7 +37,7 @@ Run add_forward(CLI::App& app) {
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
   return [o] {
     const auto t0 = std::chrono::steady_clock::now();
-    const SculptorModel model = load_model(o->model);
+    const SculptorModel model = load_model_or_default(o->model);
     const std::vector<ModelParams> params = read_params(o->params);
     const auto t1 = std::chrono::steady_clock::now();
     ForwardBatch out;

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "model_arg.hpp"
 #include "sculptor/model/model_io.hpp"
 
 namespace sculptor::cli {
@@ -11,12 +12,12 @@ Run add_info(CLI::App& app) {
   cmd->footer("Example:\n  sculptor info model.npz --json");
   auto model_path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
-  cmd->add_option("model", *model_path, "Model file (.npz, or official paradict.npy)")->required();
+  cmd->add_option("model", *model_path, kModelHelp);
   cmd->add_flag("--json", *json, "Print JSON");
   return [=] {
-    const SculptorModel model = load_model(*model_path);
+    const SculptorModel model = load_model_or_default(*model_path);
     nlohmann::json meta = model_meta(model);
-    meta["file"] = *model_path;
+    meta["file"] = model_path->empty() ? "(built-in default)" : *model_path;
     meta["array_bytes"] = model.array_bytes();
     if (*json) {
       fmt::print("{}\n", meta.dump(2));

@@ -11,9 +11,10 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", verbose, "Log details");
   app.add_flag("-q,--quiet", quiet, "Only print errors");
   std::vector<std::pair<CLI::App*, sculptor::cli::Run>> commands;
-  for (auto add : {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
-                   sculptor::cli::add_import_official, sculptor::cli::add_bench,
-                   sculptor::cli::add_render, sculptor::cli::add_synth}) {
+  for (auto add :
+       {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
+        sculptor::cli::add_import_official, sculptor::cli::add_bench, sculptor::cli::add_render,
+        sculptor::cli::add_synth, sculptor::cli::add_generate}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));

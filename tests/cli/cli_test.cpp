@@ -56,7 +56,7 @@ fs::path Cli::dir_;
 
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   for (const char* sub : {"info", "forward", "convert", "import-official", "bench", "bench forward",
-                          "bench load", "render", "synth", "synth subject", "synth population"}) {
+                          "bench load", "render", "synth", "synth subject", "synth population", "generate"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;

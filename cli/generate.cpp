@@ -1,0 +1,109 @@
+#include <spdlog/spdlog.h>
+
+#include <random>
+
+#include "commands.hpp"
+#include "model_arg.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
+#include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/model/evaluate.hpp"
+#include "sculptor/model/mesh_export.hpp"
+#include "sculptor/model/params_io.hpp"
+
+namespace sculptor::cli {
+namespace {
+
+// "0=1.5,3=-2" -> trait coefficients (component index = value).
+Eigen::VectorXf parse_trait(const std::string& spec, int n) {
+  Eigen::VectorXf g = Eigen::VectorXf::Zero(n);
+  std::size_t at = 0;
+  while (at < spec.size()) {
+    const std::size_t comma = std::min(spec.find(',', at), spec.size());
+    const std::string item = spec.substr(at, comma - at);
+    int k = -1;
+    double value = 0;
+    char tail = 0;
+    SCULPTOR_CHECK(std::sscanf(item.c_str(), "%d=%lf%c", &k, &value, &tail) == 2, InvalidArgument,
+                   "--trait '{}': expected INDEX=VALUE pairs separated by commas, e.g. 0=1.5,2=-1",
+                   spec);
+    SCULPTOR_CHECK(k >= 0 && k < n, InvalidArgument, "--trait '{}': component {} outside 0..{}",
+                   spec, k, n - 1);
+    g(k) = static_cast<float>(value);
+    at = comma + 1;
+  }
+  return g;
+}
+
+}  // namespace
+
+Run add_generate(CLI::App& app) {
+  auto* cmd = app.add_subcommand("generate", "Random or specified skeleton-consistent heads");
+  cmd->footer(
+      "Each head gets DIR/head_NNN/ with mandible, maxilla and face meshes (or head.glb),\n"
+      "params.json (the coefficients, for `sculptor forward`) and landmarks.mrk.json.\n"
+      "Shape coefficients are drawn from N(0, shape-sd^2); --trait sets trait components\n"
+      "(0-based index=value); --jaw-open rotates the jaw about the condyle axis.\n\n"
+      "Example:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads");
+  struct Options {
+    std::string model, out, trait, format = "ply";
+    std::uint64_t seed = 0;
+    int count = 1;
+    double shape_sd = 1.0, jaw_open_deg = 0.0;
+  };
+  auto o = std::make_shared<Options>();
+  cmd->add_option("--model", o->model, kModelHelp);
+  cmd->add_option("-o,--output", o->out, "Output folder")->required();
+  cmd->add_option("--seed", o->seed, "Random seed");
+  cmd->add_option("--count", o->count, "Number of heads")->check(CLI::PositiveNumber);
+  cmd->add_option("--shape-sd", o->shape_sd, "Standard deviation of the shape coefficients")
+      ->check(CLI::Range(0.0, 5.0));
+  cmd->add_option("--trait", o->trait, "Trait coefficients, e.g. 0=1.5,2=-1");
+  cmd->add_option("--jaw-open", o->jaw_open_deg, "Jaw opening, degrees")
+      ->check(CLI::Range(-5.0, 40.0));
+  cmd->add_option("--format", o->format, "Mesh format")
+      ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
+  return [o] {
+    const SculptorModel model = load_model_or_default(o->model);
+    std::mt19937_64 rng(o->seed);
+    std::normal_distribution<float> normal(0.0f, static_cast<float>(o->shape_sd));
+    const Eigen::VectorXf trait =
+        o->trait.empty() ? Eigen::VectorXf() : parse_trait(o->trait, model.num_trait());
+    std::vector<ModelParams> params(static_cast<std::size_t>(o->count));
+    for (ModelParams& p : params) {
+      p.shape = Eigen::VectorXf::NullaryExpr(model.num_shape(),
+                                             [&] { return o->shape_sd > 0 ? normal(rng) : 0.0f; });
+      p.trait = trait;
+      // Opening turns the chin down: a positive rotation about +X (the condyle axis).
+      p.jaw_rot =
+          Eigen::Vector3f(static_cast<float>(o->jaw_open_deg * 3.14159265358979 / 180.0), 0, 0);
+    }
+    ForwardBatch out;
+    ModelEvaluator(model).evaluate(params, out);
+    const io::MeshFormat format = io::mesh_format_from_name(o->format);
+    for (int b = 0; b < o->count; ++b) {
+      const std::filesystem::path dir =
+          std::filesystem::path(o->out) / fmt::format("head_{:03d}", b);
+      write_part_meshes(dir, model, out.vertices.row(b).data(), format);
+      write_bytes_atomic(dir / "params.json",
+                         params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
+      io::LandmarkSet lm;
+      const Eigen::Map<const VerticesF> V(out.vertices.row(b).data(), model.num_vertices(), 3);
+      for (const LandmarkGroup& g : model.landmarks) {
+        if (g.name != "skeletal" && g.name != "facial") continue;
+        for (Eigen::Index i = 0; i < g.vertices.rows(); ++i) {
+          Eigen::RowVector3d p = Eigen::RowVector3d::Zero();
+          for (int c = 0; c < 3; ++c) p += g.weights(i, c) * V.row(g.vertices(i, c)).cast<double>();
+          lm.names.push_back(g.names[static_cast<std::size_t>(i)]);
+          lm.points.conservativeResize(lm.points.rows() + 1, 3);
+          lm.points.bottomRows(1) = p;
+        }
+      }
+      if (!lm.names.empty()) io::write_landmarks(dir / "landmarks.mrk.json", lm);
+    }
+    spdlog::info("generate: {} head(s) from {} -> {}", o->count, model.name, o->out);
+    return 0;
+  };
+}
+
+}  // namespace sculptor::cli

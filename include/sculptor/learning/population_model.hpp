@@ -1,0 +1,44 @@
+#pragma once
+// The built-in default model: learned, by the paper's definitions, from a synthetic LUCY made
+// by the project's own code (no download). T and S are the mean and PCA of the post-operative
+// subjects, D the PCA of the surgery offsets d_i = T_post^i - T_pre^i (paper, "trait"); W is a
+// rule (mandible -> jaw, maxilla -> root, face blended by distance to the two bones); P is zero
+// until pose correctives are learned (the model says so: posedirs_learned = false).
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/model/model.hpp"
+
+namespace sculptor::learning {
+
+// Principal components of the rows of `samples` (N x D): components are unit columns
+// (D x k), variances their sample variances; centred PCA subtracts the mean first, uncentred
+// PCA (for offsets such as d_i, where zero means "no change") does not.
+struct Pca {
+  Eigen::VectorXd mean;         // D (zeros when uncentred)
+  Eigen::MatrixXd components;   // D x k, orthonormal columns
+  Eigen::VectorXd variance;     // k, descending
+  double total_variance = 0.0;  // sum over all components
+};
+Pca pca(const Eigen::MatrixXd& samples, int k, bool centred);
+
+struct PopulationModelOptions {
+  int num_subjects = 72;  // LUCY: 72 subjects, pre- and post-operative (paper, "Building LUCY")
+  std::uint64_t seed = 1;
+  int num_shape = 50;  // the official release: 50 shape and 10 trait components
+  int num_trait = 10;
+  anatomy::AnatomyResolution resolution{};
+  void validate() const;
+};
+
+SculptorModel build_population_model(const PopulationModelOptions& options = {});
+
+// $SCULPTOR_CACHE_DIR, else $XDG_CACHE_HOME/sculptor, else ~/.cache/sculptor, with the file
+// name carrying the model format and builder version.
+std::filesystem::path default_model_path();
+// Loads the cached default model, building and caching it first when absent (about 15 s).
+SculptorModel load_default_model();
+
+}  // namespace sculptor::learning
