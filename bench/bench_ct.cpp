@@ -1,13 +1,14 @@
 // Synthetic CT of a full LUCY-sized volume (512 x 512 x ~250 at 0.48 x 0.48 x 1 mm) from the
 // ArtiSynth mandible and maxilla (../shared/data, mm) inside a soft-tissue ellipsoid-like box;
 // skipped when the data is absent. Target (synthetic-anatomy issue): one volume < 20 s.
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 
-#include <benchmark/benchmark.h>
-
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/primitives.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/render/image.hpp"
 
@@ -15,17 +16,6 @@ namespace {
 
 using namespace sculptor;
 using namespace sculptor::anatomy;
-
-TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  TriMesh m;
-  m.V.resize(8, 3);
-  for (int c = 0; c < 8; ++c)
-    m.V.row(c) << (c & 1 ? hi.x() : lo.x()), (c & 2 ? hi.y() : lo.y()), (c & 4 ? hi.z() : lo.z());
-  m.F.resize(12, 3);
-  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6, 1,
-      3, 5, 3, 7, 5;
-  return m;
-}
 
 void BM_SynthesizeCt(benchmark::State& state) {
   const std::filesystem::path dir = "../shared/data/skull/artisynth/dynjaw";
@@ -44,9 +34,11 @@ void BM_SynthesizeCt(benchmark::State& state) {
   std::vector<CtStructure> s;
   s.push_back({load("maxilla.obj"), TissueLabel::Maxilla, TissueKind::Bone});
   s.push_back({load("jaw.obj"), TissueLabel::Mandible, TissueKind::Bone});
-  Eigen::Vector3d lo = s[0].mesh.V.colwise().minCoeff().cwiseMin(s[1].mesh.V.colwise().minCoeff()).transpose();
-  Eigen::Vector3d hi = s[0].mesh.V.colwise().maxCoeff().cwiseMax(s[1].mesh.V.colwise().maxCoeff()).transpose();
-  s.push_back({box(lo - Eigen::Vector3d::Constant(12), hi + Eigen::Vector3d::Constant(12)),
+  Eigen::Vector3d lo =
+      s[0].mesh.V.colwise().minCoeff().cwiseMin(s[1].mesh.V.colwise().minCoeff()).transpose();
+  Eigen::Vector3d hi =
+      s[0].mesh.V.colwise().maxCoeff().cwiseMax(s[1].mesh.V.colwise().maxCoeff()).transpose();
+  s.push_back({box_mesh(lo - Eigen::Vector3d::Constant(12), hi + Eigen::Vector3d::Constant(12)),
                TissueLabel::SoftTissue, TissueKind::SoftTissue});
   CtSynthesisOptions o;
   o.threads = static_cast<int>(state.range(0));
@@ -71,7 +63,12 @@ void BM_SynthesizeCt(benchmark::State& state) {
     write_png(png, img);
   }
 }
-BENCHMARK(BM_SynthesizeCt)->ArgNames({"threads"})->Arg(2)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_SynthesizeCt)
+    ->ArgNames({"threads"})
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -14,8 +14,9 @@ namespace {
 using RowMatrixF = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Affine34f = Eigen::Matrix<float, 3, 4>;
 
-// Vertices per work item: 256 vertices of a 60-component basis are 184 KiB, which stays in L2
-// while the batch's coefficients are applied and the block is skinned.
+// Vertices per work item of a batch: 512 vertices of a 60-component basis are 368 KiB, which
+// stays in L2 while the batch's coefficients are applied and the block is skinned (256 and
+// 1024 measured the same on this machine).
 constexpr int kBlockVertices = 512;
 
 void copy_padded(const Eigen::VectorXf& values, int count, const char* field, int b,

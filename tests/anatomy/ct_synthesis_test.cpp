@@ -5,21 +5,11 @@
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/primitives.hpp"
 
 namespace sculptor {
 namespace {
 using namespace sculptor::anatomy;
-
-TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  TriMesh m;
-  m.V.resize(8, 3);
-  for (int c = 0; c < 8; ++c)
-    m.V.row(c) << (c & 1 ? hi.x() : lo.x()), (c & 2 ? hi.y() : lo.y()), (c & 4 ? hi.z() : lo.z());
-  m.F.resize(12, 3);
-  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6,
-      1, 3, 5, 3, 7, 5;
-  return m;
-}
 
 CtSynthesisOptions small_options() {
   CtSynthesisOptions o;
@@ -31,9 +21,9 @@ CtSynthesisOptions small_options() {
 
 // Soft tissue 30 mm cube with a 16 mm bone cube inside and a tooth box on it.
 std::vector<CtStructure> scene() {
-  return {{box({-15, -15, -15}, {15, 15, 15}), TissueLabel::SoftTissue, TissueKind::SoftTissue},
-          {box({-8, -8, -8}, {8, 8, 8}), TissueLabel::Mandible, TissueKind::Bone},
-          {box({-3, 8, -3}, {3, 12, 3}), TissueLabel::Teeth, TissueKind::Tooth}};
+  return {{box_mesh({-15, -15, -15}, {15, 15, 15}), TissueLabel::SoftTissue, TissueKind::SoftTissue},
+          {box_mesh({-8, -8, -8}, {8, 8, 8}), TissueLabel::Mandible, TissueKind::Bone},
+          {box_mesh({-3, 8, -3}, {3, 12, 3}), TissueLabel::Teeth, TissueKind::Tooth}};
 }
 
 // Mean and standard deviation of HU over voxels whose centres lie within `radius` mm of `p`.

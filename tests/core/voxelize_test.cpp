@@ -3,20 +3,10 @@
 #include <gtest/gtest.h>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/primitives.hpp"
 
 namespace sculptor {
 namespace {
-
-TriMesh box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  TriMesh m;
-  m.V.resize(8, 3);
-  for (int c = 0; c < 8; ++c)
-    m.V.row(c) << (c & 1 ? hi.x() : lo.x()), (c & 2 ? hi.y() : lo.y()), (c & 4 ? hi.z() : lo.z());
-  m.F.resize(12, 3);
-  m.F << 0, 2, 1, 1, 2, 3, 4, 5, 6, 5, 7, 6, 0, 1, 4, 1, 5, 4, 2, 6, 3, 3, 6, 7, 0, 4, 2, 2, 4, 6,
-      1, 3, 5, 3, 7, 5;
-  return m;
-}
 
 VolumeF grid(const Eigen::Vector3i& dims, double spacing, const Eigen::Vector3d& origin,
              const Eigen::Matrix3d& direction = Eigen::Matrix3d::Identity()) {
@@ -35,7 +25,7 @@ double total(const VolumeF& v) {
 }
 
 TEST(Voxelize, BoxVolumeAndInteriorAreExact) {
-  const TriMesh m = box({-3.3, -2.2, -1.7}, {4.1, 3.6, 2.9});
+  const TriMesh m = box_mesh({-3.3, -2.2, -1.7}, {4.1, 3.6, 2.9});
   const VolumeF g = grid({24, 20, 16}, 0.5, {-5, -4, -3});
   const VolumeF c = voxel_coverage(m, g, {.samples = 4});
   const double expected = 7.4 * 5.8 * 4.6;
@@ -48,8 +38,8 @@ TEST(Voxelize, BoxVolumeAndInteriorAreExact) {
 }
 
 TEST(Voxelize, NestedReversedComponentSubtracts) {
-  TriMesh outer = box({-4, -4, -4}, {4, 4, 4});
-  const TriMesh inner = box({-2, -2, -2}, {2, 2, 2});
+  TriMesh outer = box_mesh({-4, -4, -4}, {4, 4, 4});
+  const TriMesh inner = box_mesh({-2, -2, -2}, {2, 2, 2});
   TriMesh hollow = outer;
   hollow.V.conservativeResize(16, 3);
   hollow.V.bottomRows(8) = inner.V;
@@ -62,7 +52,7 @@ TEST(Voxelize, NestedReversedComponentSubtracts) {
 }
 
 TEST(Voxelize, RotatedGridGivesTheSameVolumeAndThreadsDoNotMatter) {
-  const TriMesh m = box({-3, -2, -1}, {3, 2, 1});
+  const TriMesh m = box_mesh({-3, -2, -1}, {3, 2, 1});
   const VolumeF g = grid({40, 40, 40}, 0.3, {-5.85, -5.85, 5.85}, axial_direction());
   const VolumeF one = voxel_coverage(m, g, {.samples = 3, .threads = 1});
   const VolumeF two = voxel_coverage(m, g, {.samples = 3, .threads = 2});
@@ -71,12 +61,12 @@ TEST(Voxelize, RotatedGridGivesTheSameVolumeAndThreadsDoNotMatter) {
 }
 
 TEST(Voxelize, BadInput) {
-  TriMesh m = box({0, 0, 0}, {1, 1, 1});
+  TriMesh m = box_mesh({0, 0, 0}, {1, 1, 1});
   EXPECT_THROW(voxel_coverage(m, VolumeF{}), InvalidArgument);
   m.F(0, 0) = 99;
   EXPECT_THROW(voxel_coverage(m, grid({4, 4, 4}, 1, {0, 0, 0})), InvalidArgument);
   EXPECT_THROW(
-      voxel_coverage(box({0, 0, 0}, {1, 1, 1}), grid({4, 4, 4}, 1, {0, 0, 0}), {.samples = 0}),
+      voxel_coverage(box_mesh({0, 0, 0}, {1, 1, 1}), grid({4, 4, 4}, 1, {0, 0, 0}), {.samples = 0}),
       InvalidArgument);
 }
 
