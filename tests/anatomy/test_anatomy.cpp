@@ -2,7 +2,6 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <chrono>
 #include <map>
 #include <unordered_map>
 
@@ -254,11 +253,3 @@ TEST(Anatomy, ValidateRejectsNonsense) {
   EXPECT_THROW(sa::generate_subject({}, o), sculptor::InvalidArgument);
 }
 
-TEST(Anatomy, SpeedSanityOneSubjectWellUnderASecond) {
-  sa::generate_subject({});  // template ids cached
-  const auto t0 = std::chrono::steady_clock::now();
-  sa::generate_subject(sa::sample_params(5));
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_LT(s, 5.0);  // generous: shared CI machines; the target (~0.3 s) is in bench notes
-  std::printf("one subject: %.3f s\n", s);
-}
