@@ -37,15 +37,7 @@ LandmarkSet make_landmarks() {
   return l;
 }
 
-template <typename Fn>
-std::string error_message(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no exception)";
-}
+using sculptor::test::error_message;
 
 TEST(LandmarksIo, EveryFormatRoundTripsBitExact) {
   test::TempDir dir("sculptor_landmarks");

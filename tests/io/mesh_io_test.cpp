@@ -52,15 +52,7 @@ TriMesh with_vertex_attributes(TriMesh mesh) {
   return mesh;
 }
 
-template <typename Fn>
-std::string error_message(Fn&& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no exception)";
-}
+using sculptor::test::error_message;
 
 TriMesh float_positions(const TriMesh& mesh) {
   TriMesh out;

@@ -72,14 +72,8 @@ void expect_same(const NpyArray& a, const NpyArray& b) {
   EXPECT_EQ(a.data, b.data);
 }
 
-template <class F>
-std::string error_message(F&& f) {
-  try {
-    f();
-  } catch (const FormatError& e) {
-    return e.what();
-  }
-  return "<no FormatError>";
+std::string error_message(auto&& fn) {
+  return sculptor::test::error_message<FormatError>(fn);
 }
 
 const std::vector<std::vector<std::int64_t>> kShapes = {{}, {0}, {7}, {2, 3, 4}, {1, 0, 5}};

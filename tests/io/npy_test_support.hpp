@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "sculptor/io/npy.hpp"
+#include "support/test_support.hpp"
 
 namespace sculptor::io::test {
 
@@ -23,28 +24,7 @@ inline constexpr DType kNumericDTypes[] = {
     DType::UInt16, DType::UInt32, DType::UInt64, DType::Float32, DType::Float64,
 };
 
-// A fresh folder under the system temp folder, removed with its contents at scope exit.
-class TempDir {
- public:
-  explicit TempDir(std::string_view tag) {
-    static std::atomic<int> counter{0};
-    path_ = std::filesystem::temp_directory_path() /
-            fmt::format("sculptor_{}_{}_{}", tag, ::getpid(), counter++);
-    std::filesystem::remove_all(path_);
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const std::filesystem::path& path() const { return path_; }
-  std::filesystem::path operator/(std::string_view name) const { return path_ / name; }
-
- private:
-  std::filesystem::path path_;
-};
+using sculptor::test::TempDir;
 
 inline int run_command(const std::string& command) {
   const int status = std::system(command.c_str());

@@ -55,15 +55,7 @@ std::string make_zip(const std::vector<std::pair<std::string, std::string>>& mem
   return out;
 }
 
-template <class F>
-std::string error_message(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "<no sculptor::Error>";
-}
+using sculptor::test::error_message;
 
 TEST(NpzRoundTrip, StoredAndDeflatedBitExact) {
   NpzArchive archive = reference_archive();

@@ -6,6 +6,8 @@
 #include <utility>
 #include <vector>
 
+#include "sculptor/core/error.hpp"
+
 namespace sculptor::test {
 
 // A fresh folder under the system temp directory, removed with everything in it at scope end.
@@ -29,6 +31,18 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// The message of the ErrorType that fn throws, or "(no exception)" (a different exception
+// propagates and fails the test).
+template <class ErrorType = Error, class Fn>
+std::string error_message(Fn&& fn) {
+  try {
+    fn();
+  } catch (const ErrorType& e) {
+    return e.what();
+  }
+  return "(no exception)";
+}
 
 using Edits = std::vector<std::pair<std::string, std::string>>;
 
