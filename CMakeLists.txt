@@ -76,6 +76,7 @@ sculptor_add_module(model DEPS sculptor::io)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 sculptor_add_module(anatomy DEPS sculptor::io)
 sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy)
+sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)

@@ -15,5 +15,7 @@ Run add_bench(CLI::App& app);
 Run add_render(CLI::App& app);
 Run add_synth(CLI::App& app);
 Run add_generate(CLI::App& app);
+Run add_learn(CLI::App& app);
+Run add_evaluate(CLI::App& app);
 
 }  // namespace sculptor::cli

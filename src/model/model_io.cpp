@@ -3,6 +3,7 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "sculptor/core/error.hpp"
@@ -86,6 +87,8 @@ nlohmann::json model_meta(const SculptorModel& m) {
   meta["n_expression"] = m.num_expression();
   meta["n_appearance"] = m.num_appearance();
   meta["posedirs_learned"] = m.posedirs_learned;
+  if (!m.shape_explained_variance.empty()) meta["shape_explained_variance"] = m.shape_explained_variance;
+  if (!m.trait_explained_variance.empty()) meta["trait_explained_variance"] = m.trait_explained_variance;
   meta["joints"] = {"root", "jaw"};
   meta["parents"] = {-1, 0};
   meta["pose_feature"] = "(R_jaw - I) row-major, 9 values";
@@ -202,6 +205,25 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   m.name = meta.value("name", "sculptor");
   m.provenance = meta.value("provenance", "");
   m.posedirs_learned = meta.value("posedirs_learned", false);
+  auto explained = [&](const char* key, int count) {
+    std::vector<double> v;
+    if (meta.contains(key)) {
+      const nlohmann::json& a = meta[key];
+      SCULPTOR_CHECK(a.is_array() && std::all_of(a.begin(), a.end(),
+                                                 [](const nlohmann::json& x) { return x.is_number(); }),
+                     FormatError, "{}: meta '{}' is not an array of numbers", ctx, key);
+      v = a.get<std::vector<double>>();
+    }
+    SCULPTOR_CHECK(v.empty() || static_cast<int>(v.size()) == count, FormatError,
+                   "{}: meta '{}' has {} values, expected {} (one per component)", ctx, key,
+                   v.size(), count);
+    for (double x : v)
+      SCULPTOR_CHECK(std::isfinite(x) && x >= 0 && x <= 1 + 1e-9, FormatError,
+                     "{}: meta '{}' holds {}, expected fractions in [0, 1]", ctx, key, x);
+    return v;
+  };
+  m.shape_explained_variance = explained("shape_explained_variance", meta.value("n_shape", 0));
+  m.trait_explained_variance = explained("trait_explained_variance", meta.value("n_trait", 0));
 
   m.v_template = read_matrix<VerticesF>(npz, "v_template", {-1, 3}, ctx);
   const std::int64_t V = m.v_template.rows();

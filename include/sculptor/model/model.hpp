@@ -61,6 +61,9 @@ struct SculptorModel {
   // Provenance and notes carried in the file's meta JSON.
   std::string name = "sculptor";
   std::string provenance;
+  // Fraction of the training variance each stored component explains (learned models; empty
+  // when unknown, e.g. for the official release).
+  std::vector<double> shape_explained_variance, trait_explained_variance;
   bool posedirs_learned = false;  // false: P is zero (no pose correctives learned yet)
 
   int num_vertices() const { return static_cast<int>(v_template.rows()); }

@@ -1,0 +1,53 @@
+#pragma once
+// Registered training data: every scan in the template's topology (vertex i is the same
+// anatomical point in every scan), pre- and post-operative per subject, as the paper's LUCY
+// after its "Data processing" stage. Rows are scans, columns the joint vertex array
+// (mandible | maxilla | face, xyz interleaved, mm), the order of SculptorModel's parts.
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/model/model.hpp"
+
+namespace sculptor::learning {
+
+struct RegisteredDataset {
+  std::vector<std::string> ids;       // one per subject
+  Eigen::MatrixXd pre, post;          // subjects x 3V
+  std::vector<nlohmann::json> plans;  // surgery plan per subject ({} when unknown)
+  std::vector<ModelPart> parts;       // topology: mandible, maxilla, face
+  std::vector<LandmarkGroup> landmarks;  // skeletal, facial, ibug68, condyle_left/right
+  std::vector<int> condyle_left, condyle_right;  // global vertex ids (the jaw joint)
+
+  int num_subjects() const { return static_cast<int>(ids.size()); }
+  int num_vertices() const { return static_cast<int>(pre.cols() / 3); }
+  const ModelPart& part(const std::string& name) const;  // throws InvalidArgument
+  // The subset of subjects `rows` (in that order), topology shared.
+  RegisteredDataset subset(const std::vector<int>& rows) const;
+};
+
+// Joint vertex array of a subject, in the dataset's column order.
+Eigen::VectorXd flatten(const anatomy::Subject& subject);
+
+// Reads DIR/<subject>/{pre,post}/{mandible,maxilla,face}.<ply|obj|stl> and DIR/<subject>/plan.json
+// (the layout `sculptor synth population` writes), subjects in name order, landmarks from the
+// first subject's pre/landmark_ids.json. Every scan must have the first one's vertex counts
+// (the error names the file). Folders without plan.json are incomplete and skipped with a warning.
+RegisteredDataset load_dataset(const std::filesystem::path& dir);
+
+struct SyntheticDatasetOptions {
+  int num_subjects = 72;  // LUCY: 72 subjects (paper, "Building LUCY")
+  std::uint64_t seed = 1;
+  anatomy::AnatomyResolution resolution{};
+  int threads = 0;  // 0 = all (OpenMP); the data does not depend on the count
+  void validate() const;
+};
+
+// The same data as `sculptor synth population --subjects N --seed S`, in memory.
+RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& options = {});
+
+}  // namespace sculptor::learning

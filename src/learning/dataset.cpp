@@ -1,0 +1,267 @@
+#include "sculptor/learning/dataset.hpp"
+
+#include <omp.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <array>
+
+#include "sculptor/anatomy/surgery.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
+#include "sculptor/io/mesh_io.hpp"
+
+namespace sculptor::learning {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr std::array<const char*, 3> kPartNames{"mandible", "maxilla", "face"};
+
+// Landmark vertex ids as a subject folder stores them (landmark_ids.json), parts by index.
+struct LandmarkIds {
+  struct Point {
+    std::string name;
+    int part = 0;  // index into kPartNames
+    int vertex = 0;
+  };
+  std::vector<Point> points;           // skeletal (bone parts) and facial (face part)
+  std::vector<int> ibug68;             // face-local
+  std::vector<int> condyle_left, condyle_right;  // mandible-local
+};
+
+LandmarkIds ids_of(const anatomy::Subject& s) {
+  LandmarkIds ids;
+  for (const auto* list : {&s.skeletal, &s.facial})
+    for (const anatomy::VertexLandmark& l : *list)
+      ids.points.push_back({l.name, static_cast<int>(l.part), l.vertex});
+  ids.ibug68.assign(s.ibug68.data(), s.ibug68.data() + s.ibug68.size());
+  ids.condyle_left.assign(s.condyle_left.data(), s.condyle_left.data() + s.condyle_left.size());
+  ids.condyle_right.assign(s.condyle_right.data(), s.condyle_right.data() + s.condyle_right.size());
+  return ids;
+}
+
+LandmarkIds read_ids(const fs::path& path) {
+  const std::string text = read_file_bytes(path);
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+    LandmarkIds ids;
+    for (const auto& p : j.at("landmarks")) {
+      const std::string part = p.at("part").get<std::string>();
+      const auto it = std::find(kPartNames.begin(), kPartNames.end(), part);
+      SCULPTOR_CHECK(it != kPartNames.end(), FormatError,
+                     "{}: landmark part '{}', expected mandible, maxilla or face", path.string(), part);
+      ids.points.push_back({p.at("name").get<std::string>(),
+                            static_cast<int>(it - kPartNames.begin()), p.at("vertex").get<int>()});
+    }
+    ids.ibug68 = j.at("ibug68_face_vertices").get<std::vector<int>>();
+    ids.condyle_left = j.at("condyle_left_mandible_vertices").get<std::vector<int>>();
+    ids.condyle_right = j.at("condyle_right_mandible_vertices").get<std::vector<int>>();
+    return ids;
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(fmt::format("{}: {}", path.string(), e.what()));
+  }
+}
+
+LandmarkGroup vertex_group(const std::string& name, const std::vector<std::string>& names,
+                           const std::vector<int>& vertices) {
+  LandmarkGroup g;
+  g.name = name;
+  g.names = names;
+  g.vertices.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+  g.weights.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    g.vertices.row(static_cast<Eigen::Index>(i)).setConstant(vertices[i]);
+    g.weights.row(static_cast<Eigen::Index>(i)) << 1, 0, 0;
+  }
+  return g;
+}
+
+void set_landmarks(RegisteredDataset& d, const LandmarkIds& ids, const std::string& context) {
+  auto global = [&](int part, int v) {
+    const ModelPart& p = d.parts[static_cast<std::size_t>(part)];
+    SCULPTOR_CHECK(v >= 0 && v < p.num_vertices, FormatError,
+                   "{}: landmark vertex {} outside the {} part ({} vertices)", context, v, p.name,
+                   p.num_vertices);
+    return p.first_vertex + v;
+  };
+  std::vector<std::string> sk_names, fa_names, ib_names;
+  std::vector<int> sk, fa, ib;
+  for (const auto& p : ids.points) {
+    auto& names = p.part == 2 ? fa_names : sk_names;
+    auto& list = p.part == 2 ? fa : sk;
+    names.push_back(p.name);
+    list.push_back(global(p.part, p.vertex));
+  }
+  for (std::size_t i = 0; i < ids.ibug68.size(); ++i) {
+    ib_names.push_back(fmt::format("ibug_{:02d}", i));
+    ib.push_back(global(2, ids.ibug68[i]));
+  }
+  d.condyle_left.clear();
+  d.condyle_right.clear();
+  for (int v : ids.condyle_left) d.condyle_left.push_back(global(0, v));
+  for (int v : ids.condyle_right) d.condyle_right.push_back(global(0, v));
+  d.landmarks = {vertex_group("skeletal", sk_names, sk), vertex_group("facial", fa_names, fa),
+                 vertex_group("ibug68", ib_names, ib),
+                 vertex_group("condyle_left",
+                              std::vector<std::string>(d.condyle_left.size(), "condyle_left"),
+                              d.condyle_left),
+                 vertex_group("condyle_right",
+                              std::vector<std::string>(d.condyle_right.size(), "condyle_right"),
+                              d.condyle_right)};
+}
+
+fs::path part_file(const fs::path& scan_dir, const char* part) {
+  for (const char* ext : {".ply", ".obj", ".stl"}) {
+    const fs::path p = scan_dir / (std::string(part) + ext);
+    if (fs::exists(p)) return p;
+  }
+  throw IoError(fmt::format("{}: no {}.ply, .obj or .stl", scan_dir.string(), part));
+}
+
+}  // namespace
+
+const ModelPart& RegisteredDataset::part(const std::string& name) const {
+  for (const ModelPart& p : parts)
+    if (p.name == name) return p;
+  throw InvalidArgument(fmt::format("dataset has no part '{}'", name));
+}
+
+RegisteredDataset RegisteredDataset::subset(const std::vector<int>& rows) const {
+  RegisteredDataset out;
+  out.parts = parts;
+  out.landmarks = landmarks;
+  out.condyle_left = condyle_left;
+  out.condyle_right = condyle_right;
+  out.pre.resize(static_cast<Eigen::Index>(rows.size()), pre.cols());
+  out.post.resize(static_cast<Eigen::Index>(rows.size()), post.cols());
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const int r = rows[i];
+    SCULPTOR_CHECK(r >= 0 && r < num_subjects(), InvalidArgument,
+                   "dataset subset: row {} outside 0..{}", r, num_subjects() - 1);
+    out.ids.push_back(ids[static_cast<std::size_t>(r)]);
+    out.plans.push_back(plans[static_cast<std::size_t>(r)]);
+    out.pre.row(static_cast<Eigen::Index>(i)) = pre.row(r);
+    out.post.row(static_cast<Eigen::Index>(i)) = post.row(r);
+  }
+  return out;
+}
+
+Eigen::VectorXd flatten(const anatomy::Subject& s) {
+  const Eigen::Index n = s.mandible.V.rows() + s.maxilla.V.rows() + s.face.V.rows();
+  Eigen::VectorXd x(3 * n);
+  Eigen::Index o = 0;
+  for (const TriMesh* m : {&s.mandible, &s.maxilla, &s.face})
+    for (Eigen::Index v = 0; v < m->V.rows(); ++v, o += 3) x.segment<3>(o) = m->V.row(v).transpose();
+  return x;
+}
+
+RegisteredDataset load_dataset(const fs::path& dir) {
+  SCULPTOR_CHECK(fs::is_directory(dir), IoError, "{}: not a folder", dir.string());
+  std::vector<fs::path> subjects;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_directory()) continue;
+    if (!fs::exists(e.path() / "plan.json")) {
+      spdlog::warn("{}: no plan.json (incomplete subject), skipped", e.path().string());
+      continue;
+    }
+    subjects.push_back(e.path());
+  }
+  std::sort(subjects.begin(), subjects.end());
+  SCULPTOR_CHECK(!subjects.empty(), IoError,
+                 "{}: no subject folders with plan.json (expected the layout of `sculptor synth "
+                 "population`)",
+                 dir.string());
+  RegisteredDataset d;
+  const int N = static_cast<int>(subjects.size());
+  for (int i = 0; i < N; ++i) {
+    const fs::path& sd = subjects[static_cast<std::size_t>(i)];
+    d.ids.push_back(sd.filename().string());
+    const fs::path plan_path = sd / "plan.json";
+    try {
+      d.plans.push_back(nlohmann::json::parse(read_file_bytes(plan_path)));
+    } catch (const nlohmann::json::exception& e) {
+      throw FormatError(fmt::format("{}: {}", plan_path.string(), e.what()));
+    }
+    for (int state = 0; state < 2; ++state) {
+      const fs::path scan = sd / (state == 0 ? "pre" : "post");
+      std::vector<TriMesh> meshes;
+      for (const char* part : kPartNames) meshes.push_back(io::read_mesh(part_file(scan, part)));
+      if (d.parts.empty()) {
+        int first = 0;
+        for (std::size_t p = 0; p < meshes.size(); ++p) {
+          d.parts.push_back({kPartNames[p], first, meshes[p].num_vertices(), meshes[p].F});
+          first += meshes[p].num_vertices();
+        }
+        d.pre.resize(N, 3 * first);
+        d.post.resize(N, 3 * first);
+      }
+      Eigen::Index o = 0;
+      Eigen::MatrixXd& rows = state == 0 ? d.pre : d.post;
+      for (std::size_t p = 0; p < meshes.size(); ++p) {
+        SCULPTOR_CHECK(meshes[p].num_vertices() == d.parts[p].num_vertices, FormatError,
+                       "{}: {} vertices, expected {} (the topology of {}): scans must be "
+                       "registered to one template",
+                       part_file(scan, kPartNames[p]).string(), meshes[p].num_vertices(),
+                       d.parts[p].num_vertices, subjects[0].string());
+        SCULPTOR_CHECK(meshes[p].V.allFinite(), FormatError, "{}: vertex coordinates are not finite",
+                       part_file(scan, kPartNames[p]).string());
+        for (Eigen::Index v = 0; v < meshes[p].V.rows(); ++v, o += 3)
+          rows.row(i).segment<3>(o) = meshes[p].V.row(v);
+      }
+    }
+    if ((i + 1) % 10 == 0 || i + 1 == N) spdlog::info("dataset: {}/{} subjects read", i + 1, N);
+  }
+  set_landmarks(d, read_ids(subjects[0] / "pre" / "landmark_ids.json"),
+                (subjects[0] / "pre" / "landmark_ids.json").string());
+  return d;
+}
+
+void SyntheticDatasetOptions::validate() const {
+  SCULPTOR_CHECK(num_subjects >= 1, InvalidArgument,
+                 "SyntheticDatasetOptions.num_subjects is {}, expected >= 1", num_subjects);
+  SCULPTOR_CHECK(threads >= 0, InvalidArgument, "SyntheticDatasetOptions.threads is {}, expected >= 0",
+                 threads);
+  resolution.validate();
+}
+
+RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
+  o.validate();
+  const int N = o.num_subjects;
+  anatomy::AnatomyOptions aopt;
+  aopt.resolution = o.resolution;
+  aopt.threads = 1;  // subjects run in parallel
+  std::vector<anatomy::Subject> pre(static_cast<std::size_t>(N)), post(pre.size());
+  std::vector<nlohmann::json> plans(pre.size());
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (int i = 0; i < N; ++i) {
+    const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(i);
+    pre[i] = anatomy::generate_subject(anatomy::sample_params(seed), aopt);
+    const anatomy::SurgeryPlan plan =
+        anatomy::sample_plan(seed, anatomy::measure(pre[i]).skeletal_class);
+    post[i] = anatomy::apply_surgery(pre[i], plan);
+    plans[i] = plan.to_json();
+    plans[i]["seed"] = seed;
+    plans[i]["skeletal_class"] = anatomy::to_string(anatomy::measure(pre[i]).skeletal_class);
+  }
+  RegisteredDataset d;
+  const anatomy::Subject& ref = pre[0];
+  int first = 0;
+  for (const TriMesh* m : {&ref.mandible, &ref.maxilla, &ref.face}) {
+    d.parts.push_back({kPartNames[d.parts.size()], first, m->num_vertices(), m->F});
+    first += m->num_vertices();
+  }
+  d.pre.resize(N, 3 * first);
+  d.post.resize(N, 3 * first);
+  for (int i = 0; i < N; ++i) {
+    d.ids.push_back(fmt::format("subject_{:03d}", i));
+    d.pre.row(i) = flatten(pre[i]).transpose();
+    d.post.row(i) = flatten(post[i]).transpose();
+  }
+  d.plans = std::move(plans);
+  set_landmarks(d, ids_of(ref), "synthetic_dataset");
+  return d;
+}
+
+}  // namespace sculptor::learning

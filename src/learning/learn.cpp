@@ -1,0 +1,152 @@
+#include "sculptor/learning/learn.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+
+#include "sculptor/core/error.hpp"
+
+namespace sculptor::learning {
+namespace {
+
+double smoothstep(double a, double b, double x) {
+  const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
+  return t * t * (3 - 2 * t);
+}
+
+// Squared distance from p to the nearest of every `stride`-th row of V.
+double nearest_sq(const Eigen::MatrixX3d& V, const Eigen::RowVector3d& p, int stride) {
+  double best = 1e300;
+  for (Eigen::Index i = 0; i < V.rows(); i += stride)
+    best = std::min(best, (V.row(i) - p).squaredNorm());
+  return best;
+}
+
+std::vector<double> explained(const Pca& p) {
+  std::vector<double> out;
+  for (Eigen::Index c = 0; c < p.variance.size(); ++c)
+    out.push_back(p.total_variance > 0 ? p.variance(c) / p.total_variance : 0.0);
+  return out;
+}
+
+// W: mandible follows the jaw, maxilla the root; a face vertex blends by how much nearer it is
+// to the mandible than to the maxilla (t = d_maxilla / (d_mandible + d_maxilla)).
+void skinning_weights_by_rule(SculptorModel& m, int nm, int nx) {
+  const int V = m.num_vertices();
+  const Eigen::MatrixX3d T = m.v_template.cast<double>();
+  const Eigen::MatrixX3d mand = T.topRows(nm), maxi = T.middleRows(nm, nx);
+  m.lbs_weights.setZero(V, kNumJoints);
+  m.lbs_weights.topRows(nm).col(kJawJoint).setOnes();
+  m.lbs_weights.middleRows(nm, nx).col(kRootJoint).setOnes();
+#pragma omp parallel for schedule(static)
+  for (int v = nm + nx; v < V; ++v) {
+    const double dm = std::sqrt(nearest_sq(mand, T.row(v), 3)),
+                 dx = std::sqrt(nearest_sq(maxi, T.row(v), 5));
+    const float jaw = static_cast<float>(smoothstep(0.4, 0.6, dx / (dm + dx + 1e-9)));
+    m.lbs_weights(v, kJawJoint) = jaw;
+    m.lbs_weights(v, kRootJoint) = 1.0f - jaw;
+  }
+}
+
+}  // namespace
+
+Pca pca(const Eigen::MatrixXd& X, int k, bool centred) {
+  const Eigen::Index N = X.rows();
+  SCULPTOR_CHECK(N >= 2 && k >= 1 && k <= (centred ? N - 1 : N), InvalidArgument,
+                 "pca: {} samples cannot give {} {} components", N, k,
+                 centred ? "centred" : "uncentred");
+  SCULPTOR_CHECK(X.allFinite(), InvalidArgument, "pca: the samples contain NaN or Inf");
+  Pca out;
+  out.mean =
+      centred ? Eigen::VectorXd(X.colwise().mean().transpose()) : Eigen::VectorXd::Zero(X.cols());
+  const Eigen::MatrixXd Y = X.rowwise() - out.mean.transpose();
+  // Gram matrix trick: N x N eigenproblem instead of D x D (D = 3V is ~10^5).
+  const Eigen::MatrixXd G = Y * Y.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
+  SCULPTOR_CHECK(eig.info() == Eigen::Success, NumericalError, "pca: eigen-decomposition failed");
+  const double dof = centred ? static_cast<double>(N - 1) : static_cast<double>(N);
+  out.total_variance = std::max(0.0, eig.eigenvalues().sum()) / dof;
+  out.components.resize(X.cols(), k);
+  out.variance.resize(k);
+  for (int c = 0; c < k; ++c) {
+    const Eigen::Index e = N - 1 - c;  // eigenvalues ascend
+    const double lambda = std::max(eig.eigenvalues()(e), 0.0);
+    out.variance(c) = lambda / dof;
+    out.components.col(c) =
+        lambda > 0 ? Eigen::VectorXd(Y.transpose() * eig.eigenvectors().col(e) / std::sqrt(lambda))
+                   : Eigen::VectorXd::Zero(X.cols());
+  }
+  return out;
+}
+
+void LearnOptions::validate(const RegisteredDataset& data) const {
+  const int N = data.num_subjects();
+  const int max_shape = variant == ModelVariant::Simple ? 2 * N - 1 : N - 1;
+  SCULPTOR_CHECK(N >= 2, InvalidArgument, "learn: the dataset has {} subjects, expected >= 2", N);
+  SCULPTOR_CHECK(num_shape == -1 || (num_shape >= 1 && num_shape <= max_shape), InvalidArgument,
+                 "learn: num_shape is {}, expected 1..{} for {} subjects (or -1 = all)", num_shape,
+                 max_shape, N);
+  SCULPTOR_CHECK(variant == ModelVariant::Simple || num_trait == -1 ||
+                     (num_trait >= 1 && num_trait <= N),
+                 InvalidArgument, "learn: num_trait is {}, expected 1..{} (or -1 = all)",
+                 num_trait, N);
+  SCULPTOR_CHECK(data.parts.size() == 3, InvalidArgument,
+                 "learn: the dataset has {} parts, expected mandible, maxilla, face",
+                 data.parts.size());
+}
+
+SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) {
+  o.validate(data);
+  const int N = data.num_subjects(), V = data.num_vertices();
+  const bool simple = o.variant == ModelVariant::Simple;
+  Eigen::MatrixXd shape_samples;
+  if (simple) {
+    shape_samples.resize(2 * N, 3 * V);
+    shape_samples << data.pre, data.post;
+  } else {
+    shape_samples = data.post;
+  }
+  const int ks = o.num_shape == -1 ? static_cast<int>(shape_samples.rows()) - 1 : o.num_shape;
+  const Pca shape = pca(shape_samples, ks, /*centred=*/true);
+
+  SculptorModel m;
+  m.name = o.name;
+  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                     shape.mean.data(), V, 3)
+                     .cast<float>();
+  // Columns scaled by the standard deviation so that coefficients are ~N(0, 1) (as SMPL/FLAME).
+  m.shapedirs = (shape.components * shape.variance.cwiseSqrt().asDiagonal()).cast<float>();
+  m.shape_explained_variance = explained(shape);
+  double trait_share = 0;
+  if (simple) {
+    m.traitdirs.resize(3 * V, 0);
+  } else {
+    const int kt = o.num_trait == -1 ? N : o.num_trait;
+    const Pca trait = pca(data.post - data.pre, kt, /*centred=*/false);
+    m.traitdirs = (trait.components * trait.variance.cwiseSqrt().asDiagonal()).cast<float>();
+    m.trait_explained_variance = explained(trait);
+    trait_share = trait.total_variance > 0 ? trait.variance.sum() / trait.total_variance : 0.0;
+  }
+  m.provenance = fmt::format(
+      "learned from {} subjects ({}): shape = PCA of {}, {} components explain {:.1f} %{}; W by "
+      "rule; P = 0",
+      N, simple ? "SCULPTOR-SIMPLE" : "SCULPTOR", simple ? "all pre- and post-op scans" : "post-op scans",
+      ks, 100.0 * shape.variance.sum() / std::max(shape.total_variance, 1e-300),
+      simple ? std::string()
+             : fmt::format("; trait = PCA of post - pre, {} components explain {:.1f} %",
+                           m.num_trait(), 100.0 * trait_share));
+  m.posedirs.setZero(3 * V, kNumPoseFeatures);
+  m.posedirs_learned = false;
+  m.parts = data.parts;
+  const int nm = data.part("mandible").num_vertices, nx = data.part("maxilla").num_vertices;
+  skinning_weights_by_rule(m, nm, nx);
+  m.joint_regressor = condyle_midpoint_regressor(V, data.condyle_left, data.condyle_right);
+  m.landmarks = data.landmarks;
+  validate_model(m, "learn_model");
+  spdlog::info("learn: {} shape{} components from {} subjects", m.num_shape(),
+               simple ? "" : fmt::format(" + {} trait", m.num_trait()), N);
+  return m;
+}
+
+}  // namespace sculptor::learning
