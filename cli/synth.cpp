@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
@@ -43,17 +44,24 @@ Run add_synth(CLI::App& app) {
       "surgery plan (BSSO advancement/setback, Le Fort I advancement/impaction, genioplasty,\n"
       "bimaxillary), the bone moved by the plan and the face by soft-tissue response ratios.\n"
       "Writes DIR/subject_NNN/{pre,post}/ (meshes, landmarks, params, measurements) and\n"
-      "DIR/subject_NNN/plan.json. Existing subject folders are kept (resumable).\n\n"
+      "DIR/subject_NNN/plan.json; about --jaw-open-fraction of the subjects also get\n"
+      "DIR/subject_NNN/open/: the post-op state scanned with the jaw open (pose.json holds the\n"
+      "generator's pose), the data `sculptor learn` learns W and P from. Existing subject\n"
+      "folders are kept (resumable).\n\n"
       "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy");
   struct PopOptions {
     std::string out, resolution = "default";
     std::uint64_t seed = 0;
     int subjects = 72;
+    double jaw_open_fraction = 0.25;
   };
   auto po = std::make_shared<PopOptions>();
   pop->add_option("-o,--output", po->out, "Output folder")->required();
   pop->add_option("--subjects", po->subjects, "Number of subjects")->check(CLI::PositiveNumber);
   pop->add_option("--seed", po->seed, "Seed of the first subject");
+  pop->add_option("--jaw-open-fraction", po->jaw_open_fraction,
+                  "Fraction of subjects with an extra jaw-open scan")
+      ->check(CLI::Range(0.0, 1.0));
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
   auto run_population = [po] {
@@ -78,6 +86,11 @@ Run add_synth(CLI::App& app) {
           const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
           anatomy::write_subject(dir / "pre", pre);
           anatomy::write_subject(dir / "post", post);
+          if (anatomy::has_jaw_open_scan(seed, po->jaw_open_fraction)) {
+            const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
+            anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
+            write_bytes_atomic(dir / "open" / "pose.json", pose.to_json().dump(2));
+          }
           nlohmann::json j = plan.to_json();
           j["seed"] = seed;
           j["skeletal_class"] = anatomy::to_string(cls);

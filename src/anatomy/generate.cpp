@@ -274,6 +274,7 @@ Subject generate_subject(const AnatomyParams& params, const AnatomyOptions& opti
   s.condyle_left = ids.condyle_left;
   s.condyle_right = ids.condyle_right;
   s.params = params;
+  s.resolution = options.resolution;
   return s;
 }
 

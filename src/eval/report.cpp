@@ -206,6 +206,7 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   lo.num_shape = -1;
   lo.num_trait = -1;
   lo.name = "sculptor (training split)";
+  lo.learn_pose = false;  // the protocol fits identity only
   const SculptorModel full = learning::learn_model(train, lo);
   lo.variant = learning::ModelVariant::Simple;
   lo.name = "sculptor-simple (training split)";

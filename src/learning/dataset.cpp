@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 
+#include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
@@ -119,6 +120,35 @@ fs::path part_file(const fs::path& scan_dir, const char* part) {
   throw IoError(fmt::format("{}: no {}.ply, .obj or .stl", scan_dir.string(), part));
 }
 
+// One scan folder's three parts as a joint vertex array; the first scan read fixes the topology.
+Eigen::VectorXd read_scan(RegisteredDataset& d, const fs::path& scan, int num_subjects,
+                          const fs::path& first_subject) {
+  std::vector<TriMesh> meshes;
+  for (const char* part : kPartNames) meshes.push_back(io::read_mesh(part_file(scan, part)));
+  if (d.parts.empty()) {
+    int first = 0;
+    for (std::size_t p = 0; p < meshes.size(); ++p) {
+      d.parts.push_back({kPartNames[p], first, meshes[p].num_vertices(), meshes[p].F});
+      first += meshes[p].num_vertices();
+    }
+    d.pre.resize(num_subjects, 3 * first);
+    d.post.resize(num_subjects, 3 * first);
+  }
+  Eigen::VectorXd x(d.pre.cols());
+  Eigen::Index o = 0;
+  for (std::size_t p = 0; p < meshes.size(); ++p) {
+    SCULPTOR_CHECK(meshes[p].num_vertices() == d.parts[p].num_vertices, FormatError,
+                   "{}: {} vertices, expected {} (the topology of {}): scans must be "
+                   "registered to one template",
+                   part_file(scan, kPartNames[p]).string(), meshes[p].num_vertices(),
+                   d.parts[p].num_vertices, first_subject.string());
+    SCULPTOR_CHECK(meshes[p].V.allFinite(), FormatError, "{}: vertex coordinates are not finite",
+                   part_file(scan, kPartNames[p]).string());
+    for (Eigen::Index v = 0; v < meshes[p].V.rows(); ++v, o += 3) x.segment<3>(o) = meshes[p].V.row(v);
+  }
+  return x;
+}
+
 }  // namespace
 
 const ModelPart& RegisteredDataset::part(const std::string& name) const {
@@ -143,6 +173,8 @@ RegisteredDataset RegisteredDataset::subset(const std::vector<int>& rows) const 
     out.plans.push_back(plans[static_cast<std::size_t>(r)]);
     out.pre.row(static_cast<Eigen::Index>(i)) = pre.row(r);
     out.post.row(static_cast<Eigen::Index>(i)) = post.row(r);
+    for (const PosedScan& p : posed)
+      if (p.subject == r) out.posed.push_back({static_cast<int>(i), p.vertices, p.truth});
   }
   return out;
 }
@@ -185,30 +217,21 @@ RegisteredDataset load_dataset(const fs::path& dir) {
     }
     for (int state = 0; state < 2; ++state) {
       const fs::path scan = sd / (state == 0 ? "pre" : "post");
-      std::vector<TriMesh> meshes;
-      for (const char* part : kPartNames) meshes.push_back(io::read_mesh(part_file(scan, part)));
-      if (d.parts.empty()) {
-        int first = 0;
-        for (std::size_t p = 0; p < meshes.size(); ++p) {
-          d.parts.push_back({kPartNames[p], first, meshes[p].num_vertices(), meshes[p].F});
-          first += meshes[p].num_vertices();
+      const Eigen::VectorXd x = read_scan(d, scan, N, subjects[0]);  // sizes pre/post first
+      (state == 0 ? d.pre : d.post).row(i) = x.transpose();
+    }
+    if (fs::is_directory(sd / "open")) {
+      PosedScan p;
+      p.subject = i;
+      p.vertices = read_scan(d, sd / "open", N, subjects[0]);
+      if (fs::exists(sd / "open" / "pose.json")) {
+        try {
+          p.truth = nlohmann::json::parse(read_file_bytes(sd / "open" / "pose.json"));
+        } catch (const nlohmann::json::exception& e) {
+          throw FormatError(fmt::format("{}: {}", (sd / "open" / "pose.json").string(), e.what()));
         }
-        d.pre.resize(N, 3 * first);
-        d.post.resize(N, 3 * first);
       }
-      Eigen::Index o = 0;
-      Eigen::MatrixXd& rows = state == 0 ? d.pre : d.post;
-      for (std::size_t p = 0; p < meshes.size(); ++p) {
-        SCULPTOR_CHECK(meshes[p].num_vertices() == d.parts[p].num_vertices, FormatError,
-                       "{}: {} vertices, expected {} (the topology of {}): scans must be "
-                       "registered to one template",
-                       part_file(scan, kPartNames[p]).string(), meshes[p].num_vertices(),
-                       d.parts[p].num_vertices, subjects[0].string());
-        SCULPTOR_CHECK(meshes[p].V.allFinite(), FormatError, "{}: vertex coordinates are not finite",
-                       part_file(scan, kPartNames[p]).string());
-        for (Eigen::Index v = 0; v < meshes[p].V.rows(); ++v, o += 3)
-          rows.row(i).segment<3>(o) = meshes[p].V.row(v);
-      }
+      d.posed.push_back(std::move(p));
     }
     if ((i + 1) % 10 == 0 || i + 1 == N) spdlog::info("dataset: {}/{} subjects read", i + 1, N);
   }
@@ -220,6 +243,8 @@ RegisteredDataset load_dataset(const fs::path& dir) {
 void SyntheticDatasetOptions::validate() const {
   SCULPTOR_CHECK(num_subjects >= 1, InvalidArgument,
                  "SyntheticDatasetOptions.num_subjects is {}, expected >= 1", num_subjects);
+  SCULPTOR_CHECK(jaw_open_fraction >= 0 && jaw_open_fraction <= 1, InvalidArgument,
+                 "SyntheticDatasetOptions.jaw_open_fraction is {}, expected 0..1", jaw_open_fraction);
   SCULPTOR_CHECK(threads >= 0, InvalidArgument, "SyntheticDatasetOptions.threads is {}, expected >= 0",
                  threads);
   resolution.validate();
@@ -233,6 +258,8 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   aopt.threads = 1;  // subjects run in parallel
   std::vector<anatomy::Subject> pre(static_cast<std::size_t>(N)), post(pre.size());
   std::vector<nlohmann::json> plans(pre.size());
+  std::vector<anatomy::Subject> open(pre.size());
+  std::vector<nlohmann::json> open_pose(pre.size());
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (int i = 0; i < N; ++i) {
@@ -244,6 +271,11 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
     plans[i] = plan.to_json();
     plans[i]["seed"] = seed;
     plans[i]["skeletal_class"] = anatomy::to_string(anatomy::measure(pre[i]).skeletal_class);
+    if (anatomy::has_jaw_open_scan(seed, o.jaw_open_fraction)) {
+      const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
+      open[i] = anatomy::pose_jaw(post[i], pose);
+      open_pose[i] = pose.to_json();
+    }
   }
   RegisteredDataset d;
   const anatomy::Subject& ref = pre[0];
@@ -258,6 +290,7 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
     d.ids.push_back(fmt::format("subject_{:03d}", i));
     d.pre.row(i) = flatten(pre[i]).transpose();
     d.post.row(i) = flatten(post[i]).transpose();
+    if (!open_pose[i].is_null()) d.posed.push_back({i, flatten(open[i]), open_pose[i]});
   }
   d.plans = std::move(plans);
   set_landmarks(d, ids_of(ref), "synthetic_dataset");

@@ -143,6 +143,14 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
   skinning_weights_by_rule(m, nm, nx);
   m.joint_regressor = condyle_midpoint_regressor(V, data.condyle_left, data.condyle_right);
   m.landmarks = data.landmarks;
+  if (o.learn_pose && !data.posed.empty()) {
+    const PoseLearningReport pr = learn_skinning_and_correctives(m, data, o.pose);
+    const std::string pose_note = fmt::format(
+        "W and P learned from {} jaw-open scans ({} iterations, face RMS {:.3f} -> {:.3f} mm)",
+        pr.scans, pr.energy.size() - 1, pr.face_rms_mm.front(), pr.face_rms_mm.back());
+    const auto at = m.provenance.rfind("W by rule; P = 0");
+    if (at != std::string::npos) m.provenance.replace(at, std::string("W by rule; P = 0").size(), pose_note);
+  }
   validate_model(m, "learn_model");
   spdlog::info("learn: {} shape{} components from {} subjects", m.num_shape(),
                simple ? "" : fmt::format(" + {} trait", m.num_trait()), N);

@@ -114,6 +114,7 @@ struct Subject {
   Eigen::Vector3d sella = kSella;
   Eigen::Vector3d nasion = kNasion;
   AnatomyParams params;
+  AnatomyResolution resolution;  // the topology's vertex targets (generate_subject's options)
 };
 
 // Builds one subject. Deterministic; the topology depends on the resolution only.

@@ -15,6 +15,14 @@
 
 namespace sculptor::learning {
 
+// A scan of a subject's post-op state with the jaw open (mouth-open expression), for learning
+// the skinning weights and pose correctives; its neutral counterpart is the subject's post row.
+struct PosedScan {
+  int subject = 0;            // row in pre/post
+  Eigen::VectorXd vertices;   // 3V
+  nlohmann::json truth;       // the generator's pose when known ({} otherwise); never read by learning
+};
+
 struct RegisteredDataset {
   std::vector<std::string> ids;       // one per subject
   Eigen::MatrixXd pre, post;          // subjects x 3V
@@ -22,6 +30,7 @@ struct RegisteredDataset {
   std::vector<ModelPart> parts;       // topology: mandible, maxilla, face
   std::vector<LandmarkGroup> landmarks;  // skeletal, facial, ibug68, condyle_left/right
   std::vector<int> condyle_left, condyle_right;  // global vertex ids (the jaw joint)
+  std::vector<PosedScan> posed;                  // jaw-open scans (DIR/<subject>/open/)
 
   int num_subjects() const { return static_cast<int>(ids.size()); }
   int num_vertices() const { return static_cast<int>(pre.cols() / 3); }
@@ -34,7 +43,8 @@ struct RegisteredDataset {
 Eigen::VectorXd flatten(const anatomy::Subject& subject);
 
 // Reads DIR/<subject>/{pre,post}/{mandible,maxilla,face}.<ply|obj|stl> and DIR/<subject>/plan.json
-// (the layout `sculptor synth population` writes), subjects in name order, landmarks from the
+// (the layout `sculptor synth population` writes) and, where present, DIR/<subject>/open/ (a
+// jaw-open scan of the post-op state, pose.json beside it), subjects in name order, landmarks from the
 // first subject's pre/landmark_ids.json. Every scan must have the first one's vertex counts
 // (the error names the file). Folders without plan.json are incomplete and skipped with a warning.
 RegisteredDataset load_dataset(const std::filesystem::path& dir);
@@ -43,6 +53,7 @@ struct SyntheticDatasetOptions {
   int num_subjects = 72;  // LUCY: 72 subjects (paper, "Building LUCY")
   std::uint64_t seed = 1;
   anatomy::AnatomyResolution resolution{};
+  double jaw_open_fraction = 0.25;  // subjects that also get a jaw-open scan (anatomy/jaw_pose.hpp)
   int threads = 0;  // 0 = all (OpenMP); the data does not depend on the count
   void validate() const;
 };

@@ -3,11 +3,14 @@
 // T and S by PCA of the post-operative scans, D by PCA of the surgery offsets
 // d_i = T_post^i - T_pre^i (uncentred: zero means "no change"). The SCULPTOR-SIMPLE ablation
 // (paper, "Model Evaluation") instead puts every pre- and post-operative scan into one shape
-// space and has no trait space. W is a rule (mandible -> jaw, maxilla -> root, face blended by
-// the distance to the two bones) and P is zero: the model file says posedirs_learned = false.
+// space and has no trait space. W starts as a rule (mandible -> jaw, maxilla -> root, face
+// blended by the distance to the two bones); W and P are then learned from the dataset's
+// jaw-open scans where it has any (pose_learning.hpp), else P is zero and the model file says
+// posedirs_learned = false.
 #include <vector>
 
 #include "sculptor/learning/dataset.hpp"
+#include "sculptor/learning/pose_learning.hpp"
 #include "sculptor/model/model.hpp"
 
 namespace sculptor::learning {
@@ -35,6 +38,10 @@ struct LearnOptions {
   int num_shape = 50;
   int num_trait = 10;
   std::string name = "sculptor-learned";
+  // With jaw-open scans in the dataset, W and P are learned from them (pose_learning.hpp);
+  // without, W stays the rule and P zero.
+  bool learn_pose = true;
+  PoseLearningOptions pose{};
   void validate(const RegisteredDataset& data) const;
 };
 

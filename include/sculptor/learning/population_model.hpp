@@ -1,9 +1,9 @@
 #pragma once
 // The built-in default model: learned, by the paper's definitions, from a synthetic LUCY made
 // by the project's own code (no download). T and S are the mean and PCA of the post-operative
-// subjects, D the PCA of the surgery offsets d_i = T_post^i - T_pre^i (paper, "trait"); W is a
-// rule (mandible -> jaw, maxilla -> root, face blended by distance to the two bones); P is zero
-// until pose correctives are learned (the model says so: posedirs_learned = false).
+// subjects, D the PCA of the surgery offsets d_i = T_post^i - T_pre^i (paper, "trait"); W and P
+// learned from the jaw-open scans of a quarter of the subjects (learning/pose_learning.hpp),
+// starting from a rule (mandible -> jaw, maxilla -> root, face blended by distance to the bones).
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
