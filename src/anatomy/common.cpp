@@ -155,8 +155,17 @@ Dentition make_dentition(const AnatomyParams& p, double maxilla_shift_z) {
   }
   const Vector3d uorigin(0, 0, 5.0 + maxilla_shift_z);
   d.upper = place_arch(upper, uorigin, umd, ubl, uh, utip, true);
-  const Vector3d lorigin(0, 0, uorigin.z() - p.overjet_mm - 1.2);
+  const Vector3d lorigin(0, 0, uorigin.z() - p.overjet_mm);
   d.lower = place_arch(lower, lorigin, lmd, lbl, lh, ltip, false);
+  // Overjet is clinical: from the labial surface of the lower central incisor to the upper
+  // incisal edge (measure() takes it the same way), so the lower arch is moved until that holds.
+  std::vector<Vector3d> crown;
+  std::vector<Eigen::Vector3i> crown_faces;
+  append_crown(d.lower[0], false, kCrownRings, kCrownSegments, crown, crown_faces);
+  double labial = -1e300;
+  for (const Vector3d& c : crown) labial = std::max(labial, c.z());
+  const double shift = d.upper[0].tip().z() - p.overjet_mm - labial;
+  for (Tooth& t : d.lower) t.center.z() += shift;
   return d;
 }
 

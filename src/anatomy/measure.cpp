@@ -45,7 +45,14 @@ Measurements measure(const Subject& s) {
   m.lower_face_height_mm = (ans - me).norm();
   m.total_face_height_mm = (N - me).norm();
   const Vector3d ui = find(s, "upper_incisor_edge"), li = find(s, "lower_incisor_edge");
-  m.overjet_mm = ui.z() - li.z();
+  // Clinical overjet: upper incisal edge to the labial surface of the lower central incisor
+  // (the most anterior point of its crown, whose occlusal pole is the lower_incisor_edge vertex).
+  double labial = li.z();
+  for (const auto& l : s.skeletal)
+    if (l.name == "lower_incisor_edge")
+      for (int v = l.vertex - detail::kCrownVertices + 1; v <= l.vertex; ++v)
+        labial = std::max(labial, s.mandible.V(v, 2));
+  m.overjet_mm = ui.z() - labial;
   m.overbite_mm = li.y() - ui.y();
   m.chin_deviation_mm = me.x();
   m.skeletal_class = skeletal_class_of_anb(m.anb_deg);

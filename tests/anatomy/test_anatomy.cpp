@@ -253,3 +253,13 @@ TEST(Anatomy, ValidateRejectsNonsense) {
   EXPECT_THROW(sa::generate_subject({}, o), sculptor::InvalidArgument);
 }
 
+
+// Incisal relation as measured from the crowns (incisal edges, model frame) vs the parameters.
+TEST(Anatomy, OverjetAndOverbiteMatchTheParameters) {
+  for (int i = 0; i < 12; ++i) {
+    const sa::AnatomyParams p = sa::sample_params(300 + i);
+    const sa::Measurements m = sa::measure(sa::generate_subject(p, coarse()));
+    EXPECT_NEAR(m.overjet_mm, p.overjet_mm, 0.5) << i;
+    EXPECT_NEAR(m.overbite_mm, p.overbite_mm, 0.5) << i;
+  }
+}

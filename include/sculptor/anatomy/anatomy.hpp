@@ -136,7 +136,7 @@ struct Measurements {
   double mandibular_plane_deg = 0;  // SN to Go-Me
   double lower_face_height_mm = 0;  // ANS-Me
   double total_face_height_mm = 0;  // N-Me
-  double overjet_mm = 0;   // upper incisal edge ahead of the lower incisal edge (z)
+  double overjet_mm = 0;   // upper incisal edge ahead of the lower incisor's labial surface (z)
   double overbite_mm = 0;  // upper incisal edge below the lower incisal edge (y)
   double chin_deviation_mm = 0;  // menton x
   SkeletalClass skeletal_class = SkeletalClass::I;
