@@ -211,6 +211,75 @@ TriMesh build_face(const Layout& lay, const FaceGrid& g, const TriMesh& mandible
       if (dil[k] > 0) rr = std::max(rr, dil[k] + 1.5);  // never inside the bone
       V[k] = o + rr * d;
     }
+  // 5. The smoothing, the cranial shell and the features move the surface off the prescribed
+  // thickness; a few rounds of a smooth radial correction (Gaussian RBF over ray directions,
+  // interpolating each point's error) bring the bone-to-skin distance at the craniometric
+  // points back to the parameters.
+  struct Target {
+    Vector3d bone;
+    double t;
+  };
+  const std::vector<Target> targets{{in.nasion, st.nasion},      {in.a_point, st.mid_philtrum},
+                                    {in.b_point, st.soft_b},     {in.pogonion, st.pogonion},
+                                    {in.menton, st.menton},      {in.gonion_l, st.gonion},
+                                    {in.gonion_r, st.gonion},    {in.zygion_l, st.zygion},
+                                    {in.zygion_r, st.zygion}};
+  const int nt = static_cast<int>(targets.size());
+  constexpr double kSigma = 0.1;       // rad: ~10 mm on the face
+  constexpr double kMaxTotalMm = 6.0;  // no vertex moves further (no horns where rays graze)
+  std::vector<Vector3d> dirs(static_cast<size_t>(nt));
+  std::vector<double> moved(static_cast<size_t>(n), 0.0);
+  auto errors = [&] {
+    Eigen::VectorXd err(nt);
+    for (int t = 0; t < nt; ++t) {
+      double best = 1e300;
+      int arg = 0;
+      for (int k = 0; k < n; ++k)
+        if (const double d2 = (V[k] - targets[t].bone).squaredNorm(); d2 < best) {
+          best = d2;
+          arg = k;
+        }
+      err(t) = targets[t].t - std::sqrt(best);
+      dirs[t] = (V[arg] - o).normalized();
+    }
+    return err;
+  };
+  Eigen::VectorXd err = errors();
+  for (int round = 0; round < 10 && err.cwiseAbs().maxCoeff() > 0.05; ++round) {
+    Eigen::MatrixXd A(nt, nt);
+    for (int a = 0; a < nt; ++a)
+      for (int b = 0; b < nt; ++b) {
+        const double ang = std::acos(std::clamp(dirs[a].dot(dirs[b]), -1.0, 1.0));
+        A(a, b) = std::exp(-(ang * ang) / (kSigma * kSigma));
+      }
+    // At most 3 mm per round; a round that does not lower the total error is undone.
+    const Eigen::VectorXd c = A.ldlt().solve(err.cwiseMax(-3.0).cwiseMin(3.0));
+    const std::vector<Vector3d> before(V);
+    const std::vector<double> moved_before(moved);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < n; ++k) {
+      const Vector3d d = (V[k] - o).normalized();
+      double dr = 0;
+      for (int t = 0; t < nt; ++t) {
+        const double ang = std::acos(std::clamp(d.dot(dirs[t]), -1.0, 1.0));
+        dr += c(t) * std::exp(-(ang * ang) / (kSigma * kSigma));
+      }
+      const double total = std::clamp(moved[k] + dr, -kMaxTotalMm, kMaxTotalMm);
+      double rr = (V[k] - o).norm() + (total - moved[k]);
+      moved[k] = total;
+      if (dil[k] > 0) rr = std::max(rr, dil[k] + 1.5);
+      V[k] = o + rr * d;
+    }
+    const std::vector<Vector3d> dirs_before(dirs);
+    const Eigen::VectorXd next = errors();
+    if (next.cwiseAbs().sum() >= err.cwiseAbs().sum()) {
+      V = before;
+      moved = moved_before;
+      dirs = dirs_before;
+      break;
+    }
+    err = next;
+  }
   std::vector<Eigen::Vector3i> F;
   F.reserve(static_cast<size_t>(2 * (na - 1) * (ne - 1)));
   for (int j = 0; j + 1 < ne; ++j)

@@ -263,3 +263,27 @@ TEST(Anatomy, OverjetAndOverbiteMatchTheParameters) {
     EXPECT_NEAR(m.overbite_mm, p.overbite_mm, 0.5) << i;
   }
 }
+
+// Soft-tissue thickness at craniometric points, measured back as the distance from the bony
+// landmark to the nearest face vertex (default resolution, ~2 mm vertex spacing), at the points
+// the face builder corrects to (face.cpp step 5).
+TEST(Anatomy, SoftTissueThicknessMatchesTheParameters) {
+  double worst = 0;
+  for (int i = 0; i < 4; ++i) {
+    const sa::AnatomyParams p = sa::sample_params(400 + i);
+    const sa::Subject s = sa::generate_subject(p);
+    const sa::SoftTissueThickness& st = p.soft_tissue;
+    for (const auto& [name, want] : std::vector<std::pair<std::string, double>>{
+             {"nasion", st.nasion}, {"A_point", st.mid_philtrum}, {"B_point", st.soft_b},
+             {"pogonion", st.pogonion}, {"menton", st.menton}, {"gonion_left", st.gonion},
+             {"zygion_left", st.zygion}}) {
+      Eigen::Vector3d bone = Eigen::Vector3d::Zero();
+      if (name == "nasion") bone = s.nasion;
+      for (const auto& l : s.skeletal)
+        if (l.name == name) bone = sa::landmark_position(s, l);
+      const double got = (s.face.V.rowwise() - bone.transpose()).rowwise().norm().minCoeff();
+      worst = std::max(worst, std::abs(got - want));
+    }
+  }
+  EXPECT_LT(worst, 1.25);  // measured: 1.15 mm worst over 4 subjects x 7 points (most < 0.3)
+}
