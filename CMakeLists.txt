@@ -77,6 +77,17 @@ sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled li
 sculptor_add_module(anatomy DEPS sculptor::io)
 sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy)
 
+# CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to
+# src/volume/*.cpp: their headers are slow to compile, so no public header includes them.
+find_package(ITK 5.2 REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta
+             ITKIOGDCM ITKIOPNG ITKIOTIFF)
+find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersGeneral
+             FiltersModeling)
+sculptor_add_module(volume DEPS sculptor::io)
+target_include_directories(sculptor_volume SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
+target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel
+                      VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersModeling)
+
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)
   enable_testing()

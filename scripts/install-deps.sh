@@ -9,6 +9,7 @@ packages=(
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
   libzip-dev zlib1g-dev libtinygltf-dev libstb-dev libnanoflann-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
   python3 python3-numpy
 )
 if [[ "${1:-}" == "--bench" ]]; then

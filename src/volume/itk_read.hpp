@@ -1,0 +1,31 @@
+#pragma once
+// The ITK side of read_volume, with no Eigen in its interface: ITK 5.2 bundles its own Eigen 3.3
+// (itkeigen), which cannot share a translation unit with the system Eigen 3.4 the project uses.
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace sculptor::volume::detail {
+
+struct ItkReadOptions {
+  std::array<double, 3> spacing_mm{0, 0, 0};  // all > 0: overrides the file's spacing
+  double window_low_hu = -1000, window_high_hu = 2000;  // 8-bit slice stacks
+  std::uint64_t max_bytes = std::uint64_t{4} << 30;
+};
+
+// A volume as ITK reports it: LPS world, voxel values already in HU (float).
+struct RawVolume {
+  std::array<int, 3> dims{0, 0, 0};
+  std::array<double, 3> spacing{1, 1, 1}, origin{0, 0, 0};
+  std::array<double, 9> direction{1, 0, 0, 0, 1, 0, 0, 0, 1};  // row-major; columns = i, j, k axes
+  std::vector<float> voxels;
+  std::string format, pixel_type;
+  double rescale_slope = 1, rescale_intercept = 0;
+  int files = 1;
+};
+
+RawVolume itk_read(const std::filesystem::path& path, const ItkReadOptions& options);
+
+}  // namespace sculptor::volume::detail
