@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <numeric>
+#include <random>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/voxelize.hpp"
@@ -111,6 +114,10 @@ void CtSynthesisOptions::validate() const {
                  InvalidArgument, "CtSynthesisOptions: thicknesses must be positive, margin >= 0");
   SCULPTOR_CHECK(psf_sigma_mm >= 0 && noise_sigma_hu >= 0, InvalidArgument,
                  "CtSynthesisOptions: psf_sigma_mm and noise_sigma_hu must be >= 0");
+  SCULPTOR_CHECK(metal_radius_mm > 0 && streak_hu >= 0 && streak_decay_mm > 0 && streak_rays >= 1,
+                 InvalidArgument,
+                 "CtSynthesisOptions: metal_radius_mm, streak_decay_mm > 0, streak_hu >= 0, "
+                 "streak_rays >= 1");
   SCULPTOR_CHECK(samples >= 1 && samples <= 16 && threads >= 0, InvalidArgument,
                  "CtSynthesisOptions: samples {} (1..16), threads {} (>= 0)", samples, threads);
 }
@@ -239,10 +246,53 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
           if (f >= 0.5f) ct.labels.voxels[gi] = static_cast<std::uint8_t>(s->label);
         }
   }
+  // Metal fillings: clipped at the top of the scanner's range.
+  for (const Eigen::Vector3d& m : o.metal_centres_mm) {
+    const Eigen::Vector3d c = grid.voxel_coords(m);
+    const Eigen::Vector3d r = Eigen::Vector3d::Constant(o.metal_radius_mm).cwiseQuotient(o.spacing_mm);
+    for (int k = std::max(0, int(std::floor(c.z() - r.z()))); k <= std::min(grid.dims.z() - 1, int(std::ceil(c.z() + r.z()))); ++k)
+      for (int j = std::max(0, int(std::floor(c.y() - r.y()))); j <= std::min(grid.dims.y() - 1, int(std::ceil(c.y() + r.y()))); ++j)
+        for (int i = std::max(0, int(std::floor(c.x() - r.x()))); i <= std::min(grid.dims.x() - 1, int(std::ceil(c.x() + r.x()))); ++i)
+          if ((grid.world(i, j, k) - m).norm() <= o.metal_radius_mm) hu[grid.index(i, j, k)] = 3071.0f;
+  }
   VolumeF image = grid;
   image.voxels = std::move(hu);
   for (int axis = 0; axis < 3; ++axis)
     blur_axis(image, axis, o.psf_sigma_mm / o.spacing_mm(axis), threads);
+  // Streaks (a reconstruction artefact: in the axial slices that cut a filling).
+  if (!o.metal_centres_mm.empty() && o.streak_hu > 0) {
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+    for (int k = 0; k < grid.dims.z(); ++k) {
+      std::vector<Eigen::Vector2d> in_slice;  // voxel (i, j) coordinates of the fillings cut
+      for (const Eigen::Vector3d& m : o.metal_centres_mm) {
+        const Eigen::Vector3d c = grid.voxel_coords(m);
+        if (std::abs(c.z() - k) * o.spacing_mm.z() <= o.metal_radius_mm) in_slice.push_back(c.head<2>());
+      }
+      if (in_slice.empty()) continue;
+      for (int j = 0; j < grid.dims.y(); ++j)
+        for (int i = 0; i < grid.dims.x(); ++i) {
+          double delta = 0;
+          for (std::size_t a = 0; a < in_slice.size(); ++a) {
+            const Eigen::Vector2d d = (Eigen::Vector2d(i, j) - in_slice[a]).cwiseProduct(o.spacing_mm.head<2>());
+            const double r = d.norm();
+            if (r <= o.metal_radius_mm) continue;
+            const double phase = 0.5 * o.streak_rays * std::atan2(d.y(), d.x()) + 0.7 * static_cast<double>(a);
+            delta += o.streak_hu * std::exp(-r / o.streak_decay_mm) * std::pow(std::abs(std::cos(phase)), 16.0);
+            for (std::size_t b = a + 1; b < in_slice.size(); ++b) {  // dark band between two fillings
+              const Eigen::Vector2d p = in_slice[a].cwiseProduct(o.spacing_mm.head<2>());
+              const Eigen::Vector2d q = in_slice[b].cwiseProduct(o.spacing_mm.head<2>());
+              const Eigen::Vector2d x = Eigen::Vector2d(i, j).cwiseProduct(o.spacing_mm.head<2>());
+              const double t = std::clamp((x - p).dot(q - p) / std::max(1e-9, (q - p).squaredNorm()), 0.0, 1.0);
+              if (t <= 0.0 || t >= 1.0) continue;
+              const double dist = (p + t * (q - p) - x).norm();
+              delta -= o.streak_hu * std::exp(-0.5 * dist * dist / (1.5 * 1.5)) *
+                       std::exp(-(q - p).norm() / (4 * o.streak_decay_mm));
+            }
+          }
+          image.voxels[grid.index(i, j, k)] += static_cast<float>(delta);
+        }
+    }
+  }
   ct.hu.dims = grid.dims;
   ct.hu.spacing_mm = grid.spacing_mm;
   ct.hu.origin_mm = grid.origin_mm;
@@ -255,6 +305,125 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
     ct.hu.voxels[i] = static_cast<std::int16_t>(std::lround(std::clamp(noisy, -1024.0, 3071.0)));
   }
   return ct;
+}
+
+TriMesh closed_head(const TriMesh& face, double back_mm) {
+  SCULPTOR_CHECK(face.num_faces() > 0 && back_mm > 0, InvalidArgument,
+                 "closed_head: the face has no triangles or back_mm {} <= 0", back_mm);
+  // Directed boundary edges: edges of one triangle only.
+  std::map<std::pair<int, int>, int> count;
+  for (int f = 0; f < face.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = face.F(f, c), b = face.F(f, (c + 1) % 3);
+      ++count[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<std::pair<int, int>> boundary;
+  for (int f = 0; f < face.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = face.F(f, c), b = face.F(f, (c + 1) % 3);
+      if (count[{std::min(a, b), std::max(a, b)}] == 1) boundary.emplace_back(a, b);
+    }
+  SCULPTOR_CHECK(!boundary.empty(), InvalidArgument, "closed_head: the face surface has no boundary");
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& [a, b] : boundary) centroid += face.V.row(a).transpose();
+  centroid /= static_cast<double>(boundary.size());
+  TriMesh head;
+  head.V.resize(face.V.rows() + 1, 3);
+  head.V.topRows(face.V.rows()) = face.V;
+  centroid.z() = face.V.col(2).minCoeff() - back_mm;
+  head.V.row(face.V.rows()) = centroid.transpose();
+  head.F.resize(face.F.rows() + static_cast<Eigen::Index>(boundary.size()), 3);
+  head.F.topRows(face.F.rows()) = face.F;
+  const int apex = static_cast<int>(face.V.rows());
+  for (std::size_t e = 0; e < boundary.size(); ++e)
+    head.F.row(face.F.rows() + static_cast<Eigen::Index>(e)) << boundary[e].second, boundary[e].first, apex;
+  double volume = 0;  // signed, by the divergence theorem
+  for (int f = 0; f < head.num_faces(); ++f)
+    volume += head.V.row(head.F(f, 0)).dot(head.V.row(head.F(f, 1)).cross(head.V.row(head.F(f, 2)))) / 6;
+  if (volume < 0) head.F.col(1).swap(head.F.col(2));
+  return head;
+}
+
+namespace {
+
+// Splits a jaw mesh into its largest connected component (the bone) and the rest (crowns).
+std::pair<TriMesh, TriMesh> split_bone_and_crowns(const TriMesh& m, std::vector<Eigen::Vector3d>& crown_centres) {
+  std::vector<int> parent(static_cast<std::size_t>(m.num_vertices()));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int c = 1; c < 3; ++c) parent[find(m.F(f, 0))] = find(m.F(f, c));
+  std::map<int, std::pair<Eigen::Vector3d, int>> comp;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    auto& [sum, n] = comp.try_emplace(find(v), Eigen::Vector3d::Zero(), 0).first->second;
+    sum += m.V.row(v).transpose();
+    ++n;
+  }
+  int largest = -1, most = 0;
+  for (const auto& [root, c] : comp)
+    if (c.second > most) most = c.second, largest = root;
+  for (const auto& [root, c] : comp)
+    if (root != largest) crown_centres.push_back(c.first / c.second);
+  auto extract = [&](bool bone) {
+    TriMesh out;
+    std::vector<int> remap(static_cast<std::size_t>(m.num_vertices()), -1);
+    int nv = 0;
+    std::vector<Eigen::Vector3i> tris;
+    for (int f = 0; f < m.num_faces(); ++f) {
+      if ((find(m.F(f, 0)) == largest) != bone) continue;
+      Eigen::Vector3i t;
+      for (int c = 0; c < 3; ++c) {
+        int& r = remap[static_cast<std::size_t>(m.F(f, c))];
+        if (r < 0) r = nv++;
+        t(c) = r;
+      }
+      tris.push_back(t);
+    }
+    out.V.resize(nv, 3);
+    for (int v = 0; v < m.num_vertices(); ++v)
+      if (remap[v] >= 0) out.V.row(remap[v]) = m.V.row(v);
+    out.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
+    for (std::size_t f = 0; f < tris.size(); ++f) out.F.row(static_cast<Eigen::Index>(f)) = tris[f];
+    return out;
+  };
+  return {extract(true), extract(false)};
+}
+
+}  // namespace
+
+std::vector<CtStructure> subject_ct_structures(const Subject& subject, const SubjectCtOptions& o,
+                                               std::vector<Eigen::Vector3d>* metal_centres) {
+  std::vector<CtStructure> s;
+  // The cone's apex 30 mm behind the most posterior bone (the condyles): the scene, and so the
+  // CT's field of view, stays the size of a head.
+  const double back_z =
+      std::min(subject.mandible.V.col(2).minCoeff(), subject.maxilla.V.col(2).minCoeff()) - 30.0;
+  s.push_back({closed_head(subject.face, std::max(10.0, subject.face.V.col(2).minCoeff() - back_z)),
+               TissueLabel::SoftTissue, TissueKind::SoftTissue});
+  // Bone and crowns as separate structures (bone: cortex over cancellous; crowns: enamel over
+  // dentine), both labelled with their jaw. Separate structures also keep a crown that dips into
+  // its bone from cancelling it under the even-odd rule of the voxeliser.
+  std::vector<Eigen::Vector3d> crowns;
+  for (int jaw = 0; jaw < 2; ++jaw) {
+    const TriMesh& m = jaw == 0 ? subject.maxilla : subject.mandible;
+    const TissueLabel label = jaw == 0 ? TissueLabel::Maxilla : TissueLabel::Mandible;
+    const std::size_t before = crowns.size();
+    auto [bone, teeth] = split_bone_and_crowns(m, crowns);
+    for (std::size_t c = before; c < crowns.size(); ++c)  // toward the occlusal side
+      crowns[c].y() += jaw == 0 ? -1.5 : 1.5;
+    s.push_back({std::move(bone), label, TissueKind::Bone});
+    if (teeth.num_faces() > 0) s.push_back({std::move(teeth), label, TissueKind::Tooth});
+  }
+  if (metal_centres) metal_centres->clear();
+  if (o.metal_teeth <= 0) return s;
+  std::mt19937_64 rng(o.seed);
+  std::shuffle(crowns.begin(), crowns.end(), rng);
+  crowns.resize(std::min<std::size_t>(crowns.size(), static_cast<std::size_t>(o.metal_teeth)));
+  if (metal_centres) *metal_centres = crowns;
+  return s;
 }
 
 }  // namespace sculptor::anatomy

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/core/volume.hpp"
 
@@ -52,6 +53,14 @@ struct CtSynthesisOptions {
   double psf_sigma_mm = 0.35;  // Gaussian point-spread function, per axis
   double noise_sigma_hu = 30.0;
   std::uint64_t seed = 0;  // noise; the volume is a function of (inputs, seed) only
+  // Metal fillings (amalgam, clipped to the scanner's 3071 HU) as spheres, with the streak
+  // artefacts they cause in their axial slices: bright rays radiating from each filling and
+  // dark bands between two fillings of the same slice, both decaying with distance.
+  std::vector<Eigen::Vector3d> metal_centres_mm{};
+  double metal_radius_mm = 1.5;
+  double streak_hu = 450.0;         // ray amplitude at the filling
+  double streak_decay_mm = 15.0;    // e-folding distance of the streaks
+  int streak_rays = 9;              // bright rays per filling (half-turn periodicity)
   int threads = 0;         // 0 = all (OpenMP); results do not depend on the count
   void validate() const;
 };
@@ -63,6 +72,27 @@ struct SyntheticCt {
 
 SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures,
                           const CtSynthesisOptions& options = {});
+
+// The face is an OPEN surface (one boundary loop around the face, in front of the ears), so it
+// cannot bound the soft tissue by itself. closed_head() closes it with a cone: every boundary
+// vertex is joined to one apex on the loop's centroid line, `back_mm` behind (-Z) the face's
+// most posterior point, which makes a closed,
+// outward-oriented shell whose back part stands in for the rest of the head. Soft tissue then
+// fills the space between the face and the bones; the cone is not part of the face ground truth
+// (validation measures the face region only).
+TriMesh closed_head(const TriMesh& face, double back_mm = 200.0);
+
+// A subject's CT scene: the closed head (soft tissue), maxilla and mandible (bone with their
+// crowns; label Maxilla / Mandible, so teeth belong to their jaw). `metal_teeth` crowns get a
+// filling: their centres (1.5 mm toward the occlusal side) are returned in *metal_centres_mm.
+struct SubjectCtOptions {
+  int metal_teeth = 0;      // crowns with a filling, picked by seed among the 28
+  std::uint64_t seed = 0;   // which crowns
+};
+std::vector<CtStructure> subject_ct_structures(const Subject& subject,
+                                               const SubjectCtOptions& options = {},
+                                               std::vector<Eigen::Vector3d>* metal_centres_mm =
+                                                   nullptr);
 
 // Distance in mm from each voxel centre inside `mask` (value != 0) to the nearest voxel centre
 // outside it (0 outside); exact Euclidean, anisotropic spacing (Felzenszwalb & Huttenlocher 2012).

@@ -1,0 +1,112 @@
+// sculptor ct segment: CT volume -> mandible.ply, maxilla.ply, face.ply, labels, report.json.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+
+#include "commands.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
+#include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/io/mesh_io.hpp"
+#include "sculptor/io/volume_io.hpp"
+#include "sculptor/volume/read_volume.hpp"
+#include "sculptor/volume/segment.hpp"
+
+namespace sculptor::cli {
+
+Run add_ct(CLI::App& app) {
+  auto* cmd = app.add_subcommand("ct", "CT volumes to meshes");
+  cmd->require_subcommand(1);
+  cmd->footer("Example:\n  sculptor ct segment ../shared/data/ct/cthead/CThead.nhdr -o out/cthead");
+  auto* seg = cmd->add_subcommand("segment", "Segment bone and skin; separate mandible and maxilla");
+  seg->footer(
+      "VOLUME: a DICOM series folder, .nii/.nii.gz, .nrrd/.nhdr, .mhd/.mha, or a folder of\n"
+      "PNG/TIFF slices (with --spacing). Writes DIR/mandible.ply, DIR/maxilla.ply, DIR/face.ply\n"
+      "(mm, model frame: +X left, +Y up, +Z forward), DIR/labels.nii.gz (0 air, 1 soft tissue,\n"
+      "2 maxilla, 3 mandible, 5 removed bone) and DIR/report.json (thresholds, volumes,\n"
+      "vertex counts, per-step timings, warnings).\n\n"
+      "Example:\n  sculptor ct segment ../shared/data/ct/cthead/CThead.nhdr -o out/cthead\n"
+      "  sculptor ct segment scan/ --landmarks scan.mrk.json --bone-threshold 400 -o out/scan");
+  struct Options {
+    std::string input, out, landmarks;
+    double bone_threshold = 0, bone_iso = 0, skin_iso = 0;
+    std::vector<double> spacing;
+    int bone_vertices = 0, face_vertices = 0, smoothing = 15;
+    bool no_split = false, no_crop = false;
+    double window_lo = -1000, window_hi = 2000;
+  };
+  auto o = std::make_shared<Options>();
+  seg->add_option("volume", o->input, "CT volume (file or folder)")->required();
+  seg->add_option("-o,--output", o->out, "Output folder")->required();
+  seg->add_option("--landmarks", o->landmarks,
+                  "Landmarks guiding the jaw seeds (.mrk.json/.json/.csv/.fcsv; menton, pogonion, "
+                  "B_point, ANS, PNS, A_point, ...)");
+  seg->add_option("--bone-threshold", o->bone_threshold,
+                  "Bone seed threshold in HU (default: Otsu above soft tissue)");
+  seg->add_option("--bone-iso", o->bone_iso,
+                  "Bone surface level in HU (default: halfway soft tissue - cortex)");
+  seg->add_option("--skin-iso", o->skin_iso, "Skin surface level in HU (default: halfway air - soft tissue)");
+  seg->add_option("--spacing", o->spacing, "Voxel spacing X,Y,Z in mm (slice stacks; overrides headers)")
+      ->delimiter(',')
+      ->expected(3);
+  seg->add_option("--window", o->window_lo, "8-bit slice stacks: HU of grey value 0 (default -1000)");
+  seg->add_option("--window-high", o->window_hi, "8-bit slice stacks: HU of grey value 255 (default 2000)");
+  seg->add_option("--bone-vertices", o->bone_vertices, "Decimate each bone to about N vertices");
+  seg->add_option("--face-vertices", o->face_vertices, "Decimate the face to about N vertices");
+  seg->add_option("--smoothing", o->smoothing, "Windowed-sinc iterations (0 = none)");
+  seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
+  seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
+  return [o] {
+    namespace fs = std::filesystem;
+    const auto t0 = std::chrono::steady_clock::now();
+    volume::ReadVolumeOptions ro;
+    if (o->spacing.size() == 3) ro.spacing_mm = {o->spacing[0], o->spacing[1], o->spacing[2]};
+    ro.window_low_hu = o->window_lo;
+    ro.window_high_hu = o->window_hi;
+    volume::VolumeInfo info;
+    spdlog::info("ct segment: reading {}", o->input);
+    const VolumeI16 ct = volume::read_volume(o->input, ro, &info);
+    const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    spdlog::info("ct segment: {} {}x{}x{} voxels, {:.2f}x{:.2f}x{:.2f} mm ({:.1f} s)", info.format,
+                 ct.dims.x(), ct.dims.y(), ct.dims.z(), ct.spacing_mm.x(), ct.spacing_mm.y(),
+                 ct.spacing_mm.z(), read_s);
+    volume::SegmentOptions so;
+    so.bone_threshold_hu = o->bone_threshold;
+    so.bone_iso_hu = o->bone_iso;
+    so.skin_iso_hu = o->skin_iso;
+    so.bone_target_vertices = o->bone_vertices;
+    so.face_target_vertices = o->face_vertices;
+    so.smoothing_iterations = o->smoothing;
+    so.separate_jaws = !o->no_split;
+    so.crop_face = !o->no_crop;
+    if (!o->landmarks.empty()) so.landmarks = io::read_landmarks(o->landmarks);
+    int n = 0;
+    so.progress = [&n](const std::string& step) { spdlog::info("ct segment: [{}/9] {}", ++n, step); };
+    const volume::Segmentation s = volume::segment_ct(ct, so);
+    const fs::path dir = o->out;
+    fs::create_directories(dir);
+    if (s.mandible.num_faces() > 0) io::write_mesh(dir / "mandible.ply", s.mandible);
+    if (s.maxilla.num_faces() > 0) io::write_mesh(dir / "maxilla.ply", s.maxilla);
+    if (s.face.num_faces() > 0) io::write_mesh(dir / "face.ply", s.face);
+    io::write_volume(dir / "labels.nii.gz", s.labels);
+    nlohmann::json j = s.report.to_json();
+    j["input"] = {{"path", o->input}, {"format", info.format}, {"pixel_type", info.pixel_type},
+                  {"files", info.files}, {"rescale_slope", info.rescale_slope},
+                  {"rescale_intercept", info.rescale_intercept},
+                  {"dims", {ct.dims.x(), ct.dims.y(), ct.dims.z()}},
+                  {"spacing_mm", {ct.spacing_mm.x(), ct.spacing_mm.y(), ct.spacing_mm.z()}},
+                  {"read_seconds", read_s}};
+    write_bytes_atomic(dir / "report.json", j.dump(2));
+    for (const std::string& w : s.report.warnings) spdlog::warn("ct segment: {}", w);
+    spdlog::info("ct segment: mandible {:.1f} ml ({} vertices), maxilla {:.1f} ml ({} vertices), "
+                 "face {} vertices; {:.1f} s -> {}",
+                 s.report.mandible_ml, s.report.mandible_vertices, s.report.maxilla_ml,
+                 s.report.maxilla_vertices, s.report.face_vertices,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                 dir.string());
+    return 0;
+  };
+}
+
+}  // namespace sculptor::cli

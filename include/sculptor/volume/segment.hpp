@@ -1,0 +1,74 @@
+#pragma once
+// CT to meshes (`sculptor ct segment`): bone and skin segmentation, mandible / maxilla
+// separation and surfaces, with a report of what was done (docs/ct-validation.md).
+//
+// Steps (each timed in the report):
+//  1. histogram: air, soft-tissue and cortical-bone peaks; bone threshold by Otsu on the part
+//     above soft tissue; iso-levels halfway between peaks (where a blurred step edge lies);
+//  2. bone mask: hysteresis (voxels >= the bone iso connected to voxels >= the Otsu threshold),
+//     marrow filled (enclosed holes brighter than soft tissue), components below min size
+//     dropped unless they touch a jaw (loose crowns);
+//  3. jaws: seeds (landmark file or automatic: chin = lowest anterior bone, cranium/maxilla =
+//     highest bone, spine = lowest posterior midline bone if it reaches chin level), then a
+//     seeded watershed on the bone's inside depth: labels flood from thick bone toward thin
+//     bone, so fronts meet at the thin contacts (teeth in occlusion, condyle in its fossa);
+//  4. skin: voxels above the skin iso, largest component, cavities filled (3D, then per slice
+//     across the axial direction), cropped in front of the condyles;
+//  5. surfaces: per label a field that equals the CT near that label's boundary and is pushed
+//     outside/inside elsewhere, contoured at the iso by flying edges (surface.hpp).
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sculptor/core/mesh.hpp"
+#include "sculptor/core/volume.hpp"
+#include "sculptor/io/landmarks_io.hpp"
+
+namespace sculptor::volume {
+
+// Label volume values (same numbers as anatomy::TissueLabel, so ground truth compares directly).
+enum class CtLabel : std::uint8_t { Air = 0, SoftTissue = 1, Maxilla = 2, Mandible = 3, Removed = 5 };
+
+struct SegmentOptions {
+  double bone_threshold_hu = 0.0;  // 0 = automatic (Otsu above soft tissue)
+  double bone_iso_hu = 0.0;        // 0 = automatic (halfway between soft tissue and cortex peaks)
+  double skin_iso_hu = 0.0;        // 0 = automatic (halfway between air and soft tissue peaks)
+  double min_component_ml = 0.3;   // smaller bone pieces are dropped unless they touch a jaw
+  double attach_mm = 2.0;          // ... "touch": within this distance
+  bool separate_jaws = true;
+  std::optional<io::LandmarkSet> landmarks;  // guides the jaw seeds (menton, ANS, ... by name)
+  int smoothing_iterations = 15;
+  double smoothing_passband = 0.1;
+  int bone_target_vertices = 0;  // decimation targets (0 = keep the flying-edges density)
+  int face_target_vertices = 0;
+  bool crop_face = true;  // keep the skin in front of the condyles only
+  int threads = 0;        // 0 = all (OpenMP)
+  std::function<void(const std::string& step)> progress;  // called at the start of each step
+};
+
+struct SegmentReport {
+  double air_peak_hu = 0, soft_peak_hu = 0, cortical_peak_hu = 0;
+  double bone_threshold_hu = 0, bone_iso_hu = 0, skin_iso_hu = 0;
+  double mandible_ml = 0, maxilla_ml = 0, head_ml = 0, removed_ml = 0;
+  int mandible_vertices = 0, maxilla_vertices = 0, face_vertices = 0;
+  std::string seeds;  // how the jaw seeds were found
+  std::vector<std::pair<std::string, double>> timings_s;
+  std::vector<std::string> warnings;
+  nlohmann::json to_json() const;
+};
+
+struct Segmentation {
+  TriMesh mandible, maxilla, face;  // model frame, mm; bones closed; face open (cropped)
+  VolumeU8 labels;                  // CtLabel per voxel, on the input grid
+  SegmentReport report;
+};
+
+// Throws InvalidArgument for an empty volume or bad options, and NumericalError when there is
+// no tissue (all air) or no bone; a missing jaw (cropped volume) is a warning, not an error.
+Segmentation segment_ct(const VolumeI16& ct, const SegmentOptions& options = {});
+
+}  // namespace sculptor::volume

@@ -1,0 +1,724 @@
+// CT segmentation: bone and skin masks, jaw separation, surfaces (segment.hpp for the steps).
+//
+// The mask operations (hysteresis by component, hole filling, 6-connected labelling, a seeded
+// watershed with a bucket queue) are written here on plain uint8/int32 arrays rather than with
+// ITK filters: each is a few lines of textbook flood fill, they run on a crop around the bone,
+// and keeping ITK out of this file keeps the build on 2 cores short (ITK's templated filters
+// take minutes per translation unit). The exact distance transform is
+// anatomy::inside_depth_mm; the surfaces are VTK (surface.cpp).
+#include "sculptor/volume/segment.hpp"
+
+#include <omp.h>
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <numeric>
+
+#include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/volume/surface.hpp"
+
+namespace sculptor::volume {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// A box of voxels [lo, hi) of a grid, and index helpers.
+struct Grid {
+  Eigen::Vector3i dims;
+  std::size_t n() const { return static_cast<std::size_t>(dims.x()) * dims.y() * dims.z(); }
+  std::size_t idx(int i, int j, int k) const {
+    return (static_cast<std::size_t>(k) * dims.y() + j) * dims.x() + i;
+  }
+  Eigen::Vector3i ijk(std::size_t p) const {
+    const int i = static_cast<int>(p % dims.x());
+    const std::size_t q = p / dims.x();
+    return {i, static_cast<int>(q % dims.y()), static_cast<int>(q / dims.y())};
+  }
+};
+
+// 6-connected labelling of voxels with mask[p] == value; labels start at 1 (0 = not in mask).
+// Returns the number of components and fills sizes (index = label).
+int label_components(const Grid& g, const std::vector<std::uint8_t>& mask, std::uint8_t value,
+                     std::vector<int>& labels, std::vector<std::size_t>& sizes,
+                     std::vector<bool>* touches_border = nullptr) {
+  labels.assign(g.n(), 0);
+  sizes.assign(1, 0);
+  if (touches_border) touches_border->assign(1, false);
+  std::vector<std::size_t> stack;
+  int count = 0;
+  const std::ptrdiff_t sx = 1, sy = g.dims.x(), sz = static_cast<std::ptrdiff_t>(g.dims.x()) * g.dims.y();
+  for (std::size_t p0 = 0; p0 < g.n(); ++p0) {
+    if (mask[p0] != value || labels[p0]) continue;
+    ++count;
+    std::size_t size = 0;
+    bool border = false;
+    labels[p0] = count;
+    stack.push_back(p0);
+    while (!stack.empty()) {
+      const std::size_t p = stack.back();
+      stack.pop_back();
+      ++size;
+      const Eigen::Vector3i c = g.ijk(p);
+      const std::array<std::pair<bool, std::ptrdiff_t>, 6> nb{{{c.x() > 0, -sx},
+                                                               {c.x() + 1 < g.dims.x(), sx},
+                                                               {c.y() > 0, -sy},
+                                                               {c.y() + 1 < g.dims.y(), sy},
+                                                               {c.z() > 0, -sz},
+                                                               {c.z() + 1 < g.dims.z(), sz}}};
+      for (const auto& [ok, d] : nb) {
+        if (!ok) {
+          border = true;
+          continue;
+        }
+        const std::size_t q = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(p) + d);
+        if (mask[q] == value && !labels[q]) {
+          labels[q] = count;
+          stack.push_back(q);
+        }
+      }
+    }
+    sizes.push_back(size);
+    if (touches_border) touches_border->push_back(border);
+  }
+  return count;
+}
+
+// Sets mask to 1 in the enclosed holes (0-components not touching the border) that `accept`.
+template <class Accept>
+void fill_holes(const Grid& g, std::vector<std::uint8_t>& mask, Accept accept) {
+  std::vector<int> labels;
+  std::vector<std::size_t> sizes;
+  std::vector<bool> border;
+  const int n = label_components(g, mask, 0, labels, sizes, &border);
+  std::vector<bool> fill(static_cast<std::size_t>(n) + 1, false);
+  for (int c = 1; c <= n; ++c) fill[c] = !border[c] && accept(c, labels);
+  for (std::size_t p = 0; p < g.n(); ++p)
+    if (labels[p] && fill[labels[p]]) mask[p] = 1;
+}
+
+// Per-slice (2D) hole filling across the voxel axis `axis`.
+void fill_holes_2d(const Grid& g, std::vector<std::uint8_t>& mask, int axis, int threads) {
+  const int a1 = axis == 0 ? 1 : 0, a2 = axis == 2 ? 1 : 2;
+  const int n1 = g.dims(a1), n2 = g.dims(a2);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4)
+  for (int s = 0; s < g.dims(axis); ++s) {
+    std::vector<std::uint8_t> seen(static_cast<std::size_t>(n1) * n2, 0);
+    auto at = [&](int u, int v) {
+      Eigen::Vector3i c;
+      c(axis) = s;
+      c(a1) = u;
+      c(a2) = v;
+      return g.idx(c.x(), c.y(), c.z());
+    };
+    std::vector<std::pair<int, int>> stack;
+    auto push = [&](int u, int v) {
+      const std::size_t l = static_cast<std::size_t>(v) * n1 + u;
+      if (!seen[l] && !mask[at(u, v)]) {
+        seen[l] = 1;
+        stack.emplace_back(u, v);
+      }
+    };
+    for (int u = 0; u < n1; ++u) push(u, 0), push(u, n2 - 1);
+    for (int v = 0; v < n2; ++v) push(0, v), push(n1 - 1, v);
+    while (!stack.empty()) {
+      const auto [u, v] = stack.back();
+      stack.pop_back();
+      if (u > 0) push(u - 1, v);
+      if (u + 1 < n1) push(u + 1, v);
+      if (v > 0) push(u, v - 1);
+      if (v + 1 < n2) push(u, v + 1);
+    }
+    for (int v = 0; v < n2; ++v)
+      for (int u = 0; u < n1; ++u)
+        if (!seen[static_cast<std::size_t>(v) * n1 + u]) mask[at(u, v)] = 1;
+  }
+}
+
+// Box dilation / erosion by r voxels along each axis (separable running max/min).
+void morph(const Grid& g, std::vector<std::uint8_t>& m, int r, bool dilate) {
+  if (r <= 0) return;
+  std::vector<std::uint8_t> line;
+  for (int axis = 0; axis < 3; ++axis) {
+    const int n = g.dims(axis), a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+    const std::size_t stride = axis == 0 ? 1 : axis == 1 ? g.dims.x() : static_cast<std::size_t>(g.dims.x()) * g.dims.y();
+    line.resize(static_cast<std::size_t>(n));
+    for (int p2 = 0; p2 < g.dims(a2); ++p2)
+      for (int p1 = 0; p1 < g.dims(a1); ++p1) {
+        Eigen::Vector3i c = Eigen::Vector3i::Zero();
+        c(a1) = p1;
+        c(a2) = p2;
+        std::uint8_t* base = m.data() + g.idx(c.x(), c.y(), c.z());
+        for (int q = 0; q < n; ++q) line[q] = base[q * stride];
+        for (int q = 0; q < n; ++q) {
+          std::uint8_t v = line[q];
+          for (int t = std::max(0, q - r); t <= std::min(n - 1, q + r); ++t)
+            v = dilate ? std::max(v, line[t]) : std::min(v, line[t]);
+          base[q * stride] = v;
+        }
+      }
+  }
+}
+
+struct Peaks {
+  double air, soft, cortical, otsu;
+};
+
+Peaks histogram_peaks(const std::vector<std::int16_t>& v, std::vector<std::string>& warnings) {
+  constexpr int lo = -1024, hi = 3071, nb = hi - lo + 1;
+  std::vector<double> h(nb, 0.0);
+  for (std::int16_t x : v) h[std::clamp<int>(x, lo, hi) - lo] += 1;
+  // Smoothed copy for modes (Gaussian, sigma 8 HU).
+  std::vector<double> s(nb, 0.0);
+  for (int b = 0; b < nb; ++b) {
+    if (h[b] == 0) continue;
+    for (int t = -24; t <= 24; ++t)
+      if (b + t >= 0 && b + t < nb) s[b + t] += h[b] * std::exp(-0.5 * t * t / 64.0);
+  }
+  auto mode = [&](double a, double b) {
+    const int ia = std::clamp(static_cast<int>(a) - lo, 0, nb - 1);
+    const int ib = std::clamp(static_cast<int>(b) - lo, 0, nb - 1);
+    int best = ia;
+    for (int i = ia; i <= ib; ++i)
+      if (s[i] > s[best]) best = i;
+    return std::pair<double, double>(best + lo, s[best]);
+  };
+  Peaks p{};
+  const auto [air, air_count] = mode(-1024, -600);
+  p.air = air_count > 0 ? air : -1000.0;
+  if (air_count <= 0) warnings.push_back("no air in the volume (cropped inside the head?); air taken as -1000 HU");
+  p.soft = mode(-250, 250).first;
+  // Otsu above soft tissue (+150 HU: above its noise and fat/muscle spread).
+  const int o0 = static_cast<int>(p.soft) + 150 - lo;
+  double total = 0, sum = 0;
+  for (int b = o0; b < nb; ++b) total += h[b], sum += h[b] * b;
+  if (total < 1) {
+    p.otsu = p.cortical = NAN;
+    return p;
+  }
+  double w0 = 0, s0 = 0, best = -1;
+  int tb = o0;
+  for (int b = o0; b < nb; ++b) {
+    w0 += h[b];
+    s0 += h[b] * b;
+    const double w1 = total - w0;
+    if (w0 <= 0 || w1 <= 0) continue;
+    const double m0 = s0 / w0, m1 = (sum - s0) / w1;
+    const double between = w0 * w1 * (m0 - m1) * (m0 - m1);
+    if (between > best) best = between, tb = b;
+  }
+  p.otsu = tb + lo + 0.5;
+  // Cortical peak: the mode of the upper Otsu class below enamel/metal.
+  p.cortical = mode(p.otsu, std::min(2400.0, p.soft + 2200)).first;
+  return p;
+}
+
+}  // namespace
+
+nlohmann::json SegmentReport::to_json() const {
+  nlohmann::json j;
+  j["histogram"] = {{"air_peak_hu", air_peak_hu}, {"soft_tissue_peak_hu", soft_peak_hu},
+                    {"cortical_peak_hu", cortical_peak_hu}};
+  j["thresholds"] = {{"bone_otsu_hu", bone_threshold_hu}, {"bone_iso_hu", bone_iso_hu},
+                     {"skin_iso_hu", skin_iso_hu}};
+  j["volumes_ml"] = {{"mandible", mandible_ml}, {"maxilla", maxilla_ml}, {"head", head_ml},
+                     {"removed_bone", removed_ml}};
+  j["vertices"] = {{"mandible", mandible_vertices}, {"maxilla", maxilla_vertices},
+                   {"face", face_vertices}};
+  j["seeds"] = seeds;
+  nlohmann::json t = nlohmann::json::array();
+  double total = 0;
+  for (const auto& [name, s] : timings_s) {
+    t.push_back({{"step", name}, {"seconds", s}});
+    total += s;
+  }
+  j["timings"] = t;
+  j["total_seconds"] = total;
+  j["warnings"] = warnings;
+  return j;
+}
+
+Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
+  SCULPTOR_CHECK(ct_in.dims.minCoeff() > 0 && ct_in.voxels.size() == ct_in.num_voxels(),
+                 InvalidArgument, "segment_ct: empty volume ({}x{}x{})", ct_in.dims.x(),
+                 ct_in.dims.y(), ct_in.dims.z());
+  SCULPTOR_CHECK(o.min_component_ml >= 0 && o.attach_mm >= 0 && o.smoothing_iterations >= 0,
+                 InvalidArgument, "SegmentOptions: min_component_ml, attach_mm, smoothing_iterations must be >= 0");
+  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  Segmentation out;
+  SegmentReport& rep = out.report;
+  Clock::time_point t0 = Clock::now();
+  std::string step;
+  auto begin = [&](const std::string& next) {
+    const Clock::time_point now = Clock::now();
+    if (!step.empty()) rep.timings_s.emplace_back(step, std::chrono::duration<double>(now - t0).count());
+    t0 = now;
+    step = next;
+    if (!next.empty()) {
+      spdlog::debug("ct segment: {}", next);
+      if (o.progress) o.progress(next);
+    }
+  };
+
+  // --- 1. histogram ---------------------------------------------------------------------
+  begin("histogram");
+  const VolumeI16* ctp = &ct_in;
+  VolumeI16 shifted;
+  {
+    // Volumes stored as HU + 1024 (air near 0, soft tissue near 1024) are shifted to HU.
+    std::vector<std::string> w;
+    Peaks raw = histogram_peaks(ct_in.voxels, w);
+    const auto [mn, mx] = std::minmax_element(ct_in.voxels.begin(), ct_in.voxels.end());
+    SCULPTOR_CHECK(*mn != *mx, NumericalError, "segment_ct: the volume is constant ({} HU): nothing to segment", *mn);
+    if (*mn >= -50 && raw.air > -700) {
+      shifted = ct_in;
+      for (std::int16_t& x : shifted.voxels) x = static_cast<std::int16_t>(std::max(-32768, x - 1024));
+      ctp = &shifted;
+      rep.warnings.push_back(fmt::format("no negative values (minimum {}): stored values taken as HU + 1024", *mn));
+    }
+  }
+  const VolumeI16& ct = *ctp;
+  const Grid full{ct.dims};
+  const Peaks pk = histogram_peaks(ct.voxels, rep.warnings);
+  rep.air_peak_hu = pk.air;
+  rep.soft_peak_hu = pk.soft;
+  rep.cortical_peak_hu = pk.cortical;
+  rep.skin_iso_hu = o.skin_iso_hu != 0 ? o.skin_iso_hu : 0.5 * (pk.air + pk.soft);
+  rep.bone_iso_hu = o.bone_iso_hu != 0 ? o.bone_iso_hu : 0.5 * (pk.soft + pk.cortical);
+  rep.bone_threshold_hu = o.bone_threshold_hu != 0 ? o.bone_threshold_hu : std::max(pk.otsu, rep.bone_iso_hu);
+  {
+    std::size_t tissue = 0;
+    for (std::int16_t x : ct.voxels) tissue += x >= rep.skin_iso_hu;
+    SCULPTOR_CHECK(tissue > 0, NumericalError, "segment_ct: no tissue above {:.0f} HU (an empty, all-air volume)", rep.skin_iso_hu);
+  }
+  SCULPTOR_CHECK(std::isfinite(rep.bone_iso_hu) && std::isfinite(rep.bone_threshold_hu), NumericalError,
+                 "segment_ct: no voxels above soft tissue ({:.0f} HU): no bone in the volume", pk.soft);
+  const double voxel_ml = ct.spacing_mm.prod() / 1000.0;
+  const double min_spacing = ct.spacing_mm.minCoeff();
+
+  // --- 2. bone mask on a crop around the bone ---------------------------------------------
+  begin("bone mask");
+  Eigen::Vector3i lo = ct.dims, hi = Eigen::Vector3i::Constant(-1);
+  for (int k = 0; k < ct.dims.z(); ++k)
+    for (int j = 0; j < ct.dims.y(); ++j)
+      for (int i = 0; i < ct.dims.x(); ++i)
+        if (ct.voxels[full.idx(i, j, k)] >= rep.bone_threshold_hu) {
+          lo = lo.cwiseMin(Eigen::Vector3i(i, j, k));
+          hi = hi.cwiseMax(Eigen::Vector3i(i, j, k));
+        }
+  SCULPTOR_CHECK(hi.x() >= 0, NumericalError, "segment_ct: no voxel reaches the bone threshold {:.0f} HU: no bone in the volume",
+                 rep.bone_threshold_hu);
+  const Eigen::Vector3i pad = Eigen::Vector3i::Constant(4);
+  lo = (lo - pad).cwiseMax(Eigen::Vector3i::Zero());
+  hi = (hi + pad).cwiseMin(ct.dims - Eigen::Vector3i::Ones());
+  const Grid g{hi - lo + Eigen::Vector3i::Ones()};
+  auto to_full = [&](std::size_t p) {
+    const Eigen::Vector3i c = g.ijk(p) + lo;
+    return full.idx(c.x(), c.y(), c.z());
+  };
+  std::vector<std::int16_t> hu(g.n());
+  for (std::size_t p = 0; p < g.n(); ++p) hu[p] = ct.voxels[to_full(p)];
+  std::vector<std::uint8_t> mask(g.n());
+  for (std::size_t p = 0; p < g.n(); ++p) mask[p] = hu[p] >= rep.bone_iso_hu;
+  std::vector<int> comp;
+  std::vector<std::size_t> sizes;
+  {  // hysteresis: keep components with a voxel above the Otsu threshold
+    const int n = label_components(g, mask, 1, comp, sizes);
+    std::vector<bool> strong(static_cast<std::size_t>(n) + 1, false);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (comp[p] && hu[p] >= rep.bone_threshold_hu) strong[comp[p]] = true;
+    for (std::size_t p = 0; p < g.n(); ++p) mask[p] = comp[p] && strong[comp[p]];
+  }
+  begin("marrow filling");
+  std::vector<std::uint8_t> threshold_mask = mask;
+  {  // holes of the closed mask brighter than soft tissue are marrow
+    std::vector<std::uint8_t> closed = mask;
+    morph(g, closed, 1, true);
+    morph(g, closed, 1, false);
+    const double marrow_min = pk.soft + 0.25 * (rep.bone_iso_hu - pk.soft);
+    std::vector<std::uint8_t> before = closed;
+    fill_holes(g, closed, [&](int, const std::vector<int>&) { return true; });
+    // Accept each filled hole by its mean value (air sinuses and soft-tissue cavities stay out).
+    std::vector<std::uint8_t> hole(g.n());
+    for (std::size_t p = 0; p < g.n(); ++p) hole[p] = closed[p] && !before[p];
+    std::vector<int> hl;
+    std::vector<std::size_t> hs;
+    const int nh = label_components(g, hole, 1, hl, hs);
+    std::vector<double> mean(static_cast<std::size_t>(nh) + 1, 0.0);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (hl[p]) mean[hl[p]] += hu[p];
+    for (int c = 1; c <= nh; ++c) mean[c] /= static_cast<double>(hs[c]);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (hl[p] && mean[hl[p]] >= marrow_min) mask[p] = 1;
+  }
+
+  // --- 3. components, seeds, watershed ----------------------------------------------------
+  begin("jaw separation");
+  const int ncomp = label_components(g, mask, 1, comp, sizes);
+  const std::size_t min_voxels = static_cast<std::size_t>(o.min_component_ml / voxel_ml);
+  std::vector<std::uint8_t> core(g.n(), 0);
+  for (std::size_t p = 0; p < g.n(); ++p) core[p] = comp[p] && sizes[comp[p]] >= std::max<std::size_t>(min_voxels, 1);
+  VolumeU8 core_vol;
+  core_vol.dims = g.dims;
+  core_vol.spacing_mm = ct.spacing_mm;
+  core_vol.voxels = core;
+  const VolumeF depth = anatomy::inside_depth_mm(core_vol, threads);
+  VolumeI16 sub;  // geometry of the crop in the model frame
+  sub.dims = g.dims;
+  sub.spacing_mm = ct.spacing_mm;
+  sub.direction = ct.direction;
+  sub.origin_mm = ct.world(lo.x(), lo.y(), lo.z());
+  auto world = [&](std::size_t p) {
+    const Eigen::Vector3i c = g.ijk(p);
+    return sub.world(c.x(), c.y(), c.z());
+  };
+  constexpr std::uint8_t kMax = static_cast<std::uint8_t>(CtLabel::Maxilla);
+  constexpr std::uint8_t kMand = static_cast<std::uint8_t>(CtLabel::Mandible);
+  constexpr std::uint8_t kRemoved = static_cast<std::uint8_t>(CtLabel::Removed);
+  constexpr std::uint8_t kSpine = 7;
+  std::vector<std::uint8_t> lab(g.n(), 0);
+  std::vector<std::size_t> seeds_max, seeds_mand, seeds_spine;
+  Eigen::AlignedBox3d box;
+  for (std::size_t p = 0; p < g.n(); ++p)
+    if (core[p]) box.extend(world(p));
+  SCULPTOR_CHECK(!box.isEmpty(), NumericalError,
+                 "segment_ct: no bone piece reaches {:.2f} ml (only fragments above {:.0f} HU)",
+                 o.min_component_ml, rep.bone_iso_hu);
+  bool from_landmarks = false;
+  if (o.landmarks && o.separate_jaws) {
+    static const std::vector<std::string> mand_names = {"menton", "pogonion", "gnathion", "B_point", "infradentale", "Me", "Pog", "Gn", "B", "gonion_left", "gonion_right", "condylion_left", "condylion_right", "coronoid_tip_left", "coronoid_tip_right", "sigmoid_notch_left", "sigmoid_notch_right"};
+    static const std::vector<std::string> max_names = {"ANS", "PNS", "A_point", "A", "prosthion", "orbitale_left", "orbitale_right", "nasion", "zygion_left", "zygion_right", "zygomatic_buttress_left", "zygomatic_buttress_right", "infraorbital_foramen_left", "infraorbital_foramen_right"};
+    for (std::size_t l = 0; l < o.landmarks->names.size(); ++l) {
+      const std::string& name = o.landmarks->names[l];
+      const bool mand = std::find(mand_names.begin(), mand_names.end(), name) != mand_names.end();
+      const bool maxi = std::find(max_names.begin(), max_names.end(), name) != max_names.end();
+      if (!mand && !maxi) continue;
+      const Eigen::Vector3d x = o.landmarks->points.row(static_cast<Eigen::Index>(l)).transpose();
+      const Eigen::Vector3d c = sub.voxel_coords(x);
+      // Core voxels within 3 mm of the landmark.
+      const Eigen::Vector3i r = (Eigen::Vector3d::Constant(3.0).cwiseQuotient(ct.spacing_mm)).array().ceil().cast<int>();
+      for (int k = std::max(0, int(c.z()) - r.z()); k <= std::min(g.dims.z() - 1, int(c.z()) + r.z()); ++k)
+        for (int j = std::max(0, int(c.y()) - r.y()); j <= std::min(g.dims.y() - 1, int(c.y()) + r.y()); ++j)
+          for (int i = std::max(0, int(c.x()) - r.x()); i <= std::min(g.dims.x() - 1, int(c.x()) + r.x()); ++i) {
+            const std::size_t p = g.idx(i, j, k);
+            if (core[p] && (world(p) - x).norm() <= 3.0) (mand ? seeds_mand : seeds_max).push_back(p);
+          }
+    }
+    from_landmarks = !seeds_mand.empty() && !seeds_max.empty();
+    if (from_landmarks) rep.seeds = fmt::format("landmarks: {} mandible and {} maxilla seed voxels", seeds_mand.size(), seeds_max.size());
+    else rep.warnings.push_back("landmarks given but none lies within 3 mm of bone for both jaws");
+  }
+  if (o.separate_jaws) {
+    // Automatic markers (also added to landmark seeds). The chin is the lowest anterior bone and
+    // the top of the bone is maxilla (or cranium). The occlusal plane y = a + b z is fitted to
+    // the enamel (the densest tissue, > cortex + 600 HU) in the anterior lower half; bone well
+    // below it (4 mm) is mandible and enamel just above it is upper crowns, enamel just below
+    // lower crowns, so teeth go to their jaw even where crowns touch. The spine, when present,
+    // is the lowest posterior midline bone and reaches the chin's level.
+    const Eigen::Vector3d mid = box.center();
+    double chin_y = 1e300, top_y = -1e300, spine_y = 1e300;
+    Eigen::Vector3d chin = Eigen::Vector3d::Zero();
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!core[p]) continue;
+      const Eigen::Vector3d x = world(p);
+      top_y = std::max(top_y, x.y());
+      if (x.z() > mid.z() && x.y() < chin_y) chin_y = x.y(), chin = x;
+      if (x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0) spine_y = std::min(spine_y, x.y());
+    }
+    const bool spine = spine_y < chin_y + 25.0;
+    auto in_spine_zone = [&](const Eigen::Vector3d& x) {
+      return spine && x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0;
+    };
+    const double enamel = pk.cortical + 600.0;
+    Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+    std::size_t n_enamel = 0;
+    const double half_y = chin_y + 0.5 * (top_y - chin_y);
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!core[p] || hu[p] < enamel) continue;
+      const Eigen::Vector3d x = world(p);
+      if (x.y() > half_y || x.z() < mid.z() - 10.0 || in_spine_zone(x) || hu[p] >= 3000) continue;
+      const Eigen::Vector2d r(1.0, x.z());
+      ata += r * r.transpose();
+      atb += r * x.y();
+      ++n_enamel;
+    }
+    bool occlusal = n_enamel >= 200 && std::abs(ata.determinant()) > 1e-9;
+    Eigen::Vector2d plane(0, 0);
+    if (occlusal) {
+      plane = ata.ldlt().solve(atb);
+      occlusal = std::isfinite(plane(0)) && std::abs(plane(1)) < 1.0 && plane(0) + plane(1) * chin.z() > chin_y + 5.0;
+    }
+    auto occl_y = [&](const Eigen::Vector3d& x) { return plane(0) + plane(1) * x.z(); };
+    std::size_t before_mand = seeds_mand.size(), before_max = seeds_max.size();
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!core[p]) continue;
+      const Eigen::Vector3d x = world(p);
+      if (x.y() > top_y - 3.0) seeds_max.push_back(p);
+      if (x.z() > mid.z() && x.y() < chin_y + 2.0 && std::abs(x.x() - chin.x()) < 10.0) seeds_mand.push_back(p);
+      if (in_spine_zone(x) && x.y() < spine_y + 3.0) seeds_spine.push_back(p);
+      if (occlusal && !in_spine_zone(x)) {
+        const double dy = x.y() - occl_y(x);
+        if (dy < -4.0 && x.y() > chin_y - 1.0) seeds_mand.push_back(p);
+        if (hu[p] >= enamel && dy < -1.0 && dy > -9.0) seeds_mand.push_back(p);
+        if (hu[p] >= enamel && dy > 1.0 && dy < 9.0) seeds_max.push_back(p);
+      }
+    }
+    if (!occlusal) rep.warnings.push_back(fmt::format("no occlusal plane found ({} enamel voxels above {:.0f} HU, plane {:.1f} {:.3f}): jaws separated from the chin and top seeds only", n_enamel, enamel, plane(0), plane(1)));
+    rep.seeds += fmt::format("{}automatic: chin (lowest anterior bone) at y {:.1f} mm, top of bone at y {:.1f} mm{}{}; {} mandible and {} maxilla marker voxels",
+                             rep.seeds.empty() ? "" : "; ", chin_y, top_y,
+                             occlusal ? fmt::format(", occlusal plane y = {:.1f} + {:.3f} z mm from {} enamel voxels", plane(0), plane(1), n_enamel) : "",
+                             spine ? fmt::format(", spine (lowest posterior midline bone) at y {:.1f} mm", spine_y) : "",
+                             seeds_mand.size() - before_mand, seeds_max.size() - before_max);
+  } else {
+    rep.seeds = "jaws not separated (all bone labelled maxilla)";
+  }
+  // Seeded watershed on the inside depth: flood from the deepest frontier voxel first.
+  {
+    constexpr double kBin = 0.05;  // mm per bucket
+    float dmax = 0;
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (core[p]) dmax = std::max(dmax, depth.voxels[p]);
+    const int nbins = static_cast<int>(dmax / kBin) + 2;
+    std::vector<std::deque<std::uint32_t>> bucket(static_cast<std::size_t>(nbins));  // FIFO: fronts at one level advance together
+    auto bin_of = [&](std::size_t p) { return std::clamp(static_cast<int>(depth.voxels[p] / kBin), 0, nbins - 1); };
+    auto seed = [&](const std::vector<std::size_t>& s, std::uint8_t l) {
+      for (std::size_t p : s)
+        if (!lab[p]) {
+          lab[p] = l;
+          bucket[bin_of(p)].push_back(static_cast<std::uint32_t>(p));
+        }
+    };
+    if (o.separate_jaws) {
+      seed(seeds_spine, kSpine);
+      seed(seeds_mand, kMand);
+    }
+    seed(seeds_max, kMax);
+    if (!o.separate_jaws) {
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (core[p]) lab[p] = kMax;
+    } else {
+      const std::ptrdiff_t sx = 1, sy = g.dims.x(), sz = static_cast<std::ptrdiff_t>(g.dims.x()) * g.dims.y();
+      int top = nbins - 1;
+      while (top >= 0) {
+        if (bucket[top].empty()) {
+          --top;
+          continue;
+        }
+        const std::size_t p = bucket[top].front();
+        bucket[top].pop_front();
+        const Eigen::Vector3i c = g.ijk(p);
+        const std::array<std::pair<bool, std::ptrdiff_t>, 6> nb{{{c.x() > 0, -sx}, {c.x() + 1 < g.dims.x(), sx},
+                                                                 {c.y() > 0, -sy}, {c.y() + 1 < g.dims.y(), sy},
+                                                                 {c.z() > 0, -sz}, {c.z() + 1 < g.dims.z(), sz}}};
+        for (const auto& [ok, d] : nb) {
+          if (!ok) continue;
+          const std::size_t q = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(p) + d);
+          if (!core[q] || lab[q]) continue;
+          lab[q] = lab[p];
+          const int b = std::min(bin_of(q), top);  // never above the current level
+          bucket[b].push_back(static_cast<std::uint32_t>(q));
+        }
+      }
+    }
+  }
+  // Pieces without a label (small or seedless): join the jaw within attach_mm, else removed.
+  {
+    const int steps = static_cast<int>(std::ceil(o.attach_mm / min_spacing));
+    std::vector<std::uint8_t> reach = lab;
+    for (std::uint8_t& r : reach)
+      if (r == kSpine) r = 0;
+    std::vector<std::size_t> front;
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (reach[p]) front.push_back(p);
+    for (int s = 0; s < steps && !front.empty(); ++s) {
+      std::vector<std::size_t> next;
+      for (std::size_t p : front) {
+        const Eigen::Vector3i c = g.ijk(p);
+        for (int a = 0; a < 3; ++a)
+          for (int dlt : {-1, 1}) {
+            Eigen::Vector3i e = c;
+            e(a) += dlt;
+            if (e(a) < 0 || e(a) >= g.dims(a)) continue;
+            const std::size_t q = g.idx(e.x(), e.y(), e.z());
+            if (reach[q] || (core[q] && lab[q])) continue;
+            reach[q] = reach[p];
+            next.push_back(q);
+          }
+      }
+      front.swap(next);
+    }
+    std::vector<std::array<std::size_t, 8>> votes(static_cast<std::size_t>(ncomp) + 1);
+    for (auto& v : votes) v.fill(0);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (comp[p] && !lab[p] && reach[p]) ++votes[comp[p]][reach[p]];
+    std::size_t removed = 0;
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!comp[p]) continue;
+      if (lab[p] == kSpine) {
+        lab[p] = kRemoved;
+        ++removed;
+        continue;
+      }
+      if (lab[p]) continue;
+      const auto& v = votes[comp[p]];
+      lab[p] = v[kMand] > v[kMax] ? kMand : v[kMax] > 0 ? kMax : kRemoved;
+      removed += lab[p] == kRemoved;
+    }
+    rep.removed_ml = static_cast<double>(removed) * voxel_ml;
+  }
+  std::size_t n_mand = 0, n_max = 0;
+  for (std::uint8_t l : lab) n_mand += l == kMand, n_max += l == kMax;
+  rep.mandible_ml = static_cast<double>(n_mand) * voxel_ml;
+  rep.maxilla_ml = static_cast<double>(n_max) * voxel_ml;
+  if (o.separate_jaws && rep.mandible_ml < 15.0)
+    rep.warnings.push_back(fmt::format("mandible only {:.1f} ml (an adult mandible is 40-80 ml): cropped volume, edentulous or not in the field of view?", rep.mandible_ml));
+
+  // --- 4. surfaces of the jaws -------------------------------------------------------------
+  auto bone_surface = [&](std::uint8_t which, int target) -> TriMesh {
+    Eigen::Vector3i a = g.dims, b = Eigen::Vector3i::Constant(-1);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (lab[p] == which) {
+        const Eigen::Vector3i c = g.ijk(p);
+        a = a.cwiseMin(c);
+        b = b.cwiseMax(c);
+      }
+    if (b.x() < 0) return {};
+    a -= Eigen::Vector3i::Constant(3);
+    b += Eigen::Vector3i::Constant(3);
+    VolumeF f;
+    f.dims = b - a + Eigen::Vector3i::Ones();
+    f.spacing_mm = ct.spacing_mm;
+    f.direction = ct.direction;
+    f.origin_mm = sub.world(a.x(), a.y(), a.z());
+    const float low = static_cast<float>(pk.soft), high = static_cast<float>(pk.cortical);
+    f.voxels.assign(f.num_voxels(), low);
+    // near: within 2 voxels of the label
+    std::vector<std::uint8_t> near(g.n(), 0);
+    for (std::size_t p = 0; p < g.n(); ++p) near[p] = lab[p] == which;
+    morph(g, near, 2, true);
+    for (int k = 0; k < f.dims.z(); ++k)
+      for (int j = 0; j < f.dims.y(); ++j)
+        for (int i = 0; i < f.dims.x(); ++i) {
+          const Eigen::Vector3i c(a.x() + i, a.y() + j, a.z() + k);
+          if ((c.array() < 0).any() || (c.array() >= g.dims.array()).any()) continue;
+          if (i == 0 || j == 0 || k == 0 || i + 1 == f.dims.x() || j + 1 == f.dims.y() || k + 1 == f.dims.z()) continue;
+          const std::size_t p = g.idx(c.x(), c.y(), c.z());
+          float v = low;
+          if (lab[p] == which) v = hu[p] >= rep.bone_iso_hu ? hu[p] : high;
+          else if (near[p] && !mask[p]) v = std::min<float>(hu[p], static_cast<float>(rep.bone_iso_hu) - 1.0f);
+          f.voxels[f.index(i, j, k)] = v;
+        }
+    SurfaceOptions so;
+    so.iso = rep.bone_iso_hu;
+    so.smoothing_iterations = o.smoothing_iterations;
+    so.smoothing_passband = o.smoothing_passband;
+    so.target_vertices = target;
+    so.min_component_area_mm2 = 10.0;
+    return extract_surface(f, so);
+  };
+  begin("mandible surface");
+  if (o.separate_jaws) out.mandible = bone_surface(kMand, o.bone_target_vertices);
+  begin("maxilla surface");
+  out.maxilla = bone_surface(kMax, o.bone_target_vertices);
+  rep.mandible_vertices = out.mandible.num_vertices();
+  rep.maxilla_vertices = out.maxilla.num_vertices();
+
+  // --- 5. skin ----------------------------------------------------------------------------
+  begin("skin mask");
+  std::vector<std::uint8_t> skin(full.n());
+  for (std::size_t p = 0; p < full.n(); ++p) skin[p] = ct.voxels[p] >= rep.skin_iso_hu;
+  {
+    std::vector<int> sl;
+    std::vector<std::size_t> ss;
+    const int n = label_components(full, skin, 1, sl, ss);
+    const int largest = static_cast<int>(std::max_element(ss.begin() + 1, ss.end()) - ss.begin());
+    (void)n;
+    for (std::size_t p = 0; p < full.n(); ++p) skin[p] = sl[p] == largest;
+  }
+  std::vector<std::uint8_t> skin_solid = skin;
+  fill_holes(full, skin_solid, [](int, const std::vector<int>&) { return true; });
+  int axial = 0;
+  for (int a = 1; a < 3; ++a)
+    if (std::abs(ct.direction(1, a)) > std::abs(ct.direction(1, axial))) axial = a;
+  fill_holes_2d(full, skin_solid, axial, threads);
+  std::size_t head_voxels = 0;
+  for (std::uint8_t s : skin_solid) head_voxels += s;
+  rep.head_ml = static_cast<double>(head_voxels) * voxel_ml;
+  begin("skin surface");
+  {
+    VolumeF f;
+    f.dims = ct.dims + Eigen::Vector3i::Constant(2);  // one voxel of air all round: closed
+    f.spacing_mm = ct.spacing_mm;
+    f.direction = ct.direction;
+    f.origin_mm = ct.world(-1, -1, -1);
+    f.voxels.assign(f.num_voxels(), static_cast<float>(pk.air));
+    const float iso = static_cast<float>(rep.skin_iso_hu);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < ct.dims.z(); ++k)
+      for (int j = 0; j < ct.dims.y(); ++j)
+        for (int i = 0; i < ct.dims.x(); ++i) {
+          const std::size_t p = full.idx(i, j, k);
+          const float v = ct.voxels[p];
+          float x;
+          if (skin_solid[p]) x = v >= iso ? v : static_cast<float>(pk.soft);
+          else x = v < iso ? v : static_cast<float>(pk.air);
+          f.voxels[f.index(i + 1, j + 1, k + 1)] = x;
+        }
+    SurfaceOptions so;
+    so.iso = rep.skin_iso_hu;
+    so.smoothing_iterations = o.smoothing_iterations;
+    so.smoothing_passband = o.smoothing_passband;
+    so.largest_component_only = true;
+    so.target_vertices = o.face_target_vertices;
+    TriMesh skin_mesh = extract_surface(f, so);
+    if (o.crop_face && skin_mesh.num_faces() > 0) {
+      // In front of the condyles: the mandible's most posterior point (else the head's centre).
+      double zc = 0;
+      if (out.mandible.num_vertices() > 0) zc = out.mandible.V.col(2).minCoeff();
+      else zc = 0.5 * (skin_mesh.V.col(2).minCoeff() + skin_mesh.V.col(2).maxCoeff());
+      std::vector<int> keep, remap(static_cast<std::size_t>(skin_mesh.num_vertices()), -1);
+      for (int t = 0; t < skin_mesh.num_faces(); ++t) {
+        bool in = true;
+        for (int c = 0; c < 3; ++c) in = in && skin_mesh.V(skin_mesh.F(t, c), 2) >= zc;
+        if (in) keep.push_back(t);
+      }
+      TriMesh cropped;
+      int nv = 0;
+      cropped.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
+      for (std::size_t t = 0; t < keep.size(); ++t)
+        for (int c = 0; c < 3; ++c) {
+          int& r = remap[static_cast<std::size_t>(skin_mesh.F(keep[t], c))];
+          if (r < 0) r = nv++;
+          cropped.F(static_cast<Eigen::Index>(t), c) = r;
+        }
+      cropped.V.resize(nv, 3);
+      for (int v = 0; v < skin_mesh.num_vertices(); ++v)
+        if (remap[v] >= 0) cropped.V.row(remap[v]) = skin_mesh.V.row(v);
+      skin_mesh = std::move(cropped);
+    }
+    out.face = std::move(skin_mesh);
+  }
+  rep.face_vertices = out.face.num_vertices();
+
+  // --- 6. label volume --------------------------------------------------------------------
+  begin("labels");
+  out.labels.dims = ct.dims;
+  out.labels.spacing_mm = ct.spacing_mm;
+  out.labels.origin_mm = ct.origin_mm;
+  out.labels.direction = ct.direction;
+  out.labels.voxels.assign(full.n(), 0);
+  for (std::size_t p = 0; p < full.n(); ++p) out.labels.voxels[p] = skin_solid[p] ? 1 : 0;
+  for (std::size_t p = 0; p < g.n(); ++p)
+    if (lab[p]) out.labels.voxels[to_full(p)] = lab[p];
+  begin("");
+  return out;
+}
+
+}  // namespace sculptor::volume
