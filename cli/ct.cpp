@@ -34,6 +34,7 @@ Run add_ct(CLI::App& app) {
     std::vector<double> spacing;
     int bone_vertices = 0, face_vertices = 0, smoothing = 15;
     bool no_split = false, no_crop = false;
+    std::vector<std::string> flip;
     double window_lo = -1000, window_hi = 2000;
   };
   auto o = std::make_shared<Options>();
@@ -55,6 +56,11 @@ Run add_ct(CLI::App& app) {
   seg->add_option("--bone-vertices", o->bone_vertices, "Decimate each bone to about N vertices");
   seg->add_option("--face-vertices", o->face_vertices, "Decimate the face to about N vertices");
   seg->add_option("--smoothing", o->smoothing, "Windowed-sinc iterations (0 = none)");
+  seg->add_option("--flip", o->flip,
+                  "Mirror voxel axes i,j,k whose header orientation is wrong (e.g. --flip k for "
+                  "slices stored top to bottom without a header saying so)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"i", "j", "k"}));
   seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
   seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
   return [o] {
@@ -66,7 +72,18 @@ Run add_ct(CLI::App& app) {
     ro.window_high_hu = o->window_hi;
     volume::VolumeInfo info;
     spdlog::info("ct segment: reading {}", o->input);
-    const VolumeI16 ct = volume::read_volume(o->input, ro, &info);
+    VolumeI16 ct = volume::read_volume(o->input, ro, &info);
+    for (const std::string& axis : o->flip) {
+      // Reverse the voxels along the axis; the grid's geometry stays (a proper rotation).
+      const int a = axis == "i" ? 0 : axis == "j" ? 1 : 2;
+      for (int k = 0; k < (a == 2 ? ct.dims.z() / 2 : ct.dims.z()); ++k)
+        for (int j = 0; j < (a == 1 ? ct.dims.y() / 2 : ct.dims.y()); ++j)
+          for (int i = 0; i < (a == 0 ? ct.dims.x() / 2 : ct.dims.x()); ++i) {
+            Eigen::Vector3i m(i, j, k);
+            m(a) = ct.dims(a) - 1 - m(a);
+            std::swap(ct.at(i, j, k), ct.at(m.x(), m.y(), m.z()));
+          }
+    }
     const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     spdlog::info("ct segment: {} {}x{}x{} voxels, {:.2f}x{:.2f}x{:.2f} mm ({:.1f} s)", info.format,
                  ct.dims.x(), ct.dims.y(), ct.dims.z(), ct.spacing_mm.x(), ct.spacing_mm.y(),

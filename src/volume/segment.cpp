@@ -44,49 +44,84 @@ struct Grid {
 };
 
 // 6-connected labelling of voxels with mask[p] == value; labels start at 1 (0 = not in mask).
-// Returns the number of components and fills sizes (index = label).
+// Returns the number of components and fills sizes (index = label). Works on runs along i
+// (union-find of runs that overlap in the neighbouring row and slice), which is several times
+// faster than a voxel flood on head-sized volumes.
 int label_components(const Grid& g, const std::vector<std::uint8_t>& mask, std::uint8_t value,
                      std::vector<int>& labels, std::vector<std::size_t>& sizes,
                      std::vector<bool>* touches_border = nullptr) {
-  labels.assign(g.n(), 0);
-  sizes.assign(1, 0);
-  if (touches_border) touches_border->assign(1, false);
-  std::vector<std::size_t> stack;
-  int count = 0;
-  const std::ptrdiff_t sx = 1, sy = g.dims.x(), sz = static_cast<std::ptrdiff_t>(g.dims.x()) * g.dims.y();
-  for (std::size_t p0 = 0; p0 < g.n(); ++p0) {
-    if (mask[p0] != value || labels[p0]) continue;
-    ++count;
-    std::size_t size = 0;
-    bool border = false;
-    labels[p0] = count;
-    stack.push_back(p0);
-    while (!stack.empty()) {
-      const std::size_t p = stack.back();
-      stack.pop_back();
-      ++size;
-      const Eigen::Vector3i c = g.ijk(p);
-      const std::array<std::pair<bool, std::ptrdiff_t>, 6> nb{{{c.x() > 0, -sx},
-                                                               {c.x() + 1 < g.dims.x(), sx},
-                                                               {c.y() > 0, -sy},
-                                                               {c.y() + 1 < g.dims.y(), sy},
-                                                               {c.z() > 0, -sz},
-                                                               {c.z() + 1 < g.dims.z(), sz}}};
-      for (const auto& [ok, d] : nb) {
-        if (!ok) {
-          border = true;
-          continue;
-        }
-        const std::size_t q = static_cast<std::size_t>(static_cast<std::ptrdiff_t>(p) + d);
-        if (mask[q] == value && !labels[q]) {
-          labels[q] = count;
-          stack.push_back(q);
-        }
+  const int nx = g.dims.x(), ny = g.dims.y(), nz = g.dims.z();
+  struct Run {
+    int i0, i1;  // [i0, i1)
+  };
+  std::vector<Run> runs;
+  std::vector<std::size_t> row_start(static_cast<std::size_t>(ny) * nz + 1, 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
+      row_start[row] = runs.size();
+      const std::uint8_t* m = mask.data() + g.idx(0, j, k);
+      int i = 0;
+      while (i < nx) {
+        while (i < nx && m[i] != value) ++i;
+        if (i == nx) break;
+        const int i0 = i;
+        while (i < nx && m[i] == value) ++i;
+        runs.push_back({i0, i});
       }
     }
-    sizes.push_back(size);
-    if (touches_border) touches_border->push_back(border);
+  row_start.back() = runs.size();
+  std::vector<std::uint32_t> parent(runs.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  auto find = [&](std::uint32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto unite_rows = [&](std::size_t ra, std::size_t rb) {  // runs of two neighbouring rows
+    std::size_t a = row_start[ra], b = row_start[rb];
+    const std::size_t ae = row_start[ra + 1], be = row_start[rb + 1];
+    while (a < ae && b < be) {
+      if (runs[a].i0 < runs[b].i1 && runs[b].i0 < runs[a].i1) {
+        const std::uint32_t x = find(static_cast<std::uint32_t>(a)), y = find(static_cast<std::uint32_t>(b));
+        if (x != y) parent[std::max(x, y)] = std::min(x, y);
+      }
+      if (runs[a].i1 < runs[b].i1) ++a;
+      else ++b;
+    }
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
+      if (j > 0) unite_rows(row, row - 1);
+      if (k > 0) unite_rows(row, row - ny);
+    }
+  std::vector<int> comp_of(runs.size(), 0);
+  int count = 0;
+  sizes.assign(1, 0);
+  if (touches_border) touches_border->assign(1, false);
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    const std::uint32_t root = find(static_cast<std::uint32_t>(r));
+    if (root == r) {
+      comp_of[r] = ++count;
+      sizes.push_back(0);
+      if (touches_border) touches_border->push_back(false);
+    } else {
+      comp_of[r] = comp_of[root];  // roots are the smallest index of their set: seen first
+    }
   }
+  labels.assign(g.n(), 0);
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
+      const bool edge_row = j == 0 || k == 0 || j == ny - 1 || k == nz - 1;
+      for (std::size_t r = row_start[row]; r < row_start[row + 1]; ++r) {
+        const int c = comp_of[r];
+        sizes[c] += static_cast<std::size_t>(runs[r].i1 - runs[r].i0);
+        if (touches_border && (edge_row || runs[r].i0 == 0 || runs[r].i1 == nx)) (*touches_border)[c] = true;
+        int* l = labels.data() + g.idx(0, j, k);
+        std::fill(l + runs[r].i0, l + runs[r].i1, c);
+      }
+    }
   return count;
 }
 
@@ -272,11 +307,11 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   VolumeI16 shifted;
   {
     // Volumes stored as HU + 1024 (air near 0, soft tissue near 1024) are shifted to HU.
-    std::vector<std::string> w;
-    Peaks raw = histogram_peaks(ct_in.voxels, w);
+    // (A CT in HU has air near -1000; one without negative values but reaching bone densities
+    // is an unsigned export.)
     const auto [mn, mx] = std::minmax_element(ct_in.voxels.begin(), ct_in.voxels.end());
     SCULPTOR_CHECK(*mn != *mx, NumericalError, "segment_ct: the volume is constant ({} HU): nothing to segment", *mn);
-    if (*mn >= -50 && raw.air > -700) {
+    if (*mn >= -50 && *mx > 1500) {
       shifted = ct_in;
       for (std::int16_t& x : shifted.voxels) x = static_cast<std::int16_t>(std::max(-32768, x - 1024));
       ctp = &shifted;
@@ -419,7 +454,8 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     // the top of the bone is maxilla (or cranium). The occlusal plane y = a + b z is fitted to
     // the enamel (the densest tissue, > cortex + 600 HU) in the anterior lower half; bone well
     // below it (4 mm) is mandible and enamel just above it is upper crowns, enamel just below
-    // lower crowns, so teeth go to their jaw even where crowns touch. The spine, when present,
+    // lower crowns, so teeth go to their jaw even where crowns touch; midline bone 15 mm above
+    // it is maxilla (palate, nose, cranium). The spine, when present,
     // is the lowest posterior midline bone and reaches the chin's level.
     const Eigen::Vector3d mid = box.center();
     double chin_y = 1e300, top_y = -1e300, spine_y = 1e300;
@@ -468,6 +504,8 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
         if (dy < -4.0 && x.y() > chin_y - 1.0) seeds_mand.push_back(p);
         if (hu[p] >= enamel && dy < -1.0 && dy > -9.0) seeds_mand.push_back(p);
         if (hu[p] >= enamel && dy > 1.0 && dy < 9.0) seeds_max.push_back(p);
+        // Midline bone well above the teeth: palate, nasal skeleton, cranium (the rami are lateral).
+        if (dy > 15.0 && std::abs(x.x() - chin.x()) < 25.0) seeds_max.push_back(p);
       }
     }
     if (!occlusal) rep.warnings.push_back(fmt::format("no occlusal plane found ({} enamel voxels above {:.0f} HU, plane {:.1f} {:.3f}): jaws separated from the chin and top seeds only", n_enamel, enamel, plane(0), plane(1)));

@@ -1,0 +1,56 @@
+// CT to meshes at full size: a 512 x 512 x 300 int16 volume (0.48 x 0.48 x 1 mm, a synthetic
+// LUCY subject with noise and three metal fillings) to mandible, maxilla and face meshes.
+// Target (CT-to-meshes issue): <= 15 s on 2 cores, <= 3 GiB. Per-step times are printed from
+// the report (and kept as counters).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/volume/segment.hpp"
+
+namespace {
+
+using namespace sculptor;
+
+const anatomy::SyntheticCt& full_ct() {
+  static const anatomy::SyntheticCt ct = [] {
+    const anatomy::Subject s = anatomy::generate_subject(anatomy::sample_params(5));
+    std::vector<Eigen::Vector3d> metal;
+    const auto structures = anatomy::subject_ct_structures(s, {.metal_teeth = 3, .seed = 5}, &metal);
+    anatomy::CtSynthesisOptions o;
+    o.dims = {512, 512, 300};
+    o.seed = 5;
+    o.metal_centres_mm = metal;
+    return anatomy::synthesize_ct(structures, o);
+  }();
+  return ct;
+}
+
+void BM_SegmentCt(benchmark::State& state) {
+  const anatomy::SyntheticCt& ct = full_ct();
+  volume::SegmentOptions o;
+  o.threads = static_cast<int>(state.range(0));
+  volume::SegmentReport report;
+  for (auto _ : state) {
+    const volume::Segmentation seg = volume::segment_ct(ct.hu, o);
+    report = seg.report;
+    benchmark::DoNotOptimize(seg.face.V.data());
+  }
+  for (const auto& [step, s] : report.timings_s) {
+    state.counters[step] = s;
+    std::fprintf(stderr, "  %-18s %7.3f s\n", step.c_str(), s);
+  }
+  state.counters["Mvoxels"] = static_cast<double>(ct.hu.num_voxels()) / 1e6;
+}
+BENCHMARK(BM_SegmentCt)
+    ->ArgNames({"threads"})
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
