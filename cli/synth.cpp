@@ -7,9 +7,11 @@
 
 #include "commands.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/io/volume_io.hpp"
 
 namespace sculptor::cli {
 
@@ -43,17 +45,27 @@ Run add_synth(CLI::App& app) {
       "surgery plan (BSSO advancement/setback, Le Fort I advancement/impaction, genioplasty,\n"
       "bimaxillary), the bone moved by the plan and the face by soft-tissue response ratios.\n"
       "Writes DIR/subject_NNN/{pre,post}/ (meshes, landmarks, params, measurements) and\n"
-      "DIR/subject_NNN/plan.json. Existing subject folders are kept (resumable).\n\n"
-      "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy");
+      "DIR/subject_NNN/plan.json. Existing subject folders are kept (resumable).\n"
+      "With --ct, each state also gets ct.nii.gz (HU, 0.48 x 0.48 x 1 mm, 512 x 512 in-plane,\n"
+      "noise, PSF, --ct-metal fillings with streak artefacts) and labels.nii.gz (0 air, 1 soft\n"
+      "tissue, 2 maxilla, 3 mandible; teeth belong to their jaw). The face is closed by a cone\n"
+      "behind it so that soft tissue fills the head (docs/ct-validation.md).\n\n"
+      "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy\n"
+      "  sculptor synth population --subjects 10 --ct --ct-metal 3 -o out/lucy_ct");
   struct PopOptions {
     std::string out, resolution = "default";
     std::uint64_t seed = 0;
     int subjects = 72;
+    bool ct = false;
+    int ct_metal = 0;
   };
   auto po = std::make_shared<PopOptions>();
   pop->add_option("-o,--output", po->out, "Output folder")->required();
   pop->add_option("--subjects", po->subjects, "Number of subjects")->check(CLI::PositiveNumber);
   pop->add_option("--seed", po->seed, "Seed of the first subject");
+  pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
+  pop->add_option("--ct-metal", po->ct_metal, "Teeth with a metal filling (streak artefacts) per CT")
+      ->check(CLI::NonNegativeNumber);
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
   auto run_population = [po] {
@@ -78,6 +90,22 @@ Run add_synth(CLI::App& app) {
           const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
           anatomy::write_subject(dir / "pre", pre);
           anatomy::write_subject(dir / "post", post);
+          if (po->ct) {
+            for (int state = 0; state < 2; ++state) {
+              const anatomy::Subject& s = state == 0 ? pre : post;
+              std::vector<Eigen::Vector3d> metal;
+              const auto structures = anatomy::subject_ct_structures(
+                  s, {.metal_teeth = po->ct_metal, .seed = seed}, &metal);
+              anatomy::CtSynthesisOptions co;
+              co.seed = 2 * seed + static_cast<std::uint64_t>(state);
+              co.metal_centres_mm = metal;
+              co.threads = 1;
+              const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, co);
+              const fs::path sd = dir / (state == 0 ? "pre" : "post");
+              io::write_volume(sd / "ct.nii.gz", ct.hu);
+              io::write_volume(sd / "labels.nii.gz", ct.labels);
+            }
+          }
           nlohmann::json j = plan.to_json();
           j["seed"] = seed;
           j["skeletal_class"] = anatomy::to_string(cls);
