@@ -56,7 +56,8 @@ fs::path Cli::dir_;
 
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   for (const char* sub : {"info", "forward", "convert", "import-official", "bench", "bench forward",
-                          "bench load", "render", "synth", "synth subject", "synth population", "generate"}) {
+                          "bench load", "render", "synth", "synth subject", "synth population", "generate",
+                          "ct", "ct segment"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
@@ -125,6 +126,23 @@ TEST_F(Cli, BenchPrintsMedianAsLastLine) {
   const std::string last = text.substr(text.find_last_of('\n') + 1);
   ASSERT_EQ(last.rfind("median_ms=", 0), 0u) << r.output;
   EXPECT_GT(std::stod(last.substr(10)), 0.0);
+}
+
+TEST_F(Cli, CtSegmentWritesMeshesLabelsAndReport) {
+  const fs::path head = "../shared/data/ct/headsq/headsq_64x64x93.nhdr";
+  if (!fs::exists(head)) GTEST_SKIP() << head << " absent";
+  const std::string out = path("ct_headsq");
+  const RunResult r = run("ct segment " + head.string() + " --no-split -o " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"maxilla.ply", "face.ply", "labels.nii.gz", "report.json"})
+    EXPECT_TRUE(fs::exists(fs::path(out) / f)) << f;
+  std::ifstream in(fs::path(out) / "report.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_GT(j["volumes_ml"]["maxilla"].get<double>(), 50.0);
+  EXPECT_GT(j["timings"].size(), 5u);
+  const RunResult bad = run("ct segment " + path("missing.nii") + " -o " + out);
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("missing.nii"), std::string::npos) << bad.output;
 }
 
 }  // namespace
