@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 
@@ -65,6 +66,16 @@ TEST(SegmentSynthetic, ReducedLucyCtMeetsTheIssueTolerances) {
   const auto dm = volume::surface_distance(c.subject.mandible, seg.mandible);
   const auto dx = volume::surface_distance(c.subject.maxilla, seg.maxilla);
   const auto df = volume::distance_stats(volume::point_to_mesh_distances(c.subject.face.V, seg.face));
+  if (std::getenv("SCULPTOR_CT_DEBUG")) {
+    for (const auto* m : {&c.subject.mandible, &c.subject.maxilla}) {
+      std::vector<double> d = volume::point_to_mesh_distances(m->V, m == &c.subject.mandible ? seg.mandible : seg.maxilla);
+      std::sort(d.begin(), d.end());
+      std::cout << "gt->seg p50 " << d[d.size() / 2] << " p75 " << d[d.size() * 3 / 4] << " p90 " << d[d.size() * 9 / 10] << "\n";
+      std::vector<double> e = volume::point_to_mesh_distances((m == &c.subject.mandible ? seg.mandible : seg.maxilla).V, *m);
+      std::sort(e.begin(), e.end());
+      std::cout << "seg->gt p50 " << e[e.size() / 2] << " p75 " << e[e.size() * 3 / 4] << " p90 " << e[e.size() * 9 / 10] << "\n";
+    }
+  }
   std::cout << "mandible mean " << dm.mean << " p95 " << dm.p95 << " max " << dm.max << "\n";
   std::cout << "maxilla mean " << dx.mean << " p95 " << dx.p95 << " max " << dx.max << "\n";
   std::cout << "face(gt->seg) mean " << df.mean << " p95 " << df.p95 << " max " << df.max << "\n";
