@@ -7,6 +7,9 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/primitives.hpp"
 
+#include <Eigen/Geometry>
+#include <map>
+
 namespace sculptor {
 namespace {
 using namespace sculptor::anatomy;
@@ -111,6 +114,57 @@ TEST(CtSynthesis, BadOptions) {
   o.spacing_mm.x() = 0;
   EXPECT_THROW(synthesize_ct(scene(), o), InvalidArgument);
   EXPECT_THROW(synthesize_ct({}, small_options()), InvalidArgument);
+}
+
+TEST(CtSynthesis, MetalFillingsClipAndStreakOnlyTheirSlices) {
+  CtSynthesisOptions o = small_options();
+  o.noise_sigma_hu = 0;
+  const SyntheticCt plain = synthesize_ct(scene(), o);
+  o.metal_centres_mm = {{0, 10, 0}};
+  const SyntheticCt metal = synthesize_ct(scene(), o);
+  const Eigen::Vector3d c = metal.hu.voxel_coords({0, 10, 0});
+  EXPECT_GE(metal.hu.at(int(std::lround(c.x())), int(std::lround(c.y())), int(std::lround(c.z()))), 2500);
+  // Streaks change soft tissue in the filling's slice, nothing 5 mm above or below it.
+  int changed_in = 0, changed_out = 0;
+  for (int k = 0; k < metal.hu.dims.z(); ++k)
+    for (int j = 0; j < metal.hu.dims.y(); ++j)
+      for (int i = 0; i < metal.hu.dims.x(); ++i) {
+        const int d = std::abs(metal.hu.at(i, j, k) - plain.hu.at(i, j, k));
+        if (d < 20) continue;
+        if (std::abs(k - c.z()) * o.spacing_mm.z() < 1.6) ++changed_in;
+        if (std::abs(k - c.z()) * o.spacing_mm.z() > 5.0) ++changed_out;
+      }
+  EXPECT_GT(changed_in, 100);
+  EXPECT_EQ(changed_out, 0);
+  EXPECT_EQ(metal.labels.voxels, plain.labels.voxels);  // a filling does not change labels
+}
+
+TEST(CtSynthesis, ClosedHeadClosesTheOpenFaceOutward) {
+  // An open "face": a box without its back side.
+  const TriMesh box = box_mesh({-40, -50, -20}, {40, 50, 20});
+  TriMesh face = box;
+  std::vector<int> keep;
+  for (int f = 0; f < box.num_faces(); ++f) {
+    bool back = true;
+    for (int c = 0; c < 3; ++c) back = back && box.V(box.F(f, c), 2) < -19;
+    if (!back) keep.push_back(f);
+  }
+  face.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (std::size_t f = 0; f < keep.size(); ++f) face.F.row(static_cast<Eigen::Index>(f)) = box.F.row(keep[f]);
+  const TriMesh head = closed_head(face, 50.0);
+  std::map<std::pair<int, int>, int> edges;
+  double volume = 0;
+  for (int f = 0; f < head.num_faces(); ++f) {
+    for (int c = 0; c < 3; ++c) {
+      const int a = head.F(f, c), b = head.F(f, (c + 1) % 3);
+      ++edges[{std::min(a, b), std::max(a, b)}];
+    }
+    volume += head.V.row(head.F(f, 0)).dot(head.V.row(head.F(f, 1)).cross(head.V.row(head.F(f, 2)))) / 6;
+  }
+  for (const auto& [e, n] : edges) EXPECT_EQ(n, 2);
+  // Box 80 x 100 x 40 plus a pyramid of height 50 over its 80 x 100 back.
+  EXPECT_NEAR(volume, 80.0 * 100 * 40 + 80.0 * 100 * 50 / 3, 1.0);
+  EXPECT_NEAR(head.V.col(2).minCoeff(), -70.0, 1e-9);
 }
 
 }  // namespace
