@@ -17,5 +17,6 @@ Run add_synth(CLI::App& app);
 Run add_generate(CLI::App& app);
 Run add_learn(CLI::App& app);
 Run add_evaluate(CLI::App& app);
+Run add_ct(CLI::App& app);
 
 }  // namespace sculptor::cli

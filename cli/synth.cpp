@@ -8,9 +8,11 @@
 #include "commands.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/io/volume_io.hpp"
 
 namespace sculptor::cli {
 
@@ -47,13 +49,20 @@ Run add_synth(CLI::App& app) {
       "DIR/subject_NNN/plan.json; about --jaw-open-fraction of the subjects also get\n"
       "DIR/subject_NNN/open/: the post-op state scanned with the jaw open (pose.json holds the\n"
       "generator's pose), the data `sculptor learn` learns W and P from. Existing subject\n"
-      "folders are kept (resumable).\n\n"
-      "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy");
+      "folders are kept (resumable).\n"
+      "With --ct, each state also gets ct.nii.gz (HU, 0.48 x 0.48 x 1 mm, 512 x 512 in-plane,\n"
+      "noise, PSF, --ct-metal fillings with streak artefacts) and labels.nii.gz (0 air, 1 soft\n"
+      "tissue, 2 maxilla, 3 mandible; teeth belong to their jaw). The face is closed by a cone\n"
+      "behind it so that soft tissue fills the head (docs/ct-validation.md).\n\n"
+      "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy\n"
+      "  sculptor synth population --subjects 10 --ct --ct-metal 3 -o out/lucy_ct");
   struct PopOptions {
     std::string out, resolution = "default";
     std::uint64_t seed = 0;
     int subjects = 72;
     double jaw_open_fraction = 0.25;
+    bool ct = false;
+    int ct_metal = 0;
   };
   auto po = std::make_shared<PopOptions>();
   pop->add_option("-o,--output", po->out, "Output folder")->required();
@@ -62,6 +71,9 @@ Run add_synth(CLI::App& app) {
   pop->add_option("--jaw-open-fraction", po->jaw_open_fraction,
                   "Fraction of subjects with an extra jaw-open scan")
       ->check(CLI::Range(0.0, 1.0));
+  pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
+  pop->add_option("--ct-metal", po->ct_metal, "Teeth with a metal filling (streak artefacts) per CT")
+      ->check(CLI::NonNegativeNumber);
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
   auto run_population = [po] {
@@ -90,6 +102,22 @@ Run add_synth(CLI::App& app) {
             const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
             anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
             write_bytes_atomic(dir / "open" / "pose.json", pose.to_json().dump(2));
+          }
+          if (po->ct) {
+            for (int state = 0; state < 2; ++state) {
+              const anatomy::Subject& s = state == 0 ? pre : post;
+              std::vector<Eigen::Vector3d> metal;
+              const auto structures = anatomy::subject_ct_structures(
+                  s, {.metal_teeth = po->ct_metal, .seed = seed}, &metal);
+              anatomy::CtSynthesisOptions co;
+              co.seed = 2 * seed + static_cast<std::uint64_t>(state);
+              co.metal_centres_mm = metal;
+              co.threads = 1;
+              const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, co);
+              const fs::path sd = dir / (state == 0 ? "pre" : "post");
+              io::write_volume(sd / "ct.nii.gz", ct.hu);
+              io::write_volume(sd / "labels.nii.gz", ct.labels);
+            }
           }
           nlohmann::json j = plan.to_json();
           j["seed"] = seed;
