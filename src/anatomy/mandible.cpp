@@ -85,9 +85,12 @@ Plate make_plate(const Layout& lay) {
   left.push_back({0.012, at(xc - 0.5, 1.2, 6.5)});
   left.push_back({0.026, at(xc - 2.5, 8.0, 10.5)});
   left.push_back({0.042, at(0.5 * (xc + xk) - 1.0, 14.0, 17.0)});
-  left.push_back({0.062, at(xk, 3.0, 29.0)});
-  left.push_back({0.082, at(xk - 2.5, 20.0, 31.0)});
-  left.push_back({0.097, at(xk - 6.0, 30.0, 33.0)});
+  // Coronoid and anterior ramus border: close enough behind the retromolar crest that the
+  // upper contour never runs backwards (which folded the lateral sheet) and medial of the
+  // maxilla's zygomatic buttress and tuberosity (test MandibleDoesNotPenetrateTheMaxilla).
+  left.push_back({0.062, at(xk - 3.0, 3.0, 24.0)});
+  left.push_back({0.082, at(xk - 5.5, 20.0, 26.0)});
+  left.push_back({0.097, at(xk - 6.0, 30.0, 24.0)});
   // Alveolar crest under the left lower crowns (teeth 0..6), distal to mesial.
   std::vector<Vector3d> crest;
   const Tooth& m2 = lay.teeth.lower[6];

@@ -167,10 +167,9 @@ TEST(Anatomy, NoSelfIntersectionsAtCoarseResolution) {
   EXPECT_EQ(self_intersections(s.face), 0);
 }
 
-// Known defect (docs/anatomy.md, "Open issues"): the lateral sheet folds where the ramus's
-// anterior border turns into the retromolar crest (about 30 crossing pairs at the coarse
-// resolution). Enable once the plate's mid-surface there is untwisted.
-TEST(Anatomy, DISABLED_MandibleHasNoSelfIntersectionsAtCoarseResolution) {
+// The default subject only: over 30 sampled subjects 13 still have crossings (661 pairs in
+// all, docs/anatomy.md "Open issues").
+TEST(Anatomy, MandibleHasNoSelfIntersectionsAtCoarseResolution) {
   EXPECT_EQ(self_intersections(default_coarse().mandible), 0);
 }
 
@@ -286,4 +285,41 @@ TEST(Anatomy, SoftTissueThicknessMatchesTheParameters) {
     }
   }
   EXPECT_LT(worst, 1.25);  // measured: 1.15 mm worst over 4 subjects x 7 points (most < 0.3)
+}
+
+namespace {
+// Vertices of `a` inside the closed mesh `b` (ray parity along +X; a ray through an edge is rare
+// and counts at most one vertex wrong).
+int vertices_inside(const TriMesh& a, int first_vertices, const TriMesh& b) {
+  int inside = 0;
+  for (int v = 0; v < first_vertices; ++v) {
+    const Eigen::Vector3d p = a.V.row(v);
+    int crossings = 0;
+    for (int f = 0; f < b.num_faces(); ++f) {
+      const Eigen::Vector3d A = b.V.row(b.F(f, 0)), B = b.V.row(b.F(f, 1)), C = b.V.row(b.F(f, 2));
+      // Project on the YZ plane: does the +X ray from p pass through the triangle?
+      const Eigen::Vector2d q(p.y(), p.z()), a2(A.y(), A.z()), b2(B.y(), B.z()), c2(C.y(), C.z());
+      auto cross = [](const Eigen::Vector2d& u, const Eigen::Vector2d& w) { return u.x() * w.y() - u.y() * w.x(); };
+      const double d1 = cross(b2 - a2, q - a2), d2 = cross(c2 - b2, q - b2), d3 = cross(a2 - c2, q - c2);
+      if (!((d1 >= 0 && d2 >= 0 && d3 >= 0) || (d1 <= 0 && d2 <= 0 && d3 <= 0))) continue;
+      const double area = cross(b2 - a2, c2 - a2);
+      if (std::abs(area) < 1e-12) continue;
+      const double x = (d2 * A.x() + d3 * B.x() + d1 * C.x()) / area;
+      if (x > p.x()) ++crossings;
+    }
+    inside += crossings % 2;
+  }
+  return inside;
+}
+}  // namespace
+
+// The mandible's bone must not run into the maxilla (the CT helper measured ~0.9 ml of overlap
+// where the coronoid and anterior ramus crossed the tuberosity and zygomatic buttress; CT cannot
+// separate bone that overlaps). Crowns are left out: upper and lower cusps meet in occlusion.
+TEST(Anatomy, MandibleDoesNotPenetrateTheMaxilla) {
+  constexpr int kCrowns = 14 * (6 * 12 + 2);  // 14 lower crowns of kCrownVertices each
+  for (int i = 0; i < 6; ++i) {
+    const sa::Subject s = sa::generate_subject(sa::sample_params(500 + i), coarse());
+    EXPECT_EQ(vertices_inside(s.mandible, s.mandible.num_vertices() - kCrowns, s.maxilla), 0) << i;
+  }
 }

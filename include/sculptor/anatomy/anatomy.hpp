@@ -28,10 +28,11 @@ inline const Eigen::Vector3d kNasion{0.0, 27.0, 0.0};
 // Sella 70 mm behind nasion, S-N inclined 7 degrees to Frankfort horizontal (Riolo 1974).
 inline const Eigen::Vector3d kSella{0.0, 27.0 - 70.0 * 0.12186934340514748,
                                     -70.0 * 0.992546151641322};
-// Condylion (top of the condylar head) sits in the glenoid fossa: 3 mm below FH and 10 mm
-// behind sella, at x = +-bicondylar_width/2.
+// Condylion (top of the condylar head) sits in the glenoid fossa: 3 mm below FH and 20 mm
+// behind sella (Bjork: S-Ar ~35 mm at a saddle angle N-S-Ar ~123 deg puts articulare ~19 mm
+// behind sella), at x = +-bicondylar_width/2.
 inline constexpr double kFossaHeightMm = -3.0;
-inline constexpr double kFossaBehindSellaMm = 10.0;
+inline constexpr double kFossaBehindSellaMm = 20.0;
 
 enum class SkeletalClass { I, II, III };
 enum class Part { Mandible, Maxilla, Face };
