@@ -36,6 +36,13 @@ find_package(TinyGLTF REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+# CHOLMOD (SuiteSparse) for the registration's sparse normal equations, through Eigen's
+# CholmodSupport; Debian ships no CMake config for it.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(cholmod_lib INTERFACE)
+target_include_directories(cholmod_lib INTERFACE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(cholmod_lib INTERFACE ${CHOLMOD_LIBRARY})
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # GCC 12 reports false 'may be used uninitialized' inside its own AVX-512 intrinsics when
@@ -76,6 +83,12 @@ sculptor_add_module(model DEPS sculptor::io)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 sculptor_add_module(anatomy DEPS sculptor::io)
 sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy)
+sculptor_add_module(registration DEPS sculptor::io cholmod_lib)
+# Re-meshed registration targets for the tests and benchmarks (VTK stays out of the library).
+if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
+  find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersModeling)
+  sculptor_add_module(remesh DEPS sculptor::core ${VTK_LIBRARIES})
+endif()
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)

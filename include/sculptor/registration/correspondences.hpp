@@ -1,0 +1,51 @@
+#pragma once
+// Closest-point correspondences in both directions (the two halves of the Chamfer distance,
+// paper eq. (3)) with the robust rejection the non-rigid registrations share: a distance limit,
+// a normal-angle limit (the template must not snap to the inner side of a thin bone, whose
+// normals are opposite) and the boundary of the scan (holes) and of the template (a face
+// template ends where the scan goes on into hair, ears and neck).
+#include <Eigen/Core>
+#include <vector>
+
+#include "sculptor/core/mesh.hpp"
+#include "sculptor/registration/surface_index.hpp"
+
+namespace sculptor::registration {
+
+struct CorrespondenceOptions {
+  double max_distance_mm = 10.0;
+  double max_normal_angle_deg = 60.0;
+  bool reject_target_boundary = true;    // template->target matches on a hole's rim
+  bool reject_template_boundary = true;  // target->template matches on the template's rim
+  bool target_to_template = true;        // the second Chamfer direction
+  int max_target_samples = 30000;        // target vertices used for it (even stride)
+  int threads = 0;
+  void validate() const;
+};
+
+struct Correspondences {
+  // Template vertex i -> target surface point (template->target).
+  std::vector<int> vertex;
+  std::vector<Eigen::Vector3d> target_point, target_normal;
+  // Target point -> nearest template vertex (target->template).
+  std::vector<int> back_vertex;
+  std::vector<Eigen::Vector3d> back_point, back_normal;
+  int template_candidates = 0;
+  int target_candidates = 0;
+};
+
+// V, F: the current (deformed) template. target_samples: rows of target vertices to use for
+// the second direction (see sample_target_vertices).
+Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                                     const SurfaceIndex& target,
+                                     const std::vector<int>& target_samples,
+                                     const CorrespondenceOptions& options);
+
+// Every k-th target vertex so that at most max_samples remain.
+std::vector<int> sample_target_vertices(int num_vertices, int max_samples);
+
+// Throws InvalidArgument naming `what` for an empty mesh, non-finite vertices, bad indices or
+// edges shared by more than two triangles.
+void check_registration_mesh(const TriMesh& mesh, const char* what);
+
+}  // namespace sculptor::registration

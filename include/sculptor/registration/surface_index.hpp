@@ -1,0 +1,70 @@
+#pragma once
+// Nearest-point queries on a triangle mesh: a kd-tree over the vertices (nanoflann) and the
+// triangles around the nearest vertices. Queries are const and safe from many threads.
+#include <Eigen/Core>
+#include <memory>
+#include <vector>
+
+#include "sculptor/core/mesh.hpp"
+
+namespace sculptor::registration {
+
+struct SurfacePoint {
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // interpolated vertex normal, unit
+  int face = -1;
+  Eigen::Vector3d bary = Eigen::Vector3d::Zero();  // of point in face
+  double distance = 0.0;
+  bool on_boundary = false;  // on a boundary edge or vertex of an open surface (a hole's rim)
+};
+
+class SurfaceIndex {
+ public:
+  // candidates: how many nearest vertices' triangles are searched for the closest point (the
+  // result is exact when the closest point lies on a triangle around one of them, which holds
+  // for the well-shaped meshes this is used on).
+  explicit SurfaceIndex(const TriMesh& mesh, int candidates = 8);
+  ~SurfaceIndex();
+  SurfaceIndex(const SurfaceIndex&) = delete;
+  SurfaceIndex& operator=(const SurfaceIndex&) = delete;
+
+  SurfacePoint closest_point(const Eigen::Vector3d& p) const;
+  // Nearest vertex and its squared distance.
+  int nearest_vertex(const Eigen::Vector3d& p, double* squared_distance = nullptr) const;
+
+  const Eigen::MatrixX3d& vertices() const { return V_; }
+  const Eigen::MatrixX3i& faces() const { return F_; }
+  const Eigen::MatrixX3d& vertex_normals() const { return N_; }
+  const std::vector<bool>& boundary() const { return boundary_; }
+
+ private:
+  struct Tree;
+  Eigen::MatrixX3d V_;
+  Eigen::MatrixX3i F_;
+  Eigen::MatrixX3d N_;
+  std::vector<bool> boundary_;
+  std::vector<int> vf_offset_, vf_faces_;  // CSR vertex -> incident faces
+  int candidates_ = 8;
+  std::unique_ptr<Tree> tree_;
+};
+
+// Nearest-neighbour index over a point set only.
+class PointIndex {
+ public:
+  explicit PointIndex(const Eigen::MatrixX3d& points);
+  ~PointIndex();
+  PointIndex(const PointIndex&) = delete;
+  PointIndex& operator=(const PointIndex&) = delete;
+  int nearest(const Eigen::Vector3d& p, double* squared_distance = nullptr) const;
+  // k nearest (fewer when the set is smaller), nearest first.
+  void knn(const Eigen::Vector3d& p, int k, std::vector<int>& indices,
+           std::vector<double>& squared_distances) const;
+  const Eigen::MatrixX3d& points() const { return P_; }
+
+ private:
+  struct Tree;
+  Eigen::MatrixX3d P_;
+  std::unique_ptr<Tree> tree_;
+};
+
+}  // namespace sculptor::registration

@@ -1,0 +1,181 @@
+#include "sculptor/core/geometry.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+
+namespace sculptor {
+
+namespace {
+Eigen::Vector3d face_cross(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F, int f) {
+  const Eigen::Vector3d a = V.row(F(f, 0)).transpose();
+  const Eigen::Vector3d b = V.row(F(f, 1)).transpose();
+  const Eigen::Vector3d c = V.row(F(f, 2)).transpose();
+  return (b - a).cross(c - a);
+}
+
+// Undirected edge key (smaller index first).
+std::pair<int, int> edge_key(int a, int b) { return a < b ? std::pair{a, b} : std::pair{b, a}; }
+
+std::map<std::pair<int, int>, int> edge_face_counts(const Eigen::MatrixX3i& F) {
+  std::map<std::pair<int, int>, int> counts;
+  for (int f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) ++counts[edge_key(F(f, k), F(f, (k + 1) % 3))];
+  }
+  return counts;
+}
+}  // namespace
+
+Eigen::MatrixX3d per_face_normals(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  Eigen::MatrixX3d N(F.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d n = face_cross(V, F, f);
+    const double len = n.norm();
+    N.row(f) = len > 0 ? Eigen::RowVector3d(n.transpose() / len) : Eigen::RowVector3d::Zero();
+  }
+  return N;
+}
+
+Eigen::MatrixX3d per_vertex_normals(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(V.rows(), 3);
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::RowVector3d n = face_cross(V, F, f).transpose();  // |n| = 2 * area
+    for (int k = 0; k < 3; ++k) N.row(F(f, k)) += n;
+  }
+  for (int i = 0; i < N.rows(); ++i) {
+    const double len = N.row(i).norm();
+    if (len > 0) N.row(i) /= len;
+  }
+  return N;
+}
+
+Eigen::VectorXd face_areas(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  Eigen::VectorXd A(F.rows());
+  for (int f = 0; f < F.rows(); ++f) A(f) = 0.5 * face_cross(V, F, f).norm();
+  return A;
+}
+
+std::vector<bool> boundary_vertex_mask(const Eigen::MatrixX3i& F, int num_vertices) {
+  std::vector<bool> boundary(static_cast<size_t>(num_vertices), false);
+  for (const auto& [edge, count] : edge_face_counts(F)) {
+    if (count == 1) {
+      boundary[static_cast<size_t>(edge.first)] = true;
+      boundary[static_cast<size_t>(edge.second)] = true;
+    }
+  }
+  return boundary;
+}
+
+int count_nonmanifold_edges(const Eigen::MatrixX3i& F) {
+  int n = 0;
+  for (const auto& [edge, count] : edge_face_counts(F)) n += count > 2 ? 1 : 0;
+  return n;
+}
+
+Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                          const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                                          Eigen::Vector3d& bary) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) {
+    bary = {1, 0, 0};
+    return a;
+  }
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) {
+    bary = {0, 1, 0};
+    return b;
+  }
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    bary = {1 - v, v, 0};
+    return a + v * ab;
+  }
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) {
+    bary = {0, 0, 1};
+    return c;
+  }
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    bary = {1 - w, 0, w};
+    return a + w * ac;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    bary = {0, 1 - w, w};
+    return b + w * (c - b);
+  }
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0)) {  // degenerate triangle: nearest corner
+    const double da = (p - a).squaredNorm(), db = (p - b).squaredNorm(), dc = (p - c).squaredNorm();
+    if (da <= db && da <= dc) {
+      bary = {1, 0, 0};
+      return a;
+    }
+    if (db <= dc) {
+      bary = {0, 1, 0};
+      return b;
+    }
+    bary = {0, 0, 1};
+    return c;
+  }
+  const double v = vb / denom, w = vc / denom;
+  bary = {1 - v - w, v, w};
+  return a + ab * v + ac * w;
+}
+
+std::vector<std::vector<int>> vertex_neighbours(const Eigen::MatrixX3i& F, int num_vertices) {
+  std::vector<std::vector<int>> nb(static_cast<size_t>(num_vertices));
+  for (int f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      nb[static_cast<size_t>(a)].push_back(b);
+      nb[static_cast<size_t>(b)].push_back(a);
+    }
+  }
+  for (auto& list : nb) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+  return nb;
+}
+
+Eigen::SparseMatrix<double> uniform_laplacian(const Eigen::MatrixX3i& F, int num_vertices) {
+  const auto nb = vertex_neighbours(F, num_vertices);
+  std::vector<Eigen::Triplet<double>> triplets;
+  for (int i = 0; i < num_vertices; ++i) {
+    const auto& list = nb[static_cast<size_t>(i)];
+    if (list.empty()) continue;
+    triplets.emplace_back(i, i, 1.0);
+    const double w = -1.0 / static_cast<double>(list.size());
+    for (int j : list) triplets.emplace_back(i, j, w);
+  }
+  Eigen::SparseMatrix<double> L(num_vertices, num_vertices);
+  L.setFromTriplets(triplets.begin(), triplets.end());
+  return L;
+}
+
+TriangleQuality triangle_quality(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& reference,
+                                 const Eigen::MatrixX3i& F, double min_area_mm2) {
+  TriangleQuality q;
+  for (int f = 0; f < F.rows(); ++f) {
+    const Eigen::Vector3d n = face_cross(V, F, f);
+    const Eigen::Vector3d n0 = face_cross(reference, F, f);
+    if (!n.allFinite() || 0.5 * n.norm() < min_area_mm2) {
+      ++q.degenerate;
+    } else if (n.dot(n0) < 0) {
+      ++q.flipped;
+    }
+  }
+  return q;
+}
+
+}  // namespace sculptor

@@ -1,0 +1,139 @@
+#pragma once
+// Private: symmetric sparse normal equations H x = b made of dense B x B blocks between
+// "nodes" (deformation nodes, or vertices), with a pattern fixed at construction so that
+// CHOLMOD analyses it once and refactors only the numbers each iteration.
+#include <Eigen/CholmodSupport>
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include "sculptor/core/error.hpp"
+
+namespace sculptor::registration::detail {
+
+template <int B>
+class BlockSystem {
+ public:
+  using Block = Eigen::Matrix<double, B, B>;
+
+  // pairs: node pairs that interact (either order, repeats allowed); the diagonal is added.
+  BlockSystem(int num_nodes, const std::vector<std::pair<int, int>>& pairs) : n_(num_nodes) {
+    std::vector<std::vector<int>> rows_of(static_cast<size_t>(n_));  // column k -> rows j <= k
+    for (int k = 0; k < n_; ++k) rows_of[static_cast<size_t>(k)].push_back(k);
+    for (auto [a, b] : pairs) {
+      if (a > b) std::swap(a, b);
+      if (a != b) rows_of[static_cast<size_t>(b)].push_back(a);
+    }
+    for (auto& r : rows_of) {
+      std::sort(r.begin(), r.end());
+      r.erase(std::unique(r.begin(), r.end()), r.end());
+    }
+    // Pattern: column (k, cc) holds block rows j < k in full and the upper part of (k, k).
+    const int dim = n_ * B;
+    Eigen::VectorXi nnz_per_col(dim);
+    for (int k = 0; k < n_; ++k) {
+      const int full = static_cast<int>(rows_of[static_cast<size_t>(k)].size()) - 1;
+      for (int cc = 0; cc < B; ++cc) nnz_per_col(k * B + cc) = full * B + cc + 1;
+    }
+    H_.resize(dim, dim);
+    H_.reserve(nnz_per_col);
+    for (int k = 0; k < n_; ++k) {
+      for (int j : rows_of[static_cast<size_t>(k)]) {
+        index_[key(j, k)] = static_cast<int>(blocks_.size());
+        blocks_.push_back(Block::Zero());
+        block_rc_.emplace_back(j, k);
+      }
+    }
+    for (int k = 0; k < n_; ++k) {
+      for (int cc = 0; cc < B; ++cc) {
+        for (int j : rows_of[static_cast<size_t>(k)]) {
+          const int rmax = j == k ? cc + 1 : B;
+          for (int rr = 0; rr < rmax; ++rr) H_.insert(j * B + rr, k * B + cc) = 0.0;
+        }
+      }
+    }
+    H_.makeCompressed();
+    // Position of (row 0 of block, column cc) in the value array, per block.
+    start_.resize(blocks_.size() * B);
+    for (size_t id = 0; id < blocks_.size(); ++id) {
+      const auto [j, k] = block_rc_[id];
+      for (int cc = 0; cc < B; ++cc) {
+        const int col = k * B + cc;
+        const int* inner = H_.innerIndexPtr();
+        int p = H_.outerIndexPtr()[col];
+        while (inner[p] != j * B) ++p;
+        start_[id * B + static_cast<size_t>(cc)] = p;
+      }
+    }
+    rhs_ = Eigen::VectorXd::Zero(dim);
+  }
+
+  int dim() const { return n_ * B; }
+  int num_blocks() const { return static_cast<int>(blocks_.size()); }
+  void clear() {
+    for (auto& b : blocks_) b.setZero();
+    rhs_.setZero();
+  }
+  // Block (j, k) += M; with j > k the transpose goes to (k, j). Throws for a pair not in the
+  // pattern (a programming error).
+  void add(int j, int k, const Block& M) {
+    if (j <= k) {
+      blocks_[static_cast<size_t>(id(j, k))] += M;
+    } else {
+      blocks_[static_cast<size_t>(id(k, j))] += M.transpose();
+    }
+  }
+  Block& block(int j, int k) { return blocks_[static_cast<size_t>(id(j, k))]; }  // j <= k
+  Eigen::VectorXd& rhs() { return rhs_; }
+
+  // Solves (H + damping * (diag(H) + floor)) x = rhs. Returns false when the factorisation
+  // fails (not positive definite).
+  bool solve(double damping, double floor, Eigen::VectorXd& x) {
+    double* val = H_.valuePtr();
+    for (size_t id = 0; id < blocks_.size(); ++id) {
+      const auto [j, k] = block_rc_[id];
+      const Block& M = blocks_[id];
+      for (int cc = 0; cc < B; ++cc) {
+        const int p = start_[id * B + static_cast<size_t>(cc)];
+        const int rmax = j == k ? cc + 1 : B;
+        for (int rr = 0; rr < rmax; ++rr) val[p + rr] = M(rr, cc);
+        if (j == k) val[p + cc] += damping * (M(cc, cc) + floor);
+      }
+    }
+    if (!analysed_) {
+      solver_.analyzePattern(H_);
+      analysed_ = true;
+    }
+    solver_.factorize(H_);
+    if (solver_.info() != Eigen::Success) return false;
+    x = solver_.solve(rhs_);
+    return solver_.info() == Eigen::Success && x.allFinite();
+  }
+
+ private:
+  static std::uint64_t key(int j, int k) {
+    return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(j)) << 32) |
+           static_cast<std::uint32_t>(k);
+  }
+  int id(int j, int k) const {
+    const auto it = index_.find(key(j, k));
+    SCULPTOR_CHECK(it != index_.end(), Error, "block system: pair ({}, {}) not in the pattern", j, k);
+    return it->second;
+  }
+  int n_ = 0;
+  Eigen::SparseMatrix<double> H_;
+  std::vector<Block, Eigen::aligned_allocator<Block>> blocks_;
+  std::vector<std::pair<int, int>> block_rc_;
+  std::vector<int> start_;
+  std::unordered_map<std::uint64_t, int> index_;
+  Eigen::VectorXd rhs_;
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Upper> solver_;
+  bool analysed_ = false;
+};
+
+}  // namespace sculptor::registration::detail

@@ -1,0 +1,14 @@
+#pragma once
+// Private: steps every template-to-scan registration shares.
+#include "sculptor/core/mesh.hpp"
+#include "sculptor/registration/procrustes.hpp"
+#include "sculptor/registration/result.hpp"
+
+namespace sculptor::registration::detail {
+
+// Rigid Procrustes of the template's landmarks onto the scan's (identity when disabled or
+// fewer than 3 landmarks).
+SimilarityTransform landmark_alignment(const TriMesh& template_mesh, const LandmarkPairs& landmarks,
+                                       bool enabled);
+
+}  // namespace sculptor::registration::detail
