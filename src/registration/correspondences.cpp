@@ -57,29 +57,31 @@ Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::Mat
   }
   if (!o.target_to_template || target_samples.empty()) return c;
 
-  const PointIndex tindex(V);
-  const std::vector<bool> tboundary =
-      o.reject_template_boundary ? boundary_vertex_mask(F, n) : std::vector<bool>(static_cast<size_t>(n), false);
+  TriMesh deformed;
+  deformed.V = V;
+  deformed.F = F;
+  const SurfaceIndex tindex(deformed);
   const auto m = static_cast<int>(target_samples.size());
   c.target_candidates = m;
-  std::vector<int> nearest(static_cast<size_t>(m), -1);
+  std::vector<SurfacePoint> back(static_cast<size_t>(m));
+  std::vector<char> back_ok(static_cast<size_t>(m), 0);
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int s = 0; s < m; ++s) {
     const int u = target_samples[static_cast<size_t>(s)];
     const Eigen::Vector3d p = target.vertices().row(u).transpose();
     const Eigen::Vector3d nu = target.vertex_normals().row(u).transpose();
     if (nu.squaredNorm() == 0 || target.boundary()[static_cast<size_t>(u)]) continue;
-    double d2 = 0;
-    const int v = tindex.nearest(p, &d2);
-    if (std::sqrt(d2) > o.max_distance_mm || tboundary[static_cast<size_t>(v)]) continue;
-    if (N.row(v).dot(nu.transpose()) < cos_max) continue;
-    nearest[static_cast<size_t>(s)] = v;
+    const SurfacePoint sp = tindex.closest_point(p);
+    if (sp.distance > o.max_distance_mm || (o.reject_template_boundary && sp.on_boundary)) continue;
+    if (sp.normal.dot(nu) < cos_max) continue;
+    back[static_cast<size_t>(s)] = sp;
+    back_ok[static_cast<size_t>(s)] = 1;
   }
   for (int s = 0; s < m; ++s) {
-    const int v = nearest[static_cast<size_t>(s)];
-    if (v < 0) continue;
+    if (!back_ok[static_cast<size_t>(s)]) continue;
     const int u = target_samples[static_cast<size_t>(s)];
-    c.back_vertex.push_back(v);
+    c.back_face.push_back(back[static_cast<size_t>(s)].face);
+    c.back_bary.push_back(back[static_cast<size_t>(s)].bary);
     c.back_point.push_back(target.vertices().row(u).transpose());
     c.back_normal.push_back(target.vertex_normals().row(u).transpose());
   }

@@ -182,7 +182,8 @@ class Problem {
     std::vector<std::pair<int, int>> pairs;
     for (size_t i = 0; i < G.vnode.size(); ++i)
       for (int a = 0; a < G.k; ++a)
-        for (int b = a + 1; b < G.k; ++b) pairs.emplace_back(G.vnode[i][static_cast<size_t>(a)], G.vnode[i][static_cast<size_t>(b)]);
+        for (int b = a + 1; b < G.k; ++b)
+          pairs.emplace_back(G.vnode[i][static_cast<size_t>(a)], G.vnode[i][static_cast<size_t>(b)]);
     for (const auto& e : G.edges) pairs.push_back(e);
     for (int l = 0; l < lm.size(); ++l) {
       const Term t = landmark_term(l);
@@ -193,6 +194,7 @@ class Problem {
   }
 
   int unknowns() const { return static_cast<int>(p_.size()); }
+  double solve_seconds() const { return sys_->solve_seconds(); }
 
   Eigen::Vector3d deform_vertex(const Eigen::VectorXd& p, int i) const {
     Eigen::Vector3d out = Eigen::Vector3d::Zero();
@@ -223,16 +225,16 @@ class Problem {
     Energy E;
     if (build) sys_->clear();
     const double nf = std::max<size_t>(1, c.vertex.size());
-    const double nb = std::max<size_t>(1, c.back_vertex.size());
+    const double nb = std::max<size_t>(1, c.back_face.size());
     const double ld = o_.lambda_d;
     // E_d: template -> scan.
     for (size_t m = 0; m < c.vertex.size(); ++m)
       E.data += data_term(p, c.vertex[m], c.target_point[m], c.target_normal[m], ld / nf,
                           (1 - ld) / nf, build);
     // E_d: scan -> template.
-    for (size_t m = 0; m < c.back_vertex.size(); ++m)
-      E.data += data_term(p, c.back_vertex[m], c.back_point[m], c.back_normal[m], ld / nb,
-                          (1 - ld) / nb, build);
+    for (size_t m = 0; m < c.back_face.size(); ++m)
+      E.data += surface_term(p, c.back_face[m], c.back_bary[m], c.back_point[m], c.back_normal[m],
+                             ld / nb, (1 - ld) / nb, build);
     // E_lmk.
     for (int l = 0; l < lm_.size(); ++l) {
       const Term t = landmark_term(l);
@@ -342,6 +344,28 @@ class Problem {
       if (loc.bary(k) != 0) vertex_term(F_(loc.face, k), loc.bary(k), t);
     return t;
   }
+  double surface_term(const Eigen::VectorXd& p, int f, const Eigen::Vector3d& bary,
+                      const Eigen::Vector3d& q, const Eigen::Vector3d& n, double a, double b,
+                      bool build) {
+    Eigen::Vector3d r = -q;
+    int main_corner = 0;
+    for (int k = 0; k < 3; ++k) {
+      if (bary(k) == 0) continue;
+      r += bary(k) * deform_vertex(p, F_(f, k));
+      if (bary(k) > bary(main_corner)) main_corner = k;
+    }
+    const double nr = n.dot(r);
+    // The residual is exact; its Jacobian is that of the triangle's main corner (the offset
+    // from that corner to the closest point moves with it). This keeps the sparsity of the
+    // vertex terms, a third of the nonzeros of the exact triangle coupling; the
+    // Levenberg-Marquardt acceptance test uses the exact energy.
+    if (build) {
+      Term t;
+      vertex_term(F_(f, main_corner), 1.0, t);
+      accumulate(t, r, a * Eigen::Matrix3d::Identity() + b * n * n.transpose());
+    }
+    return a * r.squaredNorm() + b * nr * nr;
+  }
   double data_term(const Eigen::VectorXd& p, int i, const Eigen::Vector3d& q,
                    const Eigen::Vector3d& n, double a, double b, bool build) {
     const Eigen::Vector3d r = deform_vertex(p, i) - q;
@@ -425,9 +449,12 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                                 regularisation_weights, threads);
     Problem problem(V, template_mesh.F, G, landmarks, options, sigma);
     report.unknowns = problem.unknowns();
+    const double solve_before = 0.0;
     Eigen::MatrixX3d current = V;
     for (int it = 0; it < options.iterations_per_stage; ++it) {
+      const auto t_corr = Clock::now();
       const Correspondences c = find_correspondences(current, template_mesh.F, target_index, samples, copts);
+      report.correspondence_seconds += std::chrono::duration<double>(Clock::now() - t_corr).count();
       SCULPTOR_CHECK(c.vertex.size() >= 3, NumericalError,
                      "embedded deformation: only {} template vertices found a scan point within "
                      "{} mm (sigma {} mm); are the meshes aligned and in the same units?",
@@ -439,7 +466,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
       report.landmark_energy = e1.landmark;
       report.regularisation_energy = e1.reg;
       report.template_matches = static_cast<int>(c.vertex.size());
-      report.scan_matches = static_cast<int>(c.back_vertex.size());
+      report.scan_matches = static_cast<int>(c.back_face.size());
       double sum = 0;
       for (size_t m = 0; m < c.vertex.size(); ++m)
         sum += (current.row(c.vertex[m]).transpose() - c.target_point[m]).norm();
@@ -454,6 +481,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                    "embedded deformation: non-finite vertices after the sigma {} mm stage", sigma);
     V = current;
     report.seconds = std::chrono::duration<double>(Clock::now() - t_stage).count();
+    report.solve_seconds = problem.solve_seconds() - solve_before;
     result.stages.push_back(report);
   }
   result.mesh.V = V;

@@ -27,8 +27,10 @@ struct Correspondences {
   // Template vertex i -> target surface point (template->target).
   std::vector<int> vertex;
   std::vector<Eigen::Vector3d> target_point, target_normal;
-  // Target point -> nearest template vertex (target->template).
-  std::vector<int> back_vertex;
+  // Target point -> closest point on the template surface (target->template): triangle of
+  // the template and barycentric coordinates there.
+  std::vector<int> back_face;
+  std::vector<Eigen::Vector3d> back_bary;
   std::vector<Eigen::Vector3d> back_point, back_normal;
   int template_candidates = 0;
   int target_candidates = 0;

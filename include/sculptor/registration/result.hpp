@@ -32,6 +32,8 @@ struct StageReport {
   int template_matches = 0;       // accepted template -> scan matches
   int scan_matches = 0;           // accepted scan -> template matches
   double seconds = 0;
+  double correspondence_seconds = 0;  // closest-point searches
+  double solve_seconds = 0;           // sparse factorisations and solves
 };
 
 struct RegistrationResult {

@@ -1,0 +1,41 @@
+#pragma once
+// Laplacian-regularised non-rigid registration of the face template onto a face scan (paper,
+// "Registration on face"):  E = E_d + lambda_l E_lmk + lambda_lap E_lap  (eq. (5)), with E_d and
+// E_lmk as for the bones (eqs. (3), (4)) and
+//   E_lap = 1/N sum_i |(L (X - X_0))_i|^2,
+// L the uniform Laplacian of the template, X_0 the template after landmark Procrustes. The
+// Laplacian acts on the displacement, so the template keeps its own detail and topology while
+// the scan's noise is smoothed away (the paper follows FLAME for this term; FLAME's registration
+// regularises the displacement from its model the same way). Each iteration re-finds the
+// correspondences with robust rejection (distance, normal angle, scan boundary = holes, template
+// boundary = where the scan goes on into hair, ears and neck) and solves the sparse quadratic
+// with CHOLMOD (pattern analysed once).
+#include <Eigen/Core>
+#include <vector>
+
+#include "sculptor/core/mesh.hpp"
+#include "sculptor/registration/correspondences.hpp"
+#include "sculptor/registration/result.hpp"
+
+namespace sculptor::registration {
+
+struct LaplacianRegistrationOptions {
+  double lambda_d = 0.5;    // paper: face lambda_d
+  double lambda_l = 0.03;   // paper: face lambda_l
+  double lambda_lap = 10.0; // paper: face lambda_lap
+  // The Laplacian weight per stage as multiples of lambda_lap, stiff to the paper's value (ours:
+  // a stiff start lets the landmarks and the coarse shape lead before the details are fitted).
+  std::vector<double> stiffness_schedule{100.0, 10.0, 1.0};
+  int iterations_per_stage = 10;
+  double convergence_mm = 0.005;
+  bool align_landmarks = true;
+  CorrespondenceOptions correspondences{};
+  int threads = 0;
+  void validate() const;
+};
+
+RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMesh& target,
+                                      const LandmarkPairs& landmarks,
+                                      const LaplacianRegistrationOptions& options = {});
+
+}  // namespace sculptor::registration
