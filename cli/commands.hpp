@@ -15,5 +15,6 @@ Run add_bench(CLI::App& app);
 Run add_render(CLI::App& app);
 Run add_synth(CLI::App& app);
 Run add_generate(CLI::App& app);
+Run add_register(CLI::App& app);
 
 }  // namespace sculptor::cli

@@ -14,7 +14,8 @@ int main(int argc, char** argv) {
   for (auto add :
        {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
         sculptor::cli::add_import_official, sculptor::cli::add_bench, sculptor::cli::add_render,
-        sculptor::cli::add_synth, sculptor::cli::add_generate}) {
+        sculptor::cli::add_synth, sculptor::cli::add_generate,
+        sculptor::cli::add_register}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));

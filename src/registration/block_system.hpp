@@ -103,9 +103,43 @@ class BlockSystem {
   double solve_seconds() const { return solve_seconds_; }  // factorisations + solves so far
   long nonzeros() const { return static_cast<long>(H_.nonZeros()); }
 
+  // Factorises H (plus a tiny floor on the diagonal) once and solves it for every column of B.
+  bool solve_columns(const Eigen::MatrixXd& rhs, Eigen::MatrixXd& X, double floor) {
+    fill_values(0.0, 0.0);
+    double* val = H_.valuePtr();
+    for (size_t id = 0; id < blocks_.size(); ++id) {
+      const auto [j, k] = block_rc_[id];
+      if (j != k) continue;
+      for (int cc = 0; cc < B; ++cc) val[start_[id * B + static_cast<size_t>(cc)] + cc] += floor;
+    }
+    if (!factor()) return false;
+    X = solver_.solve(rhs);
+    return solver_.info() == Eigen::Success && X.allFinite();
+  }
+
   // Solves (H + damping * (diag(H) + floor)) x = rhs. Returns false when the factorisation
-  // fails (not positive definite).
-  bool solve(double damping, double floor, Eigen::VectorXd& x) {
+  // fails (not positive definite). With reuse_factor, the last Cholesky factor (of an earlier,
+  // similar H: the same pattern with other correspondences) preconditions conjugate gradients,
+  // and H is refactored only when that does not reach pcg_tolerance in pcg_iterations; the
+  // registrations need only an inexact step, since every step re-finds the correspondences.
+  bool solve(double damping, double floor, Eigen::VectorXd& x, bool reuse_factor = false,
+             int pcg_iterations = 20, double pcg_tolerance = 1e-6) {
+    fill_values(damping, floor);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (reuse_factor && factor_valid_ && pcg(x, pcg_iterations, pcg_tolerance)) {
+      solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return true;
+    }
+    if (!factor()) return false;
+    const auto t1 = std::chrono::steady_clock::now();
+    x = solver_.solve(rhs_);
+    solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    return solver_.info() == Eigen::Success && x.allFinite();
+  }
+  int factorisations() const { return factorisations_; }
+
+ private:
+  void fill_values(double damping, double floor) {
     double* val = H_.valuePtr();
     for (size_t id = 0; id < blocks_.size(); ++id) {
       const auto [j, k] = block_rc_[id];
@@ -117,19 +151,48 @@ class BlockSystem {
         if (j == k) val[p + cc] += damping * (M(cc, cc) + floor);
       }
     }
+  }
+  bool factor() {
+    const auto t0 = std::chrono::steady_clock::now();
     if (!analysed_) {
       solver_.analyzePattern(H_);
       analysed_ = true;
     }
-    const auto t0 = std::chrono::steady_clock::now();
     solver_.factorize(H_);
-    if (solver_.info() != Eigen::Success) return false;
-    x = solver_.solve(rhs_);
+    ++factorisations_;
     solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return solver_.info() == Eigen::Success && x.allFinite();
+    factor_valid_ = solver_.info() == Eigen::Success;
+    return factor_valid_;
+  }
+  // Preconditioned conjugate gradients on the current H with the stored factor.
+  bool pcg(Eigen::VectorXd& x, int iterations, double tolerance) {
+    const auto A = H_.template selfadjointView<Eigen::Upper>();
+    const double bnorm = rhs_.norm();
+    if (!(bnorm > 0)) {
+      x = Eigen::VectorXd::Zero(rhs_.size());
+      return true;
+    }
+    x = solver_.solve(rhs_);
+    Eigen::VectorXd r = rhs_ - A * x;
+    Eigen::VectorXd z = solver_.solve(r);
+    Eigen::VectorXd p = z;
+    double rz = r.dot(z);
+    for (int it = 0; it < iterations; ++it) {
+      if (r.norm() <= tolerance * bnorm) return x.allFinite();
+      const Eigen::VectorXd Ap = A * p;
+      const double pAp = p.dot(Ap);
+      if (!(pAp > 0)) return false;
+      const double alpha = rz / pAp;
+      x += alpha * p;
+      r -= alpha * Ap;
+      z = solver_.solve(r);
+      const double rz_next = r.dot(z);
+      p = z + (rz_next / rz) * p;
+      rz = rz_next;
+    }
+    return r.norm() <= tolerance * bnorm && x.allFinite();
   }
 
- private:
   static std::uint64_t key(int j, int k) {
     return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(j)) << 32) |
            static_cast<std::uint32_t>(k);
@@ -149,6 +212,8 @@ class BlockSystem {
   CholmodFor<B> solver_;
   bool analysed_ = false;
   double solve_seconds_ = 0.0;
+  bool factor_valid_ = false;
+  int factorisations_ = 0;
 };
 
 }  // namespace sculptor::registration::detail

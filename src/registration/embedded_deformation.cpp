@@ -299,7 +299,7 @@ class Problem {
     const Energy e0 = evaluate(p_, c, true);
     Eigen::VectorXd delta;
     for (int attempt = 0; attempt < 8; ++attempt) {
-      SCULPTOR_CHECK(sys_->solve(mu_, 1e-9, delta), NumericalError,
+      SCULPTOR_CHECK(sys_->solve(mu_, 1e-9, delta, true, o_.pcg_iterations, o_.pcg_tolerance), NumericalError,
                      "embedded deformation: the sparse solve failed (sigma {} mm, {} unknowns)",
                      sigma_, p_.size());
       const Eigen::VectorXd trial = p_ + delta;

@@ -130,7 +130,7 @@ class FaceProblem {
     const Energy e0 = evaluate(D_, c, lambda_lap, true);
     Eigen::VectorXd delta;
     for (int attempt = 0; attempt < 8; ++attempt) {
-      SCULPTOR_CHECK(sys_->solve(mu_, 1e-9, delta), NumericalError,
+      SCULPTOR_CHECK(sys_->solve(mu_, 1e-9, delta, true), NumericalError,
                      "laplacian registration: the sparse solve failed ({} unknowns)", D_.size());
       Eigen::MatrixX3d trial = D_;
       for (int i = 0; i < trial.rows(); ++i) trial.row(i) += delta.segment<3>(3 * i).transpose();

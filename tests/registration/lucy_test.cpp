@@ -9,7 +9,9 @@
 #include "lucy_fixture.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
+#include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
+#include "sculptor/registration/nicp.hpp"
 #include "sculptor/registration/metrics.hpp"
 
 namespace sa = sculptor::anatomy;
@@ -105,4 +107,25 @@ TEST(LucyRegistration, FaceLaplacian) {
   EXPECT_LE(s.landmark_mm, 1.0);
   EXPECT_EQ(s.quality.flipped, 0);
   EXPECT_EQ(s.quality.degenerate, 0);
+}
+
+// The baselines run and give finite meshes; their accuracy is what docs/registration.md compares.
+TEST(LucyRegistration, BaselinesRun) {
+  const sa::Subject a = sa::generate_subject(sa::sample_params(1), coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(2), coarse());
+  const auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 6000, 0.02);
+  const auto r = sr::register_nicp(c.template_mesh, c.target, c.landmarks);
+  const auto s = score(c, r.mesh);
+  print("nicp mandible", s, r);
+  EXPECT_TRUE(r.mesh.V.allFinite());
+  EXPECT_LE(s.surface_mm, 0.5);
+  sculptor::TriMesh rigid = c.template_mesh;
+  const auto init = sr::procrustes(
+      sr::evaluate_locations(c.template_mesh.V, c.template_mesh.F, c.landmarks.on_template),
+      c.landmarks.on_target);
+  const auto icp = sr::icp(c.template_mesh, c.target, {}, init);
+  rigid.V = icp.transform.apply(c.template_mesh.V);
+  std::printf("rigid icp: corr %.3f mm, surface %.3f mm\n", score(c, rigid).correspondence_mm,
+              score(c, rigid).surface_mm);
+  EXPECT_GT(score(c, rigid).surface_mm, s.surface_mm);
 }

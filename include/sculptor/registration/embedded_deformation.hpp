@@ -25,7 +25,8 @@
 // (greedy in vertex order: a vertex becomes a node when no node lies within sigma). Stages run
 // coarse to fine; each stage starts from the previous result with fresh nodes. Every iteration
 // re-finds the correspondences and takes one Levenberg-Marquardt step on the sparse normal
-// equations (CHOLMOD supernodal Cholesky; pattern analysed once per stage).
+// equations: conjugate gradients preconditioned by a CHOLMOD supernodal Cholesky factor of the
+// stage (pattern analysed once per stage, refactored when the preconditioner goes stale).
 #include <Eigen/Core>
 #include <vector>
 
@@ -47,6 +48,10 @@ struct EmbeddedDeformationOptions {
   int graph_neighbours = 6;      // nearest nodes each node is tied to by E_reg
   int iterations_per_stage = 12; // correspondence updates per stage (at most)
   double convergence_mm = 0.005; // a stage ends when no vertex moved more than this
+  // Each step's normal equations are solved by conjugate gradients preconditioned with the
+  // stage's last Cholesky factor; CHOLMOD refactors when that misses the tolerance.
+  int pcg_iterations = 20;
+  double pcg_tolerance = 1e-6;  // relative residual
   bool align_landmarks = true;   // rigid Procrustes on the landmarks before the first stage
   CorrespondenceOptions correspondences{};
   int threads = 0;  // 0 = all available (OpenMP)

@@ -9,7 +9,7 @@
 // regularises the displacement from its model the same way). Each iteration re-finds the
 // correspondences with robust rejection (distance, normal angle, scan boundary = holes, template
 // boundary = where the scan goes on into hair, ears and neck) and solves the sparse quadratic
-// with CHOLMOD (pattern analysed once).
+// with CHOLMOD (pattern analysed once; as for the bones, a stale factor preconditions CG).
 #include <Eigen/Core>
 #include <vector>
 
