@@ -26,6 +26,7 @@ struct RegisterOptions {
   std::string templ, target, lm_template, lm_target, part = "mandible", method = "paper", out,
       report, reg_scalar;
   double target_scale = 1.0;
+  bool allow_nonmanifold = false;
   int threads = 0;
 };
 
@@ -98,22 +99,38 @@ int run_register(const RegisterOptions& o) {
                    "{}: no per-vertex property '{}' for --reg-weights", o.templ, o.reg_scalar);
     reg_weights = it->second;
   }
+  // Without landmarks: centroids first, then trimmed rigid ICP, so that the non-rigid stages
+  // start close (the scan must then be roughly in the template's frame and orientation).
+  sr::SimilarityTransform pre_alignment;
+  if (lm.size() == 0) {
+    pre_alignment.t = (target.V.colwise().mean() - templ.V.colwise().mean()).transpose();
+    sr::IcpOptions icp_opts;
+    icp_opts.trim_fraction = 0.7;
+    icp_opts.max_normal_angle_deg = 60.0;
+    icp_opts.threads = o.threads;
+    pre_alignment = sr::icp(templ, target, icp_opts, pre_alignment).transform;
+    templ.V = pre_alignment.apply(templ.V);
+    spdlog::info("register: no landmarks; aligned by centroids and rigid ICP");
+  }
   sr::RegistrationResult r;
   const bool face = o.part == "face";
   if (o.method == "paper") {
     if (face) {
       sr::LaplacianRegistrationOptions opts;
       opts.threads = o.threads;
+      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
       r = sr::register_laplacian(templ, target, lm, opts);
     } else {
       auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
                                       : sr::EmbeddedDeformationOptions::mandible();
       opts.threads = o.threads;
+      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
       r = sr::register_embedded_deformation(templ, target, lm, opts, reg_weights);
     }
   } else if (o.method == "nicp") {
     sr::NicpOptions opts;
     opts.threads = o.threads;
+    opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
     r = sr::register_nicp(templ, target, lm, opts);
   } else {  // rigid: landmark Procrustes + trimmed point-to-plane ICP
     r.mesh = templ;
@@ -124,6 +141,7 @@ int run_register(const RegisterOptions& o) {
     r.mesh.V = icp.transform.apply(templ.V);
   }
   SCULPTOR_CHECK(r.mesh.V.allFinite(), NumericalError, "register: non-finite result");
+  r.initial_alignment = r.initial_alignment * pre_alignment;
   const Eigen::VectorXd dist = sr::surface_distances(r.mesh.V, target, o.threads);
   TriMesh out = r.mesh;
   out.vertex_scalars.clear();
@@ -199,6 +217,8 @@ Run add_register(CLI::App& app) {
                   "Multiply scan coordinates (and its landmarks) by this, e.g. 10 for cm");
   cmd->add_option("--reg-weights", o->reg_scalar,
                   "Template per-vertex property with E_reg weights (e.g. 50 on orbits and nose)");
+  cmd->add_flag("--allow-nonmanifold", o->allow_nonmanifold,
+               "Accept a scan with edges shared by more than two triangles");
   cmd->add_option("-o,--output", o->out, "Registered mesh")->required();
   cmd->add_option("--report", o->report, "Report JSON");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);

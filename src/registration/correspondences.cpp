@@ -88,13 +88,14 @@ Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::Mat
   return c;
 }
 
-void check_registration_mesh(const TriMesh& mesh, const char* what) {
+void check_registration_mesh(const TriMesh& mesh, const char* what, bool allow_nonmanifold) {
   SCULPTOR_CHECK(mesh.V.rows() >= 3 && mesh.F.rows() >= 1, InvalidArgument,
                  "{}: the mesh is empty ({} vertices, {} triangles)", what, mesh.V.rows(),
                  mesh.F.rows());
   SCULPTOR_CHECK(mesh.V.allFinite(), InvalidArgument, "{}: non-finite vertex coordinates", what);
   SCULPTOR_CHECK(mesh.F.minCoeff() >= 0 && mesh.F.maxCoeff() < mesh.V.rows(), InvalidArgument,
                  "{}: triangle indices outside 0..{}", what, mesh.V.rows() - 1);
+  if (allow_nonmanifold) return;
   const int nonmanifold = count_nonmanifold_edges(mesh.F);
   SCULPTOR_CHECK(nonmanifold == 0, InvalidArgument,
                  "{}: {} edges are shared by more than two triangles (non-manifold); repair the "

@@ -417,7 +417,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
   const auto t_start = Clock::now();
   options.validate();
   check_registration_mesh(template_mesh, "template");
-  check_registration_mesh(target, "target");
+  check_registration_mesh(target, "target", options.correspondences.allow_nonmanifold_target);
   landmarks.validate(template_mesh);
   SCULPTOR_CHECK(regularisation_weights.size() == 0 ||
                      regularisation_weights.size() == template_mesh.V.rows(),

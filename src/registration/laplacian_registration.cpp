@@ -165,7 +165,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   const auto t_start = Clock::now();
   options.validate();
   check_registration_mesh(template_mesh, "template");
-  check_registration_mesh(target, "target");
+  check_registration_mesh(target, "target", options.correspondences.allow_nonmanifold_target);
   landmarks.validate(template_mesh);
   const int threads = detail::thread_count(options.threads);
 

@@ -19,6 +19,9 @@ struct CorrespondenceOptions {
   bool reject_template_boundary = true;  // target->template matches on the template's rim
   bool target_to_template = true;        // the second Chamfer direction
   int max_target_samples = 30000;        // target vertices used for it (even stride)
+  // A scan is only queried for closest points, which a few non-manifold edges do not disturb;
+  // by default they are still an error, since they usually mean a broken segmentation.
+  bool allow_nonmanifold_target = false;
   int threads = 0;
   void validate() const;
 };
@@ -48,6 +51,6 @@ std::vector<int> sample_target_vertices(int num_vertices, int max_samples);
 
 // Throws InvalidArgument naming `what` for an empty mesh, non-finite vertices, bad indices or
 // edges shared by more than two triangles.
-void check_registration_mesh(const TriMesh& mesh, const char* what);
+void check_registration_mesh(const TriMesh& mesh, const char* what, bool allow_nonmanifold = false);
 
 }  // namespace sculptor::registration
