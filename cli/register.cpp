@@ -27,6 +27,7 @@ struct RegisterOptions {
       report, reg_scalar;
   double target_scale = 1.0;
   bool allow_nonmanifold = false;
+  bool face_coarse_ed = false;
   int threads = 0;
 };
 
@@ -119,6 +120,7 @@ int run_register(const RegisterOptions& o) {
       sr::LaplacianRegistrationOptions opts;
       opts.threads = o.threads;
       opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
+      if (o.face_coarse_ed) opts.embedded_spacing_mm = {50.0, 20.0, 8.0};
       r = sr::register_laplacian(templ, target, lm, opts);
     } else {
       auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
@@ -219,6 +221,9 @@ Run add_register(CLI::App& app) {
                   "Template per-vertex property with E_reg weights (e.g. 50 on orbits and nose)");
   cmd->add_flag("--allow-nonmanifold", o->allow_nonmanifold,
                "Accept a scan with edges shared by more than two triangles");
+  cmd->add_flag("--face-coarse-ed", o->face_coarse_ed,
+               "Face: embedded deformation (50, 20, 8 mm) before the Laplacian stages (not in "
+               "the paper; halves the error for very different faces)");
   cmd->add_option("-o,--output", o->out, "Registered mesh")->required();
   cmd->add_option("--report", o->report, "Report JSON");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "block_system.hpp"
+#include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/registration/surface_index.hpp"
@@ -173,7 +174,21 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   result.mesh = template_mesh;
   result.initial_alignment =
       detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
-  const Eigen::MatrixX3d X0 = result.initial_alignment.apply(template_mesh.V);
+  Eigen::MatrixX3d X0 = result.initial_alignment.apply(template_mesh.V);
+  if (!options.embedded_spacing_mm.empty()) {
+    EmbeddedDeformationOptions ed;
+    ed.node_spacing_mm = options.embedded_spacing_mm;
+    ed.lambda_d = options.lambda_d;
+    ed.lambda_l = options.lambda_l;
+    ed.align_landmarks = false;
+    ed.correspondences = options.correspondences;
+    ed.threads = threads;
+    TriMesh aligned = template_mesh;
+    aligned.V = X0;
+    const RegistrationResult pre = register_embedded_deformation(aligned, target, landmarks, ed);
+    X0 = pre.mesh.V;
+    for (const StageReport& st : pre.stages) result.stages.push_back(st);
+  }
   const SurfaceIndex target_index(target);
   const std::vector<int> samples = sample_target_vertices(
       static_cast<int>(target.V.rows()), options.correspondences.max_target_samples);

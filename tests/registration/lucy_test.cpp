@@ -129,3 +129,16 @@ TEST(LucyRegistration, BaselinesRun) {
               score(c, rigid).surface_mm);
   EXPECT_GT(score(c, rigid).surface_mm, s.surface_mm);
 }
+
+// Experiment (not run by default): a larger subject difference for the face.
+TEST(LucyRegistration, DISABLED_FaceFar) {
+  const sa::Subject a = sa::generate_subject(sa::sample_params(1), coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
+  const auto c = sculptor::test::make_case(a, b, sa::Part::Face, 4400, 0.02);
+  sr::LaplacianRegistrationOptions o;
+  if (std::getenv("FACE_ED")) o.embedded_spacing_mm = {50, 20, 8};
+  if (const char* v = std::getenv("FACE_IT")) o.iterations_per_stage = std::atoi(v);
+  if (std::getenv("FACE_SOFT")) o.stiffness_schedule = {100, 10, 1, 0.3};
+  const auto r = sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
+  print("face far", score(c, r.mesh), r);
+}

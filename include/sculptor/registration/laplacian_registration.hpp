@@ -26,6 +26,9 @@ struct LaplacianRegistrationOptions {
   // The Laplacian weight per stage as multiples of lambda_lap, stiff to the paper's value (ours:
   // a stiff start lets the landmarks and the coarse shape lead before the details are fitted).
   std::vector<double> stiffness_schedule{100.0, 10.0, 1.0};
+  // Optional coarse embedded-deformation stages (node spacing, mm) before the Laplacian ones:
+  // not in the paper; empty by default.
+  std::vector<double> embedded_spacing_mm{};
   int iterations_per_stage = 10;
   double convergence_mm = 0.005;
   bool align_landmarks = true;
