@@ -95,7 +95,8 @@ void add(Row& row, const RegistrationCase& c, const sr::RegistrationResult& r) {
     b.row(i) = c.truth.V.row(c.landmark_vertices(i));
   }
   row.landmark += sr::pointwise_distances(a, b).mean();
-  const auto q = sculptor::triangle_quality(r.mesh.V, c.template_mesh.V, c.template_mesh.F);
+  const auto q = sculptor::triangle_quality(r.mesh.V, r.initial_alignment.apply(c.template_mesh.V),
+                                            c.template_mesh.F);
   row.flipped += q.flipped;
   row.degenerate += q.degenerate;
   row.seconds += r.seconds;

@@ -143,6 +143,9 @@ int run_register(const RegisterOptions& o) {
     r.mesh.V = icp.transform.apply(templ.V);
   }
   SCULPTOR_CHECK(r.mesh.V.allFinite(), NumericalError, "register: non-finite result");
+  // Flips are counted against the rigidly aligned template (same frame as the result).
+  const TriangleQuality q =
+      triangle_quality(r.mesh.V, r.initial_alignment.apply(templ.V), templ.F);
   r.initial_alignment = r.initial_alignment * pre_alignment;
   const Eigen::VectorXd dist = sr::surface_distances(r.mesh.V, target, o.threads);
   TriMesh out = r.mesh;
@@ -150,7 +153,6 @@ int run_register(const RegisterOptions& o) {
   out.vertex_scalars["distance_mm"] = dist;
   io::write_mesh(o.out, out);
   const sr::DistanceStats ds = sr::distance_stats(dist);
-  const TriangleQuality q = triangle_quality(r.mesh.V, templ.V, templ.F);
   spdlog::info("register: {} {} -> {}: mean distance {:.3f} mm, max {:.3f} mm, {:.1f} s",
                o.part, o.method, o.out, ds.mean_mm, ds.max_mm, r.seconds);
   if (!o.report.empty()) {

@@ -4,7 +4,9 @@
 // is made by bench/bench_registration --table (docs/registration.md).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdlib>
+#include <Eigen/Geometry>
 
 #include "lucy_fixture.hpp"
 #include "sculptor/core/geometry.hpp"
@@ -27,7 +29,8 @@ struct Scores {
   sculptor::TriangleQuality quality;
 };
 
-Scores score(const sculptor::test::RegistrationCase& c, const TriMesh& result) {
+Scores score(const sculptor::test::RegistrationCase& c, const TriMesh& result,
+             const sr::SimilarityTransform& alignment = {}) {
   Scores s{};
   s.correspondence_mm = sr::pointwise_distances(result.V, c.truth.V).mean();
   s.surface_mm = sr::surface_distances(result.V, c.target).mean();
@@ -37,7 +40,8 @@ Scores score(const sculptor::test::RegistrationCase& c, const TriMesh& result) {
     truth.row(i) = c.truth.V.row(c.landmark_vertices(i));
   }
   s.landmark_mm = sr::pointwise_distances(lm, truth).mean();
-  s.quality = sculptor::triangle_quality(result.V, c.template_mesh.V, c.template_mesh.F);
+  // Flips against the rigidly aligned template, in the result's frame.
+  s.quality = sculptor::triangle_quality(result.V, alignment.apply(c.template_mesh.V), c.template_mesh.F);
   return s;
 }
 
@@ -141,4 +145,50 @@ TEST(LucyRegistration, DISABLED_FaceFar) {
   if (std::getenv("FACE_SOFT")) o.stiffness_schedule = {100, 10, 1, 0.3};
   const auto r = sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   print("face far", score(c, r.mesh), r);
+}
+
+// Robustness (issue #5): a scan rotated 90 degrees before Procrustes, 20 % of the scan cut away,
+// landmarks with 5 mm noise. Each must give a sensible, finite result.
+TEST(LucyRobustness, RotatedCutAndNoisyLandmarks) {
+  const sa::Subject a = sa::generate_subject(sa::sample_params(1), coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(2), coarse());
+  const auto opts = sr::EmbeddedDeformationOptions::mandible();
+  {  // rotated 90 degrees about an oblique axis (scan and its landmarks)
+    auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 6000, 0.02);
+    sr::SimilarityTransform rot;
+    rot.R = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+    c.target.V = rot.apply(c.target.V);
+    c.truth.V = rot.apply(c.truth.V);
+    c.landmarks.on_target = rot.apply(c.landmarks.on_target);
+    const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, opts);
+    const auto s = score(c, r.mesh, r.initial_alignment);
+    print("rotated", s, r);
+    EXPECT_LE(s.correspondence_mm, 0.5);
+    EXPECT_EQ(s.quality.flipped, 0);
+  }
+  {  // the front 20 % of the scan's triangles cut away (a hole where the chin was)
+    auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 6000, 0.02);
+    std::vector<std::pair<double, int>> z;
+    for (int f = 0; f < c.target.F.rows(); ++f)
+      z.emplace_back(c.target.V(c.target.F(f, 0), 2), f);
+    std::sort(z.begin(), z.end());
+    const auto keep = static_cast<Eigen::Index>(0.8 * static_cast<double>(z.size()));
+    Eigen::MatrixX3i F(keep, 3);
+    for (Eigen::Index i = 0; i < keep; ++i) F.row(i) = c.target.F.row(z[static_cast<size_t>(i)].second);
+    c.target.F = F;
+    const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, opts);
+    const auto s = score(c, r.mesh);
+    print("cut 20%", s, r);
+    EXPECT_TRUE(r.mesh.V.allFinite());
+    EXPECT_LE(s.correspondence_mm, 1.0);  // landmarks and E_reg carry the template over the hole
+  }
+  {  // landmarks with 5 mm noise (per coordinate sigma 5 / sqrt(3))
+    const auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 6000, 0.02, 5.0 / std::sqrt(3.0));
+    const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, opts);
+    const auto s = score(c, r.mesh);
+    print("noisy landmarks", s, r);
+    EXPECT_TRUE(r.mesh.V.allFinite());
+    EXPECT_LE(s.correspondence_mm, 2.0);
+    EXPECT_LE(s.surface_mm, 0.3);
+  }
 }
