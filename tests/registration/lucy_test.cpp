@@ -134,17 +134,22 @@ TEST(LucyRegistration, BaselinesRun) {
   EXPECT_GT(score(c, rigid).surface_mm, s.surface_mm);
 }
 
-// Experiment (not run by default): a larger subject difference for the face.
-TEST(LucyRegistration, DISABLED_FaceFar) {
+// A face far from the template (subject 100): the Laplacian stages alone stall (measured 5.33 mm
+// correspondence error); coarse embedded-deformation stages first reach 2.35 mm.
+TEST(LucyRegistration, FarFaceNeedsCoarseStages) {
   const sa::Subject a = sa::generate_subject(sa::sample_params(1), coarse());
   const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
   const auto c = sculptor::test::make_case(a, b, sa::Part::Face, 4400, 0.02);
   sr::LaplacianRegistrationOptions o;
-  if (std::getenv("FACE_ED")) o.embedded_spacing_mm = {50, 20, 8};
-  if (const char* v = std::getenv("FACE_IT")) o.iterations_per_stage = std::atoi(v);
-  if (std::getenv("FACE_SOFT")) o.stiffness_schedule = {100, 10, 1, 0.3};
+  const auto plain = score(c, sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o).mesh);
+  o.embedded_spacing_mm = {50, 20, 8};
   const auto r = sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
-  print("face far", score(c, r.mesh), r);
+  const auto s = score(c, r.mesh, r.initial_alignment);
+  print("far face", s, r);
+  EXPECT_LE(s.correspondence_mm, 2.6);
+  EXPECT_LT(s.correspondence_mm, 0.6 * plain.correspondence_mm);
+  EXPECT_LE(s.surface_mm, 0.3);
+  EXPECT_LE(s.quality.flipped, 8);  // measured 6 (goal 0)
 }
 
 // Robustness (issue #5): a scan rotated 90 degrees before Procrustes, 20 % of the scan cut away,
