@@ -1,6 +1,8 @@
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <map>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
@@ -28,6 +30,8 @@ struct RegisterOptions {
   double target_scale = 1.0;
   bool allow_nonmanifold = false;
   bool face_coarse_ed = false;
+  std::string stiff_landmarks;
+  double stiff_radius_mm = 15.0;
   int threads = 0;
 };
 
@@ -112,6 +116,23 @@ int run_register(const RegisterOptions& o) {
     pre_alignment = sr::icp(templ, target, icp_opts, pre_alignment).transform;
     templ.V = pre_alignment.apply(templ.V);
     spdlog::info("register: no landmarks; aligned by centroids and rigid ICP");
+  }
+  if (!o.stiff_landmarks.empty()) {
+    SCULPTOR_CHECK(!o.lm_template.empty(), InvalidArgument,
+                   "--stiff-landmarks needs --landmarks-template");
+    const io::LandmarkSet all = io::read_landmarks(o.lm_template);
+    Eigen::MatrixX3d centres(0, 3);
+    std::stringstream list(o.stiff_landmarks);
+    for (std::string name; std::getline(list, name, ',');) {
+      const auto it = std::find(all.names.begin(), all.names.end(), name);
+      SCULPTOR_CHECK(it != all.names.end(), InvalidArgument,
+                     "--stiff-landmarks: {} has no landmark '{}'", o.lm_template, name);
+      centres.conservativeResize(centres.rows() + 1, 3);
+      centres.bottomRows(1) = all.points.row(it - all.names.begin());
+    }
+    // With landmarks the template is not pre-aligned: it is still in the landmarks' frame.
+    const Eigen::VectorXd w = sr::region_weights(templ.V, centres, o.stiff_radius_mm);
+    reg_weights = reg_weights.size() ? Eigen::VectorXd(reg_weights.cwiseMax(w)) : w;
   }
   sr::RegistrationResult r;
   const bool face = o.part == "face";
@@ -226,6 +247,11 @@ Run add_register(CLI::App& app) {
   cmd->add_flag("--face-coarse-ed", o->face_coarse_ed,
                "Face: embedded deformation (50, 20, 8 mm) before the Laplacian stages (not in "
                "the paper; halves the error for very different faces)");
+  cmd->add_option("--stiff-landmarks", o->stiff_landmarks,
+                  "Template landmark names (comma-separated) around which E_reg is 50x stronger, "
+                  "e.g. orbitale_left,orbitale_right,ANS (the paper: orbits and nose)");
+  cmd->add_option("--stiff-radius", o->stiff_radius_mm, "Radius of those regions, mm")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", o->out, "Registered mesh")->required();
   cmd->add_option("--report", o->report, "Report JSON");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);

@@ -408,6 +408,22 @@ class Problem {
 
 }  // namespace
 
+Eigen::VectorXd region_weights(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& centres,
+                               double radius_mm, double factor) {
+  SCULPTOR_CHECK(radius_mm > 0 && factor > 0 && std::isfinite(factor), InvalidArgument,
+                 "region_weights: radius {} mm and factor {} must be positive", radius_mm, factor);
+  SCULPTOR_CHECK(centres.allFinite(), InvalidArgument, "region_weights: non-finite centre");
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(V.rows());
+  const double r2 = radius_mm * radius_mm;
+  for (Eigen::Index i = 0; i < V.rows(); ++i)
+    for (Eigen::Index c = 0; c < centres.rows(); ++c)
+      if ((V.row(i) - centres.row(c)).squaredNorm() <= r2) {
+        w(i) = factor;
+        break;
+      }
+  return w;
+}
+
 RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                                                  const TriMesh& target,
                                                  const LandmarkPairs& landmarks,

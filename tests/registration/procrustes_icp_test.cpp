@@ -197,3 +197,15 @@ TEST(Robustness, FarTargetGivesAClearError) {
     EXPECT_NE(std::string(e.what()).find("aligned"), std::string::npos) << e.what();
   }
 }
+
+TEST(RegionWeights, FactorInsideTheSpheres) {
+  Eigen::MatrixX3d V(3, 3);
+  V << 0, 0, 0, 10, 0, 0, 30, 0, 0;
+  Eigen::MatrixX3d c(1, 3);
+  c << 0, 0, 0;
+  const Eigen::VectorXd w = sr::region_weights(V, c, 15.0);
+  EXPECT_EQ(w(0), 50.0);
+  EXPECT_EQ(w(1), 50.0);
+  EXPECT_EQ(w(2), 1.0);
+  EXPECT_THROW(sr::region_weights(V, c, -1.0), sculptor::InvalidArgument);
+}

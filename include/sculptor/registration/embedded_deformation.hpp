@@ -61,6 +61,12 @@ struct EmbeddedDeformationOptions {
   void validate() const;
 };
 
+// Per-vertex E_reg weights: `factor` within radius_mm of any row of centres, 1 elsewhere (the
+// paper's x50 on the orbital and nasal regions of the maxilla, centred e.g. on orbitale and
+// the nasal aperture's landmarks).
+Eigen::VectorXd region_weights(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& centres,
+                               double radius_mm, double factor = 50.0);
+
 // regularisation_weights: one factor per template vertex (empty = all 1), e.g. 50 on the
 // orbital and nasal regions of a maxilla. Throws InvalidArgument for invalid meshes (empty,
 // non-finite, non-manifold), landmarks or options; NumericalError if the solve fails.
