@@ -11,6 +11,7 @@
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/io/mesh_io.hpp"
+#include "sculptor/registration/correspondences.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
@@ -95,6 +96,8 @@ int run_register(const RegisterOptions& o) {
   TriMesh target = io::read_mesh(o.target);
   SCULPTOR_CHECK(o.target_scale > 0, InvalidArgument, "--target-scale must be > 0");
   target.V *= o.target_scale;
+  sr::check_registration_mesh(templ, o.templ.c_str());
+  sr::check_registration_mesh(target, o.target.c_str(), o.allow_nonmanifold);
   std::vector<std::string> names;
   const sr::LandmarkPairs lm = match_landmarks(templ, o, names);
   Eigen::VectorXd reg_weights;

@@ -56,7 +56,8 @@ fs::path Cli::dir_;
 
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   for (const char* sub : {"info", "forward", "convert", "import-official", "bench", "bench forward",
-                          "bench load", "render", "synth", "synth subject", "synth population", "generate"}) {
+                          "bench load", "render", "synth", "synth subject", "synth population", "generate",
+                          "register"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
@@ -125,6 +126,37 @@ TEST_F(Cli, BenchPrintsMedianAsLastLine) {
   const std::string last = text.substr(text.find_last_of('\n') + 1);
   ASSERT_EQ(last.rfind("median_ms=", 0), 0u) << r.output;
   EXPECT_GT(std::stod(last.substr(10)), 0.0);
+}
+
+TEST_F(Cli, RegisterRigidWritesMeshAndReport) {
+  ASSERT_EQ(run("synth subject --seed 1 -o " + path("reg_a")).exit_code, 0);
+  ASSERT_EQ(run("synth subject --seed 2 -o " + path("reg_b")).exit_code, 0);
+  fs::path a, b;
+  for (const auto& e : fs::directory_iterator(path("reg_a"))) a = e.path();
+  for (const auto& e : fs::directory_iterator(path("reg_b"))) b = e.path();
+  const RunResult r = run("register --method rigid --part mandible --template " +
+                          (a / "mandible.ply").string() + " --target " + (b / "mandible.ply").string() +
+                          " --landmarks-template " + (a / "landmarks.mrk.json").string() +
+                          " --landmarks-target " + (b / "landmarks.mrk.json").string() + " -o " +
+                          path("reg_out/m.ply") + " --report " + path("reg_out/m.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(path("reg_out/m.ply")));
+  std::ifstream in(path("reg_out/m.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_GT(j["surface_distance"]["count"].get<int>(), 1000);
+  EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 5.0);
+}
+
+TEST_F(Cli, RegisterRejectsANonManifoldTarget) {
+  // A tetrahedron plus a fin: edge 1-2 is shared by three triangles.
+  write("fin.obj", "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nv 5 5 -10\n"
+                   "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\nf 2 3 5\n");
+  write("tet.obj", "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
+  const RunResult r = run("register --part mandible --template " + path("tet.obj") + " --target " +
+                          path("fin.obj") + " -o " + path("fin_out.ply"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("non-manifold"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(path("fin_out.ply")));
 }
 
 }  // namespace
