@@ -465,7 +465,6 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                                 regularisation_weights, threads);
     Problem problem(V, template_mesh.F, G, landmarks, options, sigma);
     report.unknowns = problem.unknowns();
-    const double solve_before = 0.0;
     Eigen::MatrixX3d current = V;
     for (int it = 0; it < options.iterations_per_stage; ++it) {
       const auto t_corr = Clock::now();
@@ -497,7 +496,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                    "embedded deformation: non-finite vertices after the sigma {} mm stage", sigma);
     V = current;
     report.seconds = std::chrono::duration<double>(Clock::now() - t_stage).count();
-    report.solve_seconds = problem.solve_seconds() - solve_before;
+    report.solve_seconds = problem.solve_seconds();  // a fresh system per stage
     result.stages.push_back(report);
   }
   result.mesh.V = V;
