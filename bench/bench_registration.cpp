@@ -5,6 +5,7 @@
 //
 //   bench_registration --benchmark_format=json           # speed
 //   bench_registration --table 20 --resolution coarse    # accuracy, 20 subjects x pre/post
+//   (--face-only: the face rows only; --face-coarse-ed: ED stages before the face's Laplacian)
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -28,10 +29,13 @@ namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 using sculptor::test::RegistrationCase;
 
+bool g_face_coarse_ed = false;  // --face-coarse-ed
+
 sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, int threads = 0) {
   if (part == sa::Part::Face) {
     sr::LaplacianRegistrationOptions o;
     o.threads = threads;
+    if (g_face_coarse_ed) o.embedded_spacing_mm = {50.0, 20.0, 8.0};
     return sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   }
   auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
@@ -103,7 +107,7 @@ void add(Row& row, const RegistrationCase& c, const sr::RegistrationResult& r) {
   ++row.runs;
 }
 
-int run_table(int subjects, bool coarse) {
+int run_table(int subjects, bool coarse, bool face_only) {
   const sa::AnatomyOptions opts{coarse ? sa::AnatomyResolution::coarse() : sa::AnatomyResolution{}, 0};
   const sa::Subject templ = sa::generate_subject(sa::sample_params(1), opts);
   const char* part_names[] = {"mandible", "maxilla", "face"};
@@ -117,7 +121,7 @@ int run_table(int subjects, bool coarse) {
     const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
     for (int state = 0; state < 2; ++state) {
       const sa::Subject& target = state == 0 ? pre : post;
-      for (int p = 0; p < 3; ++p) {
+      for (int p = face_only ? 2 : 0; p < 3; ++p) {
         const int nv = static_cast<int>(sculptor::test::part_mesh(templ, parts[p]).V.rows());
         const auto c = sculptor::test::make_case(templ, target, parts[p], 2 * nv, 0.02, 0.0, seed * 2 + static_cast<std::uint64_t>(state));
         add(rows[p][0], c, run_rigid(c));
@@ -129,7 +133,7 @@ int run_table(int subjects, bool coarse) {
   }
   std::printf("| part | method | runs | corr. error mm (mean / worst) | surface dist. mm | landmark error mm | flipped | degenerate | time s |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  for (int p = 0; p < 3; ++p)
+  for (int p = face_only ? 2 : 0; p < 3; ++p)
     for (int m = 0; m < 3; ++m) {
       const Row& r = rows[p][m];
       const double n = std::max(1, r.runs);
@@ -145,10 +149,13 @@ int run_table(int subjects, bool coarse) {
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--table") == 0 && i + 1 < argc) {
-      bool coarse = true;
-      for (int j = 1; j < argc; ++j)
+      bool coarse = true, face_only = false;
+      for (int j = 1; j < argc; ++j) {
         if (std::strcmp(argv[j], "--resolution") == 0 && j + 1 < argc) coarse = std::strcmp(argv[j + 1], "full") != 0;
-      return run_table(std::atoi(argv[i + 1]), coarse);
+        if (std::strcmp(argv[j], "--face-only") == 0) face_only = true;
+        if (std::strcmp(argv[j], "--face-coarse-ed") == 0) g_face_coarse_ed = true;
+      }
+      return run_table(std::atoi(argv[i + 1]), coarse, face_only);
     }
   }
   benchmark::Initialize(&argc, argv);
