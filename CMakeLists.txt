@@ -36,6 +36,13 @@ find_package(TinyGLTF REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+# CHOLMOD (SuiteSparse) for the registration's sparse normal equations, through Eigen's
+# CholmodSupport; Debian ships no CMake config for it.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(cholmod_lib INTERFACE)
+target_include_directories(cholmod_lib INTERFACE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(cholmod_lib INTERFACE ${CHOLMOD_LIBRARY})
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 # GCC 12 reports false 'may be used uninitialized' inside its own AVX-512 intrinsics when
@@ -88,6 +95,13 @@ sculptor_add_module(volume DEPS sculptor::anatomy)  # anatomy: inside_depth_mm (
 target_include_directories(sculptor_volume SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel
                       VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersModeling)
+
+sculptor_add_module(registration DEPS sculptor::io cholmod_lib)
+# Re-meshed registration targets for the tests and benchmarks (VTK stays out of the library).
+if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
+  find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersModeling)
+  sculptor_add_module(remesh DEPS sculptor::core ${VTK_LIBRARIES})
+endif()
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)

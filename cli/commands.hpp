@@ -18,5 +18,6 @@ Run add_generate(CLI::App& app);
 Run add_learn(CLI::App& app);
 Run add_evaluate(CLI::App& app);
 Run add_ct(CLI::App& app);
+Run add_register(CLI::App& app);
 
 }  // namespace sculptor::cli

@@ -9,6 +9,7 @@
 
 #include "anatomy/geometry.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 
 namespace sculptor::anatomy {
 namespace {
@@ -23,18 +24,6 @@ double nearest(const Eigen::MatrixX3d& V, const Eigen::RowVector3d& p, int strid
   double best = 1e300;
   for (Eigen::Index i = 0; i < V.rows(); i += stride) best = std::min(best, (V.row(i) - p).squaredNorm());
   return std::sqrt(best);
-}
-
-// Area-weighted vertex normals of an open surface.
-Eigen::MatrixX3d vertex_normals(const TriMesh& m) {
-  Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(m.V.rows(), 3);
-  for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
-    const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
-    const Eigen::RowVector3d n = (b - a).cross(c - a).transpose();
-    for (int k = 0; k < 3; ++k) N.row(m.F(f, k)) += n;
-  }
-  N.rowwise().normalize();
-  return N;
 }
 
 }  // namespace
@@ -114,7 +103,7 @@ Subject pose_jaw(const Subject& neutral, const JawPose& pose) {
   for (Eigen::Index v = 0; v < s.mandible.V.rows(); ++v)
     s.mandible.V.row(v) = jaw(neutral.mandible.V.row(v).transpose()).transpose();
   const FaceJawField field = face_jaw_field(neutral);
-  const Eigen::MatrixX3d N = vertex_normals(neutral.face);
+  const Eigen::MatrixX3d N = per_vertex_normals(neutral.face.V, neutral.face.F);
   const double stretch = 1.0 - R(1, 1);
   for (Eigen::Index v = 0; v < s.face.V.rows(); ++v) {
     // The corrective is applied before skinning, as the model's P (R - I) term is.

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/model/evaluate.hpp"
@@ -63,13 +64,8 @@ TEST(JawPose, GeneratorIsTheModelsSkinningWithCorrectives) {
   sculptor::SculptorModel m = sl::learn_model(sl::synthetic_dataset(o), lo);
   const int nm = s.mandible.num_vertices(), nx = s.maxilla.num_vertices();
   const sa::FaceJawField field = sa::face_jaw_field(s);
-  sculptor::TriMesh face = s.face;
-  Eigen::MatrixX3d N = Eigen::MatrixX3d::Zero(face.V.rows(), 3);
-  for (Eigen::Index f = 0; f < face.F.rows(); ++f) {
-    const Eigen::Vector3d a = face.V.row(face.F(f, 0)), b = face.V.row(face.F(f, 1)), c = face.V.row(face.F(f, 2));
-    for (int k = 0; k < 3; ++k) N.row(face.F(f, k)) += (b - a).cross(c - a).transpose();
-  }
-  N.rowwise().normalize();
+  const sculptor::TriMesh& face = s.face;
+  const Eigen::MatrixX3d N = sculptor::per_vertex_normals(face.V, face.F);
   m.posedirs.setZero(3 * m.num_vertices(), sculptor::kNumPoseFeatures);
   for (Eigen::Index v = 0; v < face.V.rows(); ++v) {
     const Eigen::Index g = nm + nx + v;
