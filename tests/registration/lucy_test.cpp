@@ -104,10 +104,12 @@ TEST(LucyRegistration, FaceLaplacian) {
   const auto s = score(c, r.mesh);
   std::printf("before: corr %.3f mm surface %.3f\n", before.correspondence_mm, before.surface_mm);
   print("face", s, r);
-  // Measured 0.976 with the 15 facial + 68 iBUG landmarks: the smooth cheeks and forehead let the
-  // template slide along the surface; the goal (0.8) is not met at this resolution.
-  EXPECT_LE(s.correspondence_mm, 1.05);
-  EXPECT_LE(s.surface_mm, 0.12);  // measured 0.107, as for the mandible
+  // Measured 1.433 with the 15 facial + 68 iBUG landmarks (0.976 before the anatomy's face was
+  // corrected to the prescribed soft-tissue thickness, whose RBF bumps differ between subjects):
+  // the smooth cheeks and forehead let the template slide along the surface; the goal (0.8) is
+  // not met at this resolution.
+  EXPECT_LE(s.correspondence_mm, 1.55);
+  EXPECT_LE(s.surface_mm, 0.16);  // measured 0.142 (0.107 before the same change)
   EXPECT_LE(s.landmark_mm, 1.0);
   EXPECT_EQ(s.quality.flipped, 0);
   EXPECT_EQ(s.quality.degenerate, 0);
@@ -149,7 +151,7 @@ TEST(LucyRegistration, FarFaceNeedsCoarseStages) {
   EXPECT_LE(s.correspondence_mm, 2.6);
   EXPECT_LT(s.correspondence_mm, 0.6 * plain.correspondence_mm);
   EXPECT_LE(s.surface_mm, 0.3);
-  EXPECT_LE(s.quality.flipped, 8);  // measured 6 (goal 0)
+  EXPECT_LE(s.quality.flipped, 20);  // measured 16 (6 before the face thickness change; goal 0)
 }
 
 // Robustness (issue #5): a scan rotated 90 degrees before Procrustes, 20 % of the scan cut away,
