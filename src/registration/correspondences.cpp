@@ -103,4 +103,12 @@ void check_registration_mesh(const TriMesh& mesh, const char* what, bool allow_n
                  what, nonmanifold);
 }
 
+double mean_match_distance(const Eigen::MatrixX3d& V, const Correspondences& c) {
+  if (c.vertex.empty()) return 0.0;
+  double sum = 0;
+  for (std::size_t m = 0; m < c.vertex.size(); ++m)
+    sum += (V.row(c.vertex[m]).transpose() - c.target_point[m]).norm();
+  return sum / static_cast<double>(c.vertex.size());
+}
+
 }  // namespace sculptor::registration

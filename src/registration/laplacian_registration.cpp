@@ -220,10 +220,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
       report.regularisation_energy = e1.lap;
       report.template_matches = static_cast<int>(c.vertex.size());
       report.scan_matches = static_cast<int>(c.back_face.size());
-      double sum = 0;
-      for (size_t m = 0; m < c.vertex.size(); ++m)
-        sum += (current.row(c.vertex[m]).transpose() - c.target_point[m]).norm();
-      report.mean_distance_mm = sum / static_cast<double>(c.vertex.size());
+      report.mean_distance_mm = mean_match_distance(current, c);
       report.iterations = it + 1;
       const Eigen::MatrixX3d next = problem.positions(problem.displacement());
       const double moved = std::sqrt((next - current).rowwise().squaredNorm().maxCoeff());

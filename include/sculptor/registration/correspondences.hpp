@@ -49,6 +49,9 @@ Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::Mat
 // Every k-th target vertex so that at most max_samples remain.
 std::vector<int> sample_target_vertices(int num_vertices, int max_samples);
 
+// Mean distance (mm) from the matched template vertices of V to their target points.
+double mean_match_distance(const Eigen::MatrixX3d& V, const Correspondences& c);
+
 // Throws InvalidArgument naming `what` for an empty mesh, non-finite vertices, bad indices or
 // edges shared by more than two triangles.
 void check_registration_mesh(const TriMesh& mesh, const char* what, bool allow_nonmanifold = false);
