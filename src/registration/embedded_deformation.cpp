@@ -496,10 +496,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
     report.solve_seconds = problem.solve_seconds();  // a fresh system per stage
     result.stages.push_back(report);
   }
-  result.mesh.V = V;
-  result.mesh.N.resize(0, 3);
-  result.mesh.F_n.resize(0, 3);
-  result.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  detail::finish_result(result, V, std::chrono::duration<double>(Clock::now() - t_start).count());
   return result;
 }
 

@@ -233,10 +233,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     report.solve_seconds = problem.solve_seconds() - solve_before;
     result.stages.push_back(report);
   }
-  result.mesh.V = current;
-  result.mesh.N.resize(0, 3);
-  result.mesh.F_n.resize(0, 3);
-  result.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  detail::finish_result(result, current, std::chrono::duration<double>(Clock::now() - t_start).count());
   return result;
 }
 

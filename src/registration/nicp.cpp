@@ -126,10 +126,7 @@ RegistrationResult register_nicp(const TriMesh& template_mesh, const TriMesh& ta
     report.seconds = std::chrono::duration<double>(Clock::now() - t_stage).count();
     result.stages.push_back(report);
   }
-  result.mesh.V = current;
-  result.mesh.N.resize(0, 3);
-  result.mesh.F_n.resize(0, 3);
-  result.seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  detail::finish_result(result, current, std::chrono::duration<double>(Clock::now() - t_start).count());
   return result;
 }
 

@@ -29,5 +29,12 @@ SimilarityTransform landmark_alignment(const TriMesh& template_mesh, const Landm
   return procrustes(src, landmarks.on_target);
 }
 
+void finish_result(RegistrationResult& result, const Eigen::MatrixX3d& V, double seconds) {
+  result.mesh.V = V;
+  result.mesh.N.resize(0, 3);
+  result.mesh.F_n.resize(0, 3);
+  result.seconds = seconds;
+}
+
 }  // namespace detail
 }  // namespace sculptor::registration

@@ -11,4 +11,8 @@ namespace sculptor::registration::detail {
 SimilarityTransform landmark_alignment(const TriMesh& template_mesh, const LandmarkPairs& landmarks,
                                        bool enabled);
 
+// The deformed template's vertices into the result (template normals dropped: they no longer
+// match) and the total time.
+void finish_result(RegistrationResult& result, const Eigen::MatrixX3d& V, double seconds);
+
 }  // namespace sculptor::registration::detail
