@@ -104,7 +104,9 @@ std::vector<Tooth> place_arch(const HermiteCurve& arch, const Vector3d& origin,
   std::vector<Tooth> out;
   for (int side = 0; side < 2; ++side) {
     const double sx = side == 0 ? 1.0 : -1.0;
-    double s = 0.15;
+    // Half the midline gap: the proclined central incisors' cervical ends lean toward the
+    // midline (the outward axis has an x part), so the gap must cover that lean.
+    double s = 0.65;
     for (int k = 0; k < 7; ++k) {
       const double sc = s + 0.5 * md[k];
       s += md[k] + 0.35;
@@ -114,7 +116,8 @@ std::vector<Tooth> place_arch(const HermiteCurve& arch, const Vector3d& origin,
       t.md = md[k] * 0.96;
       t.bl = bl[k];
       t.height = height[k];
-      const Vector3d outward = Vector3d(tan.z(), 0, -tan.x()).normalized();  // buccal/labial
+      // The arch runs from the midline distally (+x, then -z): labial/buccal is (-tan.z, 0, tan.x).
+      const Vector3d outward = Vector3d(-tan.z(), 0, tan.x()).normalized();
       const double procline = rad(k < 2 ? (upper ? 16.0 : 14.0) : (k == 2 ? 7.0 : 2.0));
       Vector3d axis = (upper ? Vector3d(0, -1, 0) : Vector3d(0, 1, 0)) * std::cos(procline) +
                       outward * std::sin(procline);

@@ -1,6 +1,8 @@
 // Mandible: a plate over (u, v) in [0,1]^2 (u from the left posterior ramus border through the
 // symphysis to the right one, v from the lower border to the upper contour), thickened along
 // its normal into two sheets glued at a rounded rim; lower crowns as separate components.
+#include <array>
+
 #include "anatomy/geometry.hpp"
 #include "sculptor/core/error.hpp"
 
@@ -21,6 +23,7 @@ struct Plate {
   const Layout* lay = nullptr;
   double body_length = 70;
   HermiteCurve top;
+  std::array<double, 7> tooth_u{};  // u of the crest point under each left lower crown
 
   double asym_weight(double u) const {
     const double a = std::min(u, 1.0 - u) / 0.5 * kPi / 2;
@@ -89,19 +92,27 @@ Plate make_plate(const Layout& lay) {
   // upper contour never runs backwards (which folded the lateral sheet) and medial of the
   // maxilla's zygomatic buttress and tuberosity (test MandibleDoesNotPenetrateTheMaxilla).
   left.push_back({0.062, at(xk - 3.0, 3.0, 24.0)});
-  left.push_back({0.082, at(xk - 5.5, 20.0, 26.0)});
-  left.push_back({0.097, at(xk - 6.0, 30.0, 24.0)});
+  // Knots roughly proportional to arc length down to the retromolar point: the descent from
+  // the anterior border to the crest is long, and a short u span for it sheared the plate
+  // between its lower border and this contour until the sheets folded.
+  left.push_back({0.076, at(xk - 5.5, 20.0, 26.0)});
+  left.push_back({0.086, at(xk - 6.0, 30.0, 24.0)});
   // Alveolar crest under the left lower crowns (teeth 0..6), distal to mesial.
   std::vector<Vector3d> crest;
   const Tooth& m2 = lay.teeth.lower[6];
-  crest.push_back(m2.cervix() + 1.1 * m2.md * m2.mesiodistal - Vector3d(0, 1.5, 0));
-  for (int k = 6; k >= 0; --k) crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, 1.2, 0));
+  crest.push_back(m2.cervix() + 1.1 * m2.md * m2.mesiodistal - Vector3d(0, 2.8, 0));
+  // The crest runs 1.2 mm below the incisors' cervix and deeper under the wide posterior crowns,
+  // whose flat cervical ends tilt against the crest's rise (curve of Spee) and its rounded rim.
+  const std::array<double, 7> crest_depth{1.2, 1.2, 1.4, 1.8, 2.0, 2.4, 2.4};
+  for (int k = 6; k >= 0; --k)
+    crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, crest_depth[k], 0));
   const Tooth& c0 = lay.teeth.lower[0];
   crest.push_back(Vector3d(0, c0.cervix().y() - 1.2, c0.cervix().z()));
   std::vector<double> arc(crest.size(), 0.0);
   for (size_t i = 1; i < crest.size(); ++i) arc[i] = arc[i - 1] + (crest[i] - crest[i - 1]).norm();
   for (size_t i = 0; i < crest.size(); ++i)
     left.push_back({kRamusEnd + (0.5 - kRamusEnd) * arc[i] / arc.back(), crest[i]});
+  for (int k = 0; k < 7; ++k) pl.tooth_u[k] = left[left.size() - 2 - k].u;
   for (const Ctl& c : left) pl.top.add(c.u, c.p);
   for (int i = static_cast<int>(left.size()) - 2; i >= 0; --i) {
     Vector3d q = left[i].p;
@@ -190,6 +201,10 @@ TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
         }
       }
   }
+  // The crest carries the asymmetry (upper()), so the lower crowns follow it: otherwise the
+  // rounded crest rises into the crowns of an asymmetric subject.
+  for (int k = 0; k < 14; ++k)
+    lay.teeth.lower[k].center.x() += lay.p.asymmetry_mm * pl.asym_weight(pl.tooth_u[k % 7]);
   for (const Tooth& t : lay.teeth.lower) append_crown(t, false, kCrownRings, kCrownSegments, V, F);
   return to_mesh(V, F);
 }

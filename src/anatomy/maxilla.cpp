@@ -41,7 +41,10 @@ struct MaxillaSdf {
       const Vector3d lo(0, 8.0, 0);
       ridge_low.emplace_back(arch[i] + lo, arch[i + 1] + lo);
       Vector3d a = arch[i], b = arch[i + 1];
-      a.y() = b.y() = y_ans - 6;
+      // At the A-point height, but clear of the crowns where the teeth sit high (a short
+      // upper incisor height lifts the molars' cervix toward the ridge).
+      a.y() = std::max(y_ans - 6, a.y() + 8.0);
+      b.y() = std::max(y_ans - 6, b.y() + 8.0);
       a.x() *= 0.92;
       b.x() *= 0.92;
       ridge_high.emplace_back(a, b);
