@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
@@ -48,8 +49,10 @@ Run add_synth(CLI::App& app) {
       "Writes DIR/subject_NNN/{pre,post}/ (meshes, landmarks, params, measurements) and\n"
       "DIR/subject_NNN/plan.json; about --jaw-open-fraction of the subjects also get\n"
       "DIR/subject_NNN/open/: the post-op state scanned with the jaw open (pose.json holds the\n"
-      "generator's pose), the data `sculptor learn` learns W and P from. Existing subject\n"
-      "folders are kept (resumable).\n"
+      "generator's pose), the data `sculptor learn` learns W and P from, and about\n"
+      "--expression-fraction get DIR/subject_NNN/expression/: the post-op face with a smile,\n"
+      "pucker or brow raise (expression.json; bones unchanged). Existing subject folders are\n"
+      "kept (resumable).\n"
       "With --ct, each state also gets ct.nii.gz (HU, 0.48 x 0.48 x 1 mm, 512 x 512 in-plane,\n"
       "noise, PSF, --ct-metal fillings with streak artefacts) and labels.nii.gz (0 air, 1 soft\n"
       "tissue, 2 maxilla, 3 mandible; teeth belong to their jaw). The face is closed by a cone\n"
@@ -61,6 +64,7 @@ Run add_synth(CLI::App& app) {
     std::uint64_t seed = 0;
     int subjects = 72;
     double jaw_open_fraction = 0.25;
+    double expression_fraction = 0.15;
     bool ct = false;
     int ct_metal = 0;
   };
@@ -70,6 +74,9 @@ Run add_synth(CLI::App& app) {
   pop->add_option("--seed", po->seed, "Seed of the first subject");
   pop->add_option("--jaw-open-fraction", po->jaw_open_fraction,
                   "Fraction of subjects with an extra jaw-open scan")
+      ->check(CLI::Range(0.0, 1.0));
+  pop->add_option("--expression-fraction", po->expression_fraction,
+                  "Fraction of subjects with an extra expression scan")
       ->check(CLI::Range(0.0, 1.0));
   pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
   pop->add_option("--ct-metal", po->ct_metal, "Teeth with a metal filling (streak artefacts) per CT")
@@ -102,6 +109,11 @@ Run add_synth(CLI::App& app) {
             const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
             anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
             write_bytes_atomic(dir / "open" / "pose.json", pose.to_json().dump(2));
+          }
+          if (anatomy::has_expression_scan(seed, po->expression_fraction)) {
+            const anatomy::FaceExpression e = anatomy::sample_expression(seed);
+            anatomy::write_subject(dir / "expression", anatomy::express_face(post, e));
+            write_bytes_atomic(dir / "expression" / "expression.json", e.to_json().dump(2));
           }
           if (po->ct) {
             for (int state = 0; state < 2; ++state) {

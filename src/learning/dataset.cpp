@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 
+#include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
@@ -175,6 +176,8 @@ RegisteredDataset RegisteredDataset::subset(const std::vector<int>& rows) const 
     out.post.row(static_cast<Eigen::Index>(i)) = post.row(r);
     for (const PosedScan& p : posed)
       if (p.subject == r) out.posed.push_back({static_cast<int>(i), p.vertices, p.truth});
+    for (const PosedScan& p : expressive)
+      if (p.subject == r) out.expressive.push_back({static_cast<int>(i), p.vertices, p.truth});
   }
   return out;
 }
@@ -220,19 +223,24 @@ RegisteredDataset load_dataset(const fs::path& dir) {
       const Eigen::VectorXd x = read_scan(d, scan, N, subjects[0]);  // sizes pre/post first
       (state == 0 ? d.pre : d.post).row(i) = x.transpose();
     }
-    if (fs::is_directory(sd / "open")) {
+    // A non-neutral scan of the post-op state with the generator's truth beside it.
+    auto read_extra = [&](const char* folder, const char* truth_file, std::vector<PosedScan>& out) {
+      if (!fs::is_directory(sd / folder)) return;
       PosedScan p;
       p.subject = i;
-      p.vertices = read_scan(d, sd / "open", N, subjects[0]);
-      if (fs::exists(sd / "open" / "pose.json")) {
+      p.vertices = read_scan(d, sd / folder, N, subjects[0]);
+      const fs::path truth = sd / folder / truth_file;
+      if (fs::exists(truth)) {
         try {
-          p.truth = nlohmann::json::parse(read_file_bytes(sd / "open" / "pose.json"));
+          p.truth = nlohmann::json::parse(read_file_bytes(truth));
         } catch (const nlohmann::json::exception& e) {
-          throw FormatError(fmt::format("{}: {}", (sd / "open" / "pose.json").string(), e.what()));
+          throw FormatError(fmt::format("{}: {}", truth.string(), e.what()));
         }
       }
-      d.posed.push_back(std::move(p));
-    }
+      out.push_back(std::move(p));
+    };
+    read_extra("open", "pose.json", d.posed);
+    read_extra("expression", "expression.json", d.expressive);
     if ((i + 1) % 10 == 0 || i + 1 == N) spdlog::info("dataset: {}/{} subjects read", i + 1, N);
   }
   set_landmarks(d, read_ids(subjects[0] / "pre" / "landmark_ids.json"),
@@ -245,6 +253,9 @@ void SyntheticDatasetOptions::validate() const {
                  "SyntheticDatasetOptions.num_subjects is {}, expected >= 1", num_subjects);
   SCULPTOR_CHECK(jaw_open_fraction >= 0 && jaw_open_fraction <= 1, InvalidArgument,
                  "SyntheticDatasetOptions.jaw_open_fraction is {}, expected 0..1", jaw_open_fraction);
+  SCULPTOR_CHECK(expression_fraction >= 0 && expression_fraction <= 1, InvalidArgument,
+                 "SyntheticDatasetOptions.expression_fraction is {}, expected 0..1",
+                 expression_fraction);
   SCULPTOR_CHECK(threads >= 0, InvalidArgument, "SyntheticDatasetOptions.threads is {}, expected >= 0",
                  threads);
   resolution.validate();
@@ -260,6 +271,8 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   std::vector<nlohmann::json> plans(pre.size());
   std::vector<anatomy::Subject> open(pre.size());
   std::vector<nlohmann::json> open_pose(pre.size());
+  std::vector<anatomy::Subject> expressed(pre.size());
+  std::vector<nlohmann::json> expression(pre.size());
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (int i = 0; i < N; ++i) {
@@ -276,6 +289,11 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
       open[i] = anatomy::pose_jaw(post[i], pose);
       open_pose[i] = pose.to_json();
     }
+    if (anatomy::has_expression_scan(seed, o.expression_fraction)) {
+      const anatomy::FaceExpression e = anatomy::sample_expression(seed);
+      expressed[i] = anatomy::express_face(post[i], e);
+      expression[i] = e.to_json();
+    }
   }
   RegisteredDataset d;
   const anatomy::Subject& ref = pre[0];
@@ -291,6 +309,7 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
     d.pre.row(i) = flatten(pre[i]).transpose();
     d.post.row(i) = flatten(post[i]).transpose();
     if (!open_pose[i].is_null()) d.posed.push_back({i, flatten(open[i]), open_pose[i]});
+    if (!expression[i].is_null()) d.expressive.push_back({i, flatten(expressed[i]), expression[i]});
   }
   d.plans = std::move(plans);
   set_landmarks(d, ids_of(ref), "synthetic_dataset");

@@ -12,7 +12,7 @@ namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 5;
+constexpr int kBuilderVersion = 6;
 }  // namespace
 
 void PopulationModelOptions::validate() const {

@@ -2,6 +2,7 @@
 // variance in the model file.
 #include <gtest/gtest.h>
 
+#include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/mesh_io.hpp"
@@ -59,6 +60,34 @@ TEST(Dataset, FolderMatchesTheInMemoryDataset) {
     EXPECT_TRUE(disk.landmarks[g].vertices == mem.landmarks[g].vertices);
   }
   EXPECT_EQ(disk.condyle_left, mem.condyle_left);
+}
+
+TEST(Dataset, ExpressionScansAreReadAndMoveOnlyTheFace) {
+  sl::SyntheticDatasetOptions o = small(3);
+  o.expression_fraction = 1.0;
+  const sl::RegisteredDataset mem = sl::synthetic_dataset(o);
+  ASSERT_EQ(mem.expressive.size(), 3u);
+  const sculptor::ModelPart& face = mem.part("face");
+  for (const sl::PosedScan& e : mem.expressive) {
+    const Eigen::VectorXd diff = e.vertices - mem.post.row(e.subject).transpose();
+    EXPECT_EQ(diff.head(3 * face.first_vertex).cwiseAbs().maxCoeff(), 0.0);  // bones
+    EXPECT_GT(diff.tail(3 * face.num_vertices).cwiseAbs().maxCoeff(), 1.0);   // face moved
+    EXPECT_NO_THROW(sa::FaceExpression::from_json(e.truth));
+  }
+  // On disk: DIR/<subject>/expression/ with expression.json, as `synth population` writes it.
+  TempDir tmp;
+  write_population(tmp.path(), 2, 7);
+  const sa::FaceExpression x{.smile = 0.8};
+  const sa::Subject pre = sa::generate_subject(sa::sample_params(8), {sa::AnatomyResolution::coarse(), 0});
+  const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(8, sa::measure(pre).skeletal_class));
+  sa::write_subject(tmp / "subject_001" / "expression", sa::express_face(post, x));
+  sculptor::write_bytes_atomic(tmp / "subject_001" / "expression" / "expression.json", x.to_json().dump());
+  const sl::RegisteredDataset disk = sl::load_dataset(tmp.path());
+  ASSERT_EQ(disk.expressive.size(), 1u);
+  EXPECT_EQ(disk.expressive[0].subject, 1);
+  EXPECT_EQ(disk.expressive[0].truth["smile"], 0.8);
+  EXPECT_EQ(disk.subset({1}).expressive.size(), 1u);
+  EXPECT_EQ(disk.subset({0}).expressive.size(), 0u);
 }
 
 TEST(Dataset, BadFoldersGiveClearErrors) {

@@ -15,8 +15,9 @@
 
 namespace sculptor::learning {
 
-// A scan of a subject's post-op state with the jaw open (mouth-open expression), for learning
-// the skinning weights and pose correctives; its neutral counterpart is the subject's post row.
+// A scan of a subject's post-op state that is not neutral: the jaw open (for learning the
+// skinning weights and pose correctives) or a facial expression (for neutralisation); its
+// neutral counterpart is the subject's post row.
 struct PosedScan {
   int subject = 0;            // row in pre/post
   Eigen::VectorXd vertices;   // 3V
@@ -31,6 +32,8 @@ struct RegisteredDataset {
   std::vector<LandmarkGroup> landmarks;  // skeletal, facial, ibug68, condyle_left/right
   std::vector<int> condyle_left, condyle_right;  // global vertex ids (the jaw joint)
   std::vector<PosedScan> posed;                  // jaw-open scans (DIR/<subject>/open/)
+  std::vector<PosedScan> expressive;  // expression scans (DIR/<subject>/expression/); not yet
+                                      // used by learning (neutralisation, eq. E_L, is missing)
 
   int num_subjects() const { return static_cast<int>(ids.size()); }
   int num_vertices() const { return static_cast<int>(pre.cols() / 3); }
@@ -44,7 +47,8 @@ Eigen::VectorXd flatten(const anatomy::Subject& subject);
 
 // Reads DIR/<subject>/{pre,post}/{mandible,maxilla,face}.<ply|obj|stl> and DIR/<subject>/plan.json
 // (the layout `sculptor synth population` writes) and, where present, DIR/<subject>/open/ (a
-// jaw-open scan of the post-op state, pose.json beside it), subjects in name order, landmarks from the
+// jaw-open scan of the post-op state, pose.json beside it) and DIR/<subject>/expression/ (an
+// expression scan, expression.json beside it), subjects in name order, landmarks from the
 // first subject's pre/landmark_ids.json. Every scan must have the first one's vertex counts
 // (the error names the file). Folders without plan.json are incomplete and skipped with a warning.
 RegisteredDataset load_dataset(const std::filesystem::path& dir);
@@ -54,6 +58,7 @@ struct SyntheticDatasetOptions {
   std::uint64_t seed = 1;
   anatomy::AnatomyResolution resolution{};
   double jaw_open_fraction = 0.25;  // subjects that also get a jaw-open scan (anatomy/jaw_pose.hpp)
+  double expression_fraction = 0.15;  // ... and an expression scan (anatomy/expression.hpp)
   int threads = 0;  // 0 = all (OpenMP); the data does not depend on the count
   void validate() const;
 };
