@@ -135,7 +135,8 @@ Ids find_ids(const AnatomyOptions& opt) {
     if (std::abs(q.x()) > 1.5) continue;
     if (std::abs(q.y() - y_ans) < 3 && q.z() > mx.V(ans, 2)) ans = i;
     if (std::abs(q.y() - (y_ans - 4)) < 4 && q.z() < mx.V(pns, 2)) pns = i;
-    if (q.z() > zs - 8 && q.y() < mx.V(pr, 1)) pr = i;
+    // Prosthion: the most anterior midline point of the alveolar process (below A-point).
+    if (q.y() < y_ans - 12 && (mx.V(pr, 1) >= y_ans - 12 || q.z() > mx.V(pr, 2))) pr = i;
   }
   sk("ANS", Part::Maxilla, ans);
   sk("PNS", Part::Maxilla, pns);
