@@ -19,6 +19,7 @@ Run add_learn(CLI::App& app) {
   struct Opts {
     std::string data, out, variant = "sculptor";
     int shape = 50, trait = 10;
+    std::string expressions;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -26,6 +27,9 @@ Run add_learn(CLI::App& app) {
   cmd->add_option("--variant", o->variant, "sculptor or simple")->check(CLI::IsMember({"sculptor", "simple"}));
   cmd->add_option("--shape", o->shape, "Shape components (-1 = all the data gives)");
   cmd->add_option("--trait", o->trait, "Trait components (-1 = all)");
+  cmd->add_option("--expressions", o->expressions,
+                  "ICT-FaceKit folder: transfer its 53 expressions as E (e.g. ../shared/data/ict-facekit)")
+      ->check(CLI::ExistingDirectory);
   return [=] {
     const learning::RegisteredDataset data = load_dataset_arg(o->data);
     learning::LearnOptions lo;
@@ -33,6 +37,7 @@ Run add_learn(CLI::App& app) {
     lo.num_shape = o->shape;
     lo.num_trait = o->trait;
     lo.name = o->variant == "simple" ? "sculptor-simple" : "sculptor-learned";
+    lo.expressions_from = o->expressions;
     const SculptorModel m = learning::learn_model(data, lo);
     save_model(o->out, m);
     fmt::print("{}: {} vertices, {} shape + {} trait components; {}\n", o->out, m.num_vertices(),

@@ -1,5 +1,7 @@
 #include "sculptor/learning/learn.hpp"
 
+#include "sculptor/learning/expression_basis.hpp"
+
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Eigenvalues>
@@ -150,6 +152,21 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
         pr.scans, pr.energy.size() - 1, pr.face_rms_mm.front(), pr.face_rms_mm.back());
     const auto at = m.provenance.rfind("W by rule; P = 0");
     if (at != std::string::npos) m.provenance.replace(at, std::string("W by rule; P = 0").size(), pose_note);
+  }
+  if (!o.expressions_from.empty()) {
+    const ModelPart& fp = data.part("face");
+    TriMesh face;
+    face.V = m.v_template.middleRows(fp.first_vertex, fp.num_vertices).cast<double>();
+    face.F = fp.faces;
+    Eigen::VectorXi ibug;
+    for (const LandmarkGroup& g : m.landmarks)
+      if (g.name == "ibug68") ibug = g.vertices.col(0).array() - fp.first_vertex;
+    SCULPTOR_CHECK(ibug.size() == 68, InvalidArgument,
+                   "learn: expressions_from needs the dataset's 68 iBUG landmarks");
+    const ExpressionBasis e = transfer_expressions(face, ibug, read_ict_facekit(o.expressions_from));
+    m.exprdirs = e.E.cast<float>();
+    m.provenance += fmt::format("; E = {} ICT-FaceKit expressions transferred (landmark RMS {:.1f} mm)",
+                                e.E.cols(), e.landmark_rms_mm);
   }
   validate_model(m, "learn_model");
   spdlog::info("learn: {} shape{} components from {} subjects", m.num_shape(),

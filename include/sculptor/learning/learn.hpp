@@ -7,6 +7,7 @@
 // blended by the distance to the two bones); W and P are then learned from the dataset's
 // jaw-open scans where it has any (pose_learning.hpp), else P is zero and the model file says
 // posedirs_learned = false.
+#include <filesystem>
 #include <vector>
 
 #include "sculptor/learning/dataset.hpp"
@@ -42,6 +43,9 @@ struct LearnOptions {
   // without, W stays the rule and P zero.
   bool learn_pose = true;
   PoseLearningOptions pose{};
+  // An ICT-FaceKit folder: the expression basis E (53 shapes) is transferred onto the learned
+  // mean face (expression_basis.hpp); empty = the model has no E.
+  std::filesystem::path expressions_from;
   void validate(const RegisteredDataset& data) const;
 };
 
