@@ -44,6 +44,28 @@ struct Plate {
     return p;
   }
   Vector3d mid(double u, double v) const { return (1 - v) * lower(u) + v * upper(u); }
+  // Largest principal curvature of the mid-surface at (u, v) that bends toward side `sheet`
+  // of the normal n (1/mm; 0 if it bends away on both), from central differences.
+  double max_curvature_toward(double u, double v, const Vector3d& n, int sheet) const {
+    const double h = 1e-3;
+    const double u0 = std::clamp(u, h, 1.0 - h), v0 = std::clamp(v, h, 1.0 - h);
+    const Vector3d c = mid(u0, v0);
+    const Vector3d pu = mid(u0 + h, v0), qu = mid(u0 - h, v0), pv = mid(u0, v0 + h), qv = mid(u0, v0 - h);
+    const Vector3d xu = (pu - qu) / (2 * h), xv = (pv - qv) / (2 * h);
+    const Vector3d xuu = (pu - 2 * c + qu) / (h * h), xvv = (pv - 2 * c + qv) / (h * h);
+    const Vector3d xuv = (mid(u0 + h, v0 + h) - mid(u0 + h, v0 - h) - mid(u0 - h, v0 + h) +
+                          mid(u0 - h, v0 - h)) / (4 * h * h);
+    Eigen::Matrix2d I, II;
+    I << xu.dot(xu), xu.dot(xv), xu.dot(xv), xv.dot(xv);
+    // Second form with respect to the sheet's side: positive = bends toward that sheet.
+    const Vector3d ns = sheet * n;
+    II << xuu.dot(ns), xuv.dot(ns), xuv.dot(ns), xvv.dot(ns);
+    if (std::abs(I.determinant()) < 1e-12) return 0.0;
+    const Eigen::Matrix2d S = I.inverse() * II;
+    const double tr = S.trace(), det = S.determinant();
+    const double disc = std::sqrt(std::max(0.0, 0.25 * tr * tr - det));
+    return std::max(0.0, 0.5 * tr + disc);
+  }
   // Lateral (+1) or medial (-1) surface point.
   Vector3d surface(double u, double v, int sheet) const {
     const double du = 1e-4, dv = 1e-4;
@@ -61,7 +83,16 @@ struct Plate {
     const double len = (upper(u) - lower(u)).norm();
     const double end = u <= 0.5 ? 0.0 : 1.0;
     const double dp = (m - mid(end, v)).norm();
-    const double tau = t0 * rim(v * len, t0) * rim((1 - v) * len, t0) * rim(dp, t0);
+    double tau = t0 * rim(v * len, t0) * rim((1 - v) * len, t0) * rim(dp, t0);
+    // An offset surface m + t n folds where 1 - t kappa_i <= 0 for a principal curvature kappa_i
+    // of the mid-surface (toward that sheet): where the plate bends or twists tightly (the
+    // anterior ramus meeting the retromolar crest, the plate fanning about the gonion), the
+    // sheet is brought in to a share of the local radius of curvature.
+    const double kappa = max_curvature_toward(u, v, n, sheet);
+    // 35 % about the ramus and retromolar region, 60 % along the body (a tighter bound there
+    // grooved the chin where the arch turns).
+    const double share = 0.35 + 0.25 * smoothstep(0.15, 0.25, uu);
+    if (kappa > 0) tau = std::min(tau, share / kappa);
     return m + sheet * tau * n;
   }
 };

@@ -202,10 +202,10 @@ TEST(Anatomy, SampledSubjectsHaveNoSelfIntersections) {
     }
   }
   std::printf("30 subjects: %d with crossings; pairs mandible %d maxilla %d face %d\n", bad, mandible, maxilla, face);
-  // Measured: 2 of 30 mandibles still fold where the short retromolar plate fans about the
-  // gonion (18 pairs; before the dentition/crest fixes 15 of 30, 435 pairs). docs/anatomy.md.
-  EXPECT_LE(bad, 2);
-  EXPECT_LE(mandible, 18);
+  // Coarse resolution: none (session start: 15 of 30, 435 pairs). At the default resolution 7 of
+  // 30 mandibles still have crossings (393 pairs, was 30 / 10042): docs/anatomy.md.
+  EXPECT_EQ(bad, 0);
+  EXPECT_EQ(mandible, 0);
   EXPECT_EQ(maxilla, 0);
   EXPECT_EQ(face, 0);
 }
