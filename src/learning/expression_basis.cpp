@@ -45,17 +45,28 @@ IctFaceKit read_ict_facekit(const std::filesystem::path& dir) {
   SCULPTOR_CHECK(expression.shape.size() == 3 && expression.shape[1] == V && expression.shape[2] == 3,
                  FormatError, "{}: 'expression' has shape [{}], expected [E, {}, 3]", npz_path.string(),
                  fmt::join(expression.shape, ", "), V);
+  const io::NpyArray& identity = get("identity");
+  SCULPTOR_CHECK(identity.shape.size() == 3 && identity.shape[1] == V && identity.shape[2] == 3,
+                 FormatError, "{}: 'identity' has shape [{}], expected [K, {}, 3]", npz_path.string(),
+                 fmt::join(identity.shape, ", "), V);
   IctFaceKit ict;
   ict.neutral = rows_of(neutral, 0, V, npz_path.string() + ": neutral");
-  const std::vector<double> ex = expression.to_vector<double>(npz_path.string() + ": expression");
-  for (std::int64_t e = 0; e < expression.shape[0]; ++e) {
-    Eigen::MatrixX3d d(V, 3);
-    for (std::int64_t i = 0; i < V; ++i)
-      for (int c = 0; c < 3; ++c)
-        d(i, c) = kCmToMm * ex[static_cast<size_t>((e * V + i) * 3 + c)] - ict.neutral(i, c);
-    SCULPTOR_CHECK(d.allFinite(), FormatError, "{}: expression {} is not finite", npz_path.string(), e);
-    ict.offsets.push_back(std::move(d));
-  }
+  // Shapes minus the neutral, skin vertices only (the rest is never read).
+  auto offsets_of = [&](const io::NpyArray& a, const char* what) {
+    const std::vector<double> x = a.to_vector<double>(npz_path.string() + ": " + what);
+    std::vector<Eigen::MatrixX3d> out;
+    for (std::int64_t e = 0; e < a.shape[0]; ++e) {
+      Eigen::MatrixX3d d(kSkinVertices, 3);
+      for (std::int64_t i = 0; i < kSkinVertices; ++i)
+        for (int c = 0; c < 3; ++c)
+          d(i, c) = kCmToMm * x[static_cast<size_t>((e * V + i) * 3 + c)] - ict.neutral(i, c);
+      SCULPTOR_CHECK(d.allFinite(), FormatError, "{}: {} {} is not finite", npz_path.string(), what, e);
+      out.push_back(std::move(d));
+    }
+    return out;
+  };
+  ict.offsets = offsets_of(expression, "expression");
+  ict.identity = offsets_of(identity, "identity");
   const auto json_path = dir / "vertex_indices.json";
   nlohmann::json j;
   try {
@@ -94,8 +105,10 @@ void ExpressionTransferOptions::validate() const {
                  full_weight_mm, zero_weight_mm, smoothing_steps);
 }
 
-ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi& face_ibug68,
-                                     const IctFaceKit& ict, const ExpressionTransferOptions& o) {
+namespace {
+ExpressionBasis transfer_offsets(const TriMesh& face, const Eigen::VectorXi& face_ibug68, const IctFaceKit& ict,
+                                 const std::vector<Eigen::MatrixX3d>& offsets, std::vector<std::string> names,
+                                 const ExpressionTransferOptions& o) {
   o.validate();
   SCULPTOR_CHECK(face_ibug68.size() == 68, InvalidArgument, "transfer_expressions: {} iBUG ids, expected 68",
                  face_ibug68.size());
@@ -108,13 +121,13 @@ ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi&
   const registration::SimilarityTransform T =
       registration::procrustes(src, dst, {}, {.with_scale = true});
   ExpressionBasis b;
-  b.names = ict.names;
+  b.names = std::move(names);
   b.landmark_rms_mm = std::sqrt((T.apply(src) - dst).rowwise().squaredNorm().mean());
   TriMesh skin;
   skin.V = T.apply(Eigen::MatrixX3d(ict.neutral.topRows(kSkinVertices)));
   skin.F = ict.skin_faces;
   const registration::SurfaceIndex index(skin);
-  const int V = face.num_vertices(), n = static_cast<int>(ict.offsets.size());
+  const int V = face.num_vertices(), n = static_cast<int>(offsets.size());
   b.E.setZero(3 * V, n);
   b.weight.setZero(V);
   const Eigen::Matrix3d A = T.s * T.R;
@@ -127,7 +140,7 @@ ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi&
     if (w == 0.0) continue;
     for (int e = 0; e < n; ++e) {
       Eigen::Vector3d d = Eigen::Vector3d::Zero();
-      for (int c = 0; c < 3; ++c) d += p.bary(c) * ict.offsets[static_cast<size_t>(e)].row(skin.F(p.face, c)).transpose();
+      for (int c = 0; c < 3; ++c) d += p.bary(c) * offsets[static_cast<size_t>(e)].row(skin.F(p.face, c)).transpose();
       b.E.block<3, 1>(3 * v, e) = w * (A * d);
     }
   }
@@ -152,6 +165,19 @@ ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi&
     }
   }
   return b;
+}
+}  // namespace
+
+ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi& face_ibug68,
+                                     const IctFaceKit& ict, const ExpressionTransferOptions& o) {
+  return transfer_offsets(face, face_ibug68, ict, ict.offsets, ict.names, o);
+}
+
+ExpressionBasis transfer_identity(const TriMesh& face, const Eigen::VectorXi& face_ibug68,
+                                  const IctFaceKit& ict, const ExpressionTransferOptions& o) {
+  std::vector<std::string> names;
+  for (size_t k = 0; k < ict.identity.size(); ++k) names.push_back(fmt::format("identity_{:03d}", k));
+  return transfer_offsets(face, face_ibug68, ict, ict.identity, std::move(names), o);
 }
 
 }  // namespace sculptor::learning

@@ -20,11 +20,12 @@ struct IctFaceKit {
   Eigen::MatrixX3d neutral;                 // mm, +Y up, +Z forward (ICT's axes)
   std::vector<Eigen::MatrixX3d> offsets;    // per expression: shape - neutral, mm
   std::vector<std::string> names;           // ARKit-style names, `offsets` order
+  std::vector<Eigen::MatrixX3d> identity;   // per identity PCA mode: mode - neutral, mm (1 sd)
   Eigen::MatrixX3i skin_faces;              // triangles of the face and head skin only
   std::vector<int> ibug68;                  // vertex ids, Multi-PIE order
 };
 
-// Reads DIR/ict_facekit_shapes.npz (neutral, expression), DIR/generic_neutral_mesh.obj (faces)
+// Reads DIR/ict_facekit_shapes.npz (neutral, identity, expression), DIR/generic_neutral_mesh.obj (faces)
 // and DIR/vertex_indices.json (names, idx_to_landmark_verts); throws IoError/FormatError naming
 // the file and field.
 IctFaceKit read_ict_facekit(const std::filesystem::path& dir);
@@ -46,5 +47,8 @@ struct ExpressionBasis {
 // `face`: the template face (model frame, mm); `face_ibug68`: its 68 iBUG vertex ids.
 ExpressionBasis transfer_expressions(const TriMesh& face, const Eigen::VectorXi& face_ibug68,
                                      const IctFaceKit& ict, const ExpressionTransferOptions& options = {});
+// The same transfer for ICT's identity modes (columns: 1 sd of each mode, names identity_000...).
+ExpressionBasis transfer_identity(const TriMesh& face, const Eigen::VectorXi& face_ibug68,
+                                  const IctFaceKit& ict, const ExpressionTransferOptions& options = {});
 
 }  // namespace sculptor::learning
