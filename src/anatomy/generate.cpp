@@ -268,6 +268,7 @@ Subject generate_subject(const AnatomyParams& params, const AnatomyOptions& opti
   s.mandible = std::move(b.mandible);
   s.maxilla = std::move(b.maxilla);
   s.face = std::move(b.face);
+  s.face.UV = face_uv(options.resolution);
   s.skeletal = ids.skeletal;
   s.facial = ids.facial;
   s.ibug68 = ids.ibug68;

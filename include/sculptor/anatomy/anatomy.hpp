@@ -121,6 +121,16 @@ struct Subject {
 // Builds one subject. Deterministic; the topology depends on the resolution only.
 Subject generate_subject(const AnatomyParams& params, const AnatomyOptions& options = {});
 
+// UV layout of the face part (docs/appearance.md): one (u, v) in [0,1]^2 per face vertex, a
+// fixed function of the face grid's azimuth (u, subject's right = 0) and elevation (v, neck =
+// 0), denser in the central face. generate_subject() sets it as face.UV.
+Eigen::MatrixX2d face_uv(const AnatomyResolution& resolution);
+// The same layout for any face mesh in the model frame, from the direction of each point about
+// the face's centre (for a registered face whose resolution is not known).
+Eigen::MatrixX2d face_uv_of_points(const Eigen::MatrixX3d& points);
+// The centre the face's radial graph (and so its UV layout) is built about, mm.
+Eigen::Vector3d face_uv_centre();
+
 // Position of a vertex landmark on the subject's meshes.
 Eigen::Vector3d landmark_position(const Subject& subject, const VertexLandmark& landmark);
 // Skeletal then facial landmarks, plus S and N, as a landmark set (model frame, mm).
