@@ -95,7 +95,25 @@ void validate_model(const SculptorModel& m, const std::string& context) {
                      "{}: landmark group '{}' has non-finite weights", context, g.name);
     }
   }
+  if (m.uv.size() > 0) {
+    const int face = m.find_part("face");
+    SCULPTOR_CHECK(face >= 0, FormatError, "{}: 'uv' is present but the model has no face part",
+                   context);
+    const int nf = m.parts[static_cast<std::size_t>(face)].num_vertices;
+    SCULPTOR_CHECK(m.uv.rows() == nf, FormatError,
+                   "{}: 'uv' has {} rows, expected {} (one per face vertex)", context, m.uv.rows(),
+                   nf);
+    SCULPTOR_CHECK(m.uv.allFinite(), FormatError, "{}: 'uv' contains NaN or Inf", context);
+  }
+  SCULPTOR_CHECK(m.tex_basis.size() == 0 || m.tex_mean.size() > 0, FormatError,
+                 "{}: 'tex_basis' is present without 'tex_mean'", context);
   if (m.tex_basis.size() > 0 || m.tex_mean.size() > 0) {
+    SCULPTOR_CHECK(m.uv.size() > 0, FormatError,
+                   "{}: 'tex_mean' is present without 'uv' (the texture needs the face's UV "
+                   "layout)",
+                   context);
+    SCULPTOR_CHECK(m.tex_mean.allFinite() && m.tex_basis.allFinite(), FormatError,
+                   "{}: 'tex_mean' or 'tex_basis' contains NaN or Inf", context);
     const Eigen::Index texels = Eigen::Index{3} * m.tex_width * m.tex_height;
     SCULPTOR_CHECK(m.tex_mean.size() == texels, FormatError,
                    "{}: 'tex_mean' has {} values, expected {} ({}x{}x3)", context,

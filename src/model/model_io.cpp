@@ -89,6 +89,9 @@ nlohmann::json model_meta(const SculptorModel& m) {
   meta["posedirs_learned"] = m.posedirs_learned;
   if (!m.shape_explained_variance.empty()) meta["shape_explained_variance"] = m.shape_explained_variance;
   if (!m.trait_explained_variance.empty()) meta["trait_explained_variance"] = m.trait_explained_variance;
+  if (!m.appearance_explained_variance.empty())
+    meta["appearance_explained_variance"] = m.appearance_explained_variance;
+  if (!m.appearance_source.empty()) meta["appearance_source"] = m.appearance_source;
   meta["joints"] = {"root", "jaw"};
   meta["parents"] = {-1, 0};
   meta["pose_feature"] = "(R_jaw - I) row-major, 9 values";
@@ -224,6 +227,11 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   };
   m.shape_explained_variance = explained("shape_explained_variance", meta.value("n_shape", 0));
   m.trait_explained_variance = explained("trait_explained_variance", meta.value("n_trait", 0));
+  m.appearance_explained_variance =
+      explained("appearance_explained_variance", meta.value("n_appearance", 0));
+  SCULPTOR_CHECK(!meta.contains("appearance_source") || meta["appearance_source"].is_string(),
+                 FormatError, "{}: meta.appearance_source is not a string", ctx);
+  m.appearance_source = meta.value("appearance_source", "");
 
   m.v_template = read_matrix<VerticesF>(npz, "v_template", {-1, 3}, ctx);
   const std::int64_t V = m.v_template.rows();

@@ -53,17 +53,21 @@ struct SculptorModel {
   std::vector<LandmarkGroup> landmarks;
 
   // Appearance A(alpha) = tex_mean + tex_basis alpha in the face's UV layout; may be empty.
+  // Texels in C order [H, W, 3], row 0 the top of the image (v = 1), RGB in [0, 1]; basis
+  // columns are scaled by the component's standard deviation (alpha ~ N(0, 1)).
   Eigen::MatrixX2f uv;        // per face-part vertex
   Eigen::MatrixXf tex_mean;   // [1, H*W*3]
   Eigen::MatrixXf tex_basis;  // [H*W*3, n_appearance]
   int tex_width = 0, tex_height = 0;
+  std::string appearance_source;  // what the basis was learned from (meta.appearance_source)
 
   // Provenance and notes carried in the file's meta JSON.
   std::string name = "sculptor";
   std::string provenance;
   // Fraction of the training variance each stored component explains (learned models; empty
   // when unknown, e.g. for the official release).
-  std::vector<double> shape_explained_variance, trait_explained_variance;
+  std::vector<double> shape_explained_variance, trait_explained_variance,
+      appearance_explained_variance;
   bool posedirs_learned = false;  // false: P is zero (no pose correctives learned yet)
 
   int num_vertices() const { return static_cast<int>(v_template.rows()); }
