@@ -56,6 +56,29 @@ class GltfBuilder {
     return static_cast<int>(model.accessors.size()) - 1;
   }
 
+  // An embedded PNG image with a texture (linear filtering, repeat) over it; returns the texture.
+  int add_png_texture(const std::string& png, const std::string& name) {
+    tinygltf::Image image;
+    image.name = name;
+    image.mimeType = "image/png";
+    image.bufferView = add_view(png.data(), png.size(), 0);
+    model.images.push_back(std::move(image));
+    if (model.samplers.empty()) {
+      tinygltf::Sampler sampler;
+      sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+      sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+      sampler.wrapS = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+      sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+      model.samplers.push_back(sampler);
+    }
+    tinygltf::Texture texture;
+    texture.name = name;
+    texture.sampler = 0;
+    texture.source = static_cast<int>(model.images.size()) - 1;
+    model.textures.push_back(std::move(texture));
+    return static_cast<int>(model.textures.size()) - 1;
+  }
+
   int add_indices(const std::vector<std::uint32_t>& indices) {
     const int view = add_view(indices.data(), indices.size() * sizeof(std::uint32_t),
                               TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
@@ -76,7 +99,7 @@ class GltfBuilder {
     v.buffer = 0;
     v.byteOffset = data.size();
     v.byteLength = size;
-    v.target = target;
+    if (target != 0) v.target = target;  // 0: image data, which has no target
     const auto* p = static_cast<const unsigned char*>(bytes);
     data.insert(data.end(), p, p + size);
     model.bufferViews.push_back(std::move(v));
@@ -128,6 +151,14 @@ void check_part(const GlbPart& part, std::size_t index, const fs::path& path) {
     SCULPTOR_CHECK(part.base_color[c] >= 0.0 && part.base_color[c] <= 1.0, InvalidArgument,
                    "{}: cannot write part '{}': base_color[{}] is {}, expected 0..1", path.string(),
                    part.name, c, part.base_color[c]);
+  }
+  if (!part.base_color_png.empty()) {
+    SCULPTOR_CHECK(detail::has_per_vertex_uvs(part.mesh), InvalidArgument,
+                   "{}: cannot write part '{}' with a texture: it has no per-vertex UVs", path.string(),
+                   part.name);
+    SCULPTOR_CHECK(part.base_color_png.size() > 8 && part.base_color_png.compare(1, 3, "PNG") == 0,
+                   InvalidArgument, "{}: cannot write part '{}': base_color_png is not PNG data",
+                   path.string(), part.name);
   }
   for (const GlbMorphTarget& t : part.morph_targets) {
     SCULPTOR_CHECK(t.offsets.rows() == part.mesh.V.rows(), InvalidArgument,
@@ -181,6 +212,8 @@ void write_glb(const fs::path& path, const std::vector<GlbPart>& parts) {
     mat.pbrMetallicRoughness.roughnessFactor = 0.6;
     mat.emissiveFactor = {0.0, 0.0, 0.0};  // tinygltf would otherwise write an empty array
     if (part.base_color[3] < 1.0) mat.alphaMode = "BLEND";
+    if (!part.base_color_png.empty())
+      mat.pbrMetallicRoughness.baseColorTexture.index = b.add_png_texture(part.base_color_png, part.name);
     b.model.materials.push_back(std::move(mat));
     prim.material = static_cast<int>(b.model.materials.size()) - 1;
 

@@ -216,8 +216,17 @@ TriMesh read_obj(const fs::path& path) {
   return parser.parse(bytes);
 }
 
-void write_obj(const fs::path& path, const TriMesh& mesh) {
+void write_obj(const fs::path& path, const TriMesh& mesh, const std::string& mtllib,
+               const std::string& material) {
   detail::check_mesh_for_write(mesh, path);
+  for (const std::string* name : {&mtllib, &material}) {
+    SCULPTOR_CHECK(name->find_first_of(" \t\r\n") == std::string::npos, InvalidArgument,
+                   "{}: cannot write material name {}: OBJ needs a single token", path.string(),
+                   quote_token(*name));
+  }
+  SCULPTOR_CHECK(mtllib.empty() == material.empty(), InvalidArgument,
+                 "{}: a material library needs a material name and the reverse (got '{}', '{}')",
+                 path.string(), mtllib, material);
   for (const FaceGroup& g : mesh.groups) {
     SCULPTOR_CHECK(!g.name.empty() && g.name.find_first_of("\r\n") == std::string::npos &&
                        detail::trim(g.name) == g.name,
@@ -233,6 +242,7 @@ void write_obj(const fs::path& path, const TriMesh& mesh) {
   const Eigen::MatrixX3i& F_n = mesh.F_n.rows() > 0 ? mesh.F_n : mesh.F;
 
   std::string out = "# sculptor OBJ\n";
+  if (!mtllib.empty()) out += "mtllib " + mtllib + "\n";
   out.reserve(static_cast<std::size_t>(mesh.V.rows() + mesh.UV.rows() + mesh.N.rows()) * 64 +
               static_cast<std::size_t>(mesh.F.rows()) * 48);
   for (Eigen::Index i = 0; i < mesh.V.rows(); ++i) {
@@ -247,6 +257,7 @@ void write_obj(const fs::path& path, const TriMesh& mesh) {
     const double row[3] = {mesh.N(i, 0), mesh.N(i, 1), mesh.N(i, 2)};
     append_row(out, "vn", row, 3);
   }
+  if (!material.empty()) out += "usemtl " + material + "\n";
   std::size_t next_group = 0;
   int group_end = -1;  // one past the open group's last face; -1 when none is open
   for (int f = 0; f < mesh.F.rows(); ++f) {

@@ -23,7 +23,9 @@ TriMesh read_mesh(const std::filesystem::path& path);
 void write_mesh(const std::filesystem::path& path, const TriMesh& mesh);
 
 TriMesh read_obj(const std::filesystem::path& path);
-void write_obj(const std::filesystem::path& path, const TriMesh& mesh);
+// With a material library (a file name beside the OBJ), writes `mtllib` and `usemtl` lines.
+void write_obj(const std::filesystem::path& path, const TriMesh& mesh,
+               const std::string& mtllib = "", const std::string& material = "");
 TriMesh read_ply(const std::filesystem::path& path);
 void write_ply(const std::filesystem::path& path, const TriMesh& mesh,
                PlyEncoding encoding = PlyEncoding::BinaryLittleEndian);
@@ -46,6 +48,9 @@ struct GlbPart {
   TriMesh mesh;
   std::vector<GlbMorphTarget> morph_targets;
   Eigen::Vector4d base_color{0.8, 0.8, 0.8, 1.0};  // RGBA, linear
+  // PNG file bytes embedded as the material's baseColorTexture (needs per-vertex UVs); the
+  // base colour factor then multiplies it, so set base_color to white for the texture as is.
+  std::string base_color_png;
 };
 void write_glb(const std::filesystem::path& path, const std::vector<GlbPart>& parts);
 
