@@ -60,6 +60,27 @@ void validate_scene(const std::vector<RenderItem>& items) {
                      "{} (one per vertex)",
                      label, m.colors.rows(), m.V.rows());
     }
+    if (item.texture.width > 0 || item.texture.height > 0) {
+      SCULPTOR_CHECK(item.texture.width > 0 && item.texture.height > 0 &&
+                         item.texture.rgba.size() ==
+                             std::size_t{4} * item.texture.width * item.texture.height,
+                     InvalidArgument, "render: {}: texture is {}x{} with {} bytes, expected {}",
+                     label, item.texture.width, item.texture.height, item.texture.rgba.size(),
+                     std::size_t{4} * item.texture.width * item.texture.height);
+      const bool per_corner = m.F_uv.rows() > 0;
+      SCULPTOR_CHECK(per_corner ? m.F_uv.rows() == m.F.rows() : m.UV.rows() == m.V.rows(),
+                     InvalidArgument,
+                     "render: {}: a texture needs mesh.UV per vertex ({} UVs for {} vertices) or "
+                     "F_uv per triangle ({} rows for {} triangles)",
+                     label, m.UV.rows(), m.V.rows(), m.F_uv.rows(), m.F.rows());
+      if (per_corner) {
+        SCULPTOR_CHECK(m.F_uv.minCoeff() >= 0 && m.F_uv.maxCoeff() < m.UV.rows(),
+                       InvalidArgument, "render: {}: F_uv indexes UV {}..{}, expected 0..{}",
+                       label, m.F_uv.minCoeff(), m.F_uv.maxCoeff(), m.UV.rows() - 1);
+      }
+      SCULPTOR_CHECK(m.UV.allFinite(), InvalidArgument, "render: {}: mesh.UV has NaN or Inf",
+                     label);
+    }
     if (item.scalars.size() > 0) {
       SCULPTOR_CHECK(item.scalars.size() == m.V.rows(), InvalidArgument,
                      "render: {}: scalars has {} values, expected {} (one per vertex)", label,
@@ -147,6 +168,21 @@ double clamp01(double v) {
   return v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v);
 }
 
+// Bilinear sample at (u, v), v up (row 0 of the image is v = 1); clamped at the borders.
+Eigen::Vector3d sample_texture(const Image& t, const Eigen::Vector2d& uv) {
+  const double x = std::clamp(uv.x() * t.width - 0.5, 0.0, t.width - 1.0);
+  const double y = std::clamp((1.0 - uv.y()) * t.height - 0.5, 0.0, t.height - 1.0);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const int x1 = std::min(x0 + 1, t.width - 1), y1 = std::min(y0 + 1, t.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  Eigen::Vector3d c;
+  for (int k = 0; k < 3; ++k)
+    c[k] = ((1 - fx) * (1 - fy) * t.pixel(x0, y0)[k] + fx * (1 - fy) * t.pixel(x1, y0)[k] +
+            (1 - fx) * fy * t.pixel(x0, y1)[k] + fx * fy * t.pixel(x1, y1)[k]) /
+           255.0;
+  return c;
+}
+
 // Colour of the surface of global face `face` at barycentric (b0, b1, 1 - b0 - b1).
 Eigen::Vector3d shade(const Scene& scene, int face, float b0f, float b1f) {
   const int item_index = scene.face_item[face];
@@ -161,6 +197,12 @@ Eigen::Vector3d shade(const Scene& scene, int face, float b0f, float b1f) {
   if (s.has_scalars) {
     const double value = b0 * item.scalars[i0] + b1 * item.scalars[i1] + b2 * item.scalars[i2];
     albedo = colormap_color(item.colormap, normalized_scalar(value, s.range));
+  } else if (item.texture.width > 0) {
+    const auto uv_of = [&](int c) -> Eigen::Vector2d {
+      return m.UV.row(m.F_uv.rows() > 0 ? m.F_uv(f, c) : m.F(f, c)).transpose();
+    };
+    const Eigen::Vector2d uv = b0 * uv_of(0) + b1 * uv_of(1) + b2 * uv_of(2);
+    albedo = sample_texture(item.texture, uv);
   } else if (item.use_vertex_colors) {
     albedo = (b0 * m.colors.row(i0).cast<double>() + b1 * m.colors.row(i1).cast<double>() +
               b2 * m.colors.row(i2).cast<double>())

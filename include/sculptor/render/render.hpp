@@ -28,6 +28,9 @@ struct RenderItem {
   Eigen::Vector3d color = kDefaultMeshColor;  // RGB in [0, 1]
   double opacity = 1.0;                       // (0, 1]; below 1 the item is translucent
   bool use_vertex_colors = false;             // interpolate mesh.colors instead of color
+  // Texture (sRGB, row 0 = v 1) sampled bilinearly at the interpolated mesh.UV (per vertex,
+  // or per corner through mesh.F_uv); wins over color and mesh.colors when not empty.
+  Image texture{};
 
   // Heat map: one value per vertex, interpolated across triangles and mapped per pixel
   // (scalars win over color and mesh.colors when present).
@@ -97,7 +100,8 @@ Camera frame_scene(const std::vector<RenderItem>& items, const OrbitAngles& angl
 
 // Throws InvalidArgument, naming the item, for a scene without triangles, a non-finite
 // vertex, a face index out of range, opacity outside (0, 1], a colour outside [0, 1], missing
-// vertex colours, or scalars that are not finite or whose count differs from the vertex count.
+// vertex colours, a texture without UVs, or scalars that are not finite or whose count differs
+// from the vertex count.
 void validate_scene(const std::vector<RenderItem>& items);
 
 // Opaque items are drawn first; translucent items are composited front to back over them
