@@ -82,7 +82,9 @@ sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfi
 sculptor_add_module(model DEPS sculptor::io)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 sculptor_add_module(anatomy DEPS sculptor::io)
-sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy)
+# learning: render for PNG textures (appearance), registration for the MakeHuman alignment
+sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy sculptor::render
+                    sculptor::registration)
 sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
 
 # CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to
