@@ -6,13 +6,14 @@
 #include <cstdlib>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/model_io.hpp"
 
 namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 5;
+constexpr int kBuilderVersion = 6;  // 6: procedural appearance basis and face UV
 }  // namespace
 
 void PopulationModelOptions::validate() const {
@@ -25,6 +26,12 @@ void PopulationModelOptions::validate() const {
                  "PopulationModelOptions.num_trait is {}, expected 1..{} (subjects)", num_trait,
                  num_subjects);
   resolution.validate();
+  SCULPTOR_CHECK(texture_size >= 16 && texture_size <= 2048, InvalidArgument,
+                 "PopulationModelOptions.texture_size is {}, expected 16..2048", texture_size);
+  SCULPTOR_CHECK(appearance_samples >= 2 && appearance_components >= 1, InvalidArgument,
+                 "PopulationModelOptions: appearance_samples {} (>= 2) and appearance_components "
+                 "{} (>= 1)",
+                 appearance_samples, appearance_components);
 }
 
 SculptorModel build_population_model(const PopulationModelOptions& o) {
@@ -40,6 +47,14 @@ SculptorModel build_population_model(const PopulationModelOptions& o) {
   learn.num_trait = o.num_trait;
   learn.name = "sculptor-default";
   SculptorModel m = learn_model(data, learn);
+  m.uv = anatomy::face_uv(o.resolution).cast<float>();
+  AppearanceOptions ao;
+  ao.width = ao.height = o.texture_size;
+  ao.procedural_samples = o.appearance_samples;
+  ao.variants_per_texture = 0;
+  ao.max_components = o.appearance_components;
+  ao.seed = o.seed;
+  build_appearance(m, ao);  // no makehuman_dir: procedural only
   m.provenance = fmt::format("built-in default: {} synthetic LUCY subjects (seed {}); {}",
                              o.num_subjects, o.seed, m.provenance);
   return m;

@@ -1,6 +1,7 @@
 #include "sculptor/model/mesh_export.hpp"
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
 
 namespace sculptor {
 
@@ -12,16 +13,28 @@ std::vector<TriMesh> part_meshes(const SculptorModel& model, const float* vertic
                                          p.num_vertices, 3)
                  .cast<double>();
     mesh.F = p.faces;
+    if (p.name == "face" && model.uv.rows() == p.num_vertices) mesh.UV = model.uv.cast<double>();
     meshes.push_back(std::move(mesh));
   }
   return meshes;
 }
 
 void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& model,
-                       const float* vertices, io::MeshFormat format) {
+                       const float* vertices, io::MeshFormat format,
+                       const std::string& face_texture_png) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   SCULPTOR_CHECK(!ec, IoError, "{}: cannot create folder: {}", dir.string(), ec.message());
+  const bool textured = !face_texture_png.empty();
+  if (textured) {
+    SCULPTOR_CHECK(format == io::MeshFormat::Obj || format == io::MeshFormat::Glb, InvalidArgument,
+                   "{}: a textured face needs OBJ (+ MTL + PNG) or GLB, not PLY/STL",
+                   dir.string());
+    const int fp = model.find_part("face");
+    SCULPTOR_CHECK(fp >= 0 && model.uv.rows() == model.parts[static_cast<std::size_t>(fp)].num_vertices,
+                   InvalidArgument, "{}: model '{}' has no face UV layout for a texture",
+                   dir.string(), model.name);
+  }
   std::vector<TriMesh> meshes = part_meshes(model, vertices);
   if (format == io::MeshFormat::Glb) {
     std::vector<io::GlbPart> parts;
@@ -29,9 +42,13 @@ void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& mo
       io::GlbPart part;
       part.name = model.parts[i].name;
       part.mesh = std::move(meshes[i]);
-      // Bone ivory for the skull parts, a skin tone for the face.
+      // Bone ivory for the skull parts, a skin tone for the face (white under a texture).
       part.base_color = part.name == "face" ? Eigen::Vector4d(0.80, 0.60, 0.50, 1.0)
                                             : Eigen::Vector4d(0.90, 0.87, 0.78, 1.0);
+      if (part.name == "face" && textured) {
+        part.base_color = Eigen::Vector4d::Ones();
+        part.base_color_png = face_texture_png;
+      }
       parts.push_back(std::move(part));
     }
     io::write_glb(dir / "head.glb", parts);
@@ -40,8 +57,19 @@ void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& mo
   const char* ext = format == io::MeshFormat::Obj   ? ".obj"
                     : format == io::MeshFormat::Ply ? ".ply"
                                                     : ".stl";
-  for (std::size_t i = 0; i < meshes.size(); ++i)
-    io::write_mesh(dir / (model.parts[i].name + ext), meshes[i]);
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    const std::string& name = model.parts[i].name;
+    if (name == "face" && textured) {
+      // The PNG first, so that the MTL and OBJ never name a file that is not there.
+      write_bytes_atomic(dir / "face_albedo.png", face_texture_png);
+      write_bytes_atomic(dir / "face.mtl",
+                         "# sculptor appearance A(alpha)\nnewmtl skin\nKa 0 0 0\nKd 1 1 1\n"
+                         "Ks 0 0 0\nd 1\nillum 1\nmap_Kd face_albedo.png\n");
+      io::write_obj(dir / "face.obj", meshes[i], "face.mtl", "skin");
+      continue;
+    }
+    io::write_mesh(dir / (name + ext), meshes[i]);
+  }
 }
 
 }  // namespace sculptor

@@ -4,6 +4,7 @@
 // subjects, D the PCA of the surgery offsets d_i = T_post^i - T_pre^i (paper, "trait"); W and P
 // learned from the jaw-open scans of a quarter of the subjects (learning/pose_learning.hpp),
 // starting from a rule (mandible -> jaw, maxilla -> root, face blended by distance to the bones).
+// Appearance: PCA of procedural skin textures in the face's UV layout (learning/appearance.hpp).
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
@@ -20,6 +21,11 @@ struct PopulationModelOptions {
   int num_shape = 50;  // the official release: 50 shape and 10 trait components
   int num_trait = 10;
   anatomy::AnatomyResolution resolution{};
+  // Appearance: procedural skins only (the default model must not need ../shared/data), a
+  // small texture and a capped component count so that the cached file stays small.
+  int texture_size = 256;
+  int appearance_samples = 40;
+  int appearance_components = 24;
   void validate() const;
 };
 
