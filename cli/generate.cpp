@@ -1,5 +1,6 @@
 #include <spdlog/spdlog.h>
 
+#include <optional>
 #include <random>
 
 #include "commands.hpp"
@@ -7,9 +8,11 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/params_io.hpp"
+#include "sculptor/render/image.hpp"
 
 namespace sculptor::cli {
 namespace {
@@ -43,13 +46,18 @@ Run add_generate(CLI::App& app) {
       "Each head gets DIR/head_NNN/ with mandible, maxilla and face meshes (or head.glb),\n"
       "params.json (the coefficients, for `sculptor forward`) and landmarks.mrk.json.\n"
       "Shape coefficients are drawn from N(0, shape-sd^2); --trait sets trait components\n"
-      "(0-based index=value); --jaw-open rotates the jaw about the condyle axis.\n\n"
-      "Example:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads");
+      "(0-based index=value); --jaw-open rotates the jaw about the condyle axis.\n"
+      "--appearance-seed draws appearance coefficients alpha ~ N(0, appearance-sd^2) and writes\n"
+      "the face textured with A(alpha) = mean + basis alpha (clamped to [0, 1]): face.obj +\n"
+      "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb.\n\n"
+      "Examples:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads\n"
+      "  sculptor generate --seed 2 --appearance-seed 7 --format glb -o out/textured");
   struct Options {
     std::string model, out, trait, format = "ply";
     std::uint64_t seed = 0;
     int count = 1;
-    double shape_sd = 1.0, jaw_open_deg = 0.0;
+    double shape_sd = 1.0, jaw_open_deg = 0.0, appearance_sd = 1.0;
+    std::optional<std::uint64_t> appearance_seed;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, kModelHelp);
@@ -61,9 +69,14 @@ Run add_generate(CLI::App& app) {
   cmd->add_option("--trait", o->trait, "Trait coefficients, e.g. 0=1.5,2=-1");
   cmd->add_option("--jaw-open", o->jaw_open_deg, "Jaw opening, degrees")
       ->check(CLI::Range(-5.0, 40.0));
-  cmd->add_option("--format", o->format, "Mesh format")
+  auto* format_opt = cmd->add_option("--format", o->format, "Mesh format (obj with --appearance-seed)")
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
-  return [o] {
+  cmd->add_option("--appearance-seed", o->appearance_seed,
+                  "Seed of the appearance coefficients: writes a textured face");
+  cmd->add_option("--appearance-sd", o->appearance_sd,
+                  "Standard deviation of the appearance coefficients")
+      ->check(CLI::Range(0.0, 5.0));
+  return [o, format_opt] {
     const SculptorModel model = load_model_or_default(o->model);
     std::mt19937_64 rng(o->seed);
     std::normal_distribution<float> normal(0.0f, static_cast<float>(o->shape_sd));
@@ -80,13 +93,32 @@ Run add_generate(CLI::App& app) {
     }
     ForwardBatch out;
     ModelEvaluator(model).evaluate(params, out);
+    if (o->appearance_seed && format_opt->count() == 0) o->format = "obj";
+    SCULPTOR_CHECK(!o->appearance_seed || o->format == "obj" || o->format == "glb",
+                   InvalidArgument,
+                   "--appearance-seed: a textured face needs --format obj or glb, not {}", o->format);
+    SCULPTOR_CHECK(!o->appearance_seed || model.num_appearance() > 0 || model.tex_mean.size() > 0,
+                   InvalidArgument,
+                   "--appearance-seed: the model '{}' has no appearance basis (tex_mean); learn one "
+                   "with `sculptor learn` or use the built-in default model",
+                   model.name);
+    std::mt19937_64 appearance_rng(o->appearance_seed.value_or(0));
+    std::normal_distribution<float> appearance_normal(0.0f, static_cast<float>(o->appearance_sd));
     const io::MeshFormat format = io::mesh_format_from_name(o->format);
     for (int b = 0; b < o->count; ++b) {
       const std::filesystem::path dir =
           std::filesystem::path(o->out) / fmt::format("head_{:03d}", b);
-      write_part_meshes(dir, model, out.vertices.row(b).data(), format);
-      write_bytes_atomic(dir / "params.json",
-                         params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
+      std::string texture_png;
+      nlohmann::json pj = params_to_json(params[static_cast<std::size_t>(b)]);
+      if (o->appearance_seed) {
+        const Eigen::VectorXf alpha = Eigen::VectorXf::NullaryExpr(model.num_appearance(), [&] {
+          return o->appearance_sd > 0 ? appearance_normal(appearance_rng) : 0.0f;
+        });
+        texture_png = encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
+        pj["appearance"] = std::vector<float>(alpha.data(), alpha.data() + alpha.size());
+      }
+      write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+      write_bytes_atomic(dir / "params.json", pj.dump(2));
       io::LandmarkSet lm;
       const Eigen::Map<const VerticesF> V(out.vertices.row(b).data(), model.num_vertices(), 3);
       for (const LandmarkGroup& g : model.landmarks) {

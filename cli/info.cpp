@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <numeric>
+
 #include "commands.hpp"
 #include "model_arg.hpp"
 #include "sculptor/model/model_io.hpp"
@@ -33,6 +35,14 @@ Run add_info(CLI::App& app) {
                  p.num_vertices, p.faces.rows(), p.first_vertex);
     fmt::print("components shape {}, trait {}, expression {}, appearance {}\n", model.num_shape(),
                model.num_trait(), model.num_expression(), model.num_appearance());
+    if (model.tex_mean.size() > 0)
+      fmt::print("appearance {}x{} texture, {} components explain {:.1f} %: {}\n", model.tex_width,
+                 model.tex_height, model.num_appearance(),
+                 100.0 * std::accumulate(model.appearance_explained_variance.begin(),
+                                         model.appearance_explained_variance.end(), 0.0),
+                 model.appearance_source.empty() ? "source unknown" : model.appearance_source);
+    else
+      fmt::print("appearance none (no texture basis)\n");
     fmt::print("pose       root + jaw (6-DoF about the condyle midpoint); correctives {}\n",
                model.posedirs_learned ? "learned" : "not learned (P = 0)");
     for (const LandmarkGroup& g : model.landmarks)

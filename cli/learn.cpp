@@ -1,9 +1,17 @@
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <optional>
 
 #include "commands.hpp"
 #include "dataset_arg.hpp"
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/learning/appearance.hpp"
 #include "sculptor/learning/learn.hpp"
+#include "sculptor/core/error.hpp"
 #include "sculptor/model/model_io.hpp"
+#include "sculptor/render/image.hpp"
 
 namespace sculptor::cli {
 
@@ -12,13 +20,18 @@ Run add_learn(CLI::App& app) {
   cmd->footer(
       "Shape S and template T: PCA of the post-op scans; trait D: PCA of post - pre (paper,\n"
       "\"Parameter Learning\"). --variant simple learns the SCULPTOR-SIMPLE ablation (every scan\n"
-      "as shape, no trait). W is assigned by rule and P is zero (the model file says so).\n\n"
+      "as shape, no trait). W is assigned by rule and P is zero (the model file says so).\n"
+      "Appearance: PCA of skin textures in the face's UV layout: the MakeHuman textures in\n"
+      "--textures (default ../shared/data/texture/makehuman when it exists) mapped to our UV,\n"
+      "plus procedural variants; without them, procedural skins only (docs/appearance.md).\n\n"
       "Examples:\n"
       "  sculptor synth population --subjects 72 -o lucy && sculptor learn lucy -o lucy.npz\n"
       "  sculptor learn synthetic:72:coarse --shape 40 --trait 20 -o small.npz");
   struct Opts {
     std::string data, out, variant = "sculptor";
-    int shape = 50, trait = 10;
+    int shape = 50, trait = 10, texture_size = 256, appearance = -1;
+    std::optional<std::string> textures;
+    std::string dump_textures;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -26,6 +39,15 @@ Run add_learn(CLI::App& app) {
   cmd->add_option("--variant", o->variant, "sculptor or simple")->check(CLI::IsMember({"sculptor", "simple"}));
   cmd->add_option("--shape", o->shape, "Shape components (-1 = all the data gives)");
   cmd->add_option("--trait", o->trait, "Trait components (-1 = all)");
+  cmd->add_option("--textures", o->textures,
+                  "Folder of MakeHuman skin textures (*_diffuse*.png + human_full_size.threejs.json); "
+                  "'none' = procedural only");
+  cmd->add_option("--texture-size", o->texture_size, "Appearance texture width and height")
+      ->check(CLI::Range(16, 2048));
+  cmd->add_option("--dump-textures", o->dump_textures,
+                  "Folder to write the appearance training textures into (PNG, for inspection)");
+  cmd->add_option("--appearance", o->appearance,
+                  "Appearance components (-1 = as many as explain 99 % of the variance)");
   return [=] {
     const learning::RegisteredDataset data = load_dataset_arg(o->data);
     learning::LearnOptions lo;
@@ -33,10 +55,38 @@ Run add_learn(CLI::App& app) {
     lo.num_shape = o->shape;
     lo.num_trait = o->trait;
     lo.name = o->variant == "simple" ? "sculptor-simple" : "sculptor-learned";
-    const SculptorModel m = learning::learn_model(data, lo);
+    SculptorModel m = learning::learn_model(data, lo);
+    learning::AppearanceOptions ao;
+    ao.width = ao.height = o->texture_size;
+    ao.num_components = o->appearance;
+    const std::filesystem::path default_textures = "../shared/data/texture/makehuman";
+    if (o->textures) {
+      if (*o->textures != "none") {
+        SCULPTOR_CHECK(std::filesystem::is_directory(*o->textures), InvalidArgument,
+                       "--textures {}: no such folder", *o->textures);
+        ao.makehuman_dir = *o->textures;
+      }
+    } else if (std::filesystem::is_directory(default_textures)) {
+      ao.makehuman_dir = default_textures;
+    } else {
+      spdlog::info("learn: {} not found; appearance from procedural skins only (--textures DIR "
+                   "adds the MakeHuman textures)",
+                   default_textures.string());
+    }
+    const learning::AppearanceReport ar =
+        learning::build_appearance(m, ao, /*keep_samples=*/!o->dump_textures.empty());
+    if (!o->dump_textures.empty()) std::filesystem::create_directories(o->dump_textures);
+    for (std::size_t i = 0; i < ar.samples.size(); ++i) {
+      const bool mh = static_cast<int>(i) < ar.makehuman_textures + ar.makehuman_variants;
+      write_png(std::filesystem::path(o->dump_textures) /
+                    fmt::format("{}_{:03d}.png", mh ? "makehuman" : "procedural", i),
+                learning::to_image(ar.samples[i]));
+    }
     save_model(o->out, m);
     fmt::print("{}: {} vertices, {} shape + {} trait components; {}\n", o->out, m.num_vertices(),
                m.num_shape(), m.num_trait(), m.provenance);
+    fmt::print("appearance: {} components explain {:.1f} % of {}\n", m.num_appearance(),
+               100.0 * ar.explained, ar.source);
     return 0;
   };
 }

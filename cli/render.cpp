@@ -86,7 +86,9 @@ Run add_render(CLI::App& app) {
       "Each input is a mesh file or a head folder (mandible/maxilla/face meshes). Several\n"
       "inputs make a contact sheet, one cell per input. --overlay-skull draws the face\n"
       "translucent over the bones. --heatmap colours the first mesh by per-vertex values\n"
-      "(.npy, a text file with one value per line, or a PLY vertex property name).\n\n"
+      "(.npy, a text file with one value per line, or a PLY vertex property name).\n"
+      "A face with UVs and a face_albedo.png beside it (`sculptor generate --appearance-seed`)\n"
+      "is drawn textured.\n\n"
       "Examples:\n"
       "  sculptor render out/head -o head.png --view three-quarter --overlay-skull\n"
       "  sculptor render jaw.ply -o err.png --heatmap error.npy --range 0,2 --colormap viridis");
@@ -132,6 +134,11 @@ Run add_render(CLI::App& app) {
                      : (name == "mandible" || name == "maxilla") ? kBoneColor
                                                                  : kDefaultMeshColor;
         if (o->overlay && is_face) item.opacity = o->opacity;
+        const std::filesystem::path dir = std::filesystem::is_directory(input)
+                                              ? std::filesystem::path(input)
+                                              : std::filesystem::path(input).parent_path();
+        if (is_face && mesh.UV.rows() > 0 && std::filesystem::exists(dir / "face_albedo.png"))
+          item.texture = read_png(dir / "face_albedo.png");
         item.mesh = std::move(mesh);
         items.push_back(std::move(item));
       }
