@@ -200,6 +200,40 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
                          {"specificity_rmse_mm", c->specificity_rmse_mm}};
   }
 
+  // Appearance compactness: the model's own stored explained-variance fractions (the dataset
+  // holds geometry only; the appearance PCA was learned from textures, learning/appearance.hpp).
+  if (!model.appearance_explained_variance.empty()) {
+    std::vector<double> k, cum;
+    double c = 0;
+    for (std::size_t i = 0; i < model.appearance_explained_variance.size(); ++i) {
+      c += model.appearance_explained_variance[i];
+      k.push_back(static_cast<double>(i + 1));
+      cum.push_back(c);
+    }
+    Plot plot;
+    plot.title = "Appearance compactness";
+    plot.x_label = "number of components";
+    plot.y_label = "explained variance (fraction)";
+    PlotSeries ser;
+    ser.name = "appearance (texture PCA)";
+    ser.x = k;
+    ser.y = cum;
+    ser.color = series_color(2);
+    plot.series.push_back(ser);
+    write_plot(out, "compactness_appearance", plot);
+    write_csv(out / "curves_appearance.csv", {"components", "compactness"}, {k, cum});
+    J["curves"]["appearance"] = {{"components", k}, {"compactness", cum},
+                                 {"source", model.appearance_source}};
+    html.p(fmt::format("Appearance: {} components of a {}x{} texture PCA explain {:.1f} % of the "
+                       "training variance ({}).",
+                       model.num_appearance(), model.tex_width, model.tex_height, 100.0 * c,
+                       model.appearance_source));
+    html.img("compactness_appearance.png",
+             "Appearance compactness (SVG: compactness_appearance.svg)");
+  } else {
+    html.p("Appearance: the model stores no appearance explained variance (no texture PCA).");
+  }
+
   // Models of the ablations, learned from the training split.
   spdlog::info("evaluate: learning SCULPTOR and SCULPTOR-SIMPLE from {} training subjects", n_train);
   learning::LearnOptions lo;
