@@ -73,6 +73,7 @@ TEST(Dataset, BadFoldersGiveClearErrors) {
   // A scan in another topology: the error names the file and both counts.
   sculptor::TriMesh m = sculptor::io::read_mesh(tmp / "subject_001/post/face.ply");
   m.V.conservativeResize(m.V.rows() - 1, 3);
+  if (m.UV.rows() > 0) m.UV.conservativeResize(m.V.rows(), 2);  // faces carry their UV layout
   m.F.resize(0, 3);
   sculptor::io::write_mesh(tmp / "subject_001/post/face.ply", m);
   const std::string msg =
