@@ -20,6 +20,9 @@ using Eigen::Vector3d;
 namespace {
 
 constexpr double kMillimetresPerUnit = 100.0;  // MakeHuman's base mesh is in decimetres
+// Hits this close to our surface count as skin candidates (the aligned heads differ by
+// ~10 mm, the mouth cavity lies ~10-25 mm inside).
+constexpr double kHitWindowMm = 30.0;
 
 // three.js JSON 3.1 face type bits.
 constexpr int kQuad = 1, kFaceMaterial = 2, kFaceUv = 4, kFaceVertexUv = 8, kFaceNormal = 16,
@@ -262,6 +265,34 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
       d += std::exp(-(V.row(v) - aligned_lm.row(a)).squaredNorm() / (2 * s2)) * Wrbf.row(a);
     V.row(v) += d;
   }
+  // Only the head's UV island is skin we want: the mouth cavity, for one, is body material
+  // too but has islands of its own (the red ovals of the maps). Flood fill over triangles
+  // that share a UV vertex, from a triangle at the nose tip.
+  std::vector<char> head_island(static_cast<std::size_t>(mh.mesh.F.rows()), 0);
+  {
+    Eigen::Index nose_v = 0;
+    (mh.mesh.V.rowwise() - mh.landmarks.at("pronasale").transpose()).rowwise().squaredNorm().minCoeff(&nose_v);
+    std::vector<std::vector<int>> by_uv(static_cast<std::size_t>(mh.mesh.UV.rows()));
+    int seed = -1;
+    for (Eigen::Index f = 0; f < mh.mesh.F.rows(); ++f)
+      for (int c = 0; c < 3; ++c) {
+        by_uv[static_cast<std::size_t>(mh.mesh.F_uv(f, c))].push_back(static_cast<int>(f));
+        if (mh.mesh.F(f, c) == nose_v) seed = static_cast<int>(f);
+      }
+    SCULPTOR_CHECK(seed >= 0, InvalidArgument, "makehuman_correspondence: no triangle at the nose tip");
+    std::vector<int> stack{seed};
+    head_island[static_cast<std::size_t>(seed)] = 1;
+    while (!stack.empty()) {
+      const int f = stack.back();
+      stack.pop_back();
+      for (int c = 0; c < 3; ++c)
+        for (int g : by_uv[static_cast<std::size_t>(mh.mesh.F_uv(f, c))])
+          if (!head_island[static_cast<std::size_t>(g)]) {
+            head_island[static_cast<std::size_t>(g)] = 1;
+            stack.push_back(g);
+          }
+    }
+  }
   // Triangles binned by their angular extent about the face centre.
   const Vector3d centre = anatomy::face_uv_centre();  // the radial graph's origin
   constexpr int kBins = 180;
@@ -284,7 +315,7 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
       e1 = std::max(e1, ang(v, 1));
       near = near && (V.row(v).transpose() - centre).norm() < 260.0;
     }
-    if (!near || a1 - a0 > 1.0 || a0 > kAzHi || a1 < kAzLo || e0 > kElHi || e1 < kElLo) continue;
+    if (!head_island[static_cast<std::size_t>(f)] || !near || a1 - a0 > 1.0 || a0 > kAzHi || a1 < kAzLo || e0 > kElHi || e1 < kElLo) continue;
     for (int bj = bin_of(e0, kElLo, kElHi); bj <= bin_of(e1, kElLo, kElHi); ++bj)
       for (int bi = bin_of(a0, kAzLo, kAzHi); bi <= bin_of(a1, kAzLo, kAzHi); ++bi)
         bins[static_cast<std::size_t>(bj) * kBins + bi].push_back(static_cast<int>(f));
@@ -322,8 +353,14 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
       const double bv = d.dot(qv) * inv;
       if (bv < 0 || bu + bv > 1) continue;
       const double dist = e2.dot(qv) * inv;
-      if (dist <= 0 || std::abs(dist - r) >= best) continue;
-      best = std::abs(dist - r);
+      if (dist <= 0) continue;
+      // The skin is the outermost surface along the ray (inside lie the mouth and nostrils);
+      // far beyond our surface lie shoulders and chest. Score: outermost within the window,
+      // else nearest to our surface.
+      const double off = std::abs(dist - r);
+      const double score = off < kHitWindowMm ? -dist : off;
+      if (score >= best) continue;
+      best = score;
       best_uv = (1 - bu - bv) * mh.mesh.UV.row(mh.mesh.F_uv(f, 0)).transpose() +
                 bu * mh.mesh.UV.row(mh.mesh.F_uv(f, 1)).transpose() +
                 bv * mh.mesh.UV.row(mh.mesh.F_uv(f, 2)).transpose();

@@ -73,7 +73,7 @@ struct Regions {
 };
 
 struct Anchors {
-  Vector3d eye_l, eye_r, exo_l, exo_r, endo_l, endo_r, prn, sn, ls, sto, li, ch_l, ch_r, pog, me;
+  Vector3d eye_l, eye_r, exo_l, exo_r, endo_l, endo_r, prn, sn, sto, ch_l, ch_r, pog, me;
 };
 
 Anchors anchors_of(const FaceLayout& L) {
@@ -92,9 +92,7 @@ Anchors anchors_of(const FaceLayout& L) {
   a.eye_r = 0.5 * (a.exo_r + a.endo_r);
   a.prn = at("pronasale");
   a.sn = at("subnasale");
-  a.ls = at("labrale_superius");
   a.sto = at("stomion");
-  a.li = at("labrale_inferius");
   a.ch_l = at("cheilion_left");
   a.ch_r = at("cheilion_right");
   a.pog = at("soft_pogonion");
@@ -106,9 +104,10 @@ Regions regions_at(const Anchors& a, const Vector3d& p) {
   Regions r;
   const bool front = p.z() > a.prn.z() - 70.0;
   if (!front) return r;
-  // Lips: an ellipse between the corners, taller below the stomion.
+  // Lips: an ellipse between the corners, the vermilion ~8 mm above and ~10 mm below the
+  // stomion (adult means; the labrale landmarks are profile extremes, not vermilion borders).
   const double half_w = 0.5 * std::abs(a.ch_l.x() - a.ch_r.x()) + 1.0;
-  const double up = a.ls.y() - a.sto.y() + 2.0, down = a.sto.y() - a.li.y() + 3.5;
+  constexpr double up = 8.0, down = 10.0;
   const double dy = p.y() - a.sto.y();
   const double e = std::pow(p.x() / half_w, 2) + std::pow(dy / (dy > 0 ? up : down), 2);
   if (p.z() > a.sto.z() - 20.0) r.lips = 1.0 - smooth01(0.75, 1.0, e);
@@ -130,7 +129,7 @@ Regions regions_at(const Anchors& a, const Vector3d& p) {
   const double cheeks = std::max(gauss2(xy2(cheek_l), 14.0), gauss2(xy2(cheek_r), 14.0));
   const double nose = gauss2((p - a.prn).squaredNorm(), 9.0);
   r.flush = std::min(1.0, cheeks + 0.8 * nose + 0.5 * gauss2((p - a.pog).squaredNorm(), 10.0));
-  r.freckle_zone = std::min(1.0, 0.15 + std::max(gauss2(xy2(cheek_l), 20.0), gauss2(xy2(cheek_r), 20.0)) +
+  r.freckle_zone = std::min(1.0, 0.03 + std::max(gauss2(xy2(cheek_l), 20.0), gauss2(xy2(cheek_r), 20.0)) +
                                      gauss2(xy2(0.5 * (a.prn + a.sn)), 14.0));
   // Beard shadow: upper lip to under the chin, cheeks below the zygoma, not on the lips.
   const double below_nose = 1.0 - smooth01(a.sn.y() - 6.0, a.sn.y() - 1.0, p.y());
@@ -160,13 +159,13 @@ void check_inputs(const FaceLayout& L, const TexelSurface& s) {
 // The variation applied to one texel colour c at point p.
 Vector3d vary(Vector3d c, const Vector3d& p, const Regions& r, const SkinVariation& v) {
   c = c.cwiseProduct(Vector3d((-v.tone_shift * Vector3d(0.6, 0.9, 1.2)).array().exp()));
-  c = c.cwiseProduct(Vector3d::Ones() + v.redness * r.flush * Vector3d(0.07, -0.12, -0.10));
+  c = c.cwiseProduct(Vector3d::Ones() + v.redness * r.flush * Vector3d(0.10, -0.16, -0.13));
   if (v.mottling > 0) {
     const double n = value_noise(p, 9.0, v.noise_seed, 1) + 0.5 * value_noise(p, 3.0, v.noise_seed, 2);
-    c *= 1.0 + 0.10 * v.mottling * n;
+    c *= 1.0 + 0.16 * v.mottling * n;
   }
   if (v.freckles > 0) {
-    const double f = freckle(p, 0.6 * v.freckles * r.freckle_zone, v.noise_seed);
+    const double f = freckle(p, 0.35 * v.freckles * r.freckle_zone, v.noise_seed);
     c = c.cwiseProduct(Vector3d::Ones() - f * Vector3d(0.22, 0.32, 0.40));
   }
   c = c.cwiseProduct(Vector3d::Ones() + v.lip_tint * r.lips * Vector3d(0.05, -0.18, -0.14));
@@ -181,8 +180,10 @@ SkinVariation sample_skin_variation(std::uint64_t seed, bool procedural) {
   std::mt19937_64 rng(mix(seed));
   std::uniform_real_distribution<double> u01(0, 1), u11(-1, 1);
   SkinVariation v;
-  v.melanin = procedural ? u01(rng) : 0.3;
-  v.tone_shift = procedural ? 0.0 : 0.35 * u11(rng);
+  // Tone spread about that of the MakeHuman maps: a wider one makes the first component
+  // (overall brightness) swallow the variance of everything else.
+  v.melanin = procedural ? 0.05 + 0.65 * u01(rng) : 0.3;
+  v.tone_shift = procedural ? 0.0 : 0.2 * u11(rng);
   v.redness = std::pow(u01(rng), 1.5);
   v.freckles = u01(rng) < 0.4 ? 0.0 : u01(rng);
   v.mottling = u01(rng);

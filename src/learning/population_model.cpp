@@ -13,7 +13,7 @@ namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 6;  // 6: procedural appearance basis and face UV
+constexpr int kBuilderVersion = 7;  // 7: procedural appearance basis and face UV (6 is taken on another branch)
 }  // namespace
 
 void PopulationModelOptions::validate() const {

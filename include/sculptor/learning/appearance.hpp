@@ -68,15 +68,17 @@ MakeHumanMesh read_makehuman_mesh(const std::filesystem::path& path);
 std::map<std::string, Eigen::Vector3d> face_alignment_landmarks(const FaceLayout& layout);
 
 struct MakeHumanMapOptions {
-  double rbf_sigma_mm = 30.0;  // Gaussian warp after the similarity: moves landmarks onto ours
+  // Gaussian warp after the similarity that moves the landmarks onto ours; wide enough not to
+  // fold the skin where the two heads' proportions differ (our chin is longer).
+  double rbf_sigma_mm = 45.0;
   void validate() const;
 };
 
 // For every texel of our layout, the MakeHuman UV of the point our face's texel maps to:
 // similarity Procrustes (with scale) on the landmarks, a Gaussian RBF warp that makes them
 // coincide, then a ray from the face centre (anatomy's radial-graph centre) through the
-// texel's 3-D point, intersected with the warped MakeHuman skin (the hit nearest our
-// surface). Texels without a hit are invalid (filled from their neighbours when sampling).
+// texel's 3-D point, intersected with the warped MakeHuman skin (the outermost hit within
+// 30 mm of our surface, else the nearest). Texels without a hit are invalid (filled from their neighbours when sampling).
 struct MakeHumanCorrespondence {
   int width = 0;
   int height = 0;
