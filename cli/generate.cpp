@@ -49,7 +49,8 @@ Run add_generate(CLI::App& app) {
       "(0-based index=value); --jaw-open rotates the jaw about the condyle axis.\n"
       "--appearance-seed draws appearance coefficients alpha ~ N(0, appearance-sd^2) and writes\n"
       "the face textured with A(alpha) = mean + basis alpha (clamped to [0, 1]): face.obj +\n"
-      "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb.\n\n"
+      "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb;\n"
+      "alpha goes to appearance.json.\n\n"
       "Examples:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads\n"
       "  sculptor generate --seed 2 --appearance-seed 7 --format glb -o out/textured");
   struct Options {
@@ -109,16 +110,21 @@ Run add_generate(CLI::App& app) {
       const std::filesystem::path dir =
           std::filesystem::path(o->out) / fmt::format("head_{:03d}", b);
       std::string texture_png;
-      nlohmann::json pj = params_to_json(params[static_cast<std::size_t>(b)]);
+      nlohmann::json appearance;
       if (o->appearance_seed) {
         const Eigen::VectorXf alpha = Eigen::VectorXf::NullaryExpr(model.num_appearance(), [&] {
           return o->appearance_sd > 0 ? appearance_normal(appearance_rng) : 0.0f;
         });
         texture_png = encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
-        pj["appearance"] = std::vector<float>(alpha.data(), alpha.data() + alpha.size());
+        appearance = {{"appearance", std::vector<float>(alpha.data(), alpha.data() + alpha.size())},
+                      {"appearance_seed", *o->appearance_seed},
+                      {"appearance_sd", o->appearance_sd}};
       }
       write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
-      write_bytes_atomic(dir / "params.json", pj.dump(2));
+      write_bytes_atomic(dir / "params.json",
+                         params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
+      // Beside params.json (which `sculptor forward` reads and which holds geometry only).
+      if (!appearance.is_null()) write_bytes_atomic(dir / "appearance.json", appearance.dump(2));
       io::LandmarkSet lm;
       const Eigen::Map<const VerticesF> V(out.vertices.row(b).data(), model.num_vertices(), 3);
       for (const LandmarkGroup& g : model.landmarks) {
