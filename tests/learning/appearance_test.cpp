@@ -88,13 +88,12 @@ TEST(FaceUv, OneUvPerFaceVertexDenserInTheCentre) {
   const double edge = s.face.UV(1, 0) - s.face.UV(0, 0);
   EXPECT_GT(centre / edge, 1.8);
   EXPECT_LT(centre / edge, 2.1);
-  // The layout from the points agrees with the grid's (vertices stay near their rays; the
-  // shaping of nose, lips and lids moves some off them).
+  // The layout from the points agrees with the grid's: the face's vertices stay on their
+  // rays through all shaping (measured max |d uv| below 1e-4, printed).
   const Eigen::MatrixX2d from_points = sa::face_uv_of_points(s.face.V);
   const Eigen::ArrayXd d = (from_points - s.face.UV).rowwise().norm().array();
-  std::printf("face_uv_of_points vs grid UV: max %.4f, mean %.5f\n", d.maxCoeff(), d.mean());
-  EXPECT_LT(d.mean(), 0.01);
-  EXPECT_LT(d.maxCoeff(), 0.1);
+  std::printf("face_uv_of_points vs grid UV: max %.3g, mean %.3g\n", d.maxCoeff(), d.mean());
+  EXPECT_LT(d.maxCoeff(), 1e-4);
 }
 
 TEST(Appearance, TexelSurfaceCoversTheWholeLayout) {
