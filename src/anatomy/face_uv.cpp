@@ -20,7 +20,9 @@ namespace {
 // get the dense texels.
 constexpr double kElevationCentreDeg = -5.0;
 
-double profile(double a) { return 0.5 * (a + std::sin(a)); }
+double profile(double a) {
+  return 0.5 * (a + std::sin(a));
+}
 
 Eigen::Vector2d uv_of_angles(const detail::FaceGrid& g, double az, double el) {
   const double ec = detail::rad(kElevationCentreDeg);
@@ -45,7 +47,9 @@ Eigen::MatrixX2d face_uv(const AnatomyResolution& resolution) {
   return uv;
 }
 
-Eigen::Vector3d face_uv_centre() { return detail::face_center(); }
+Eigen::Vector3d face_uv_centre() {
+  return detail::face_center();
+}
 
 Eigen::MatrixX2d face_uv_of_points(const Eigen::MatrixX3d& points) {
   SCULPTOR_CHECK(points.allFinite(), InvalidArgument,
@@ -57,9 +61,9 @@ Eigen::MatrixX2d face_uv_of_points(const Eigen::MatrixX3d& points) {
   for (Eigen::Index k = 0; k < points.rows(); ++k) {
     const Eigen::Vector3d q = points.row(k).transpose() - o;
     const double az = std::atan2(q.x(), q.z()), el = std::atan2(q.y(), std::hypot(q.x(), q.z()));
-    uv.row(k) = uv_of_angles(g, std::clamp(az, -g.az_max, g.az_max),
-                             std::clamp(el, g.el_min, g.el_max))
-                    .transpose();
+    uv.row(k) =
+        uv_of_angles(g, std::clamp(az, -g.az_max, g.az_max), std::clamp(el, g.el_min, g.el_max))
+            .transpose();
   }
   return uv;
 }

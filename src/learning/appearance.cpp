@@ -34,8 +34,7 @@ UvTexture from_image(const Image& img) {
 
 FaceLayout face_layout(const SculptorModel& m) {
   const int fp = m.find_part("face");
-  SCULPTOR_CHECK(fp >= 0, InvalidArgument, "appearance: the model '{}' has no 'face' part",
-                 m.name);
+  SCULPTOR_CHECK(fp >= 0, InvalidArgument, "appearance: the model '{}' has no 'face' part", m.name);
   const ModelPart& part = m.parts[static_cast<std::size_t>(fp)];
   FaceLayout L;
   L.face.V = m.v_template.middleRows(part.first_vertex, part.num_vertices).cast<double>();
@@ -73,12 +72,17 @@ TexelSurface texel_surface(const TriMesh& face, int width, int height) {
       const Eigen::Vector2d uv = face.UV.row(face.F(f, c)).transpose();
       q[c] = {uv.x() * width - 0.5, (1.0 - uv.y()) * height - 0.5};  // texel-centre coordinates
     }
-    const double area = (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
+    const double area =
+        (q[1] - q[0]).x() * (q[2] - q[0]).y() - (q[1] - q[0]).y() * (q[2] - q[0]).x();
     if (std::abs(area) < 1e-12) continue;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
-    const int x1 = std::min(width - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
-    const int y1 = std::min(height - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
+    const int x0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].x(), q[1].x(), q[2].x()}))));
+    const int x1 =
+        std::min(width - 1, static_cast<int>(std::ceil(std::max({q[0].x(), q[1].x(), q[2].x()}))));
+    const int y0 =
+        std::max(0, static_cast<int>(std::floor(std::min({q[0].y(), q[1].y(), q[2].y()}))));
+    const int y1 =
+        std::min(height - 1, static_cast<int>(std::ceil(std::max({q[0].y(), q[1].y(), q[2].y()}))));
     for (int y = y0; y <= y1; ++y)
       for (int x = x0; x <= x1; ++x) {
         const Eigen::Vector2d p(x, y);
@@ -100,7 +104,8 @@ TexelSurface texel_surface(const TriMesh& face, int width, int height) {
 
 void AppearanceOptions::validate() const {
   SCULPTOR_CHECK(width >= 16 && height >= 16 && width <= 2048 && height <= 2048, InvalidArgument,
-                 "AppearanceOptions: texture size {}x{}, expected 16..2048 per side", width, height);
+                 "AppearanceOptions: texture size {}x{}, expected 16..2048 per side", width,
+                 height);
   SCULPTOR_CHECK(num_components == -1 || num_components >= 1, InvalidArgument,
                  "AppearanceOptions.num_components is {}, expected >= 1 or -1 (by variance)",
                  num_components);
@@ -108,9 +113,10 @@ void AppearanceOptions::validate() const {
                  "AppearanceOptions.variance_fraction is {}, expected (0, 1]", variance_fraction);
   SCULPTOR_CHECK(max_components >= 1, InvalidArgument,
                  "AppearanceOptions.max_components is {}, expected >= 1", max_components);
-  SCULPTOR_CHECK(variants_per_texture >= 0 && procedural_samples >= 0, InvalidArgument,
-                 "AppearanceOptions: variants_per_texture {} and procedural_samples {} must be >= 0",
-                 variants_per_texture, procedural_samples);
+  SCULPTOR_CHECK(
+      variants_per_texture >= 0 && procedural_samples >= 0, InvalidArgument,
+      "AppearanceOptions: variants_per_texture {} and procedural_samples {} must be >= 0",
+      variants_per_texture, procedural_samples);
   mapping.validate();
 }
 
@@ -141,8 +147,8 @@ AppearanceReport learn_appearance(SculptorModel& m, const std::vector<UvTexture>
   m.tex_width = W;
   m.tex_height = H;
   m.tex_mean = all.mean.cast<float>().transpose();
-  m.tex_basis = (all.components.leftCols(k) * all.variance.head(k).cwiseSqrt().asDiagonal())
-                    .cast<float>();
+  m.tex_basis =
+      (all.components.leftCols(k) * all.variance.head(k).cwiseSqrt().asDiagonal()).cast<float>();
   m.appearance_explained_variance.clear();
   AppearanceReport r;
   for (int c = 0; c < k; ++c) {
@@ -177,18 +183,20 @@ AppearanceReport build_appearance(SculptorModel& m, const AppearanceOptions& o, 
   if (!o.makehuman_dir.empty() && std::filesystem::exists(mesh_file))
     files = makehuman_texture_files(o.makehuman_dir);
   if (!o.makehuman_dir.empty() && files.empty())
-    spdlog::warn("appearance: no MakeHuman base mesh and *_diffuse*.png in {}; procedural "
-                 "textures only",
-                 o.makehuman_dir.string());
+    spdlog::warn(
+        "appearance: no MakeHuman base mesh and *_diffuse*.png in {}; procedural "
+        "textures only",
+        o.makehuman_dir.string());
   std::uint64_t seed = o.seed * 1000003ULL;
   if (!files.empty()) {
     const MakeHumanMesh mh = read_makehuman_mesh(mesh_file);
     const MakeHumanCorrespondence map = makehuman_correspondence(layout, surface, mh, o.mapping);
     info.coverage = map.coverage;
     info.similarity_rms_mm = map.similarity_rms_mm;
-    spdlog::info("appearance: MakeHuman mapped (scale {:.3f}, landmark RMS after similarity "
-                 "{:.2f} mm, coverage {:.2f} %)",
-                 map.scale, map.similarity_rms_mm, 100.0 * map.coverage);
+    spdlog::info(
+        "appearance: MakeHuman mapped (scale {:.3f}, landmark RMS after similarity "
+        "{:.2f} mm, coverage {:.2f} %)",
+        map.scale, map.similarity_rms_mm, 100.0 * map.coverage);
     for (const auto& f : files) {
       const UvTexture t = sample_makehuman(map, remove_makehuman_watermark(read_png(f)));
       samples.push_back(t);
@@ -205,10 +213,11 @@ AppearanceReport build_appearance(SculptorModel& m, const AppearanceOptions& o, 
   }
   const std::string source =
       info.makehuman_textures > 0
-          ? fmt::format("{} MakeHuman skin textures mapped to the face UV ({:.1f} % coverage) + "
-                        "{} procedural variants of them + {} procedural skins, {}x{}",
-                        info.makehuman_textures, 100.0 * info.coverage, info.makehuman_variants,
-                        info.procedural_textures, o.width, o.height)
+          ? fmt::format(
+                "{} MakeHuman skin textures mapped to the face UV ({:.1f} % coverage) + "
+                "{} procedural variants of them + {} procedural skins, {}x{}",
+                info.makehuman_textures, 100.0 * info.coverage, info.makehuman_variants,
+                info.procedural_textures, o.width, o.height)
           : fmt::format("procedural only: {} procedural skins, {}x{}", info.procedural_textures,
                         o.width, o.height);
   AppearanceReport r = learn_appearance(m, samples, o, source);

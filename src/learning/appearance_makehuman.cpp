@@ -48,25 +48,30 @@ int best_vertex(const Eigen::MatrixX3d& V, const std::vector<bool>& body, Keep k
 // Landmarks by the same rules on both meshes, from eye centres (any point near each eye),
 // the pronasale and the stomion height. Positions are on the mesh `V` (rows flagged `body`).
 std::map<std::string, Vector3d> rule_landmarks(const Eigen::MatrixX3d& V,
-                                               const std::vector<bool>& body,
-                                               const Vector3d& eye_l, const Vector3d& eye_r,
-                                               const Vector3d& pronasale, double stomion_y,
-                                               const std::string& what) {
+                                               const std::vector<bool>& body, const Vector3d& eye_l,
+                                               const Vector3d& eye_r, const Vector3d& pronasale,
+                                               double stomion_y, const std::string& what) {
   std::map<std::string, Vector3d> L;
   auto need = [&](int v, const char* name) {
-    SCULPTOR_CHECK(v >= 0, InvalidArgument, "{}: no vertex found for the landmark '{}'", what, name);
+    SCULPTOR_CHECK(v >= 0, InvalidArgument, "{}: no vertex found for the landmark '{}'", what,
+                   name);
     return Vector3d(V.row(v).transpose());
   };
-  for (const auto& [name, c] : {std::pair{"eyelid_left", eye_l}, std::pair{"eyelid_right", eye_r}}) {
-    L[name] = need(best_vertex(V, body,
-                               [&](const Vector3d& p) { return std::hypot(p.x() - c.x(), p.y() - c.y()) < 6.0; },
-                               [](const Vector3d& p) { return p.z(); }),
-                   name);
+  for (const auto& [name, c] :
+       {std::pair{"eyelid_left", eye_l}, std::pair{"eyelid_right", eye_r}}) {
+    L[name] =
+        need(best_vertex(
+                 V, body,
+                 [&](const Vector3d& p) { return std::hypot(p.x() - c.x(), p.y() - c.y()) < 6.0; },
+                 [](const Vector3d& p) { return p.z(); }),
+             name);
   }
   const double eye_y = 0.5 * (L["eyelid_left"].y() + L["eyelid_right"].y());
   const double front = pronasale.z() - 45.0;
   auto midline = [&](double y0, double y1) {
-    return [=](const Vector3d& p) { return std::abs(p.x()) < 2.5 && p.y() >= y0 && p.y() <= y1 && p.z() > front; };
+    return [=](const Vector3d& p) {
+      return std::abs(p.x()) < 2.5 && p.y() >= y0 && p.y() <= y1 && p.z() > front;
+    };
   };
   L["soft_nasion"] = need(best_vertex(V, body, midline(eye_y - 2.0, eye_y + 14.0),
                                       [](const Vector3d& p) { return -p.z(); }),
@@ -129,7 +134,8 @@ MakeHumanMesh read_makehuman_mesh(const fs::path& path) {
                  ctx);
   const Eigen::Index nv = static_cast<Eigen::Index>(vs.size() / 3);
   MakeHumanMesh out;
-  out.mesh.V = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(vs.data(), nv, 3) *
+  out.mesh.V = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                   vs.data(), nv, 3) *
                kMillimetresPerUnit;
   out.mesh.UV = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
       uvs.data(), static_cast<Eigen::Index>(uvs.size() / 2), 2);
@@ -165,7 +171,8 @@ MakeHumanMesh read_makehuman_mesh(const fs::path& path) {
                      "{}: a body face has no per-vertex UVs (type {})", ctx, type);
       for (int c = 0; c < n; ++c)
         SCULPTOR_CHECK(fs_[uv_at + c] >= 0 && fs_[uv_at + c] < out.mesh.UV.rows(), FormatError,
-                       "{}: face UV index {} outside 0..{}", ctx, fs_[uv_at + c], out.mesh.UV.rows() - 1);
+                       "{}: face UV index {} outside 0..{}", ctx, fs_[uv_at + c],
+                       out.mesh.UV.rows() - 1);
       for (int t = 0; t + 2 < n; ++t) {  // fan split
         F.emplace_back(fs_[v_at], fs_[v_at + t + 1], fs_[v_at + t + 2]);
         Fuv.emplace_back(fs_[uv_at], fs_[uv_at + t + 1], fs_[uv_at + t + 2]);
@@ -195,14 +202,16 @@ MakeHumanMesh read_makehuman_mesh(const fs::path& path) {
   };
   const Vector3d el = centre(eye_l), er = centre(eye_r);
   const double eye_y = 0.5 * (el.y() + er.y());
-  const int prn = best_vertex(out.mesh.V, body,
-                              [&](const Vector3d& p) {
-                                return std::abs(p.x()) < 2.5 && p.y() < eye_y - 10 && p.y() > eye_y - 60;
-                              },
-                              [](const Vector3d& p) { return p.z(); });
+  const int prn = best_vertex(
+      out.mesh.V, body,
+      [&](const Vector3d& p) {
+        return std::abs(p.x()) < 2.5 && p.y() < eye_y - 10 && p.y() > eye_y - 60;
+      },
+      [](const Vector3d& p) { return p.z(); });
   SCULPTOR_CHECK(prn >= 0, FormatError, "{}: no nose tip below the eyes", ctx);
   const double sto_y = 0.5 * (centre(teeth_u).y() + centre(teeth_l).y());
-  out.landmarks = rule_landmarks(out.mesh.V, body, el, er, out.mesh.V.row(prn).transpose(), sto_y, ctx);
+  out.landmarks =
+      rule_landmarks(out.mesh.V, body, el, er, out.mesh.V.row(prn).transpose(), sto_y, ctx);
   return out;
 }
 
@@ -234,7 +243,8 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
   for (const auto& [name, p] : ours)
     if (mh.landmarks.count(name)) names.push_back(name);
   SCULPTOR_CHECK(names.size() >= 4, InvalidArgument,
-                 "makehuman_correspondence: {} shared landmarks, expected at least 4", names.size());
+                 "makehuman_correspondence: {} shared landmarks, expected at least 4",
+                 names.size());
   const auto n = static_cast<Eigen::Index>(names.size());
   Eigen::MatrixX3d src(n, 3), dst(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -271,7 +281,10 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
   std::vector<char> head_island(static_cast<std::size_t>(mh.mesh.F.rows()), 0);
   {
     Eigen::Index nose_v = 0;
-    (mh.mesh.V.rowwise() - mh.landmarks.at("pronasale").transpose()).rowwise().squaredNorm().minCoeff(&nose_v);
+    (mh.mesh.V.rowwise() - mh.landmarks.at("pronasale").transpose())
+        .rowwise()
+        .squaredNorm()
+        .minCoeff(&nose_v);
     std::vector<std::vector<int>> by_uv(static_cast<std::size_t>(mh.mesh.UV.rows()));
     int seed = -1;
     for (Eigen::Index f = 0; f < mh.mesh.F.rows(); ++f)
@@ -279,7 +292,8 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
         by_uv[static_cast<std::size_t>(mh.mesh.F_uv(f, c))].push_back(static_cast<int>(f));
         if (mh.mesh.F(f, c) == nose_v) seed = static_cast<int>(f);
       }
-    SCULPTOR_CHECK(seed >= 0, InvalidArgument, "makehuman_correspondence: no triangle at the nose tip");
+    SCULPTOR_CHECK(seed >= 0, InvalidArgument,
+                   "makehuman_correspondence: no triangle at the nose tip");
     std::vector<int> stack{seed};
     head_island[static_cast<std::size_t>(seed)] = 1;
     while (!stack.empty()) {
@@ -315,7 +329,9 @@ MakeHumanCorrespondence makehuman_correspondence(const FaceLayout& layout,
       e1 = std::max(e1, ang(v, 1));
       near = near && (V.row(v).transpose() - centre).norm() < 260.0;
     }
-    if (!head_island[static_cast<std::size_t>(f)] || !near || a1 - a0 > 1.0 || a0 > kAzHi || a1 < kAzLo || e0 > kElHi || e1 < kElLo) continue;
+    if (!head_island[static_cast<std::size_t>(f)] || !near || a1 - a0 > 1.0 || a0 > kAzHi ||
+        a1 < kAzLo || e0 > kElHi || e1 < kElLo)
+      continue;
     for (int bj = bin_of(e0, kElLo, kElHi); bj <= bin_of(e1, kElLo, kElHi); ++bj)
       for (int bi = bin_of(a0, kAzLo, kAzHi); bi <= bin_of(a1, kAzLo, kAzHi); ++bi)
         bins[static_cast<std::size_t>(bj) * kBins + bi].push_back(static_cast<int>(f));
@@ -449,8 +465,9 @@ UvTexture sample_makehuman(const MakeHumanCorrespondence& map, const Image& img)
     const int yi = std::clamp(static_cast<int>(std::floor(y)), 0, img.height - 2);
     const double fx = std::clamp(x - xi, 0.0, 1.0), fy = std::clamp(y - yi, 0.0, 1.0);
     for (int c = 0; c < 3; ++c) {
-      const double v = (1 - fx) * (1 - fy) * img.pixel(xi, yi)[c] + fx * (1 - fy) * img.pixel(xi + 1, yi)[c] +
-                       (1 - fx) * fy * img.pixel(xi, yi + 1)[c] + fx * fy * img.pixel(xi + 1, yi + 1)[c];
+      const double v =
+          (1 - fx) * (1 - fy) * img.pixel(xi, yi)[c] + fx * (1 - fy) * img.pixel(xi + 1, yi)[c] +
+          (1 - fx) * fy * img.pixel(xi, yi + 1)[c] + fx * fy * img.pixel(xi + 1, yi + 1)[c];
       rgb[3 * t + c] = static_cast<float>(v / 255.0);
     }
     hole[t] = false;

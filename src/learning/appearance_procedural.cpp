@@ -17,7 +17,9 @@ double smooth01(double a, double b, double x) {
   const double t = std::clamp((x - a) / (b - a), 0.0, 1.0);
   return t * t * (3 - 2 * t);
 }
-double gauss2(double d2, double s) { return std::exp(-d2 / (2 * s * s)); }
+double gauss2(double d2, double s) {
+  return std::exp(-d2 / (2 * s * s));
+}
 
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
   x += 0x9e3779b97f4a7c15ULL;
@@ -38,7 +40,8 @@ double value_noise(const Vector3d& p, double cell, std::uint64_t seed, int salt)
   const Vector3d q = p / cell;
   const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y())),
             k = static_cast<int>(std::floor(q.z()));
-  const double fx = smooth01(0, 1, q.x() - i), fy = smooth01(0, 1, q.y() - j), fz = smooth01(0, 1, q.z() - k);
+  const double fx = smooth01(0, 1, q.x() - i), fy = smooth01(0, 1, q.y() - j),
+               fz = smooth01(0, 1, q.z() - k);
   double v = 0;
   for (int c = 0; c < 8; ++c) {
     const int di = c & 1, dj = (c >> 1) & 1, dk = (c >> 2) & 1;
@@ -59,10 +62,12 @@ double freckle(const Vector3d& p, double density, std::uint64_t seed) {
     for (int j = j0 - 1; j <= j0 + 1; ++j)
       for (int k = k0 - 1; k <= k0 + 1; ++k) {
         if (hash01(seed, i, j, k, 7) >= density) continue;
-        const Vector3d c = kCell * Vector3d(i + hash01(seed, i, j, k, 8), j + hash01(seed, i, j, k, 9),
-                                            k + hash01(seed, i, j, k, 10));
+        const Vector3d c =
+            kCell * Vector3d(i + hash01(seed, i, j, k, 8), j + hash01(seed, i, j, k, 9),
+                             k + hash01(seed, i, j, k, 10));
         const double r = 0.45 + 0.6 * hash01(seed, i, j, k, 11);
-        dark = std::max(dark, (0.5 + 0.5 * hash01(seed, i, j, k, 12)) * gauss2((p - c).squaredNorm(), r));
+        dark = std::max(dark,
+                        (0.5 + 0.5 * hash01(seed, i, j, k, 12)) * gauss2((p - c).squaredNorm(), r));
       }
   return dark;
 }
@@ -112,31 +117,41 @@ Regions regions_at(const Anchors& a, const Vector3d& p) {
   const double e = std::pow(p.x() / half_w, 2) + std::pow(dy / (dy > 0 ? up : down), 2);
   if (p.z() > a.sto.z() - 20.0) r.lips = 1.0 - smooth01(0.75, 1.0, e);
   // Brows: an arc ~11 mm above each eye; the lash line at the eye line (closed lids).
-  for (const auto& [eye, exo, endo] : {std::array{a.eye_l, a.exo_l, a.endo_l}, std::array{a.eye_r, a.exo_r, a.endo_r}}) {
+  for (const auto& [eye, exo, endo] :
+       {std::array{a.eye_l, a.exo_l, a.endo_l}, std::array{a.eye_r, a.exo_r, a.endo_r}}) {
     const double w = 0.5 * std::abs(exo.x() - endo.x());
     const double t = (p.x() - eye.x()) / (w + 6.0);
     if (std::abs(t) < 1.0 && p.z() > eye.z() - 25.0) {
       const double yb = eye.y() + 10.0 + 2.5 * (1 - t * t) - 2.0 * t * (eye.x() > 0 ? 1 : -1);
-      r.brows = std::max(r.brows, gauss2(std::pow(p.y() - yb, 2), 2.2) * (1 - smooth01(0.7, 1.0, std::abs(t))));
+      r.brows = std::max(
+          r.brows, gauss2(std::pow(p.y() - yb, 2), 2.2) * (1 - smooth01(0.7, 1.0, std::abs(t))));
     }
     const double tl = (p.x() - eye.x()) / w;
     if (std::abs(tl) < 1.0 && p.z() > eye.z() - 15.0)
-      r.lash_line = std::max(r.lash_line, gauss2(std::pow(p.y() - eye.y() + 0.5, 2), 0.8) * (1 - smooth01(0.6, 1.0, std::abs(tl))));
+      r.lash_line = std::max(r.lash_line, gauss2(std::pow(p.y() - eye.y() + 0.5, 2), 0.8) *
+                                              (1 - smooth01(0.6, 1.0, std::abs(tl))));
   }
   // Flush of cheeks, nose and chin; freckles over nose and cheeks.
-  const Vector3d cheek_l(a.eye_l.x() + 6, a.prn.y() - 6, 0), cheek_r(a.eye_r.x() - 6, a.prn.y() - 6, 0);
-  auto xy2 = [&](const Vector3d& c) { return std::pow(p.x() - c.x(), 2) + std::pow(p.y() - c.y(), 2); };
+  const Vector3d cheek_l(a.eye_l.x() + 6, a.prn.y() - 6, 0),
+      cheek_r(a.eye_r.x() - 6, a.prn.y() - 6, 0);
+  auto xy2 = [&](const Vector3d& c) {
+    return std::pow(p.x() - c.x(), 2) + std::pow(p.y() - c.y(), 2);
+  };
   const double cheeks = std::max(gauss2(xy2(cheek_l), 14.0), gauss2(xy2(cheek_r), 14.0));
   const double nose = gauss2((p - a.prn).squaredNorm(), 9.0);
   r.flush = std::min(1.0, cheeks + 0.8 * nose + 0.5 * gauss2((p - a.pog).squaredNorm(), 10.0));
-  r.freckle_zone = std::min(1.0, 0.03 + std::max(gauss2(xy2(cheek_l), 20.0), gauss2(xy2(cheek_r), 20.0)) +
-                                     gauss2(xy2(0.5 * (a.prn + a.sn)), 14.0));
+  r.freckle_zone =
+      std::min(1.0, 0.03 + std::max(gauss2(xy2(cheek_l), 20.0), gauss2(xy2(cheek_r), 20.0)) +
+                        gauss2(xy2(0.5 * (a.prn + a.sn)), 14.0));
   // Beard shadow: upper lip to under the chin, cheeks below the zygoma, not on the lips.
   const double below_nose = 1.0 - smooth01(a.sn.y() - 6.0, a.sn.y() - 1.0, p.y());
   const double above_neck = smooth01(a.me.y() - 30.0, a.me.y() - 10.0, p.y());
   const double jaw_side = 1.0 - smooth01(55.0, 70.0, std::abs(p.x()));
-  const double cheek_line = 1.0 - smooth01(a.sto.y() + 8.0, a.sn.y() + 4.0, p.y() + 0.2 * std::abs(p.x()));
-  r.beard = std::max(0.0, below_nose * above_neck * jaw_side * std::max(cheek_line, std::abs(p.x()) < 22 ? 1.0 : 0.0) - r.lips);
+  const double cheek_line =
+      1.0 - smooth01(a.sto.y() + 8.0, a.sn.y() + 4.0, p.y() + 0.2 * std::abs(p.x()));
+  r.beard = std::max(0.0, below_nose * above_neck * jaw_side *
+                                  std::max(cheek_line, std::abs(p.x()) < 22 ? 1.0 : 0.0) -
+                              r.lips);
   return r;
 }
 
@@ -147,12 +162,14 @@ Vector3d base_tone(double melanin) {
       Vector3d(0.52, 0.35, 0.24), Vector3d(0.33, 0.21, 0.14)};
   const double t = std::clamp(melanin, 0.0, 1.0) * (kPalette.size() - 1);
   const int i = std::min(static_cast<int>(t), static_cast<int>(kPalette.size()) - 2);
-  return kPalette[static_cast<std::size_t>(i)] * (1 - (t - i)) + kPalette[static_cast<std::size_t>(i) + 1] * (t - i);
+  return kPalette[static_cast<std::size_t>(i)] * (1 - (t - i)) +
+         kPalette[static_cast<std::size_t>(i) + 1] * (t - i);
 }
 
 void check_inputs(const FaceLayout& L, const TexelSurface& s) {
-  SCULPTOR_CHECK(s.width > 0 && s.points.rows() == Eigen::Index{s.width} * s.height, InvalidArgument,
-                 "procedural skin: texel surface {}x{} has {} points", s.width, s.height, s.points.rows());
+  SCULPTOR_CHECK(s.width > 0 && s.points.rows() == Eigen::Index{s.width} * s.height,
+                 InvalidArgument, "procedural skin: texel surface {}x{} has {} points", s.width,
+                 s.height, s.points.rows());
   (void)L;
 }
 
@@ -161,7 +178,8 @@ Vector3d vary(Vector3d c, const Vector3d& p, const Regions& r, const SkinVariati
   c = c.cwiseProduct(Vector3d((-v.tone_shift * Vector3d(0.6, 0.9, 1.2)).array().exp()));
   c = c.cwiseProduct(Vector3d::Ones() + v.redness * r.flush * Vector3d(0.10, -0.16, -0.13));
   if (v.mottling > 0) {
-    const double n = value_noise(p, 9.0, v.noise_seed, 1) + 0.5 * value_noise(p, 3.0, v.noise_seed, 2);
+    const double n =
+        value_noise(p, 9.0, v.noise_seed, 1) + 0.5 * value_noise(p, 3.0, v.noise_seed, 2);
     c *= 1.0 + 0.16 * v.mottling * n;
   }
   if (v.freckles > 0) {

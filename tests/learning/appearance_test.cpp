@@ -1,6 +1,8 @@
 // Appearance model: the face UV layout, procedural skins, the texture PCA (A(0) = mean,
 // reconstruction of the training textures), model file round trip, textured OBJ/GLB output,
 // and the MakeHuman mapping (skipped without ../shared/data).
+#include "sculptor/learning/appearance.hpp"
+
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
@@ -12,7 +14,6 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
-#include "sculptor/learning/appearance.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/model/mesh_export.hpp"
@@ -180,13 +181,15 @@ TEST(Appearance, ModelFileRoundTripAndValidation) {
   // Shapes are checked: a UV row too few, a basis of the wrong texel count.
   SculptorModel bad = m;
   bad.uv.conservativeResize(bad.uv.rows() - 1, 2);
-  EXPECT_NE(sculptor::test::error_message<sculptor::FormatError>([&] { sculptor::validate_model(bad, "x"); })
-                .find("'uv' has"),
+  EXPECT_NE(sculptor::test::error_message<sculptor::FormatError>([&] {
+              sculptor::validate_model(bad, "x");
+            }).find("'uv' has"),
             std::string::npos);
   bad = m;
   bad.tex_basis.conservativeResize(bad.tex_basis.rows() - 3, Eigen::NoChange);
-  EXPECT_NE(sculptor::test::error_message<sculptor::FormatError>([&] { sculptor::validate_model(bad, "x"); })
-                .find("'tex_basis' has"),
+  EXPECT_NE(sculptor::test::error_message<sculptor::FormatError>([&] {
+              sculptor::validate_model(bad, "x");
+            }).find("'tex_basis' has"),
             std::string::npos);
   EXPECT_THROW(sl::appearance_texture(m, Eigen::VectorXf::Zero(6)), sculptor::InvalidArgument);
 }
@@ -196,9 +199,11 @@ TEST(Appearance, TexturedObjAndGlb) {
   sl::AppearanceOptions o = small_options();
   o.num_components = 4;
   sl::build_appearance(m, o);
-  const std::string png = sculptor::encode_png(sl::to_image(sl::appearance_texture(m, Eigen::VectorXf::Ones(4))));
+  const std::string png =
+      sculptor::encode_png(sl::to_image(sl::appearance_texture(m, Eigen::VectorXf::Ones(4))));
   TempDir tmp;
-  const Eigen::VectorXf V = Eigen::Map<const Eigen::VectorXf>(m.v_template.data(), m.v_template.size());
+  const Eigen::VectorXf V =
+      Eigen::Map<const Eigen::VectorXf>(m.v_template.data(), m.v_template.size());
   sculptor::write_part_meshes(tmp / "obj", m, V.data(), sculptor::io::MeshFormat::Obj, png);
   const std::string obj = slurp(tmp / "obj" / "face.obj");
   EXPECT_NE(obj.find("mtllib face.mtl"), std::string::npos);
@@ -218,7 +223,8 @@ TEST(Appearance, TexturedObjAndGlb) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model g;
   std::string err, warn;
-  ASSERT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, (tmp / "glb" / "head.glb").string())) << err;
+  ASSERT_TRUE(loader.LoadBinaryFromFile(&g, &err, &warn, (tmp / "glb" / "head.glb").string()))
+      << err;
   EXPECT_EQ(g.images.size(), 1u);
   EXPECT_EQ(g.textures.size(), 1u);
   int textured = 0;
@@ -232,8 +238,9 @@ TEST(Appearance, TexturedObjAndGlb) {
   EXPECT_EQ(textured, 1);
   EXPECT_EQ(g.images[0].width, 48);
   // PLY cannot carry a texture.
-  EXPECT_THROW(sculptor::write_part_meshes(tmp / "ply", m, V.data(), sculptor::io::MeshFormat::Ply, png),
-               sculptor::InvalidArgument);
+  EXPECT_THROW(
+      sculptor::write_part_meshes(tmp / "ply", m, V.data(), sculptor::io::MeshFormat::Ply, png),
+      sculptor::InvalidArgument);
 }
 
 TEST(Appearance, RendersATexturedFace) {
@@ -266,8 +273,9 @@ TEST(MakeHuman, MappingCoversTheFaceAndDropsTheWatermark) {
   const sl::FaceLayout L = sl::face_layout(small_model());
   const sl::TexelSurface s = sl::texel_surface(L.face, 64, 64);
   const sl::MakeHumanCorrespondence map = sl::makehuman_correspondence(L, s, mh);
-  std::printf("MakeHuman mapping: coverage %.4f, landmark RMS after similarity %.2f mm, scale %.3f\n",
-              map.coverage, map.similarity_rms_mm, map.scale);
+  std::printf(
+      "MakeHuman mapping: coverage %.4f, landmark RMS after similarity %.2f mm, scale %.3f\n",
+      map.coverage, map.similarity_rms_mm, map.scale);
   // Measured 0.929 (coarse face, 64 x 64; 0.927 at 256 x 256 on the default face): the
   // texels below the jaw line reach the neck, which is another UV island of MakeHuman's map.
   EXPECT_GT(map.coverage, 0.90);
@@ -286,7 +294,8 @@ TEST(MakeHuman, MappingCoversTheFaceAndDropsTheWatermark) {
   EXPECT_LT(hi - lo, 40);
   const sl::UvTexture t = sl::sample_makehuman(map, clean);
   // Skin: red above green above blue on average, no black holes.
-  const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>> rgb(t.rgb.data(), 64 * 64, 3);
+  const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>> rgb(t.rgb.data(),
+                                                                                       64 * 64, 3);
   const Eigen::RowVector3f mean = rgb.colwise().mean();
   EXPECT_GT(mean[0], mean[1]);
   EXPECT_GT(mean[1], mean[2]);

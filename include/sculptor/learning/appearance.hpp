@@ -7,8 +7,8 @@
 //
 //   SculptorModel m = ...;                       // with a face part and facial landmarks
 //   learning::AppearanceOptions ao;              // 256 x 256, components to 99 % variance
-//   learning::build_appearance(m, ao);           // sets uv, tex_mean, tex_basis, explained variance
-//   Image png = learning::to_image(learning::appearance_texture(m, alpha));
+//   learning::build_appearance(m, ao);           // sets uv, tex_mean, tex_basis, explained
+//   variance Image png = learning::to_image(learning::appearance_texture(m, alpha));
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
@@ -30,7 +30,7 @@ struct UvTexture {
   Eigen::VectorXf rgb;
 };
 Image to_image(const UvTexture& texture);  // clamps to [0, 1]
-UvTexture from_image(const Image& image);   // drops alpha
+UvTexture from_image(const Image& image);  // drops alpha
 
 // The face mesh in its UV layout and where its facial landmarks are.
 struct FaceLayout {
@@ -46,7 +46,7 @@ FaceLayout face_layout(const SculptorModel& model);
 struct TexelSurface {
   int width = 0;
   int height = 0;
-  Eigen::MatrixX3d points;     // one row per texel, row-major texel order (top row first)
+  Eigen::MatrixX3d points;  // one row per texel, row-major texel order (top row first)
   std::vector<bool> covered;
 };
 TexelSurface texel_surface(const TriMesh& face, int width, int height);
@@ -78,11 +78,12 @@ struct MakeHumanMapOptions {
 // similarity Procrustes (with scale) on the landmarks, a Gaussian RBF warp that makes them
 // coincide, then a ray from the face centre (anatomy's radial-graph centre) through the
 // texel's 3-D point, intersected with the warped MakeHuman skin (the outermost hit within
-// 30 mm of our surface, else the nearest). Texels without a hit are invalid (filled from their neighbours when sampling).
+// 30 mm of our surface, else the nearest). Texels without a hit are invalid (filled from their
+// neighbours when sampling).
 struct MakeHumanCorrespondence {
   int width = 0;
   int height = 0;
-  Eigen::MatrixX2f mh_uv;        // per texel
+  Eigen::MatrixX2f mh_uv;  // per texel
   std::vector<bool> valid;
   double coverage = 0.0;         // fraction of our covered texels with a MakeHuman sample
   double similarity_rms_mm = 0;  // landmark residual after the similarity (before the warp)
@@ -122,17 +123,17 @@ UvTexture procedural_texture(const FaceLayout& layout, const TexelSurface& surfa
                              const SkinVariation& variation);
 // The variation applied on top of an existing texture (tone_shift, redness, freckles,
 // mottling, lip, brow and beard tint; melanin is ignored).
-UvTexture vary_texture(const UvTexture& base, const FaceLayout& layout,
-                       const TexelSurface& surface, const SkinVariation& variation);
+UvTexture vary_texture(const UvTexture& base, const FaceLayout& layout, const TexelSurface& surface,
+                       const SkinVariation& variation);
 
 // ---- Learning and evaluation ---------------------------------------------------------------
 
 struct AppearanceOptions {
   int width = 256;  // texture size of the model (MakeHuman sources are 512 x 512)
   int height = 256;
-  int num_components = -1;           // -1: as many as explain variance_fraction
-  double variance_fraction = 0.99;   // used when num_components == -1
-  int max_components = 64;           // cap on the kept components (model file size)
+  int num_components = -1;          // -1: as many as explain variance_fraction
+  double variance_fraction = 0.99;  // used when num_components == -1
+  int max_components = 64;          // cap on the kept components (model file size)
   // Empty or missing: procedural textures only (the report says so).
   std::filesystem::path makehuman_dir;
   int variants_per_texture = 2;  // procedural variations of each MakeHuman texture
@@ -146,13 +147,13 @@ struct AppearanceReport {
   int makehuman_textures = 0;
   int makehuman_variants = 0;
   int procedural_textures = 0;
-  double coverage = 0.0;            // MakeHuman mapping coverage (0 without MakeHuman data)
+  double coverage = 0.0;  // MakeHuman mapping coverage (0 without MakeHuman data)
   double similarity_rms_mm = 0.0;
   int components = 0;
-  double explained = 0.0;           // fraction of the training variance kept
+  double explained = 0.0;               // fraction of the training variance kept
   double max_abs_reconstruction = 0.0;  // of the training textures with all kept components
-  std::string source;               // as stored in meta.appearance_source
-  std::vector<UvTexture> samples;   // the training textures (only when keep_samples)
+  std::string source;                   // as stored in meta.appearance_source
+  std::vector<UvTexture> samples;       // the training textures (only when keep_samples)
 };
 
 // PCA of the textures (all the same size) into model.tex_mean / tex_basis (columns scaled by
