@@ -3,15 +3,21 @@
 // three metal fillings with streaks; each CT segmented automatically and compared with the
 // meshes it was rendered from. Prints a Markdown table (one row per volume, then a summary).
 //
-//   build/release/bin/ct_validation [subjects=10] [first_seed=100]   (scripts/ct_validation.sh)
+//   build/release/bin/ct_validation [subjects=10] [first_seed=100] [dump_dir]   (scripts/ct_validation.sh)
+//
+// With dump_dir, each volume's ground-truth and segmented meshes are written there with the
+// per-vertex distance to the other surface ("dist", mm) and, on the ground truth, whether the
+// vertex is nearer the wrong jaw ("wrong"), for `sculptor render --heatmap dist`.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <string>
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
+#include "sculptor/io/mesh_io.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
 
@@ -20,6 +26,7 @@ using namespace sculptor;
 int main(int argc, char** argv) {
   const int subjects = argc > 1 ? std::atoi(argv[1]) : 10;
   const std::uint64_t first = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 100;
+  const std::filesystem::path dump = argc > 3 ? argv[3] : "";
   std::printf("| volume | mandible mean / p95 (mm) | maxilla mean / p95 (mm) | face mean / p95 (mm) | "
               "mandible labelled | maxilla labelled | swap | segment (s) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
@@ -56,6 +63,33 @@ int main(int argc, char** argv) {
         worst[i] = i < 6 ? std::max(worst[i], v[i]) : std::min(worst[i], v[i]);
       }
       ++volumes;
+      if (!dump.empty()) {
+        const std::filesystem::path dir = dump / (std::to_string(seed) + (state == 0 ? "_pre" : "_post"));
+        std::filesystem::create_directories(dir);
+        auto with = [](TriMesh m, const TriMesh& other, const TriMesh* wrong) {
+          const std::vector<double> d = volume::point_to_mesh_distances(m.V, other);
+          m.vertex_scalars["dist"] = Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size()));
+          if (wrong && wrong->num_faces() > 0) {
+            const std::vector<double> w = volume::point_to_mesh_distances(m.V, *wrong);
+            Eigen::VectorXd flag(m.num_vertices());
+            for (int v = 0; v < m.num_vertices(); ++v) flag(v) = w[v] < d[v] ? 1.0 : 0.0;
+            m.vertex_scalars["wrong"] = flag;
+          }
+          return m;
+        };
+        io::write_mesh(dir / "gt_mandible.ply", with(s.mandible, seg.mandible, &seg.maxilla));
+        io::write_mesh(dir / "gt_maxilla.ply", with(s.maxilla, seg.maxilla, &seg.mandible));
+        io::write_mesh(dir / "gt_face.ply", with(s.face, seg.face, nullptr));
+        io::write_mesh(dir / "seg_mandible.ply", with(seg.mandible, s.mandible, nullptr));
+        io::write_mesh(dir / "seg_maxilla.ply", with(seg.maxilla, s.maxilla, nullptr));
+        // One-sided parts of the symmetric distance, to see which side the error comes from.
+        const auto a = volume::distance_stats(volume::point_to_mesh_distances(s.mandible.V, seg.mandible));
+        const auto b = volume::distance_stats(volume::point_to_mesh_distances(seg.mandible.V, s.mandible));
+        const auto c = volume::distance_stats(volume::point_to_mesh_distances(s.maxilla.V, seg.maxilla));
+        const auto e = volume::distance_stats(volume::point_to_mesh_distances(seg.maxilla.V, s.maxilla));
+        std::fprintf(stderr, "%s: mandible gt->seg %.3f/%.2f seg->gt %.3f/%.2f; maxilla gt->seg %.3f/%.2f seg->gt %.3f/%.2f\n",
+                     dir.c_str(), a.mean, a.p95, b.mean, b.p95, c.mean, c.p95, e.mean, e.p95);
+      }
       std::printf("| %03d %s | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.1f %% | %.1f %% | %s | %.1f |\n",
                   static_cast<int>(seed), state == 0 ? "pre" : "post", dm.mean, dm.p95, dx.mean, dx.p95,
                   df.mean, df.p95, 100 * fm, 100 * fx, swap ? "yes" : "no", secs);

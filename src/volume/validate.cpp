@@ -6,7 +6,9 @@
 #include <array>
 
 #include <algorithm>
+#include <limits>
 #include <map>
+#include <memory>
 #include <numeric>
 
 #include "sculptor/core/error.hpp"
@@ -41,25 +43,73 @@ double point_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const 
 
 std::vector<double> point_to_mesh_distances(const Eigen::MatrixX3d& points, const TriMesh& mesh) {
   SCULPTOR_CHECK(mesh.num_faces() > 0, InvalidArgument, "point_to_mesh_distances: empty mesh");
+  // Exact: k-d trees over triangle centroids, each triangle within r_f of its centroid. A first
+  // bound `best` from the nearest centroids, then every triangle whose centroid lies within
+  // best + r_f is tested. Triangles are grouped by r_f (powers of two), one tree per group, so
+  // a few large triangles do not widen the search among the many small ones. (Testing only the
+  // triangles around the nearest vertices, as before, missed large triangles and overestimated
+  // distances to coarse meshes by up to 5 mm.)
+  const int nf = mesh.num_faces();
+  std::vector<double> radius(static_cast<std::size_t>(nf));
+  Eigen::MatrixX3d centroid(nf, 3);
+  double r_min = std::numeric_limits<double>::infinity();
+  for (int f = 0; f < nf; ++f) {
+    const Eigen::Vector3d c =
+        (mesh.V.row(mesh.F(f, 0)) + mesh.V.row(mesh.F(f, 1)) + mesh.V.row(mesh.F(f, 2))).transpose() / 3.0;
+    centroid.row(f) = c.transpose();
+    double r = 0;
+    for (int k = 0; k < 3; ++k) r = std::max(r, (mesh.V.row(mesh.F(f, k)).transpose() - c).norm());
+    radius[static_cast<std::size_t>(f)] = r;
+    if (r > 0) r_min = std::min(r_min, r);
+  }
+  if (!std::isfinite(r_min)) r_min = 1.0;
+  struct Group {
+    std::vector<int> faces;
+    Eigen::MatrixX3d c;
+    double r_max = 0;
+  };
+  std::map<int, Group> groups;
+  for (int f = 0; f < nf; ++f) {
+    const double r = radius[static_cast<std::size_t>(f)];
+    Group& g = groups[r <= r_min ? 0 : static_cast<int>(std::ceil(std::log2(r / r_min)))];
+    g.faces.push_back(f);
+    g.r_max = std::max(g.r_max, r);
+  }
   using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Eigen::MatrixX3d, 3, nanoflann::metric_L2_Simple>;
-  const Tree tree(3, std::cref(mesh.V), 16);
-  std::vector<std::vector<int>> around(static_cast<std::size_t>(mesh.num_vertices()));
-  for (int f = 0; f < mesh.num_faces(); ++f)
-    for (int c = 0; c < 3; ++c) around[static_cast<std::size_t>(mesh.F(f, c))].push_back(f);
+  std::vector<const Group*> gs;
+  std::vector<std::unique_ptr<Tree>> trees;
+  for (auto& [key, g] : groups) {
+    g.c.resize(static_cast<Eigen::Index>(g.faces.size()), 3);
+    for (std::size_t n = 0; n < g.faces.size(); ++n) g.c.row(static_cast<Eigen::Index>(n)) = centroid.row(g.faces[n]);
+    gs.push_back(&g);
+    trees.push_back(std::make_unique<Tree>(3, std::cref(g.c), 16));
+  }
+  auto tri = [&](const Eigen::Vector3d& p, int f) {
+    return point_triangle(p, mesh.V.row(mesh.F(f, 0)).transpose(), mesh.V.row(mesh.F(f, 1)).transpose(),
+                          mesh.V.row(mesh.F(f, 2)).transpose());
+  };
   std::vector<double> d(static_cast<std::size_t>(points.rows()));
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(dynamic, 256)
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    constexpr std::size_t k = 12;
+    constexpr std::size_t k = 4;
     std::array<Eigen::Index, k> ids;
     std::array<double, k> d2;
     const Eigen::Vector3d p = points.row(i).transpose();
-    const std::size_t found = tree.index->knnSearch(p.data(), k, ids.data(), d2.data());
-    double best = std::sqrt(d2[0]);
-    for (std::size_t n = 0; n < found; ++n)
-      for (int f : around[static_cast<std::size_t>(ids[n])])
-        best = std::min(best, point_triangle(p, mesh.V.row(mesh.F(f, 0)).transpose(),
-                                             mesh.V.row(mesh.F(f, 1)).transpose(),
-                                             mesh.V.row(mesh.F(f, 2)).transpose()));
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < trees.size(); ++t) {
+      const std::size_t found = trees[t]->index->knnSearch(p.data(), k, ids.data(), d2.data());
+      for (std::size_t n = 0; n < found; ++n) best = std::min(best, tri(p, gs[t]->faces[static_cast<std::size_t>(ids[n])]));
+    }
+    std::vector<std::pair<Eigen::Index, double>> near;
+    for (std::size_t t = 0; t < trees.size(); ++t) {
+      const double reach = best + gs[t]->r_max;
+      near.clear();
+      trees[t]->index->radiusSearch(p.data(), reach * reach, near, nanoflann::SearchParams(32, 0, false));
+      for (const auto& [n, dc2] : near) {
+        const int f = gs[t]->faces[static_cast<std::size_t>(n)];
+        if (std::sqrt(dc2) - radius[static_cast<std::size_t>(f)] < best) best = std::min(best, tri(p, f));
+      }
+    }
     d[static_cast<std::size_t>(i)] = best;
   }
   return d;

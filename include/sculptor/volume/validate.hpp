@@ -13,9 +13,8 @@ struct DistanceStats {
   int samples = 0;
 };
 
-// Distances (mm) from points to the nearest point of a triangle mesh (exact point-triangle
-// distance over the triangles around the k nearest vertices; exact for meshes whose triangles
-// are small next to the distances, which holds for flying-edges output).
+// Distances (mm) from points to the nearest point of a triangle mesh (exact, for any triangle
+// sizes: a k-d tree over triangle centroids bounded by each triangle's circumscribing radius).
 std::vector<double> point_to_mesh_distances(const Eigen::MatrixX3d& points, const TriMesh& mesh);
 DistanceStats distance_stats(std::vector<double> d);
 
