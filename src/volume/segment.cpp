@@ -379,9 +379,16 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     const double marrow_min = pk.soft + 0.25 * (rep.bone_iso_hu - pk.soft);
     std::vector<std::uint8_t> before = closed;
     fill_holes(g, closed, [&](int, const std::vector<int>&) { return true; });
-    // Accept each filled hole by its mean value (air sinuses and soft-tissue cavities stay out).
+    // Candidates: the filled holes, and the voxels the closing added deep inside the closed mask
+    // (not within a voxel of its outside: thin cancellous layers, e.g. of the palate, that the
+    // closing itself shut; they are not holes of `closed`, and leaving them out of the mask left
+    // closed inner surfaces 1.5 mm under the cortex). Crevices the closing bridged at the outer
+    // surface stay out. Each candidate piece is accepted by its mean value (air sinuses and
+    // soft-tissue cavities stay out).
+    std::vector<std::uint8_t> deep = closed;
+    morph(g, deep, 1, false);
     std::vector<std::uint8_t> hole(g.n());
-    for (std::size_t p = 0; p < g.n(); ++p) hole[p] = closed[p] && !before[p];
+    for (std::size_t p = 0; p < g.n(); ++p) hole[p] = !mask[p] && ((closed[p] && !before[p]) || deep[p]);
     std::vector<int> hl;
     std::vector<std::size_t> hs;
     const int nh = label_components(g, hole, 1, hl, hs);
@@ -475,11 +482,13 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
     Eigen::Vector2d atb = Eigen::Vector2d::Zero();
     std::size_t n_enamel = 0;
+    double enamel_front_z = -1e300;
     const double half_y = chin_y + 0.5 * (top_y - chin_y);
     for (std::size_t p = 0; p < g.n(); ++p) {
       if (!core[p] || hu[p] < enamel) continue;
       const Eigen::Vector3d x = world(p);
       if (x.y() > half_y || x.z() < mid.z() - 10.0 || in_spine_zone(x) || hu[p] >= 3000) continue;
+      enamel_front_z = std::max(enamel_front_z, x.z());
       const Eigen::Vector2d r(1.0, x.z());
       ata += r * r.transpose();
       atb += r * x.y();
@@ -502,8 +511,13 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       if (occlusal && !in_spine_zone(x)) {
         const double dy = x.y() - occl_y(x);
         if (dy < -4.0 && x.y() > chin_y - 1.0) seeds_mand.push_back(p);
-        if (hu[p] >= enamel && dy < -1.0 && dy > -9.0) seeds_mand.push_back(p);
-        if (hu[p] >= enamel && dy > 1.0 && dy < 9.0) seeds_max.push_back(p);
+        // Not for the incisors and canines (the front 14 mm of the arch): with an overbite the
+        // upper incisal edges lie below the plane and the lower ones above it (seeding them by
+        // side gave upper incisor tips to the mandible); the watershed splits them at the
+        // overjet instead.
+        const bool front_teeth = x.z() > enamel_front_z - 14.0;
+        if (!front_teeth && hu[p] >= enamel && dy < -1.0 && dy > -9.0) seeds_mand.push_back(p);
+        if (!front_teeth && hu[p] >= enamel && dy > 1.0 && dy < 9.0) seeds_max.push_back(p);
         // Midline bone well above the teeth: palate, nasal skeleton, cranium (the rami are lateral).
         if (dy > 15.0 && std::abs(x.x() - chin.x()) < 25.0) seeds_max.push_back(p);
       }
