@@ -91,9 +91,14 @@ find_package(ITK 5.2 REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITK
              ITKIOGDCM ITKIOPNG ITKIOTIFF)
 find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersGeneral
              FiltersModeling)
+# GDCM directly for the DICOM series writer (dicom_write.cpp); ITK's GDCM module may already
+# have imported its targets.
+if(NOT TARGET gdcmMSFF)
+  find_package(GDCM REQUIRED)
+endif()
 sculptor_add_module(volume DEPS sculptor::anatomy)  # anatomy: inside_depth_mm (exact EDT)
 target_include_directories(sculptor_volume SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
-target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} VTK::CommonCore VTK::CommonDataModel
+target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} gdcmMSFF VTK::CommonCore VTK::CommonDataModel
                       VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersModeling)
 
 sculptor_add_module(registration DEPS sculptor::io cholmod_lib)

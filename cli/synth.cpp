@@ -13,6 +13,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/volume_io.hpp"
+#include "sculptor/volume/dicom.hpp"
 
 namespace sculptor::cli {
 
@@ -53,15 +54,18 @@ Run add_synth(CLI::App& app) {
       "With --ct, each state also gets ct.nii.gz (HU, 0.48 x 0.48 x 1 mm, 512 x 512 in-plane,\n"
       "noise, PSF, --ct-metal fillings with streak artefacts) and labels.nii.gz (0 air, 1 soft\n"
       "tissue, 2 maxilla, 3 mandible; teeth belong to their jaw). The face is closed by a cone\n"
-      "behind it so that soft tissue fills the head (docs/ct-validation.md).\n\n"
+      "behind it so that soft tissue fills the head (docs/ct-validation.md). --ct-dicom also\n"
+      "writes the CT as a DICOM series, ct_dicom/CT0000.dcm ... (one file per axial slice, LPS\n"
+      "positions, stored HU + 1024 with RescaleIntercept -1024; about 125 MB per state).\n\n"
       "Example:\n  sculptor synth population --subjects 72 --seed 1 -o out/lucy\n"
-      "  sculptor synth population --subjects 10 --ct --ct-metal 3 -o out/lucy_ct");
+      "  sculptor synth population --subjects 10 --ct --ct-metal 3 -o out/lucy_ct\n"
+      "  sculptor synth population --subjects 1 --ct --ct-dicom -o out/lucy_dicom");
   struct PopOptions {
     std::string out, resolution = "default";
     std::uint64_t seed = 0;
     int subjects = 72;
     double jaw_open_fraction = 0.25;
-    bool ct = false;
+    bool ct = false, ct_dicom = false;
     int ct_metal = 0;
   };
   auto po = std::make_shared<PopOptions>();
@@ -72,12 +76,14 @@ Run add_synth(CLI::App& app) {
                   "Fraction of subjects with an extra jaw-open scan")
       ->check(CLI::Range(0.0, 1.0));
   pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
+  pop->add_flag("--ct-dicom", po->ct_dicom, "With --ct: also write the CT as a DICOM series (ct_dicom/)");
   pop->add_option("--ct-metal", po->ct_metal, "Teeth with a metal filling (streak artefacts) per CT")
       ->check(CLI::NonNegativeNumber);
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
   auto run_population = [po] {
     namespace fs = std::filesystem;
+    SCULPTOR_CHECK(po->ct || !po->ct_dicom, InvalidArgument, "synth population: --ct-dicom needs --ct");
     const auto t0 = std::chrono::steady_clock::now();
     anatomy::AnatomyOptions options;
     if (po->resolution == "coarse") options.resolution = anatomy::AnatomyResolution::coarse();
@@ -117,6 +123,11 @@ Run add_synth(CLI::App& app) {
               const fs::path sd = dir / (state == 0 ? "pre" : "post");
               io::write_volume(sd / "ct.nii.gz", ct.hu);
               io::write_volume(sd / "labels.nii.gz", ct.labels);
+              if (po->ct_dicom)
+                volume::write_dicom_series(sd / "ct_dicom", ct.hu,
+                                           {.series_description = fmt::format(
+                                                "sculptor synthetic CT, seed {} {}", seed,
+                                                state == 0 ? "pre" : "post")});
             }
           }
           nlohmann::json j = plan.to_json();

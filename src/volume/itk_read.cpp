@@ -189,7 +189,101 @@ bool natural_less(const std::string& a, const std::string& b) {
   return a.size() - i < b.size() - j;
 }
 
+// Structural check of one DICOM file before GDCM reads it: GDCM 3.0.21 (Debian) stops on an
+// assert (abort) for files cut inside their header or data set, and reads a file cut inside
+// its pixel data without complaint. This walks the element stream (preamble, "DICM", the
+// explicit-VR meta group, then the data set in its transfer syntax: explicit or implicit VR,
+// little or big endian; sequences and items are entered, encapsulated pixel fragments skipped)
+// and checks that every element's value lies inside the file. It decodes no values but the
+// transfer syntax UID. Deflated data sets are not walked. Throws FormatError naming the file.
+void check_dicom_structure(const fs::path& file) {
+  const std::string b = read_file_bytes(file);
+  const std::size_t n = b.size();
+  auto u16 = [&](std::size_t at, bool big) {
+    const auto x = static_cast<unsigned>(static_cast<unsigned char>(b[at])), y = static_cast<unsigned>(static_cast<unsigned char>(b[at + 1]));
+    return big ? (x << 8) | y : x | (y << 8);
+  };
+  auto u32 = [&](std::size_t at, bool big) {
+    const std::uint32_t lo = u16(at, big), hi = u16(at + 2, big);
+    return big ? (lo << 16) | hi : lo | (hi << 16);
+  };
+  auto fail = [&](std::size_t at, const std::string& what) {
+    throw FormatError(fmt::format("{}: truncated or corrupt DICOM file ({} at byte {} of {})",
+                                  file.string(), what, at, n));
+  };
+  std::size_t pos = 0;
+  if (n >= 132 && b.compare(128, 4, "DICM") == 0) pos = 132;
+  else if (!(n >= 8 && (u16(0, false) == 0x0008 || u16(0, false) == 0x0002)))
+    fail(0, "no DICM prefix and no group 0002/0008 element at the start");
+  bool explicit_vr = pos == 132, big = false, in_meta = pos == 132, deflated = false, encapsulated = false;
+  bool rows = false, pixels = false;  // an image (Rows given) must end with its pixel data
+  std::string syntax;
+  static const std::string long_vrs = "OBODOFOLOVOWSQSVUCURUTUNUV";
+  while (pos < n) {
+    if (in_meta && (pos + 2 > n || u16(pos, false) != 0x0002)) {  // end of the meta group
+      in_meta = false;
+      while (!syntax.empty() && (syntax.back() == '\0' || syntax.back() == ' ')) syntax.pop_back();
+      explicit_vr = syntax != "1.2.840.10008.1.2";
+      big = syntax == "1.2.840.10008.1.2.2";
+      deflated = syntax == "1.2.840.10008.1.2.1.99";
+      if (deflated) return;
+      continue;
+    }
+    if (pos + 8 > n) fail(pos, "element header cut");
+    const bool be = big && !in_meta;
+    const unsigned group = u16(pos, be), elem = u16(pos + 2, be);
+    std::uint64_t len;
+    std::size_t header = 8;
+    if (group == 0xFFFE) {  // item / delimiters: no VR in any syntax
+      len = u32(pos + 4, be);
+      if (elem == 0xE000 && encapsulated && len != 0xFFFFFFFFu) {
+        if (pos + 8 + len > n) fail(pos, "pixel data fragment runs past the end");
+        pos += 8 + len;
+        continue;
+      }
+      if (elem == 0xE0DD) encapsulated = false;
+      pos += 8;  // enter the item (its elements follow)
+      continue;
+    }
+    bool descend = false;
+    if (explicit_vr || in_meta) {
+      const std::string vr = b.substr(pos + 4, 2);
+      bool is_long = false;
+      for (std::size_t v = 0; v + 1 < long_vrs.size(); v += 2) is_long = is_long || long_vrs.compare(v, 2, vr) == 0;
+      if (is_long) {
+        if (pos + 12 > n) fail(pos, "element header cut");
+        len = u32(pos + 8, be);
+        header = 12;
+      } else {
+        len = u16(pos + 6, be);
+      }
+      descend = vr == "SQ";
+    } else {
+      len = u32(pos + 4, be);
+    }
+    rows = rows || (group == 0x0028 && elem == 0x0010);
+    pixels = pixels || (group == 0x7FE0 && elem == 0x0010);
+    if (len == 0xFFFFFFFFu) {  // undefined length: a sequence, or encapsulated pixel data
+      if (group == 0x7FE0 && elem == 0x0010) encapsulated = true;
+      pos += header;
+      continue;
+    }
+    if (descend) {  // defined-length sequence: walk its items
+      pos += header;
+      continue;
+    }
+    if (pos + header + len > n)
+      fail(pos, fmt::format("element ({:04x},{:04x}) of {} bytes runs past the end", group, elem, len));
+    if (in_meta && group == 0x0002 && elem == 0x0010) syntax = b.substr(pos + header, len);
+    pos += header + len;
+  }
+  if (rows && !pixels) fail(n, "an image without its pixel data element");
+}
+
 RawVolume read_dicom_series(const fs::path& dir, const ItkReadOptions& o, RawVolume& info) {
+  // Every file GDCM will scan is checked first (GDCM aborts on truncated files).
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_regular_file() && e.path().filename().string().front() != '.') check_dicom_structure(e.path());
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(true);
   names->SetGlobalWarningDisplay(false);
@@ -244,11 +338,23 @@ RawVolume read_dicom_series(const fs::path& dir, const ItkReadOptions& o, RawVol
         normal = {r[1] * c[2] - r[2] * c[1], r[2] * c[0] - r[0] * c[2], r[0] * c[1] - r[1] * c[0]};
       pos.push_back(normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2]);
     }
+    {  // duplicates first (GDCM then falls back to name order, which reads as non-monotonic)
+      std::vector<std::pair<double, std::size_t>> sorted;
+      for (std::size_t s = 0; s < pos.size(); ++s) sorted.emplace_back(pos[s], s);
+      std::sort(sorted.begin(), sorted.end());
+      for (std::size_t s = 1; s < sorted.size(); ++s)
+        SCULPTOR_CHECK(sorted[s].first - sorted[s - 1].first > 1e-3, FormatError,
+                       "{}: duplicate slice position {:.3f} mm ({} and {}): two slices at one place",
+                       dir.string(), sorted[s].first, files[sorted[s - 1].second], files[sorted[s].second]);
+    }
     std::vector<double> gaps;
     for (std::size_t s = 1; s < pos.size(); ++s) gaps.push_back(pos[s] - pos[s - 1]);
     const double g0 = gaps.front();
     for (std::size_t s = 0; s < gaps.size(); ++s) {
-      SCULPTOR_CHECK(std::abs(gaps[s]) > 1e-6 && gaps[s] * g0 > 0, FormatError,
+      SCULPTOR_CHECK(std::abs(gaps[s]) > 1e-3, FormatError,
+                     "{}: duplicate slice position {:.3f} mm ({} and {}): two slices at one place",
+                     dir.string(), pos[s], files[s], files[s + 1]);
+      SCULPTOR_CHECK(gaps[s] * g0 > 0, FormatError,
                      "{}: slice positions are not monotonic ({} and {} at {:.3f} and {:.3f} mm)",
                      dir.string(), files[s], files[s + 1], pos[s], pos[s + 1]);
       SCULPTOR_CHECK(std::abs(gaps[s] - g0) <= 0.01 * std::abs(g0) + 1e-3, FormatError,
