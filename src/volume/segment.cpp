@@ -511,13 +511,14 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       if (occlusal && !in_spine_zone(x)) {
         const double dy = x.y() - occl_y(x);
         if (dy < -4.0 && x.y() > chin_y - 1.0) seeds_mand.push_back(p);
-        // Not for the incisors and canines (the front 14 mm of the arch): with an overbite the
-        // upper incisal edges lie below the plane and the lower ones above it (seeding them by
-        // side gave upper incisor tips to the mandible); the watershed splits them at the
-        // overjet instead.
+        // Incisors and canines (the front 14 mm of the arch) only from 4 mm off the plane: with
+        // an overbite the upper incisal edges lie below the plane and the lower ones above it
+        // (seeding them from 1 mm gave upper incisor tips to the mandible); the watershed
+        // splits the edges at the overjet.
         const bool front_teeth = x.z() > enamel_front_z - 14.0;
-        if (!front_teeth && hu[p] >= enamel && dy < -1.0 && dy > -9.0) seeds_mand.push_back(p);
-        if (!front_teeth && hu[p] >= enamel && dy > 1.0 && dy < 9.0) seeds_max.push_back(p);
+        const double near_mm = front_teeth ? 4.0 : 1.0, far_mm = front_teeth ? 12.0 : 9.0;
+        if (hu[p] >= enamel && dy < -near_mm && dy > -far_mm) seeds_mand.push_back(p);
+        if (hu[p] >= enamel && dy > near_mm && dy < far_mm) seeds_max.push_back(p);
         // Midline bone well above the teeth: palate, nasal skeleton, cranium (the rami are lateral).
         if (dy > 15.0 && std::abs(x.x() - chin.x()) < 25.0) seeds_max.push_back(p);
       }
