@@ -84,16 +84,19 @@ TEST(SegmentSynthetic, ReducedLucyCtMeetsTheIssueTolerances) {
   std::cout << "labelled mandible " << fm << " maxilla " << fx << "\n";
   std::cout << "open edges mandible " << volume::non_manifold_or_boundary_edges(seg.mandible)
             << " maxilla " << volume::non_manifold_or_boundary_edges(seg.maxilla) << "\n";
-  // The issue's targets are mean <= 0.25 mm (bones), <= 0.3 mm (face), p95 <= 0.8 mm, >= 99 %
-  // labelled. Met here: the face. Not met: the bones, because the synthetic coronoid processes
-  // pass through the maxilla volume (about 1 ml of overlap in the anatomy generator), which no CT
-  // can show; docs/ct-validation.md has the table. These bounds guard what is reached.
+  // The issue's targets (at LUCY's 0.48 x 0.48 x 1 mm) are mean <= 0.25 mm (bones), <= 0.3 mm
+  // (face), p95 <= 0.8 mm, >= 99 % labelled. This reduced case (0.6 mm in-plane, seed 11)
+  // measured mandible 0.243 / 0.48 mm, maxilla 0.258 / 0.36 mm, labelled 98.9 / 99.7 %, face
+  // 0.148 / 0.24 mm; the bounds below leave a little room over that (the coarser voxels put
+  // the maxilla just over 0.25 mm; docs/ct-validation.md has the full-resolution table).
   EXPECT_LE(df.mean, 0.3);
   EXPECT_LE(df.p95, 0.8);
-  EXPECT_LE(dm.mean, 0.8);
-  EXPECT_LE(dx.mean, 0.9);
-  EXPECT_GE(fm, 0.85);
-  EXPECT_GE(fx, 0.93);
+  EXPECT_LE(dm.mean, 0.3);
+  EXPECT_LE(dx.mean, 0.3);
+  EXPECT_LE(dm.p95, 0.8);
+  EXPECT_LE(dx.p95, 0.8);
+  EXPECT_GE(fm, 0.985);
+  EXPECT_GE(fx, 0.99);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.mandible), 0);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.maxilla), 0);
   // No swap: each segmented jaw is nearer its own ground truth than the other one.
