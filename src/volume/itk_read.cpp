@@ -15,6 +15,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -163,6 +165,34 @@ void check_metaimage_data(const fs::path& path, itk::ImageIOBase& io) {
   SCULPTOR_CHECK(have >= need, FormatError,
                  "{}: data file {} is truncated ({} bytes, the header declares {})", path.string(),
                  raw.string(), have, need);
+}
+
+// ITK's NIfTI reader also reads an uncompressed .nii cut in its voxel data without complaint
+// (gzip fails in the decoder): the file must hold vox_offset (NIfTI-1 header byte 108, float32,
+// either endianness as the header's sizeof_hdr tells) plus the declared data.
+void check_nifti_data(const fs::path& path, itk::ImageIOBase& io) {
+  if (path.extension() != ".nii") return;
+  std::string h(112, '\0');
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in.read(h.data(), 112)) return;  // ITK has already refused a short header
+  }
+  auto u32 = [&](std::size_t at, bool swap) {
+    std::uint32_t x;
+    std::memcpy(&x, h.data() + at, 4);
+    return swap ? __builtin_bswap32(x) : x;
+  };
+  const bool swap = u32(0, false) != 348;
+  const std::uint32_t raw = u32(108, swap);
+  float offset;
+  std::memcpy(&offset, &raw, 4);
+  if (!(offset >= 0) || !std::isfinite(offset)) return;
+  std::error_code ec;
+  const std::uintmax_t have = fs::file_size(path, ec);
+  const std::uint64_t need = static_cast<std::uint64_t>(offset) + io.GetImageSizeInBytes();
+  SCULPTOR_CHECK(!ec && have >= need, FormatError,
+                 "{}: truncated NIfTI ({} bytes, the header declares {} from vox_offset {})", path.string(),
+                 have, need, offset);
 }
 
 // Natural order: "slice2.png" before "slice10.png".
@@ -460,6 +490,7 @@ RawVolume itk_read(const fs::path& path, const ItkReadOptions& o) {
       throw FormatError(fmt::format("{}: {}", path.string(), itk_message(e)));
     }
     if (format == "metaimage") check_metaimage_data(path, *io);
+    if (format == "nifti") check_nifti_data(path, *io);
     const bool stack = format == "tiff-stack" || format == "png-stack";
     if (stack) {
       v = read_stack(path.parent_path(), {path.string()}, format, o, info);

@@ -91,6 +91,18 @@ TEST(ReadVolume, BadHeadersGiveClearErrors) {
   write_bytes_atomic(dir / "short.nhdr", nrrd_header("8 8 8", "1 1 1"));
   EXPECT_NE(error_message<FormatError>([&] { volume::read_volume(dir / "short.nhdr"); }).find("short.nhdr"),
             std::string::npos);
+  {  // gzip NIfTI and plain NIfTI cut in their voxel data
+    VolumeI16 v;
+    v.dims = {16, 16, 16};
+    v.voxels.assign(v.num_voxels(), 7);
+    for (const char* name : {"cut.nii.gz", "cut.nii"}) {
+      io::write_volume(dir / name, v);
+      const std::string bytes = read_file_bytes(dir / name);
+      write_bytes_atomic(dir / name, bytes.substr(0, bytes.size() * 2 / 3));
+      EXPECT_NE(error_message<FormatError>([&] { volume::read_volume(dir / name); }).find(name), std::string::npos)
+          << name;
+    }
+  }
   write_bytes_atomic(dir / "garbage.nii", std::string(400, 'x'));
   EXPECT_NE(error_message<FormatError>([&] { volume::read_volume(dir / "garbage.nii"); }).find("garbage.nii"),
             std::string::npos);
