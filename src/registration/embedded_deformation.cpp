@@ -450,6 +450,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
   result.mesh = template_mesh;
   result.initial_alignment = detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
   Eigen::MatrixX3d V = result.initial_alignment.apply(template_mesh.V);
+  const Eigen::MatrixX3d V_aligned = V;  // the fold guard's reference
 
   const SurfaceIndex target_index(target);
   const std::vector<int> samples = sample_target_vertices(
@@ -491,6 +492,11 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
     }
     SCULPTOR_CHECK(current.allFinite(), NumericalError,
                    "embedded deformation: non-finite vertices after the sigma {} mm stage", sigma);
+    if (options.repair_folds) {
+      const FlipRepairReport fr = repair_flips(current, V_aligned, template_mesh.F, options.fold_repair);
+      report.folds_repaired = fr.bad_before;
+      report.folds_left = fr.bad_after;
+    }
     V = current;
     report.seconds = std::chrono::duration<double>(Clock::now() - t_stage).count();
     report.solve_seconds = problem.solve_seconds();  // a fresh system per stage

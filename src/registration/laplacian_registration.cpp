@@ -61,6 +61,7 @@ class FaceProblem {
 
   Eigen::MatrixX3d positions(const Eigen::MatrixX3d& D) const { return X0_ + D; }
   const Eigen::MatrixX3d& displacement() const { return D_; }
+  void set_displacement(const Eigen::MatrixX3d& D) { D_ = D; }
   int unknowns() const { return static_cast<int>(D_.size()); }
   double solve_seconds() const { return sys_->solve_seconds(); }
 
@@ -175,6 +176,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   result.initial_alignment =
       detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
   Eigen::MatrixX3d X0 = result.initial_alignment.apply(template_mesh.V);
+  const Eigen::MatrixX3d X_aligned = X0;  // the fold guard's reference
   if (!options.embedded_spacing_mm.empty()) {
     EmbeddedDeformationOptions ed;
     ed.node_spacing_mm = options.embedded_spacing_mm;
@@ -182,6 +184,8 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     ed.lambda_l = options.lambda_l;
     ed.align_landmarks = false;
     ed.correspondences = options.correspondences;
+    ed.repair_folds = options.repair_folds;
+    ed.fold_repair = options.fold_repair;
     ed.threads = threads;
     TriMesh aligned = template_mesh;
     aligned.V = X0;
@@ -229,6 +233,12 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     }
     SCULPTOR_CHECK(current.allFinite(), NumericalError,
                    "laplacian registration: non-finite vertices after stage {}", report.name);
+    if (options.repair_folds) {
+      const FlipRepairReport fr = repair_flips(current, X_aligned, template_mesh.F, options.fold_repair);
+      report.folds_repaired = fr.bad_before;
+      report.folds_left = fr.bad_after;
+      if (fr.bad_before > 0) problem.set_displacement(current - X0);
+    }
     report.seconds = std::chrono::duration<double>(Clock::now() - t_stage).count();
     report.solve_seconds = problem.solve_seconds() - solve_before;
     result.stages.push_back(report);

@@ -32,6 +32,7 @@
 
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/registration/correspondences.hpp"
+#include "sculptor/registration/flip_guard.hpp"
 #include "sculptor/registration/result.hpp"
 
 namespace sculptor::registration {
@@ -53,6 +54,10 @@ struct EmbeddedDeformationOptions {
   int pcg_iterations = 20;
   double pcg_tolerance = 1e-6;  // relative residual
   bool align_landmarks = true;   // rigid Procrustes on the landmarks before the first stage
+  // Fold guard after every stage (flip_guard.hpp; not in the paper): smooths the displacement
+  // where triangles flipped or collapsed against the aligned template, so no output folds.
+  bool repair_folds = true;
+  FlipRepairOptions fold_repair{};
   CorrespondenceOptions correspondences{};
   int threads = 0;  // 0 = all available (OpenMP)
 

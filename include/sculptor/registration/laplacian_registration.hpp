@@ -15,6 +15,7 @@
 
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/registration/correspondences.hpp"
+#include "sculptor/registration/flip_guard.hpp"
 #include "sculptor/registration/result.hpp"
 
 namespace sculptor::registration {
@@ -32,6 +33,10 @@ struct LaplacianRegistrationOptions {
   int iterations_per_stage = 10;
   double convergence_mm = 0.005;
   bool align_landmarks = true;
+  // Fold guard after every stage (flip_guard.hpp; not in the paper): smooths the displacement
+  // where triangles flipped or collapsed against the aligned template, so no output folds.
+  bool repair_folds = true;
+  FlipRepairOptions fold_repair{};
   CorrespondenceOptions correspondences{};
   int threads = 0;
   void validate() const;

@@ -34,6 +34,8 @@ struct StageReport {
   double seconds = 0;
   double correspondence_seconds = 0;  // closest-point searches
   double solve_seconds = 0;           // sparse factorisations and solves
+  int folds_repaired = 0;  // flipped / near-flipped / collapsed triangles the fold guard found
+  int folds_left = 0;      // ... and left (0 unless its rounds ran out)
 };
 
 struct RegistrationResult {
