@@ -1,11 +1,18 @@
+// sculptor register: one template-to-scan registration, or `register batch` over a folder of
+// scans (a `synth population` or `ct segment` output), resumable, with per-subject reports.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <chrono>
+#include <filesystem>
 #include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "model_arg.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/core/geometry.hpp"
@@ -22,8 +29,10 @@ namespace sculptor::cli {
 namespace {
 
 namespace sr = registration;
+namespace fs = std::filesystem;
 
 constexpr double kLandmarkOffSurfaceMm = 1.0;
+constexpr const char* kParts[] = {"mandible", "maxilla", "face"};
 
 struct RegisterOptions {
   std::string templ, target, lm_template, lm_target, part = "mandible", method = "paper", out,
@@ -36,23 +45,106 @@ struct RegisterOptions {
   int threads = 0;
 };
 
+// The template: a mesh file (with an optional landmark file), or a model's mean part mesh and
+// the model's landmarks on that part.
+struct TemplateInput {
+  TriMesh mesh;
+  std::optional<io::LandmarkSet> landmarks;
+  std::string source;
+};
+
+bool is_model_spec(const std::string& s) {
+  auto ends = [&](const char* e) {
+    const std::string x(e);
+    return s.size() >= x.size() && s.compare(s.size() - x.size(), x.size(), x) == 0;
+  };
+  return s.empty() || s == "builtin" || ends(".npz") || ends(".npy");
+}
+
+// Names that occur once only (the condyle groups repeat one name for many vertices).
+io::LandmarkSet unique_names(const io::LandmarkSet& in) {
+  std::map<std::string, int> count;
+  for (const auto& n : in.names) ++count[n];
+  io::LandmarkSet out;
+  out.points.resize(0, 3);
+  for (size_t i = 0; i < in.names.size(); ++i) {
+    if (count[in.names[i]] != 1) continue;
+    out.names.push_back(in.names[i]);
+    out.points.conservativeResize(out.points.rows() + 1, 3);
+    out.points.bottomRows(1) = in.points.row(static_cast<Eigen::Index>(i));
+  }
+  return out;
+}
+
+TemplateInput model_template(const std::string& spec, const std::string& part) {
+  const std::string path = spec == "builtin" ? std::string() : spec;
+  const SculptorModel m = load_model_or_default(path);
+  const std::string name = path.empty() ? "the built-in model" : path;
+  const int pi = m.find_part(part);
+  SCULPTOR_CHECK(pi >= 0, InvalidArgument, "--template {}: the model has no part '{}'", name, part);
+  const ModelPart& p = m.parts[static_cast<size_t>(pi)];
+  TemplateInput t;
+  t.source = path.empty() ? "builtin" : path;
+  t.mesh.V = m.v_template.middleRows(p.first_vertex, p.num_vertices).cast<double>();
+  t.mesh.F = p.faces;
+  io::LandmarkSet lm;
+  lm.points.resize(0, 3);
+  for (const LandmarkGroup& g : m.landmarks)
+    for (size_t i = 0; i < g.names.size(); ++i) {
+      const auto r = static_cast<Eigen::Index>(i);
+      bool inside = true;
+      Eigen::RowVector3d x = Eigen::RowVector3d::Zero();
+      for (int k = 0; k < 3; ++k) {
+        const int v = g.vertices(r, k);
+        const double w = g.weights(r, k);
+        if (w == 0) continue;
+        if (v < p.first_vertex || v >= p.first_vertex + p.num_vertices) inside = false;
+        else x += w * m.v_template.row(v).cast<double>();
+      }
+      if (!inside) continue;
+      lm.names.push_back(g.names[i]);
+      lm.points.conservativeResize(lm.points.rows() + 1, 3);
+      lm.points.bottomRows(1) = x;
+    }
+  t.landmarks = unique_names(lm);
+  spdlog::info("register: template = {} part '{}' ({} vertices, {} landmarks)", name, part,
+               t.mesh.V.rows(), t.landmarks->names.size());
+  return t;
+}
+
+TemplateInput load_template(const std::string& spec, const std::string& part,
+                            const std::string& lm_file) {
+  TemplateInput t;
+  if (fs::is_directory(spec)) {  // a subject folder (`sculptor synth subject`, a registration)
+    t.mesh = io::read_mesh(fs::path(spec) / (part + ".ply"));
+    t.source = (fs::path(spec) / (part + ".ply")).string();
+    if (fs::exists(fs::path(spec) / "landmarks.mrk.json"))
+      t.landmarks = io::read_landmarks(fs::path(spec) / "landmarks.mrk.json");
+  } else if (is_model_spec(spec)) {
+    t = model_template(spec, part);
+  } else {
+    t.mesh = io::read_mesh(spec);
+    t.source = spec;
+  }
+  if (!lm_file.empty()) t.landmarks = io::read_landmarks(lm_file);
+  return t;
+}
+
 nlohmann::json stats_json(const sr::DistanceStats& s) {
   return {{"mean_mm", s.mean_mm}, {"rms_mm", s.rms_mm}, {"median_mm", s.median_mm},
           {"p95_mm", s.p95_mm},   {"max_mm", s.max_mm}, {"count", s.count}};
 }
 
-// Landmarks present in both files, matched by name.
-sr::LandmarkPairs match_landmarks(const TriMesh& templ, const RegisterOptions& o,
-                                  std::vector<std::string>& names) {
+// Landmarks present in both sets, matched by name; a landmark set may hold every part's points:
+// those farther than 1 mm from the template surface are dropped.
+sr::LandmarkPairs match_landmarks(const TriMesh& templ, const io::LandmarkSet& a,
+                                  const io::LandmarkSet& b, double target_scale,
+                                  const std::string& what, std::vector<std::string>& names) {
   sr::LandmarkPairs pairs;
-  if (o.lm_template.empty() && o.lm_target.empty()) return pairs;
-  SCULPTOR_CHECK(!o.lm_template.empty() && !o.lm_target.empty(), InvalidArgument,
-                 "register: give both --landmarks-template and --landmarks-target, or neither");
-  const io::LandmarkSet a = io::read_landmarks(o.lm_template);
-  const io::LandmarkSet b = io::read_landmarks(o.lm_target);
   std::map<std::string, Eigen::Index> in_b;
   for (size_t i = 0; i < b.names.size(); ++i) in_b[b.names[i]] = static_cast<Eigen::Index>(i);
   Eigen::MatrixX3d on_template(0, 3);
+  pairs.on_target.resize(0, 3);
   for (size_t i = 0; i < a.names.size(); ++i) {
     const auto it = in_b.find(a.names[i]);
     if (it == in_b.end()) continue;
@@ -60,13 +152,13 @@ sr::LandmarkPairs match_landmarks(const TriMesh& templ, const RegisterOptions& o
     on_template.conservativeResize(on_template.rows() + 1, 3);
     on_template.bottomRows(1) = a.points.row(static_cast<Eigen::Index>(i));
     pairs.on_target.conservativeResize(pairs.on_target.rows() + 1, 3);
-    pairs.on_target.bottomRows(1) = b.points.row(it->second) * o.target_scale;
+    pairs.on_target.bottomRows(1) = b.points.row(it->second) * target_scale;
   }
-  // A landmark file may hold every part's landmarks: keep those on this template's surface.
-  const Eigen::VectorXd off = sr::surface_distances(on_template, templ);
+  const Eigen::VectorXd off = names.empty() ? Eigen::VectorXd() : sr::surface_distances(on_template, templ);
   sr::LandmarkPairs kept;
   std::vector<std::string> kept_names;
   Eigen::MatrixX3d kept_template(0, 3);
+  kept.on_target.resize(0, 3);
   for (Eigen::Index i = 0; i < off.size(); ++i) {
     if (off(i) > kLandmarkOffSurfaceMm) continue;
     kept_names.push_back(names[static_cast<size_t>(i)]);
@@ -79,33 +171,59 @@ sr::LandmarkPairs match_landmarks(const TriMesh& templ, const RegisterOptions& o
                kept_names.size());
   names = kept_names;
   SCULPTOR_CHECK(names.size() >= 3, InvalidArgument,
-                 "register: {} and {} share {} landmark names within {} mm of the template "
-                 "surface; at least 3 are needed",
-                 o.lm_template, o.lm_target, names.size(), kLandmarkOffSurfaceMm);
+                 "register: {} share {} landmark names within {} mm of the template surface; at "
+                 "least 3 are needed",
+                 what, names.size(), kLandmarkOffSurfaceMm);
   kept.on_template = sr::locate_on_surface(templ, kept_template);
   return kept;
 }
 
-int run_register(const RegisterOptions& o) {
+// One registration: writes o.out (and o.report); returns the report.
+nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
+                            const std::optional<io::LandmarkSet>& target_landmarks) {
   for (const std::string& path : {o.out, o.report}) {
     if (path.empty()) continue;
-    const auto parent = std::filesystem::path(path).parent_path();
-    if (!parent.empty()) std::filesystem::create_directories(parent);
+    const auto parent = fs::path(path).parent_path();
+    if (!parent.empty()) fs::create_directories(parent);
   }
-  TriMesh templ = io::read_mesh(o.templ);
+  TriMesh templ = T.mesh;
   TriMesh target = io::read_mesh(o.target);
   SCULPTOR_CHECK(o.target_scale > 0, InvalidArgument, "--target-scale must be > 0");
   target.V *= o.target_scale;
-  sr::check_registration_mesh(templ, o.templ.c_str());
+  sr::check_registration_mesh(templ, T.source.c_str());
   sr::check_registration_mesh(target, o.target.c_str(), o.allow_nonmanifold);
   std::vector<std::string> names;
-  const sr::LandmarkPairs lm = match_landmarks(templ, o, names);
+  sr::LandmarkPairs lm;
+  if (target_landmarks) {
+    SCULPTOR_CHECK(T.landmarks.has_value(), InvalidArgument,
+                   "register: the scan has landmarks but the template {} has none "
+                   "(give --landmarks-template)", T.source);
+    lm = match_landmarks(templ, *T.landmarks, *target_landmarks, o.target_scale,
+                         fmt::format("the template {} and the scan {}", T.source, o.target), names);
+  }
   Eigen::VectorXd reg_weights;
   if (!o.reg_scalar.empty()) {
     const auto it = templ.vertex_scalars.find(o.reg_scalar);
     SCULPTOR_CHECK(it != templ.vertex_scalars.end(), InvalidArgument,
-                   "{}: no per-vertex property '{}' for --reg-weights", o.templ, o.reg_scalar);
+                   "{}: no per-vertex property '{}' for --reg-weights", T.source, o.reg_scalar);
     reg_weights = it->second;
+  }
+  if (!o.stiff_landmarks.empty()) {
+    SCULPTOR_CHECK(T.landmarks.has_value(), InvalidArgument,
+                   "--stiff-landmarks needs template landmarks (--landmarks-template or a model)");
+    Eigen::MatrixX3d centres(0, 3);
+    std::stringstream list(o.stiff_landmarks);
+    for (std::string name; std::getline(list, name, ',');) {
+      const auto& all = *T.landmarks;
+      const auto it = std::find(all.names.begin(), all.names.end(), name);
+      SCULPTOR_CHECK(it != all.names.end(), InvalidArgument,
+                     "--stiff-landmarks: the template {} has no landmark '{}'", T.source, name);
+      centres.conservativeResize(centres.rows() + 1, 3);
+      centres.bottomRows(1) = all.points.row(it - all.names.begin());
+    }
+    // The template is still in the landmarks' frame (any pre-alignment comes below).
+    const Eigen::VectorXd w = sr::region_weights(templ.V, centres, o.stiff_radius_mm);
+    reg_weights = reg_weights.size() ? Eigen::VectorXd(reg_weights.cwiseMax(w)) : w;
   }
   // Without landmarks: centroids first, then trimmed rigid ICP, so that the non-rigid stages
   // start close (the scan must then be roughly in the template's frame and orientation).
@@ -119,23 +237,6 @@ int run_register(const RegisterOptions& o) {
     pre_alignment = sr::icp(templ, target, icp_opts, pre_alignment).transform;
     templ.V = pre_alignment.apply(templ.V);
     spdlog::info("register: no landmarks; aligned by centroids and rigid ICP");
-  }
-  if (!o.stiff_landmarks.empty()) {
-    SCULPTOR_CHECK(!o.lm_template.empty(), InvalidArgument,
-                   "--stiff-landmarks needs --landmarks-template");
-    const io::LandmarkSet all = io::read_landmarks(o.lm_template);
-    Eigen::MatrixX3d centres(0, 3);
-    std::stringstream list(o.stiff_landmarks);
-    for (std::string name; std::getline(list, name, ',');) {
-      const auto it = std::find(all.names.begin(), all.names.end(), name);
-      SCULPTOR_CHECK(it != all.names.end(), InvalidArgument,
-                     "--stiff-landmarks: {} has no landmark '{}'", o.lm_template, name);
-      centres.conservativeResize(centres.rows() + 1, 3);
-      centres.bottomRows(1) = all.points.row(it - all.names.begin());
-    }
-    // With landmarks the template is not pre-aligned: it is still in the landmarks' frame.
-    const Eigen::VectorXd w = sr::region_weights(templ.V, centres, o.stiff_radius_mm);
-    reg_weights = reg_weights.size() ? Eigen::VectorXd(reg_weights.cwiseMax(w)) : w;
   }
   sr::RegistrationResult r;
   const bool face = o.part == "face";
@@ -159,12 +260,14 @@ int run_register(const RegisterOptions& o) {
     opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
     r = sr::register_nicp(templ, target, lm, opts);
   } else {  // rigid: landmark Procrustes + trimmed point-to-plane ICP
+    const auto t0 = std::chrono::steady_clock::now();
     r.mesh = templ;
     if (lm.size() >= 3)
       r.initial_alignment = sr::procrustes(
           sr::evaluate_locations(templ.V, templ.F, lm.on_template), lm.on_target);
     const auto icp = sr::icp(templ, target, {.threads = o.threads}, r.initial_alignment);
     r.mesh.V = icp.transform.apply(templ.V);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   SCULPTOR_CHECK(r.mesh.V.allFinite(), NumericalError, "register: non-finite result");
   // Flips are counted against the rigidly aligned template (same frame as the result).
@@ -177,42 +280,250 @@ int run_register(const RegisterOptions& o) {
   out.vertex_scalars["distance_mm"] = dist;
   io::write_mesh(o.out, out);
   const sr::DistanceStats ds = sr::distance_stats(dist);
-  spdlog::info("register: {} {} -> {}: mean distance {:.3f} mm, max {:.3f} mm, {:.1f} s",
-               o.part, o.method, o.out, ds.mean_mm, ds.max_mm, r.seconds);
-  if (!o.report.empty()) {
-    nlohmann::json j;
-    j["template"] = o.templ;
-    j["target"] = o.target;
-    j["part"] = o.part;
-    j["method"] = o.method;
-    j["target_scale"] = o.target_scale;
-    j["template_vertices"] = templ.V.rows();
-    j["target_vertices"] = target.V.rows();
-    j["seconds"] = r.seconds;
-    j["surface_distance"] = stats_json(ds);
-    j["flipped_triangles"] = q.flipped;
-    j["degenerate_triangles"] = q.degenerate;
-    j["initial_alignment"] = {{"R", std::vector<double>(r.initial_alignment.R.data(), r.initial_alignment.R.data() + 9)},
-                              {"t", {r.initial_alignment.t(0), r.initial_alignment.t(1), r.initial_alignment.t(2)}}};
-    if (lm.size() > 0) {
-      const Eigen::MatrixX3d moved = sr::evaluate_locations(r.mesh.V, r.mesh.F, lm.on_template);
-      const Eigen::VectorXd e = sr::pointwise_distances(moved, lm.on_target);
-      nlohmann::json per = nlohmann::json::object();
-      for (size_t i = 0; i < names.size(); ++i) per[names[i]] = e(static_cast<Eigen::Index>(i));
-      j["landmark_error"] = stats_json(sr::distance_stats(e));
-      j["landmark_error_per_name_mm"] = per;
-    }
-    for (const auto& s : r.stages)
-      j["stages"].push_back({{"name", s.name}, {"unknowns", s.unknowns}, {"iterations", s.iterations},
-                             {"energy_start", s.energy_start}, {"energy_end", s.energy_end},
-                             {"data_energy", s.data_energy}, {"landmark_energy", s.landmark_energy},
-                             {"regularisation_energy", s.regularisation_energy},
-                             {"mean_distance_mm", s.mean_distance_mm},
-                             {"template_matches", s.template_matches}, {"scan_matches", s.scan_matches},
-                             {"seconds", s.seconds}, {"correspondence_seconds", s.correspondence_seconds},
-                             {"solve_seconds", s.solve_seconds}});
-    write_bytes_atomic(o.report, j.dump(2));
+  spdlog::info("register: {} {} -> {}: mean distance {:.3f} mm, max {:.3f} mm, {} flipped, {:.1f} s",
+               o.part, o.method, o.out, ds.mean_mm, ds.max_mm, q.flipped, r.seconds);
+  nlohmann::json j;
+  j["status"] = "ok";
+  j["template"] = T.source;
+  j["target"] = o.target;
+  j["part"] = o.part;
+  j["method"] = o.method;
+  j["target_scale"] = o.target_scale;
+  j["template_vertices"] = templ.V.rows();
+  j["target_vertices"] = target.V.rows();
+  j["seconds"] = r.seconds;
+  j["surface_distance"] = stats_json(ds);
+  j["flipped_triangles"] = q.flipped;
+  j["degenerate_triangles"] = q.degenerate;
+  j["initial_alignment"] = {{"R", std::vector<double>(r.initial_alignment.R.data(), r.initial_alignment.R.data() + 9)},
+                            {"t", {r.initial_alignment.t(0), r.initial_alignment.t(1), r.initial_alignment.t(2)}}};
+  // A scan in the template's own topology (e.g. a virtual-LUCY subject and a model learnt from
+  // such subjects) has a known correspondence: the same vertex index.
+  if (target.V.rows() == templ.V.rows() && target.F == templ.F)
+    j["same_topology_vertex_error"] =
+        stats_json(sr::distance_stats(sr::pointwise_distances(r.mesh.V, target.V)));
+  if (lm.size() > 0) {
+    const Eigen::MatrixX3d moved = sr::evaluate_locations(r.mesh.V, r.mesh.F, lm.on_template);
+    const Eigen::VectorXd e = sr::pointwise_distances(moved, lm.on_target);
+    nlohmann::json per = nlohmann::json::object();
+    for (size_t i = 0; i < names.size(); ++i) per[names[i]] = e(static_cast<Eigen::Index>(i));
+    j["landmark_error"] = stats_json(sr::distance_stats(e));
+    j["landmark_error_per_name_mm"] = per;
   }
+  j["stages"] = nlohmann::json::array();
+  for (const auto& s : r.stages)
+    j["stages"].push_back({{"name", s.name}, {"unknowns", s.unknowns}, {"iterations", s.iterations},
+                           {"energy_start", s.energy_start}, {"energy_end", s.energy_end},
+                           {"data_energy", s.data_energy}, {"landmark_energy", s.landmark_energy},
+                           {"regularisation_energy", s.regularisation_energy},
+                           {"mean_distance_mm", s.mean_distance_mm},
+                           {"template_matches", s.template_matches}, {"scan_matches", s.scan_matches},
+                           {"folds_repaired", s.folds_repaired}, {"folds_left", s.folds_left},
+                           {"seconds", s.seconds}, {"correspondence_seconds", s.correspondence_seconds},
+                           {"solve_seconds", s.solve_seconds}});
+  if (!o.report.empty()) write_bytes_atomic(o.report, j.dump(2));
+  return j;
+}
+
+int run_register(const RegisterOptions& o) {
+  SCULPTOR_CHECK(!o.target.empty() && !o.out.empty(), InvalidArgument,
+                 "register: --target and -o are required (or use `sculptor register batch`)");
+  SCULPTOR_CHECK(o.lm_template.empty() || !o.lm_target.empty(), InvalidArgument,
+                 "register: --landmarks-template given without --landmarks-target");
+  const TemplateInput T = load_template(o.templ, o.part, o.lm_template);
+  std::optional<io::LandmarkSet> target_lm;
+  if (!o.lm_target.empty()) target_lm = io::read_landmarks(o.lm_target);
+  register_one(o, T, target_lm);
+  return 0;
+}
+
+// ---- batch -------------------------------------------------------------------------------
+
+struct BatchOptions {
+  std::string dir, out, templ = "builtin", method = "paper", parts = "mandible,maxilla,face";
+  bool allow_nonmanifold = false, face_coarse_ed = false, force = false;
+  int threads = 0;
+};
+
+struct BatchCase {
+  fs::path dir;     // folder with the part meshes
+  std::string id;   // relative to the batch root ("subject_000/pre", or "." )
+};
+
+bool inside(const fs::path& p, const fs::path& root) {
+  const auto rel = fs::relative(p, root);
+  return !rel.empty() && *rel.begin() != "..";
+}
+
+std::vector<BatchCase> find_cases(const fs::path& root, const fs::path& out) {
+  std::vector<BatchCase> cases;
+  auto consider = [&](const fs::path& d) {
+    if (inside(d, out) || fs::equivalent(d, out)) return;
+    bool any = false;
+    for (const char* p : kParts) any = any || fs::is_regular_file(d / (std::string(p) + ".ply"));
+    if (!any) return;
+    // A `synth population` subject is complete once its plan.json exists (written last).
+    const fs::path parent = d.parent_path();
+    if (parent.filename().string().rfind("subject_", 0) == 0 && !fs::exists(parent / "plan.json")) {
+      spdlog::warn("register batch: {} is incomplete (no plan.json yet); skipped", d.string());
+      return;
+    }
+    std::string id = fs::relative(d, root).generic_string();
+    cases.push_back({d, id.empty() ? "." : id});
+  };
+  const bool out_exists = fs::exists(out);
+  consider(root);
+  for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator(); ++it) {
+    if (!it->is_directory()) continue;
+    if (out_exists && fs::equivalent(it->path(), out)) {
+      it.disable_recursion_pending();
+      continue;
+    }
+    consider(it->path());
+  }
+  std::sort(cases.begin(), cases.end(), [](const BatchCase& a, const BatchCase& b) { return a.id < b.id; });
+  return cases;
+}
+
+int run_batch(const BatchOptions& b) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const fs::path root(b.dir);
+  SCULPTOR_CHECK(fs::is_directory(root), IoError, "register batch: {} is not a folder", b.dir);
+  const fs::path out = b.out.empty() ? root / "registration" : fs::path(b.out);
+  fs::create_directories(out);
+  std::vector<std::string> parts;
+  {
+    std::stringstream list(b.parts);
+    for (std::string p; std::getline(list, p, ',');) {
+      SCULPTOR_CHECK(std::find(std::begin(kParts), std::end(kParts), p) != std::end(kParts),
+                     InvalidArgument, "register batch: --parts: unknown part '{}'", p);
+      parts.push_back(p);
+    }
+  }
+  const std::vector<BatchCase> cases = find_cases(root, out);
+  SCULPTOR_CHECK(!cases.empty(), IoError,
+                 "register batch: no folder under {} holds mandible.ply, maxilla.ply or face.ply",
+                 b.dir);
+  std::map<std::string, TemplateInput> templates;
+  struct Job { const BatchCase* c; std::string part; };
+  std::vector<Job> jobs;
+  for (const auto& c : cases)
+    for (const auto& p : parts)
+      if (fs::is_regular_file(c.dir / (p + ".ply"))) jobs.push_back({&c, p});
+  spdlog::info("register batch: {} scans in {} folders under {} -> {}", jobs.size(), cases.size(),
+               b.dir, out.string());
+  nlohmann::json rows = nlohmann::json::array();
+  int done = 0, skipped = 0, failed = 0;
+  double run_seconds = 0;
+  int ran = 0;
+  for (size_t k = 0; k < jobs.size(); ++k) {
+    const Job& job = jobs[k];
+    const fs::path odir = job.c->id == "." ? out : out / job.c->id;
+    const fs::path mesh_out = odir / (job.part + ".ply");
+    const fs::path report_out = odir / (job.part + ".report.json");
+    nlohmann::json row = {{"subject", job.c->id}, {"part", job.part}};
+    // Resumable: a finished scan has its mesh and its report (written last, atomically).
+    if (!b.force && fs::exists(report_out) && fs::exists(mesh_out)) {
+      try {
+        const nlohmann::json j = nlohmann::json::parse(read_file_bytes(report_out));
+        if (j.value("status", "") == "ok") {
+          row["status"] = "skipped (done before)";
+          row["report"] = j;
+          rows.push_back(row);
+          ++skipped;
+          continue;
+        }
+      } catch (const std::exception& e) {
+        spdlog::warn("register batch: {}: unreadable report ({}); registering again",
+                     report_out.string(), e.what());
+      }
+    }
+    const auto ts = std::chrono::steady_clock::now();
+    try {
+      if (!templates.count(job.part)) templates[job.part] = load_template(b.templ, job.part, "");
+      RegisterOptions o;
+      o.templ = b.templ;
+      o.target = (job.c->dir / (job.part + ".ply")).string();
+      o.part = job.part;
+      o.method = b.method;
+      o.out = mesh_out.string();
+      o.report = report_out.string();
+      o.allow_nonmanifold = b.allow_nonmanifold;
+      o.face_coarse_ed = b.face_coarse_ed;
+      o.threads = b.threads;
+      std::optional<io::LandmarkSet> lm;
+      const fs::path lm_file = job.c->dir / "landmarks.mrk.json";
+      if (fs::exists(lm_file) && templates[job.part].landmarks) lm = io::read_landmarks(lm_file);
+      const nlohmann::json j = register_one(o, templates[job.part], lm);
+      row["status"] = "ok";
+      row["report"] = j;
+      ++done;
+    } catch (const std::exception& e) {
+      row["status"] = "failed";
+      row["error"] = e.what();
+      ++failed;
+      spdlog::error("register batch: {} {}: {}", job.c->id, job.part, e.what());
+    }
+    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+    run_seconds += sec;
+    ++ran;
+    row["wall_seconds"] = sec;
+    rows.push_back(row);
+    const size_t left = jobs.size() - k - 1;
+    spdlog::info("register batch: [{}/{}] {} {} {} in {:.1f} s (about {:.0f} s left)", k + 1,
+                 jobs.size(), job.c->id, job.part, row["status"].get<std::string>(), sec,
+                 run_seconds / ran * static_cast<double>(left));
+  }
+  // Summary: per part, the mean over the registered scans.
+  nlohmann::json summary;
+  summary["folder"] = b.dir;
+  summary["template"] = b.templ;
+  summary["method"] = b.method;
+  summary["scans"] = jobs.size();
+  summary["registered"] = done;
+  summary["skipped"] = skipped;
+  summary["failed"] = failed;
+  summary["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string csv = "subject,part,status,surface_mean_mm,surface_p95_mm,landmark_mean_mm,flipped,degenerate,seconds\n";
+  for (const auto& p : parts) {
+    double surf = 0, lmk = 0, sec = 0;
+    int n = 0, nl = 0, flips = 0;
+    for (const auto& row : rows) {
+      if (row["part"] != p || !row.contains("report")) continue;
+      const auto& j = row["report"];
+      surf += j["surface_distance"]["mean_mm"].get<double>();
+      sec += j["seconds"].get<double>();
+      flips += j["flipped_triangles"].get<int>();
+      if (j.contains("landmark_error")) {
+        lmk += j["landmark_error"]["mean_mm"].get<double>();
+        ++nl;
+      }
+      ++n;
+    }
+    if (n == 0) continue;
+    summary["parts"][p] = {{"scans", n}, {"surface_mean_mm", surf / n},
+                           {"landmark_mean_mm", nl ? lmk / nl : 0.0}, {"flipped_total", flips},
+                           {"seconds_mean", sec / n}};
+  }
+  for (const auto& row : rows) {
+    const bool has = row.contains("report");
+    const auto& j = has ? row["report"] : nlohmann::json::object();
+    csv += fmt::format(
+        "{},{},{},{},{},{},{},{},{}\n", row["subject"].get<std::string>(), row["part"].get<std::string>(),
+        row["status"].get<std::string>(), has ? fmt::format("{:.4f}", j["surface_distance"]["mean_mm"].get<double>()) : "",
+        has ? fmt::format("{:.4f}", j["surface_distance"]["p95_mm"].get<double>()) : "",
+        has && j.contains("landmark_error") ? fmt::format("{:.4f}", j["landmark_error"]["mean_mm"].get<double>()) : "",
+        has ? std::to_string(j["flipped_triangles"].get<int>()) : "",
+        has ? std::to_string(j["degenerate_triangles"].get<int>()) : "",
+        has ? fmt::format("{:.2f}", j["seconds"].get<double>()) : "");
+  }
+  summary["rows"] = rows;
+  write_bytes_atomic(out / "summary.json", summary.dump(2));
+  write_bytes_atomic(out / "summary.csv", csv);
+  spdlog::info("register batch: {} registered, {} done before, {} failed -> {}", done, skipped,
+               failed, (out / "summary.json").string());
+  SCULPTOR_CHECK(failed == 0, Error, "register batch: {} of {} scans failed (see {})", failed,
+                 jobs.size(), (out / "summary.json").string());
   return 0;
 }
 
@@ -224,16 +535,24 @@ Run add_register(CLI::App& app) {
       "Landmark Procrustes, then the paper's non-rigid registration: embedded deformation for\n"
       "--part mandible|maxilla (node spacing 50, 20, 8, 2 mm), Laplacian registration for\n"
       "--part face (docs/registration.md). --method nicp or rigid runs a baseline instead.\n"
-      "Landmarks are matched by name. The output carries the per-vertex distance to the scan\n"
-      "(PLY property distance_mm); --report writes energies per stage, residuals and times.\n\n"
+      "--template takes a mesh, or a model (.npz, or `builtin`): its mean part mesh and its\n"
+      "landmarks. Landmarks are matched by name. The output carries the per-vertex distance to\n"
+      "the scan (PLY property distance_mm); --report writes energies per stage, residuals and\n"
+      "times. `sculptor register batch --help`: a whole folder.\n\n"
       "Example:\n"
       "  sculptor register --template t/mandible.ply --target scan/mandible.ply \\\n"
       "      --landmarks-template t/landmarks.mrk.json --landmarks-target scan/landmarks.mrk.json \\\n"
-      "      --part mandible -o out/mandible.ply --report out/report.json");
+      "      --part mandible -o out/mandible.ply --report out/report.json\n"
+      "  sculptor register --template builtin --target scan/face.ply \\\n"
+      "      --landmarks-target scan/landmarks.mrk.json --part face -o out/face.ply");
   auto o = std::make_shared<RegisterOptions>();
-  cmd->add_option("--template", o->templ, "Template mesh (mm)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--target", o->target, "Scan mesh")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--landmarks-template", o->lm_template, "Landmarks on the template")
+  o->templ = "builtin";
+  cmd->add_option("--template", o->templ,
+                  "Template: a mesh (mm), a model .npz, builtin (default), or a folder with "
+                  "<part>.ply and landmarks.mrk.json");
+  cmd->add_option("--target", o->target, "Scan mesh")->check(CLI::ExistingFile);
+  cmd->add_option("--landmarks-template", o->lm_template,
+                  "Landmarks on the template (a model template brings its own)")
       ->check(CLI::ExistingFile);
   cmd->add_option("--landmarks-target", o->lm_target, "Landmarks on the scan (same names)")
       ->check(CLI::ExistingFile);
@@ -255,10 +574,40 @@ Run add_register(CLI::App& app) {
                   "e.g. orbitale_left,orbitale_right,ANS (the paper: orbits and nose)");
   cmd->add_option("--stiff-radius", o->stiff_radius_mm, "Radius of those regions, mm")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("-o,--output", o->out, "Registered mesh")->required();
+  cmd->add_option("-o,--output", o->out, "Registered mesh");
   cmd->add_option("--report", o->report, "Report JSON");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
-  return [o] { return run_register(*o); };
+
+  auto* batch = cmd->add_subcommand("batch", "Register every scan in a folder (resumable)");
+  batch->footer(
+      "DIR is a `sculptor synth population` folder (subject_NNN/{pre,post}/) or `sculptor ct\n"
+      "segment` output(s): every folder below DIR holding mandible.ply, maxilla.ply or face.ply\n"
+      "is a subject (with its landmarks.mrk.json when there is one). For each scan writes\n"
+      "OUT/<subject>/<part>.ply and <part>.report.json (energies per stage, residual distances,\n"
+      "landmark errors, flips, time), then OUT/summary.json and OUT/summary.csv. Scans with a\n"
+      "finished report are skipped (run again to resume; --force redoes them); a failed scan is\n"
+      "reported and the batch goes on. Population subjects without plan.json are skipped.\n\n"
+      "Example:\n"
+      "  sculptor synth population --subjects 4 --resolution coarse -o out/lucy\n"
+      "  sculptor register batch out/lucy -o out/lucy_reg --parts mandible,face");
+  auto bo = std::make_shared<BatchOptions>();
+  batch->add_option("dir", bo->dir, "Folder of scans")->required()->check(CLI::ExistingDirectory);
+  batch->add_option("-o,--output", bo->out, "Output folder (default DIR/registration)");
+  batch->add_option("--template", bo->templ,
+                    "Template: model .npz, builtin (default), or a folder with <part>.ply and "
+                    "landmarks.mrk.json");
+  batch->add_option("--method", bo->method, "paper (default), nicp or rigid")
+      ->check(CLI::IsMember({"paper", "nicp", "rigid"}));
+  batch->add_option("--parts", bo->parts, "Comma-separated parts (default mandible,maxilla,face)");
+  batch->add_flag("--allow-nonmanifold", bo->allow_nonmanifold,
+                  "Accept scans with non-manifold edges");
+  batch->add_flag("--face-coarse-ed", bo->face_coarse_ed, "As for a single registration");
+  batch->add_flag("--force", bo->force, "Register again even where a report exists");
+  batch->add_option("--threads", bo->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
+  return [o, bo, batch] {
+    if (batch->parsed()) return run_batch(*bo);
+    return run_register(*o);
+  };
 }
 
 }  // namespace sculptor::cli
