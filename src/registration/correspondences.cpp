@@ -1,5 +1,6 @@
 #include "sculptor/registration/correspondences.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -25,6 +26,62 @@ std::vector<int> sample_target_vertices(int num_vertices, int max_samples) {
   for (int i = 0; i < num_vertices; i += stride) out.push_back(i);
   return out;
 }
+
+namespace {
+
+std::vector<std::pair<int, int>> boundary_edges(const Eigen::MatrixX3i& F) {
+  std::vector<std::pair<int, int>> e;
+  e.reserve(static_cast<size_t>(3 * F.rows()));
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      e.emplace_back(std::min(a, b), std::max(a, b));
+    }
+  std::sort(e.begin(), e.end());
+  std::vector<std::pair<int, int>> out;
+  for (size_t i = 0; i < e.size();) {
+    size_t j = i;
+    while (j < e.size() && e[j] == e[i]) ++j;
+    if (j - i == 1) out.push_back(e[i]);
+    i = j;
+  }
+  return out;
+}
+
+// Template rim vertex -> closest point on the scan's boundary edges (zero normal: the
+// registrations then use the point-to-point part only).
+void add_boundary_matches(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
+                          const SurfaceIndex& target, double max_distance, Correspondences& c) {
+  const auto te = boundary_edges(target.faces());
+  if (te.empty()) return;
+  const std::vector<bool> rim = boundary_vertex_mask(F, static_cast<int>(V.rows()));
+  const Eigen::MatrixX3d& T = target.vertices();
+  for (int i = 0; i < V.rows(); ++i) {
+    if (!rim[static_cast<size_t>(i)]) continue;
+    const Eigen::Vector3d p = V.row(i).transpose();
+    double best = max_distance * max_distance;
+    Eigen::Vector3d q = Eigen::Vector3d::Zero();
+    bool found = false;
+    for (const auto& [a, b] : te) {
+      const Eigen::Vector3d x = T.row(a).transpose(), d = T.row(b).transpose() - x;
+      const double len2 = d.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((p - x).dot(d) / len2, 0.0, 1.0) : 0.0;
+      const Eigen::Vector3d y = x + t * d;
+      const double d2 = (p - y).squaredNorm();
+      if (d2 <= best) {
+        best = d2;
+        q = y;
+        found = true;
+      }
+    }
+    if (!found) continue;
+    c.vertex.push_back(i);
+    c.target_point.push_back(q);
+    c.target_normal.push_back(Eigen::Vector3d::Zero());
+  }
+}
+
+}  // namespace
 
 Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                                      const SurfaceIndex& target,
@@ -55,6 +112,7 @@ Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::Mat
     c.target_point.push_back(fwd[static_cast<size_t>(i)].point);
     c.target_normal.push_back(fwd[static_cast<size_t>(i)].normal);
   }
+  if (o.match_boundaries) add_boundary_matches(V, F, target, o.max_distance_mm, c);
   if (!o.target_to_template || target_samples.empty()) return c;
 
   TriMesh deformed;

@@ -19,6 +19,11 @@ struct CorrespondenceOptions {
   bool reject_template_boundary = true;  // target->template matches on the template's rim
   bool target_to_template = true;        // the second Chamfer direction
   int max_target_samples = 30000;        // target vertices used for it (even stride)
+  // Rim to rim: each template boundary vertex is also matched to the closest point on the
+  // scan's boundary edges (within max_distance_mm), a point-to-point term. For scans cut where
+  // the template ends (a virtual-LUCY or model face, a face cut by the same mask); off for
+  // scans that go on into hair, ears and neck, where the rim must stay free (default).
+  bool match_boundaries = false;
   // A scan is only queried for closest points, which a few non-manifold edges do not disturb;
   // by default they are still an error, since they usually mean a broken segmentation.
   bool allow_nonmanifold_target = false;
