@@ -25,6 +25,10 @@ EmbeddedDeformationOptions EmbeddedDeformationOptions::maxilla() {
   return o;
 }
 
+std::vector<double> EmbeddedDeformationOptions::refined_schedule() {
+  return {50.0, 30.0, 20.0, 12.0, 8.0, 5.0, 3.0, 2.0};
+}
+
 void EmbeddedDeformationOptions::validate() const {
   SCULPTOR_CHECK(!node_spacing_mm.empty(), InvalidArgument,
                  "embedded deformation: node_spacing_mm is empty (need at least one stage)");

@@ -13,6 +13,14 @@
 
 namespace sculptor::registration {
 
+LaplacianRegistrationOptions LaplacianRegistrationOptions::refined() {
+  LaplacianRegistrationOptions o;
+  o.embedded_spacing_mm = {50.0, 20.0, 8.0};
+  o.embedded_lambda_l = 0.3;
+  o.stiffness_schedule = {100.0, 10.0, 1.0, 0.1};
+  return o;
+}
+
 void LaplacianRegistrationOptions::validate() const {
   SCULPTOR_CHECK(lambda_d >= 0 && lambda_d <= 1, InvalidArgument,
                  "laplacian registration: lambda_d {} outside [0, 1]", lambda_d);
@@ -181,7 +189,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     EmbeddedDeformationOptions ed;
     ed.node_spacing_mm = options.embedded_spacing_mm;
     ed.lambda_d = options.lambda_d;
-    ed.lambda_l = options.lambda_l;
+    ed.lambda_l = options.embedded_lambda_l >= 0 ? options.embedded_lambda_l : options.lambda_l;
     ed.align_landmarks = false;
     ed.correspondences = options.correspondences;
     ed.repair_folds = options.repair_folds;

@@ -30,6 +30,7 @@ struct LaplacianRegistrationOptions {
   // Optional coarse embedded-deformation stages (node spacing, mm) before the Laplacian ones:
   // not in the paper; empty by default.
   std::vector<double> embedded_spacing_mm{};
+  double embedded_lambda_l = -1;  // their landmark weight (< 0: lambda_l)
   int iterations_per_stage = 10;
   double convergence_mm = 0.005;
   bool align_landmarks = true;
@@ -40,6 +41,12 @@ struct LaplacianRegistrationOptions {
   CorrespondenceOptions correspondences{};
   int threads = 0;
   void validate() const;
+  // Not in the paper: embedded-deformation stages (50, 20, 8 mm, landmark weight 0.3) before the
+  // Laplacian ones, which alone stall in a local minimum for faces far from the template, and a
+  // last Laplacian stage at lambda_lap 1 that fits the surface to < 0.1 mm (docs/registration.md,
+  // "refined" rows). The paper's weights in its own stages. (Rim-to-rim matches, for scans cut where the
+  // template ends, are CorrespondenceOptions::match_boundaries.)
+  static LaplacianRegistrationOptions refined();
 };
 
 RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMesh& target,
