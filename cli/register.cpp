@@ -40,6 +40,8 @@ struct RegisterOptions {
   double target_scale = 1.0;
   bool allow_nonmanifold = false;
   bool face_coarse_ed = false;
+  bool match_rims = false;
+  std::string stages = "refined";
   std::string stiff_landmarks;
   double stiff_radius_mm = 15.0;
   int threads = 0;
@@ -241,17 +243,22 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   sr::RegistrationResult r;
   const bool face = o.part == "face";
   if (o.method == "paper") {
+    const bool refined = o.stages == "refined";
     if (face) {
-      sr::LaplacianRegistrationOptions opts;
+      sr::LaplacianRegistrationOptions opts =
+          refined ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
       opts.threads = o.threads;
       opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-      if (o.face_coarse_ed) opts.embedded_spacing_mm = {50.0, 20.0, 8.0};
+      opts.correspondences.match_boundaries = o.match_rims;
+      if (o.face_coarse_ed && opts.embedded_spacing_mm.empty()) opts.embedded_spacing_mm = {50.0, 20.0, 8.0};
       r = sr::register_laplacian(templ, target, lm, opts);
     } else {
       auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
                                       : sr::EmbeddedDeformationOptions::mandible();
+      if (refined) opts.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
       opts.threads = o.threads;
       opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
+      opts.correspondences.match_boundaries = o.match_rims;
       r = sr::register_embedded_deformation(templ, target, lm, opts, reg_weights);
     }
   } else if (o.method == "nicp") {
@@ -288,6 +295,8 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   j["target"] = o.target;
   j["part"] = o.part;
   j["method"] = o.method;
+  if (o.method == "paper") j["stages_schedule"] = o.stages;
+  j["match_rims"] = o.match_rims;
   j["target_scale"] = o.target_scale;
   j["template_vertices"] = templ.V.rows();
   j["target_vertices"] = target.V.rows();
@@ -341,7 +350,8 @@ int run_register(const RegisterOptions& o) {
 
 struct BatchOptions {
   std::string dir, out, templ = "builtin", method = "paper", parts = "mandible,maxilla,face";
-  bool allow_nonmanifold = false, face_coarse_ed = false, force = false;
+  bool allow_nonmanifold = false, face_coarse_ed = false, force = false, match_rims = false;
+  std::string stages = "refined";
   int threads = 0;
 };
 
@@ -450,6 +460,8 @@ int run_batch(const BatchOptions& b) {
       o.report = report_out.string();
       o.allow_nonmanifold = b.allow_nonmanifold;
       o.face_coarse_ed = b.face_coarse_ed;
+      o.stages = b.stages;
+      o.match_rims = b.match_rims;
       o.threads = b.threads;
       std::optional<io::LandmarkSet> lm;
       const fs::path lm_file = job.c->dir / "landmarks.mrk.json";
@@ -569,6 +581,14 @@ Run add_register(CLI::App& app) {
   cmd->add_flag("--face-coarse-ed", o->face_coarse_ed,
                "Face: embedded deformation (50, 20, 8 mm) before the Laplacian stages (not in "
                "the paper; halves the error for very different faces)");
+  cmd->add_option("--stages", o->stages,
+                  "refined (default: 8 node spacings 50..2 mm for bones; ED stages 50, 20, 8 mm "
+                  "before the face's Laplacian stages and a final lambda_lap 1 stage) or paper "
+                  "(4 spacings; Laplacian only); the paper's weights either way")
+      ->check(CLI::IsMember({"refined", "paper"}));
+  cmd->add_flag("--match-rims", o->match_rims,
+                "Also match the template's boundary to the scan's (scans cut where the template "
+                "ends, e.g. virtual-LUCY faces); off for scans going on into hair and neck");
   cmd->add_option("--stiff-landmarks", o->stiff_landmarks,
                   "Template landmark names (comma-separated) around which E_reg is 50x stronger, "
                   "e.g. orbitale_left,orbitale_right,ANS (the paper: orbits and nose)");
@@ -602,6 +622,9 @@ Run add_register(CLI::App& app) {
   batch->add_flag("--allow-nonmanifold", bo->allow_nonmanifold,
                   "Accept scans with non-manifold edges");
   batch->add_flag("--face-coarse-ed", bo->face_coarse_ed, "As for a single registration");
+  batch->add_option("--stages", bo->stages, "refined (default) or paper, as for one registration")
+      ->check(CLI::IsMember({"refined", "paper"}));
+  batch->add_flag("--match-rims", bo->match_rims, "As for one registration");
   batch->add_flag("--force", bo->force, "Register again even where a report exists");
   batch->add_option("--threads", bo->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
   return [o, bo, batch] {
