@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "lucy_fixture.hpp"
+#include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
@@ -83,14 +84,14 @@ TEST(LucyRegistration, MaxillaEmbeddedDeformation) {
   const auto c = sculptor::test::make_case(a, b, sa::Part::Maxilla, 8000, 0.02);
   const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks,
                                                    sr::EmbeddedDeformationOptions::maxilla());
-  const auto s = score(c, r.mesh);
+  const auto s = score(c, r.mesh, r.initial_alignment);
   print("maxilla", s, r);
   EXPECT_LE(s.correspondence_mm, 0.55);  // measured 0.507 (goal 0.5)
   EXPECT_LE(s.surface_mm, 0.1);
   EXPECT_LE(s.landmark_mm, 1.0);
-  // Measured 2: two 0.02 mm^2 sliver triangles of the synthetic maxilla (mean 4.6 mm^2) flip
-  // under sub-millimetre motion; the goal is 0.
-  EXPECT_LE(s.quality.flipped, 2);
+  // Two 0.02 mm^2 sliver triangles of the synthetic maxilla (mean 4.6 mm^2) flipped under
+  // sub-millimetre motion before the fold guard; with it none is left.
+  EXPECT_EQ(s.quality.flipped, 0);
   EXPECT_EQ(s.quality.degenerate, 0);
 }
 
@@ -136,22 +137,46 @@ TEST(LucyRegistration, BaselinesRun) {
   EXPECT_GT(score(c, rigid).surface_mm, s.surface_mm);
 }
 
-// A face far from the template (subject 100): the Laplacian stages alone stall (measured 5.33 mm
-// correspondence error); coarse embedded-deformation stages first reach 2.35 mm.
-TEST(LucyRegistration, FarFaceNeedsCoarseStages) {
-  const sa::Subject a = sa::generate_subject(sa::sample_params(1), coarse());
+// A subject far from the template (subject 100, pre-op) with the refined stages (not in the
+// paper; docs/registration.md) and the mean subject as the template (the paper registers its
+// model's mean). Mandible: 8 node spacings 50..2 mm instead of 4. Face: coarse embedded
+// deformation first, rim-to-rim matches (the LUCY face ends where the template does) and a last
+// lambda_lap 1 stage; the paper's Laplacian stages alone stall far from the target.
+// Measured (coarse, 2 shared cores): mandible 0.503 mm / 0.111 mm surface / 0 flips (paper
+// stages 1.42 mm against subject 1); face 1.015 mm / 0.087 mm / 0 flips, paper stages 3.234 mm.
+TEST(LucyRegistration, FarSubjectRefinedStages) {
+  const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
   const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
-  const auto c = sculptor::test::make_case(a, b, sa::Part::Face, 4400, 0.02);
-  sr::LaplacianRegistrationOptions o;
-  const auto plain = score(c, sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o).mesh);
-  o.embedded_spacing_mm = {50, 20, 8};
-  const auto r = sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
-  const auto s = score(c, r.mesh, r.initial_alignment);
-  print("far face", s, r);
-  EXPECT_LE(s.correspondence_mm, 2.6);
-  EXPECT_LT(s.correspondence_mm, 0.6 * plain.correspondence_mm);
-  EXPECT_LE(s.surface_mm, 0.3);
-  EXPECT_LE(s.quality.flipped, 20);  // measured 16 (6 before the face thickness change; goal 0)
+  {
+    const int nv = static_cast<int>(a.mandible.V.rows());
+    const auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 2 * nv, 0.02, 0.0, 200);
+    auto o = sr::EmbeddedDeformationOptions::mandible();
+    o.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
+    const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o);
+    const auto s = score(c, r.mesh, r.initial_alignment);
+    print("far mandible, refined", s, r);
+    EXPECT_LE(s.correspondence_mm, 0.56);  // goal 0.5
+    EXPECT_LE(s.surface_mm, 0.125);        // goal 0.1
+    EXPECT_LE(s.landmark_mm, 1.0);
+    EXPECT_EQ(s.quality.flipped, 0);
+    EXPECT_EQ(s.quality.degenerate, 0);
+  }
+  {
+    const int nv = static_cast<int>(a.face.V.rows());
+    const auto c = sculptor::test::make_case(a, b, sa::Part::Face, 2 * nv, 0.02, 0.0, 200);
+    const auto plain = score(c, sr::register_laplacian(c.template_mesh, c.target, c.landmarks).mesh);
+    auto o = sr::LaplacianRegistrationOptions::refined();
+    o.correspondences.match_boundaries = true;
+    const auto r = sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
+    const auto s = score(c, r.mesh, r.initial_alignment);
+    print("far face, refined", s, r);
+    EXPECT_LE(s.correspondence_mm, 1.12);  // goal 0.8: not met
+    EXPECT_LT(s.correspondence_mm, 0.5 * plain.correspondence_mm);
+    EXPECT_LE(s.surface_mm, 0.1);
+    EXPECT_LE(s.landmark_mm, 1.0);
+    EXPECT_EQ(s.quality.flipped, 0);
+    EXPECT_EQ(s.quality.degenerate, 0);
+  }
 }
 
 // Robustness (issue #5): a scan rotated 90 degrees before Procrustes, 20 % of the scan cut away,
@@ -197,5 +222,26 @@ TEST(LucyRobustness, RotatedCutAndNoisyLandmarks) {
     EXPECT_TRUE(r.mesh.V.allFinite());
     EXPECT_LE(s.correspondence_mm, 2.0);
     EXPECT_LE(s.surface_mm, 0.3);
+  }
+  {  // a non-manifold scan (a fin triangle on three existing vertices): an error by default,
+     // a sensible result when allowed (the scan is only queried for closest points)
+    auto c = sculptor::test::make_case(a, b, sa::Part::Mandible, 6000, 0.02);
+    const Eigen::RowVector3i f0 = c.target.F.row(0);
+    int far = 0;
+    for (int v = 0; v < c.target.V.rows(); ++v)
+      if ((c.target.V.row(v) - c.target.V.row(f0(0))).norm() > 3.0) { far = v; break; }
+    c.target.F.conservativeResize(c.target.F.rows() + 1, 3);
+    c.target.F.bottomRows(1) << f0(0), f0(1), far;  // edge f0(0)-f0(1) now has three triangles
+    auto o = opts;
+    o.node_spacing_mm = {50, 20, 8};  // enough to show it; keeps the suite short
+    EXPECT_THROW(sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o),
+                 sculptor::InvalidArgument);
+    o.correspondences.allow_nonmanifold_target = true;
+    const auto r = sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o);
+    const auto s = score(c, r.mesh, r.initial_alignment);
+    print("non-manifold, allowed", s, r);
+    EXPECT_TRUE(r.mesh.V.allFinite());
+    EXPECT_LE(s.correspondence_mm, 1.0);
+    EXPECT_EQ(s.quality.flipped, 0);
   }
 }

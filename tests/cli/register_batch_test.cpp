@@ -1,0 +1,122 @@
+// `sculptor register batch` on a tiny coarse virtual LUCY (2 subjects x pre/post): reports per
+// scan, summary, resume (finished scans are skipped, a removed report is redone), incomplete
+// subjects skipped; and `register --template builtin` (the model's part mesh and landmarks).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support/test_support.hpp"
+
+namespace sculptor {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Ran {
+  int exit_code = -1;
+  std::string output;
+};
+
+Ran sculptor_cmd(const std::string& args) {
+  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
+  Ran r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+TEST(RegisterBatch, PopulationIsRegisteredResumablyWithReports) {
+  const test::TempDir tmp("sculptor_reg_batch");
+  const fs::path pop = tmp / "lucy", templ = tmp / "templ", out = tmp / "reg";
+  ASSERT_EQ(sculptor_cmd("synth population --quiet --subjects 2 --seed 5 --resolution coarse "
+                         "--jaw-open-fraction 0 -o " + pop.string()).exit_code, 0);
+  ASSERT_EQ(sculptor_cmd("synth population --quiet --subjects 1 --seed 1 --resolution coarse "
+                         "--jaw-open-fraction 0 -o " + templ.string()).exit_code, 0);
+  const std::string cmd = "register batch " + pop.string() + " -o " + out.string() +
+                          " --template " + (templ / "subject_000" / "pre").string() +
+                          " --parts mandible --stages paper --threads 2";
+  const Ran first = sculptor_cmd(cmd);
+  ASSERT_EQ(first.exit_code, 0) << first.output;
+  EXPECT_NE(first.output.find("[4/4]"), std::string::npos) << first.output;  // progress
+  for (const char* s : {"subject_000/pre", "subject_000/post", "subject_001/pre", "subject_001/post"}) {
+    const fs::path rep = out / s / "mandible.report.json";
+    ASSERT_TRUE(fs::exists(rep)) << rep;
+    EXPECT_TRUE(fs::exists(out / s / "mandible.ply"));
+    const nlohmann::json j = read_json(rep);
+    EXPECT_EQ(j["status"], "ok");
+    EXPECT_EQ(j["stages"].size(), 4u);  // sigma 50, 20, 8, 2 mm, with energies
+    EXPECT_GT(j["stages"][0]["energy_start"].get<double>(), j["stages"][3]["energy_end"].get<double>());
+    EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 0.5);
+    EXPECT_LT(j["landmark_error"]["mean_mm"].get<double>(), 1.0);
+    EXPECT_EQ(j["flipped_triangles"].get<int>(), 0);
+    // Same topology as the template (the generator's): the vertex error is known.
+    EXPECT_LT(j["same_topology_vertex_error"]["mean_mm"].get<double>(), 2.5);
+  }
+  nlohmann::json summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary["registered"].get<int>(), 4);
+  EXPECT_EQ(summary["parts"]["mandible"]["flipped_total"].get<int>(), 0);
+  EXPECT_TRUE(fs::exists(out / "summary.csv"));
+
+  // Resume: nothing to do; then one removed report is redone, an incomplete subject skipped.
+  Ran again = sculptor_cmd(cmd);
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary["registered"].get<int>(), 0);
+  EXPECT_EQ(summary["skipped"].get<int>(), 4);
+  fs::remove(out / "subject_001" / "post" / "mandible.report.json");
+  fs::remove(pop / "subject_000" / "plan.json");
+  again = sculptor_cmd(cmd);
+  ASSERT_EQ(again.exit_code, 0) << again.output;
+  summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary["registered"].get<int>(), 1);
+  EXPECT_EQ(summary["skipped"].get<int>(), 1);
+  EXPECT_EQ(summary["scans"].get<int>(), 2);
+  EXPECT_NE(again.output.find("incomplete"), std::string::npos) << again.output;
+
+  // A folder without scans is a one-line error.
+  fs::create_directories(tmp / "empty");
+  const Ran none = sculptor_cmd("register batch " + (tmp / "empty").string() + " -o " +
+                                (tmp / "empty_out").string());
+  EXPECT_EQ(none.exit_code, 1);
+  EXPECT_NE(none.output.find("no folder under"), std::string::npos) << none.output;
+}
+
+TEST(RegisterBatch, BuiltinModelIsATemplateWithLandmarks) {
+  const test::TempDir tmp("sculptor_reg_builtin");
+  ASSERT_EQ(sculptor_cmd("synth population --quiet --subjects 1 --seed 3 --jaw-open-fraction 0 -o " +
+                         (tmp / "p").string()).exit_code, 0);
+  const fs::path s = tmp / "p" / "subject_000" / "pre";
+  const Ran r = sculptor_cmd("register --template builtin --method rigid --part maxilla --target " +
+                             (s / "maxilla.ply").string() + " --landmarks-target " +
+                             (s / "landmarks.mrk.json").string() + " -o " + (tmp / "m.ply").string() +
+                             " --report " + (tmp / "m.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = read_json(tmp / "m.json");
+  EXPECT_EQ(j["template"], "builtin");
+  EXPECT_GE(j["landmark_error_per_name_mm"].size(), 3u);  // the model's maxilla landmarks, by name
+  EXPECT_LT(j["landmark_error"]["mean_mm"].get<double>(), 5.0);
+  EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 3.0);
+  const Ran bad = sculptor_cmd("register --template " + (tmp / "missing.npz").string() +
+                               " --part maxilla --target " + (s / "maxilla.ply").string() + " -o " +
+                               (tmp / "x.ply").string());
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("missing.npz"), std::string::npos) << bad.output;
+}
+
+}  // namespace
+}  // namespace sculptor
