@@ -3,14 +3,18 @@
 // the accuracy table of docs/registration.md over many virtual-LUCY subjects x pre/post for
 // the paper's method and the baselines (rigid ICP, NICP).
 //
-//   bench_registration --benchmark_format=json           # speed
-//   bench_registration --table 20 --resolution coarse    # accuracy, 20 subjects x pre/post
-//   (--face-only: the face rows only; --face-coarse-ed: ED stages before the face's Laplacian)
+//   bench_registration --benchmark_format=json [--ours]   # speed (--ours: the refined stages)
+//   bench_registration --table 20 [--first-seed 100] [--resolution coarse|full]
+//       [--template mean|subject1] [--methods rigid,nicp,paper,ours] [--face-only] [--csv F]
+//   prints (or appends to F) one CSV line per run:
+//   part,method,seed,state,corr_mm,surface_mm,landmark_mm,flipped,degenerate,seconds
+//   (scripts/registration_table.sh runs it and writes the table into docs/registration.md)
 #include <benchmark/benchmark.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <map>
 #include <string>
 
 #include "../tests/registration/lucy_fixture.hpp"
@@ -29,17 +33,19 @@ namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 using sculptor::test::RegistrationCase;
 
-bool g_face_coarse_ed = false;  // --face-coarse-ed
-
-sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, int threads = 0) {
+// ours = false: the paper's stages and weights exactly; true: the refined stages of
+// docs/registration.md (denser node-spacing schedule for the bones; for the face coarse
+// embedded-deformation stages first and rim-to-rim matches).
+sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool ours, int threads = 0) {
   if (part == sa::Part::Face) {
-    sr::LaplacianRegistrationOptions o;
+    sr::LaplacianRegistrationOptions o = ours ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
     o.threads = threads;
-    if (g_face_coarse_ed) o.embedded_spacing_mm = {50.0, 20.0, 8.0};
+    if (ours) o.correspondences.match_boundaries = true;  // the LUCY scans end where the template does
     return sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   }
   auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
                                      : sr::EmbeddedDeformationOptions::mandible();
+  if (ours) o.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
   o.threads = threads;
   return sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o);
 }
@@ -63,10 +69,12 @@ const sa::Subject& full_subject(int seed) {
   return it->second;
 }
 
+bool g_ours = false;  // --ours: the refined stages
+
 void BM_Register(benchmark::State& state, sa::Part part) {
   const auto c = sculptor::test::make_case(full_subject(1), full_subject(2), part, 60000, 0.02);
   for (auto _ : state) {
-    const auto r = run_paper(c, part);
+    const auto r = run_paper(c, part, g_ours);
     benchmark::DoNotOptimize(r.mesh.V.data());
     for (size_t s = 0; s < r.stages.size(); ++s) {
       state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
@@ -82,82 +90,86 @@ BENCHMARK_CAPTURE(BM_Register, mandible, sa::Part::Mandible)->Unit(benchmark::kS
 BENCHMARK_CAPTURE(BM_Register, maxilla, sa::Part::Maxilla)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Register, face, sa::Part::Face)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
-struct Row {
-  double corr = 0, surface = 0, landmark = 0, seconds = 0;
-  int flipped = 0, degenerate = 0, runs = 0;
-  double worst_corr = 0;
-};
-
-void add(Row& row, const RegistrationCase& c, const sr::RegistrationResult& r) {
+// One line per run: part,method,subject,state,corr_mm,surface_mm,landmark_mm,flipped,degenerate,seconds
+void print_run(std::FILE* out, const char* part, const char* method, int seed, int state,
+               const RegistrationCase& c, const sr::RegistrationResult& r) {
   const double corr = sr::pointwise_distances(r.mesh.V, c.truth.V).mean();
-  row.corr += corr;
-  row.worst_corr = std::max(row.worst_corr, corr);
-  row.surface += sr::surface_distances(r.mesh.V, c.target).mean();
+  const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
   Eigen::MatrixX3d a(c.landmark_vertices.size(), 3), b(c.landmark_vertices.size(), 3);
   for (Eigen::Index i = 0; i < c.landmark_vertices.size(); ++i) {
     a.row(i) = r.mesh.V.row(c.landmark_vertices(i));
     b.row(i) = c.truth.V.row(c.landmark_vertices(i));
   }
-  row.landmark += sr::pointwise_distances(a, b).mean();
+  const double landmark = sr::pointwise_distances(a, b).mean();
   const auto q = sculptor::triangle_quality(r.mesh.V, r.initial_alignment.apply(c.template_mesh.V),
                                             c.template_mesh.F);
-  row.flipped += q.flipped;
-  row.degenerate += q.degenerate;
-  row.seconds += r.seconds;
-  ++row.runs;
+  std::fprintf(out, "%s,%s,%d,%s,%.4f,%.4f,%.4f,%d,%d,%.3f\n", part, method, seed,
+               state == 0 ? "pre" : "post", corr, surface, landmark, q.flipped, q.degenerate,
+               r.seconds);
+  std::fflush(out);
 }
 
-int run_table(int subjects, bool coarse, bool face_only) {
-  const sa::AnatomyOptions opts{coarse ? sa::AnatomyResolution::coarse() : sa::AnatomyResolution{}, 0};
-  const sa::Subject templ = sa::generate_subject(sa::sample_params(1), opts);
+struct TableOptions {
+  int subjects = 20, first_seed = 100;
+  bool coarse = true, face_only = false, mean_template = true;
+  std::string methods = "rigid,nicp,paper,ours";
+  std::string csv;
+};
+
+int run_table(const TableOptions& t) {
+  const sa::AnatomyOptions opts{t.coarse ? sa::AnatomyResolution::coarse() : sa::AnatomyResolution{}, 0};
+  // The template: the mean subject (the generator's norm values; the paper registers its
+  // model's mean template), or subject 1 as before.
+  const sa::Subject templ = sa::generate_subject(t.mean_template ? sa::AnatomyParams{} : sa::sample_params(1), opts);
   const char* part_names[] = {"mandible", "maxilla", "face"};
   const sa::Part parts[] = {sa::Part::Mandible, sa::Part::Maxilla, sa::Part::Face};
-  const char* methods[] = {"rigid ICP", "NICP (Amberg 2007)", "paper (ED / Laplacian)"};
-  Row rows[3][3];
-  for (int k = 0; k < subjects; ++k) {
-    const auto seed = static_cast<std::uint64_t>(100 + k);
-    const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), opts);
+  std::FILE* out = t.csv.empty() ? stdout : std::fopen(t.csv.c_str(), "a");
+  if (!out) {
+    std::fprintf(stderr, "bench_registration: cannot open %s\n", t.csv.c_str());
+    return 1;
+  }
+  auto wants = [&](const char* m) { return ("," + t.methods + ",").find(std::string(",") + m + ",") != std::string::npos; };
+  for (int k = 0; k < t.subjects; ++k) {
+    const int seed = t.first_seed + k;
+    const sa::Subject pre = sa::generate_subject(sa::sample_params(static_cast<std::uint64_t>(seed)), opts);
     const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(seed), cls));
     for (int state = 0; state < 2; ++state) {
       const sa::Subject& target = state == 0 ? pre : post;
-      for (int p = face_only ? 2 : 0; p < 3; ++p) {
+      for (int p = t.face_only ? 2 : 0; p < 3; ++p) {
         const int nv = static_cast<int>(sculptor::test::part_mesh(templ, parts[p]).V.rows());
-        const auto c = sculptor::test::make_case(templ, target, parts[p], 2 * nv, 0.02, 0.0, seed * 2 + static_cast<std::uint64_t>(state));
-        add(rows[p][0], c, run_rigid(c));
-        add(rows[p][1], c, sr::register_nicp(c.template_mesh, c.target, c.landmarks));
-        add(rows[p][2], c, run_paper(c, parts[p]));
+        const auto c = sculptor::test::make_case(templ, target, parts[p], 2 * nv, 0.02, 0.0,
+                                                 static_cast<std::uint64_t>(seed) * 2 + static_cast<std::uint64_t>(state));
+        if (wants("rigid")) print_run(out, part_names[p], "rigid", seed, state, c, run_rigid(c));
+        if (wants("nicp")) print_run(out, part_names[p], "nicp", seed, state, c, sr::register_nicp(c.template_mesh, c.target, c.landmarks));
+        if (wants("paper")) print_run(out, part_names[p], "paper", seed, state, c, run_paper(c, parts[p], false));
+        if (wants("ours")) print_run(out, part_names[p], "ours", seed, state, c, run_paper(c, parts[p], true));
       }
-      std::fprintf(stderr, "table: subject %d/%d %s done\n", k + 1, subjects, state == 0 ? "pre" : "post");
+      std::fprintf(stderr, "table: subject %d (%d/%d) %s done\n", seed, k + 1, t.subjects, state == 0 ? "pre" : "post");
     }
   }
-  std::printf("| part | method | runs | corr. error mm (mean / worst) | surface dist. mm | landmark error mm | flipped | degenerate | time s |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|\n");
-  for (int p = face_only ? 2 : 0; p < 3; ++p)
-    for (int m = 0; m < 3; ++m) {
-      const Row& r = rows[p][m];
-      const double n = std::max(1, r.runs);
-      std::printf("| %s | %s | %d | %.3f / %.3f | %.3f | %.3f | %d | %d | %.2f |\n", part_names[p],
-                  methods[m], r.runs, r.corr / n, r.worst_corr, r.surface / n, r.landmark / n,
-                  r.flipped, r.degenerate, r.seconds / n);
-    }
+  if (out != stdout) std::fclose(out);
   return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  TableOptions t;
+  bool table = false;
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--table") == 0 && i + 1 < argc) {
-      bool coarse = true, face_only = false;
-      for (int j = 1; j < argc; ++j) {
-        if (std::strcmp(argv[j], "--resolution") == 0 && j + 1 < argc) coarse = std::strcmp(argv[j + 1], "full") != 0;
-        if (std::strcmp(argv[j], "--face-only") == 0) face_only = true;
-        if (std::strcmp(argv[j], "--face-coarse-ed") == 0) g_face_coarse_ed = true;
-      }
-      return run_table(std::atoi(argv[i + 1]), coarse, face_only);
-    }
+    const std::string a = argv[i];
+    const bool has = i + 1 < argc;
+    if (a == "--table" && has) { table = true; t.subjects = std::atoi(argv[++i]); }
+    else if (a == "--first-seed" && has) t.first_seed = std::atoi(argv[++i]);
+    else if (a == "--resolution" && has) t.coarse = std::strcmp(argv[++i], "full") != 0;
+    else if (a == "--methods" && has) t.methods = argv[++i];
+    else if (a == "--csv" && has) t.csv = argv[++i];
+    else if (a == "--template" && has) t.mean_template = std::strcmp(argv[++i], "mean") == 0;
+    else if (a == "--face-only") t.face_only = true;
+    else if (a == "--ours") g_ours = true;
   }
+  if (table) return run_table(t);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
