@@ -255,7 +255,10 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
     } else {
       auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
                                       : sr::EmbeddedDeformationOptions::mandible();
-      if (refined) opts.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
+      // The maxilla keeps the paper's 4 stages: on the 20-subject table the 8-stage schedule
+      // was worse there (docs/registration.md).
+      if (refined && o.part == "mandible")
+        opts.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
       opts.threads = o.threads;
       opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
       opts.correspondences.match_boundaries = o.match_rims;
@@ -582,7 +585,7 @@ Run add_register(CLI::App& app) {
                "Face: embedded deformation (50, 20, 8 mm) before the Laplacian stages (not in "
                "the paper; halves the error for very different faces)");
   cmd->add_option("--stages", o->stages,
-                  "refined (default: 8 node spacings 50..2 mm for bones; ED stages 50, 20, 8 mm "
+                  "refined (default: 8 node spacings 50..2 mm for the mandible; ED stages 50, 20, 8 mm "
                   "before the face's Laplacian stages and a final lambda_lap 1 stage) or paper "
                   "(4 spacings; Laplacian only); the paper's weights either way")
       ->check(CLI::IsMember({"refined", "paper"}));
