@@ -65,8 +65,9 @@ struct EmbeddedDeformationOptions {
   static EmbeddedDeformationOptions maxilla();   // lambda_d 0.5, lambda_l 0.005, lambda_r 0.0005
   // Not in the paper: 8 stages from 50 to 2 mm (50, 30, 20, 12, 8, 5, 3, 2) instead of 4. On the
   // virtual LUCY the 4-stage schedule leaves each stage short of its minimum (the 50 -> 20 and
-  // 8 -> 2 mm jumps are too large); the denser one halves the correspondence error
-  // (docs/registration.md, "refined" rows). Same weights.
+  // 8 -> 2 mm jumps are too large): mandible 1.42 -> 0.88 mm on one far pair, 0.58 -> 0.52 mm
+  // on the 40-run table; for the maxilla it was worse (0.51 -> 0.57 mm), so `sculptor
+  // register` uses it for the mandible only (docs/registration.md). Same weights.
   static std::vector<double> refined_schedule();
   void validate() const;
 };
