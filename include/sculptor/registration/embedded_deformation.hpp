@@ -32,6 +32,7 @@
 
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/registration/correspondences.hpp"
+#include "sculptor/registration/flip_guard.hpp"
 #include "sculptor/registration/result.hpp"
 
 namespace sculptor::registration {
@@ -53,11 +54,21 @@ struct EmbeddedDeformationOptions {
   int pcg_iterations = 20;
   double pcg_tolerance = 1e-6;  // relative residual
   bool align_landmarks = true;   // rigid Procrustes on the landmarks before the first stage
+  // Fold guard after every stage (flip_guard.hpp; not in the paper): smooths the displacement
+  // where triangles flipped or collapsed against the aligned template, so no output folds.
+  bool repair_folds = true;
+  FlipRepairOptions fold_repair{};
   CorrespondenceOptions correspondences{};
   int threads = 0;  // 0 = all available (OpenMP)
 
   static EmbeddedDeformationOptions mandible();  // lambda_d 1, lambda_l 0.01, lambda_r 0.001
   static EmbeddedDeformationOptions maxilla();   // lambda_d 0.5, lambda_l 0.005, lambda_r 0.0005
+  // Not in the paper: 8 stages from 50 to 2 mm (50, 30, 20, 12, 8, 5, 3, 2) instead of 4. On the
+  // virtual LUCY the 4-stage schedule leaves each stage short of its minimum (the 50 -> 20 and
+  // 8 -> 2 mm jumps are too large): mandible 1.42 -> 0.88 mm on one far pair, 0.58 -> 0.52 mm
+  // on the 40-run table; for the maxilla it was worse (0.51 -> 0.57 mm), so `sculptor
+  // register` uses it for the mandible only (docs/registration.md). Same weights.
+  static std::vector<double> refined_schedule();
   void validate() const;
 };
 
