@@ -75,13 +75,17 @@ Subject apply_surgery(const Subject& pre, const SurgeryPlan& plan, const SoftTis
   const Eigen::Vector3d gonion = at(pre, "gonion_left"), b_point = at(pre, "B_point");
   const Eigen::Vector3d menton = at(pre, "menton"), ans = at(pre, "ANS");
 
-  // Mandible: the distal segment (everything ahead of the ramus split) moves by bsso_mm; the
-  // chin below 60 % of the way from menton to B-point and ahead of B - 20 mm moves by
-  // genioplasty_mm in addition.
+  // Mandible: the distal segment (everything ahead of the ramus split and below the occlusal
+  // level) moves by bsso_mm; the coronoid and the upper ramus stay with the condyle, as in a
+  // sagittal split (the cut runs above the lingula and down the external oblique line), so an
+  // advancement does not push the coronoid into the zygomatic buttress. The chin below 60 % of
+  // the way from menton to B-point and ahead of B - 20 mm moves by genioplasty_mm in addition.
   const double z_split = gonion.z() + 2.0;
+  const double y_split = at(pre, "upper_first_molar_cusp_left").y() + 4.0;
   const double y_chin = menton.y() + 0.6 * (b_point.y() - menton.y());
   auto mandible_shift = [&](const Eigen::Vector3d& p) {
-    const double distal = smoothstep(z_split, z_split + 8.0, p.z());
+    const double distal =
+        smoothstep(z_split, z_split + 8.0, p.z()) * (1.0 - smoothstep(y_split, y_split + 8.0, p.y()));
     const double chin = (1.0 - smoothstep(y_chin - 1.5, y_chin + 1.5, p.y())) *
                         smoothstep(b_point.z() - 22.0, b_point.z() - 18.0, p.z());
     return Eigen::Vector3d(0, 0, distal * plan.bsso_mm + chin * plan.genioplasty_mm);

@@ -11,7 +11,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
-#include "sculptor/io/mesh_io.hpp"
+#include "sculptor/anatomy/surgery.hpp"
 
 namespace sa = sculptor::anatomy;
 using sculptor::TriMesh;
@@ -359,4 +359,21 @@ TEST(Anatomy, MandibleDoesNotPenetrateTheMaxilla) {
     const sa::Subject s = sa::generate_subject(sa::sample_params(500 + i), coarse());
     EXPECT_EQ(vertices_inside(s.mandible, s.mandible.num_vertices() - kCrowns, s.maxilla), 0) << i;
   }
+}
+
+// After surgery too: the BSSO moves only the tooth-bearing distal segment (the coronoid and the
+// upper ramus stay with the condyle), so an advancement does not drive the coronoid into the
+// zygomatic buttress (the CT validation found 0.15-0.30 ml of ground-truth overlap).
+TEST(Anatomy, MandibleDoesNotPenetrateTheMaxillaAfterSurgery) {
+  constexpr int kCrowns = 14 * (6 * 12 + 2);
+  int total = 0;
+  for (int i = 0; i < 12; ++i) {
+    const std::uint64_t seed = 100 + i;
+    const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre).skeletal_class));
+    const int n = vertices_inside(post.mandible, post.mandible.num_vertices() - kCrowns, post.maxilla);
+    if (n) std::printf("seed %d: %d mandible vertices inside the maxilla after surgery\n", static_cast<int>(seed), n);
+    total += n;
+  }
+  EXPECT_EQ(total, 0);
 }
