@@ -31,7 +31,8 @@ Run add_learn(CLI::App& app) {
     std::string data, out, variant = "sculptor";
     int shape = 50, trait = 10, texture_size = 256, appearance = -1;
     std::optional<std::string> textures;
-    std::string dump_textures, expressions;
+    std::string dump_textures, ict;
+    int face_only = 0;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -39,9 +40,13 @@ Run add_learn(CLI::App& app) {
   cmd->add_option("--variant", o->variant, "sculptor or simple")->check(CLI::IsMember({"sculptor", "simple"}));
   cmd->add_option("--shape", o->shape, "Shape components (-1 = all the data gives)");
   cmd->add_option("--trait", o->trait, "Trait components (-1 = all)");
-  cmd->add_option("--expressions", o->expressions,
-                  "ICT-FaceKit folder: transfer its 53 expressions as E (e.g. ../shared/data/ict-facekit)")
+  cmd->add_option("--ict", o->ict,
+                  "ICT-FaceKit folder (e.g. ../shared/data/ict-facekit): its 53 expressions become E")
       ->check(CLI::ExistingDirectory);
+  cmd->add_option("--face-only", o->face_only,
+                  "With --ict: faces sampled from ICT's identity space, skulls fitted by the model, "
+                  "added to the shape PCA (the paper's FaceScape role)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--textures", o->textures,
                   "Folder of MakeHuman skin textures (*_diffuse*.png + human_full_size.threejs.json); "
                   "'none' = procedural only");
@@ -58,7 +63,8 @@ Run add_learn(CLI::App& app) {
     lo.num_shape = o->shape;
     lo.num_trait = o->trait;
     lo.name = o->variant == "simple" ? "sculptor-simple" : "sculptor-learned";
-    lo.expressions_from = o->expressions;
+    lo.ict_facekit = o->ict;
+    lo.face_only.count = o->face_only;
     SculptorModel m = learning::learn_model(data, lo);
     learning::AppearanceOptions ao;
     ao.width = ao.height = o->texture_size;

@@ -9,7 +9,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
-#include "sculptor/eval/fit.hpp"
+#include "sculptor/model/fit.hpp"
 #include "sculptor/eval/metrics.hpp"
 #include "sculptor/eval/plot.hpp"
 #include "sculptor/learning/learn.hpp"

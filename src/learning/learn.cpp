@@ -96,6 +96,9 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
   SCULPTOR_CHECK(data.parts.size() == 3, InvalidArgument,
                  "learn: the dataset has {} parts, expected mandible, maxilla, face",
                  data.parts.size());
+  face_only.validate();
+  SCULPTOR_CHECK(face_only.count == 0 || !ict_facekit.empty(), InvalidArgument,
+                 "learn: {} face-only subjects need an ICT-FaceKit folder (ict_facekit)", face_only.count);
 }
 
 SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) {
@@ -153,20 +156,33 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
     const auto at = m.provenance.rfind("W by rule; P = 0");
     if (at != std::string::npos) m.provenance.replace(at, std::string("W by rule; P = 0").size(), pose_note);
   }
-  if (!o.expressions_from.empty()) {
-    const ModelPart& fp = data.part("face");
-    TriMesh face;
-    face.V = m.v_template.middleRows(fp.first_vertex, fp.num_vertices).cast<double>();
-    face.F = fp.faces;
+  if (!o.ict_facekit.empty()) {
+    const IctFaceKit ict = read_ict_facekit(o.ict_facekit);
     Eigen::VectorXi ibug;
-    for (const LandmarkGroup& g : m.landmarks)
-      if (g.name == "ibug68") ibug = g.vertices.col(0).array() - fp.first_vertex;
-    SCULPTOR_CHECK(ibug.size() == 68, InvalidArgument,
-                   "learn: expressions_from needs the dataset's 68 iBUG landmarks");
-    const ExpressionBasis e = transfer_expressions(face, ibug, read_ict_facekit(o.expressions_from));
-    m.exprdirs = e.E.cast<float>();
-    m.provenance += fmt::format("; E = {} ICT-FaceKit expressions transferred (landmark RMS {:.1f} mm)",
-                                e.E.cols(), e.landmark_rms_mm);
+    if (o.face_only.count > 0) {
+      // Shape again, over the post-op scans and the face-only subjects of the first model.
+      const ExpressionBasis id = transfer_identity(mean_face(m, &ibug), ibug, ict);
+      const Eigen::MatrixXd extra = face_only_subjects(m, id, o.face_only);
+      Eigen::MatrixXd all(shape_samples.rows() + extra.rows(), shape_samples.cols());
+      all << shape_samples, extra;
+      const int k2 = o.num_shape == -1 ? static_cast<int>(all.rows()) - 1 : o.num_shape;
+      const Pca wide = pca(all, k2, /*centred=*/true);
+      m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                         wide.mean.data(), V, 3)
+                         .cast<float>();
+      m.shapedirs = (wide.components * wide.variance.cwiseSqrt().asDiagonal()).cast<float>();
+      m.shape_explained_variance = explained(wide);
+      m.provenance += fmt::format(
+          "; shape widened by {} face-only subjects (ICT-FaceKit identities, skulls fitted by the "
+          "model)",
+          extra.rows());
+    }
+    if (o.transfer_expressions) {
+      const ExpressionBasis e = transfer_expressions(mean_face(m, &ibug), ibug, ict);
+      m.exprdirs = e.E.cast<float>();
+      m.provenance += fmt::format("; E = {} ICT-FaceKit expressions transferred (landmark RMS {:.1f} mm)",
+                                  e.E.cols(), e.landmark_rms_mm);
+    }
   }
   validate_model(m, "learn_model");
   spdlog::info("learn: {} shape{} components from {} subjects", m.num_shape(),

@@ -8,7 +8,7 @@
 #include "sculptor/core/file.hpp"
 #include "sculptor/core/primitives.hpp"
 #include "sculptor/eval/curves.hpp"
-#include "sculptor/eval/fit.hpp"
+#include "sculptor/model/fit.hpp"
 #include "sculptor/eval/metrics.hpp"
 #include "sculptor/eval/plot.hpp"
 #include "sculptor/eval/report.hpp"
@@ -72,18 +72,18 @@ TEST(Fit, RecoversAModelInstanceAndPredictsTheUnseenParts) {
   gamma << 0.7, -0.4, 0.2, 0.5;
   const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXf>(m.v_template.data(), 3 * m.num_vertices()).cast<double>() +
                             m.shapedirs.cast<double>() * beta + m.traitdirs.cast<double>() * gamma;
-  se::FitOptions fo;
+  sculptor::FitOptions fo;
   fo.lambda_shape = fo.lambda_trait = 1e-10;
   fo.parts = {"maxilla", "face"};  // the mandible is predicted
-  const se::FitResult r = se::LinearFitter(m, fo).fit(y);
+  const sculptor::FitResult r = sculptor::LinearFitter(m, fo).fit(y);
   EXPECT_LT((r.shape - beta).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_LT((r.trait - gamma).cwiseAbs().maxCoeff(), 1e-3);
   EXPECT_LT((r.vertices - y).cwiseAbs().maxCoeff(), 1e-2);  // float32 bases
   // Regularisation shrinks the coefficients toward zero.
   fo.lambda_shape = fo.lambda_trait = 10.0;
-  EXPECT_LT(se::LinearFitter(m, fo).fit(y).shape.norm(), 0.9 * beta.norm());
+  EXPECT_LT(sculptor::LinearFitter(m, fo).fit(y).shape.norm(), 0.9 * beta.norm());
   fo.parts = {"skull"};
-  EXPECT_THROW(se::LinearFitter(m, fo), sculptor::InvalidArgument);
+  EXPECT_THROW(sculptor::LinearFitter(m, fo), sculptor::InvalidArgument);
 }
 
 // Compactness and generalization against an explicit leave-one-out PCA; specificity against

@@ -11,6 +11,7 @@
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/expression_basis.hpp"
 #include "sculptor/learning/neutralise.hpp"
+#include "sculptor/model/fit.hpp"
 
 namespace sa = sculptor::anatomy;
 namespace sl = sculptor::learning;
@@ -140,12 +141,63 @@ TEST(ExpressionBasis, LearnedModelCarriesTheTransferredExpressions) {
   sl::LearnOptions lo;
   lo.num_shape = -1;
   lo.num_trait = -1;
-  lo.expressions_from = kIct;
+  lo.ict_facekit = kIct;
   const sculptor::SculptorModel m = sl::learn_model(sl::synthetic_dataset(o), lo);
   EXPECT_EQ(m.num_expression(), 53);
   EXPECT_EQ(m.exprdirs.rows(), 3 * m.parts[2].num_vertices);
   EXPECT_NE(m.provenance.find("ICT-FaceKit"), std::string::npos);
   EXPECT_GT(m.exprdirs.cwiseAbs().maxCoeff(), 5.0f);  // jawOpen moves the chin centimetres
-  lo.expressions_from = "/nonexistent/ict";
+  lo.ict_facekit = "/nonexistent/ict";
   EXPECT_THROW(sl::learn_model(sl::synthetic_dataset(o), lo), sculptor::IoError);
+}
+
+// Face-only subjects widen the face space: new ICT identities are reconstructed far better, the
+// virtual LUCY's held-out faces a little worse.
+TEST(FaceOnly, FaceOnlySubjectsWidenTheFaceSpace) {
+  if (!ict()) GTEST_SKIP() << "ICT-FaceKit not found at " << kIct << " (see ../shared/data/README.md)";
+  sl::SyntheticDatasetOptions o;
+  o.num_subjects = 24;
+  o.resolution = sa::AnatomyResolution::coarse();
+  o.jaw_open_fraction = 0.0;
+  const sl::RegisteredDataset d = sl::synthetic_dataset(o);
+  std::vector<int> train, test;
+  for (int i = 0; i < d.num_subjects(); ++i) (i < 20 ? train : test).push_back(i);
+  sl::LearnOptions lo;
+  lo.num_shape = -1;  // all the data gives: 19 components, 29 with the face-only subjects
+  lo.num_trait = 10;
+  lo.learn_pose = false;
+  lo.ict_facekit = kIct;
+  lo.transfer_expressions = false;
+  const sculptor::SculptorModel narrow = sl::learn_model(d.subset(train), lo);
+  lo.face_only.count = 10;
+  const sculptor::SculptorModel wide = sl::learn_model(d.subset(train), lo);
+  EXPECT_NE(wide.provenance.find("face-only"), std::string::npos);
+  // Targets: a new ICT identity on the narrow model's mean face (seed differs from training),
+  // and the held-out virtual-LUCY post-op faces.
+  Eigen::VectorXi ibug;
+  const sl::ExpressionBasis id = sl::transfer_identity(sl::mean_face(narrow, &ibug), ibug, *ict());
+  const Eigen::MatrixXd ict_faces = sl::face_only_subjects(narrow, id, {.count = 4, .seed = 99});
+  sculptor::FitOptions fo;
+  fo.parts = {"face"};
+  const sculptor::ModelPart& face = d.part("face");
+  const Eigen::Index f0 = 3 * face.first_vertex, nf = 3 * face.num_vertices;
+  auto face_error = [&](const sculptor::SculptorModel& m, const Eigen::VectorXd& y) {
+    const Eigen::VectorXd x = sculptor::LinearFitter(m, fo).fit(y).vertices;
+    return std::sqrt((x - y).segment(f0, nf).squaredNorm() / face.num_vertices);
+  };
+  double ict_n = 0, ict_w = 0, lucy_n = 0, lucy_w = 0;
+  for (Eigen::Index i = 0; i < ict_faces.rows(); ++i) {
+    ict_n += face_error(narrow, ict_faces.row(i).transpose()) / 4;
+    ict_w += face_error(wide, ict_faces.row(i).transpose()) / 4;
+  }
+  for (int t : test) {
+    lucy_n += face_error(narrow, d.post.row(t).transpose()) / 4;
+    lucy_w += face_error(wide, d.post.row(t).transpose()) / 4;
+  }
+  std::printf("face RMSE, new ICT identities: %.3f -> %.3f mm; held-out LUCY faces: %.3f -> %.3f mm\n",
+              ict_n, ict_w, lucy_n, lucy_w);
+  // Measured 3.304 -> 1.922 mm and 0.975 -> 1.026 mm. 40 face-only subjects: 1.130 and 1.149 mm
+  // (the mean moves toward ICT's faces, so LUCY faces need larger, more penalised coefficients).
+  EXPECT_LT(ict_w, 0.7 * ict_n);
+  EXPECT_LT(lucy_w, 1.1 * lucy_n);
 }

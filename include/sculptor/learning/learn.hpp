@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sculptor/learning/dataset.hpp"
+#include "sculptor/learning/face_only.hpp"
 #include "sculptor/learning/pose_learning.hpp"
 #include "sculptor/model/model.hpp"
 
@@ -43,9 +44,13 @@ struct LearnOptions {
   // without, W stays the rule and P zero.
   bool learn_pose = true;
   PoseLearningOptions pose{};
-  // An ICT-FaceKit folder: the expression basis E (53 shapes) is transferred onto the learned
-  // mean face (expression_basis.hpp); empty = the model has no E.
-  std::filesystem::path expressions_from;
+  // An ICT-FaceKit folder (empty = none): its 53 expressions become E, transferred onto the
+  // learned mean face (expression_basis.hpp), and face_only.count faces sampled from its
+  // identity space, with skulls fitted by the first model, join the post-op scans in the shape
+  // PCA (face_only.hpp; the role of FaceScape in the paper).
+  std::filesystem::path ict_facekit;
+  bool transfer_expressions = true;
+  FaceOnlyOptions face_only{};
   void validate(const RegisteredDataset& data) const;
 };
 

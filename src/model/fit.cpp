@@ -1,8 +1,8 @@
-#include "sculptor/eval/fit.hpp"
+#include "sculptor/model/fit.hpp"
 
 #include "sculptor/core/error.hpp"
 
-namespace sculptor::eval {
+namespace sculptor {
 
 void FitOptions::validate(const SculptorModel& m) const {
   SCULPTOR_CHECK(lambda_shape >= 0 && lambda_trait >= 0, InvalidArgument,
@@ -68,4 +68,4 @@ FitResult LinearFitter::fit(const Eigen::VectorXd& y) const {
   return out;
 }
 
-}  // namespace sculptor::eval
+}  // namespace sculptor

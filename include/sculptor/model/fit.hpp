@@ -12,7 +12,7 @@
 
 #include "sculptor/model/model.hpp"
 
-namespace sculptor::eval {
+namespace sculptor {
 
 struct FitOptions {
   std::vector<std::string> parts;  // parts in the data term; empty = every part
@@ -47,4 +47,4 @@ class LinearFitter {
 // Vertex coordinate rows (3v + xyz) of the named parts.
 std::vector<Eigen::Index> part_rows(const SculptorModel& model, const std::vector<std::string>& parts);
 
-}  // namespace sculptor::eval
+}  // namespace sculptor
