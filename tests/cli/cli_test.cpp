@@ -11,29 +11,15 @@
 #include "sculptor/io/npz.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "sculptor/model/random_model.hpp"
+#include "cli/run_sculptor.hpp"
 
 namespace sculptor {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout + stderr
-};
-
-RunResult run(const std::string& args) {
-  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
-  RunResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using test::RunResult;
+RunResult run(const std::string& args) { return test::run_sculptor(args); }
 
 class Cli : public ::testing::Test {
  protected:

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "cli/run_sculptor.hpp"
 #include "support/test_support.hpp"
 
 namespace sculptor {
@@ -17,23 +18,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Ran {
-  int exit_code = -1;
-  std::string output;
-};
-
-Ran sculptor_cmd(const std::string& args) {
-  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
-  Ran r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Ran = test::RunResult;
+Ran sculptor_cmd(const std::string& args) { return test::run_sculptor(args); }
 
 nlohmann::json read_json(const fs::path& p) {
   std::ifstream in(p);

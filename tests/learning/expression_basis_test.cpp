@@ -25,6 +25,15 @@ const sl::IctFaceKit* ict() {
   static const sl::IctFaceKit k = sl::read_ict_facekit(kIct);
   return &k;
 }
+// A coarse virtual LUCY without jaw-open scans.
+sl::SyntheticDatasetOptions coarse_data(int subjects, std::uint64_t seed = 1) {
+  sl::SyntheticDatasetOptions o;
+  o.num_subjects = subjects;
+  o.seed = seed;
+  o.resolution = sa::AnatomyResolution::coarse();
+  o.jaw_open_fraction = 0.0;
+  return o;
+}
 int index_of(const std::vector<std::string>& names, const std::string& n) {
   return static_cast<int>(std::find(names.begin(), names.end(), n) - names.begin());
 }
@@ -95,12 +104,8 @@ TEST(ExpressionBasis, IctFaceKitTransfersOntoOurFace) {
 // a scan whose truth (the neutral post-op face) is known.
 TEST(ExpressionBasis, NeutralisationBringsExpressionScansCloserToTheirNeutralFace) {
   if (!ict()) GTEST_SKIP() << "ICT-FaceKit not found at " << kIct << " (see ../shared/data/README.md)";
-  sl::SyntheticDatasetOptions o;
-  o.num_subjects = 24;
-  o.seed = 31;
-  o.resolution = sa::AnatomyResolution::coarse();
+  sl::SyntheticDatasetOptions o = coarse_data(24, 31);
   o.expression_fraction = 1.0;
-  o.jaw_open_fraction = 0.0;
   const sl::RegisteredDataset d = sl::synthetic_dataset(o);
   const sculptor::ModelPart& face = d.part("face");
   const Eigen::Index f0 = 3 * face.first_vertex, nf = 3 * face.num_vertices;
@@ -134,10 +139,7 @@ TEST(ExpressionBasis, NeutralisationBringsExpressionScansCloserToTheirNeutralFac
 
 TEST(ExpressionBasis, LearnedModelCarriesTheTransferredExpressions) {
   if (!ict()) GTEST_SKIP() << "ICT-FaceKit not found at " << kIct << " (see ../shared/data/README.md)";
-  sl::SyntheticDatasetOptions o;
-  o.num_subjects = 6;
-  o.resolution = sa::AnatomyResolution::coarse();
-  o.jaw_open_fraction = 0.0;
+  const sl::SyntheticDatasetOptions o = coarse_data(6);
   sl::LearnOptions lo;
   lo.num_shape = -1;
   lo.num_trait = -1;
@@ -155,11 +157,7 @@ TEST(ExpressionBasis, LearnedModelCarriesTheTransferredExpressions) {
 // virtual LUCY's held-out faces a little worse.
 TEST(FaceOnly, FaceOnlySubjectsWidenTheFaceSpace) {
   if (!ict()) GTEST_SKIP() << "ICT-FaceKit not found at " << kIct << " (see ../shared/data/README.md)";
-  sl::SyntheticDatasetOptions o;
-  o.num_subjects = 24;
-  o.resolution = sa::AnatomyResolution::coarse();
-  o.jaw_open_fraction = 0.0;
-  const sl::RegisteredDataset d = sl::synthetic_dataset(o);
+  const sl::RegisteredDataset d = sl::synthetic_dataset(coarse_data(24));
   std::vector<int> train, test;
   for (int i = 0; i < d.num_subjects(); ++i) (i < 20 ? train : test).push_back(i);
   sl::LearnOptions lo;

@@ -1,0 +1,30 @@
+#pragma once
+// Runs the built `sculptor` binary (SCULPTOR_BIN, a compile definition of test_cli) with
+// arguments and returns its exit code and combined stdout + stderr.
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <string>
+
+namespace sculptor::test {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout + stderr
+};
+
+inline RunResult run_sculptor(const std::string& args) {
+  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
+  RunResult r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace sculptor::test
