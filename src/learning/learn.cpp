@@ -101,6 +101,18 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
                  "learn: {} face-only subjects need an ICT-FaceKit folder (ict_facekit)", face_only.count);
 }
 
+// T and S of `m` from a centred shape PCA over V vertices; columns scaled by the standard
+// deviation so that coefficients are ~N(0, 1) (as SMPL/FLAME).
+namespace {
+void set_shape_space(SculptorModel& m, const Pca& shape, int V) {
+  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                     shape.mean.data(), V, 3)
+                     .cast<float>();
+  m.shapedirs = (shape.components * shape.variance.cwiseSqrt().asDiagonal()).cast<float>();
+  m.shape_explained_variance = explained(shape);
+}
+}  // namespace
+
 SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) {
   o.validate(data);
   const int N = data.num_subjects(), V = data.num_vertices();
@@ -117,12 +129,7 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
 
   SculptorModel m;
   m.name = o.name;
-  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-                     shape.mean.data(), V, 3)
-                     .cast<float>();
-  // Columns scaled by the standard deviation so that coefficients are ~N(0, 1) (as SMPL/FLAME).
-  m.shapedirs = (shape.components * shape.variance.cwiseSqrt().asDiagonal()).cast<float>();
-  m.shape_explained_variance = explained(shape);
+  set_shape_space(m, shape, V);
   double trait_share = 0;
   if (simple) {
     m.traitdirs.resize(3 * V, 0);
@@ -167,11 +174,7 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
       all << shape_samples, extra;
       const int k2 = o.num_shape == -1 ? static_cast<int>(all.rows()) - 1 : o.num_shape;
       const Pca wide = pca(all, k2, /*centred=*/true);
-      m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-                         wide.mean.data(), V, 3)
-                         .cast<float>();
-      m.shapedirs = (wide.components * wide.variance.cwiseSqrt().asDiagonal()).cast<float>();
-      m.shape_explained_variance = explained(wide);
+      set_shape_space(m, wide, V);
       m.provenance += fmt::format(
           "; shape widened by {} face-only subjects (ICT-FaceKit identities, skulls fitted by the "
           "model)",
