@@ -22,7 +22,7 @@ BENCHMARK(BM_GenerateSubject)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_ApplySurgery(benchmark::State& state) {
   const Subject pre = generate_subject(sample_params(3, SkeletalClass::II));
-  const SurgeryPlan plan = sample_plan(3, SkeletalClass::II);
+  const SurgeryPlan plan = sample_plan(3, measure(pre));
   for (auto _ : state) {
     const Subject post = apply_surgery(pre, plan);
     benchmark::DoNotOptimize(post.face.V.data());

@@ -132,8 +132,7 @@ int run_table(const TableOptions& t) {
   for (int k = 0; k < t.subjects; ++k) {
     const int seed = t.first_seed + k;
     const sa::Subject pre = sa::generate_subject(sa::sample_params(static_cast<std::uint64_t>(seed)), opts);
-    const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(seed), cls));
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(seed), sa::measure(pre)));
     for (int state = 0; state < 2; ++state) {
       const sa::Subject& target = state == 0 ? pre : post;
       for (int p = t.face_only ? 2 : 0; p < 3; ++p) {

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
   for (int n = 0; n < subjects; ++n) {
     const std::uint64_t seed = first + static_cast<std::uint64_t>(n);
     const anatomy::Subject pre = anatomy::generate_subject(anatomy::sample_params(seed));
-    const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, anatomy::measure(pre).skeletal_class);
+    const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, anatomy::measure(pre));
     const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
     for (int state = 0; state < 2; ++state) {
       const anatomy::Subject& s = state == 0 ? pre : post;

@@ -106,8 +106,8 @@ Run add_synth(CLI::App& app) {
         if (!fs::exists(dir / "plan.json")) {
           const anatomy::Subject pre =
               anatomy::generate_subject(anatomy::sample_params(seed), options);
-          const anatomy::SkeletalClass cls = anatomy::measure(pre).skeletal_class;
-          const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, cls);
+          const anatomy::Measurements before = anatomy::measure(pre);
+          const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, before);
           const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
           anatomy::write_subject(dir / "pre", pre);
           anatomy::write_subject(dir / "post", post);
@@ -144,7 +144,8 @@ Run add_synth(CLI::App& app) {
           }
           nlohmann::json j = plan.to_json();
           j["seed"] = seed;
-          j["skeletal_class"] = anatomy::to_string(cls);
+          j["skeletal_class"] = anatomy::to_string(before.skeletal_class);
+          j["overjet_pre_mm"] = before.overjet_mm;
           write_bytes_atomic(dir / "plan.json", j.dump(2));  // last: marks the subject complete
         }
         spdlog::info("synth population: {}/{} subject_{:03d}", ++done, po->subjects, n);

@@ -46,14 +46,14 @@ void append_crown(const Tooth& tooth, bool upper, int rings, int segments, std::
   const Vector3d m = (tooth.mesiodistal - tooth.mesiodistal.dot(a) * a).normalized();
   const Vector3d b = a.cross(m);  // right-handed (m, b, a): outward faces below
   const int base = static_cast<int>(V.size());
-  const bool incisor = tooth.md < 7.2 && tooth.bl < 7.0;
   (void)upper;
   V.push_back(tooth.center - 0.5 * tooth.height * a);  // cervical pole
   for (int r = 0; r < rings; ++r) {
     const double th = kPi * (1.0 - (r + 1.0) / (rings + 1.0));  // from the cervix (pi) up
     const double z = spow(std::cos(th), 0.55);
     const double s = spow(std::sin(th), 0.55);
-    const double taper = incisor ? 0.55 + 0.45 * (1.0 - 0.5 * (z + 1.0)) : 1.0;
+    const double t = 0.5 * (z + 1.0);  // 0 at the cervix, 1 at the occlusal end
+    const double taper = 1.0 - (1.0 - tooth.occlusal_taper) * t;
     for (int k = 0; k < segments; ++k) {
       const double ph = 2.0 * kPi * k / segments;
       const double x = 0.5 * tooth.md * s * spow(std::cos(ph), 0.7);
@@ -116,6 +116,11 @@ std::vector<Tooth> place_arch(const HermiteCurve& arch, const Vector3d& origin,
       t.md = md[k] * 0.96;
       t.bl = bl[k];
       t.height = height[k];
+      // Before, only teeth under 7.2 x 7.0 mm tapered (0.55, as the lower incisors still do), so
+      // the upper central incisor was a 7 mm thick blob at its edge and the lower incisors ran
+      // 1-2.6 mm into it in occlusion. The lower crowns keep their shape: the lower arch is
+      // placed by its incisors' labial surface and the molars sit close to the ramus.
+      t.occlusal_taper = upper ? (k < 2 ? 0.3 : (k == 2 ? 0.5 : 1.0)) : (k < 2 ? 0.55 : 1.0);
       // The arch runs from the midline distally (+x, then -z): labial/buccal is (-tan.z, 0, tan.x).
       const Vector3d outward = Vector3d(-tan.z(), 0, tan.x()).normalized();
       const double procline = rad(k < 2 ? (upper ? 16.0 : 14.0) : (k == 2 ? 7.0 : 2.0));
@@ -140,7 +145,14 @@ Dentition make_dentition(const AnatomyParams& p, double maxilla_shift_z) {
   const double y_uie = kNasion.y() - p.upper_face_height_mm - p.upper_incisor_height_mm;
   const double wscale = (0.5 * p.arch_width_mm) / 27.0;
   const HermiteCurve upper = upper_arch_curve(wscale);
-  const HermiteCurve lower = upper_arch_curve(wscale * 0.93);
+  // The lower arch is the upper one 7 % narrower (the lower buccal cusps in the upper central
+  // fossae), shifted back by the overjet. The arch widens backwards (~0.4 mm per mm at the
+  // premolars and molars), so a lower arch moved forward (overjet under 1 mm, class III) would
+  // put its molars buccal of, and into, the upper ones: it is narrowed by 2 % per mm (measured:
+  // at overjet -3 mm, 4-13 vertices of each lower premolar and molar crown were inside the
+  // upper crowns). Not for larger overjets: narrower lower molars crossed the crest there.
+  const double forward = std::max(1.0 - p.overjet_mm, 0.0);
+  const HermiteCurve lower = upper_arch_curve(wscale * (0.93 - 0.02 * forward));
   Dentition d;
   const std::array<double, 7> umd{8.6, 6.6, 7.6, 7.0, 6.6, 10.2, 9.2};
   const std::array<double, 7> ubl{7.0, 6.2, 8.0, 9.0, 9.0, 11.0, 10.5};
@@ -153,7 +165,12 @@ Dentition make_dentition(const AnatomyParams& p, double maxilla_shift_z) {
   const std::array<double, 7> depth{0, 1.5, 6, 12, 19, 28, 39};
   for (int k = 0; k < 7; ++k) {
     utip[k] = y_uie + (k == 0 ? 0.0 : 0.8 + depth[k] * std::tan(rad(8.0)));
-    const double ob = k < 2 ? p.overbite_mm : (k == 2 ? 0.5 * p.overbite_mm : -0.15);
+    // Laterals overlap by 0.8 and canines by 0.35 of the overbite (they had 1 and 0.5, and the
+    // lower canines ran 1.5 mm into the upper ones after an advancement).
+    const double ob = k == 0   ? p.overbite_mm
+                      : k == 1 ? 0.8 * p.overbite_mm
+                      : k == 2 ? 0.35 * p.overbite_mm
+                               : -0.15;
     ltip[k] = utip[k] + ob;
   }
   const Vector3d uorigin(0, 0, 5.0 + maxilla_shift_z);

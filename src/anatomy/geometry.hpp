@@ -38,6 +38,9 @@ struct Tooth {
   Vector3d axis;       // unit, from cervix toward the occlusal end
   Vector3d mesiodistal;  // unit, along the arch
   double md = 0, bl = 0, height = 0;  // crown sizes, mm
+  // Labio-lingual thickness at the occlusal end over that at the cervix: incisors are blades
+  // near their edge (about 3 mm thick 2.5 mm from it), canines less so, posterior teeth not.
+  double occlusal_taper = 1.0;
   Vector3d tip() const { return center + 0.5 * height * axis; }
   Vector3d cervix() const { return center - 0.5 * height * axis; }
 };

@@ -109,7 +109,12 @@ AnatomyParams sample_params(std::uint64_t seed, SkeletalClass cls) {
   p.arch_width_mm = normal(54, 2.5, 48, 60);
   // Overjet follows the sagittal jaw relation (dentoalveolar compensation is partial).
   p.overjet_mm = std::clamp(2.5 + 0.9 * (anb - 2.0) + normal(0, 0.7, -2, 2), -5.0, 10.0);
-  p.overbite_mm = normal(cls == SkeletalClass::III ? 1.0 : 2.5, 1.0, -1, 5);
+  // A vertical overlap of the incisors needs the horizontal room for it: with our crown shapes
+  // the lower incisors run into the upper ones when the overbite exceeds the overjet (measured on
+  // a grid of both, tests/anatomy), so the overbite is capped there; a small or reverse overjet
+  // then comes with an edge-to-edge or open bite, as is common in class III.
+  p.overbite_mm = std::min(normal(cls == SkeletalClass::III ? 1.0 : 2.5, 1.0, -1, 5),
+                           std::max(p.overjet_mm, 0.0));
   p.asymmetry_mm = normal(0, 0.8, -3, 3);
   p.nose_projection_mm = normal(17, 2, 12, 22);
   SoftTissueThickness& t = p.soft_tissue;

@@ -143,32 +143,39 @@ Subject apply_surgery(const Subject& pre, const SurgeryPlan& plan, const SoftTis
   return post;
 }
 
-SurgeryPlan sample_plan(std::uint64_t seed, SkeletalClass cls) {
+SurgeryPlan sample_plan(std::uint64_t seed, const Measurements& pre) {
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   auto range = [&](double a, double b) { return a + (b - a) * u(rng); };
   SurgeryPlan p;
   const double pick = u(rng);
-  switch (cls) {
+  // The occlusion sets the sagittal movements, as in surgical planning: the mandible moves
+  // relative to the maxilla by the overjet in excess of a class I incisor relation (2-3 mm), so
+  // that the lower incisors end up behind the upper ones, not through them. Drawing the amounts
+  // independently of the overjet had put 50-150 lower crown vertices inside the upper crowns.
+  const double relative = pre.overjet_mm - range(2.0, 3.0);  // = bsso - lefort_advance
+  switch (pre.skeletal_class) {
     case SkeletalClass::II:
       if (pick < 0.7) {
-        p.bsso_mm = range(3, 8);
+        p.bsso_mm = std::max(relative, 0.5);
       } else {
-        p.bsso_mm = range(5, 9);
         p.lefort_advance_mm = range(2, 4);
+        p.bsso_mm = std::max(relative, 0.5) + p.lefort_advance_mm;
       }
       if (u(rng) < 0.3) p.genioplasty_mm = range(2, 5);
       break;
-    case SkeletalClass::III:
+    case SkeletalClass::III: {
+      const double back = std::max(-relative, 1.0);  // the mandible's setback relative to the maxilla
       if (pick < 0.4) {
-        p.bsso_mm = -range(3, 7);
+        p.bsso_mm = -back;
       } else if (pick < 0.7) {
-        p.lefort_advance_mm = range(3, 6);
+        p.lefort_advance_mm = back;
       } else {
-        p.lefort_advance_mm = range(3, 5);
-        p.bsso_mm = -range(3, 6);
+        p.lefort_advance_mm = range(0.3, 0.7) * back;
+        p.bsso_mm = p.lefort_advance_mm - back;
       }
       break;
+    }
     case SkeletalClass::I:
       if (pick < 0.5) {
         p.lefort_impaction_mm = range(2, 5);
@@ -177,6 +184,8 @@ SurgeryPlan sample_plan(std::uint64_t seed, SkeletalClass cls) {
       }
       break;
   }
+  p.bsso_mm = std::clamp(p.bsso_mm, -12.0, 12.0);
+  p.lefort_advance_mm = std::clamp(p.lefort_advance_mm, -12.0, 12.0);
   return p;
 }
 

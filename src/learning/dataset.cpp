@@ -279,7 +279,7 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
     const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(i);
     pre[i] = anatomy::generate_subject(anatomy::sample_params(seed), aopt);
     const anatomy::SurgeryPlan plan =
-        anatomy::sample_plan(seed, anatomy::measure(pre[i]).skeletal_class);
+        anatomy::sample_plan(seed, anatomy::measure(pre[i]));
     post[i] = anatomy::apply_surgery(pre[i], plan);
     plans[i] = plan.to_json();
     plans[i]["seed"] = seed;

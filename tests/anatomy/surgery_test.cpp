@@ -62,11 +62,20 @@ TEST(Surgery, LeFortAdvancementMovesTheMaxillaAndTheNoseByItsRatio) {
 }
 
 TEST(Surgery, PlansFitTheClassAndBadPlansAreRefused) {
+  Measurements class_ii, class_iii;
+  class_ii.skeletal_class = SkeletalClass::II;
+  class_ii.overjet_mm = 7.0;
+  class_iii.skeletal_class = SkeletalClass::III;
+  class_iii.overjet_mm = -3.0;
   for (std::uint64_t seed = 0; seed < 20; ++seed) {
-    const SurgeryPlan ii = sample_plan(seed, SkeletalClass::II);
+    const SurgeryPlan ii = sample_plan(seed, class_ii);
     EXPECT_GT(ii.bsso_mm, 0.0) << ii.name();
-    const SurgeryPlan iii = sample_plan(seed, SkeletalClass::III);
+    // The relative movement brings the overjet to 2-3 mm (class I occlusion).
+    EXPECT_GE(ii.bsso_mm - ii.lefort_advance_mm, 7.0 - 3.0 - 1e-9) << ii.name();
+    EXPECT_LE(ii.bsso_mm - ii.lefort_advance_mm, 7.0 - 2.0 + 1e-9) << ii.name();
+    const SurgeryPlan iii = sample_plan(seed, class_iii);
     EXPECT_TRUE(iii.bsso_mm < 0.0 || iii.lefort_advance_mm > 0.0) << iii.name();
+    EXPECT_NEAR(iii.lefort_advance_mm - iii.bsso_mm, 3.0 + 2.5, 0.5 + 1e-9) << iii.name();
   }
   SurgeryPlan bad;
   bad.bsso_mm = std::numeric_limits<double>::quiet_NaN();

@@ -11,6 +11,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 
 namespace sa = sculptor::anatomy;
@@ -370,10 +371,49 @@ TEST(Anatomy, MandibleDoesNotPenetrateTheMaxillaAfterSurgery) {
   for (int i = 0; i < 12; ++i) {
     const std::uint64_t seed = 100 + i;
     const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
-    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre).skeletal_class));
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre)));
     const int n = vertices_inside(post.mandible, post.mandible.num_vertices() - kCrowns, post.maxilla);
     if (n) std::printf("seed %d: %d mandible vertices inside the maxilla after surgery\n", static_cast<int>(seed), n);
     total += n;
   }
   EXPECT_EQ(total, 0);
+}
+// The lower crowns must not run into the upper ones (the CT validation found 50-150 lower crown
+// vertices inside the upper crowns of post-op subjects, up to 2.6 mm deep: ground truth no CT can
+// separate). Causes fixed: upper central incisors thick at the edge, BSSO amounts drawn without
+// the overjet, the overbite drawn independently of the overjet, the lower arch not narrowed when
+// moved forward. Light contacts remain (crowns touch in occlusion).
+TEST(Anatomy, LowerCrownsStayOutOfTheUpperOnesBeforeAndAfterSurgery) {
+  constexpr int kCrowns = 14 * (6 * 12 + 2);
+  double worst = 0;
+  for (int i = 0; i < 30; ++i) {
+    const std::uint64_t seed = 100 + i;
+    const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre)));
+    for (const sa::Subject* s : {&pre, &post}) {
+      const int first = s->mandible.num_vertices() - kCrowns;
+      for (int v = first; v < s->mandible.num_vertices(); ++v) {
+        TriMesh one;
+        one.V = s->mandible.V.row(v);
+        if (vertices_inside(one, 1, s->maxilla) == 0) continue;
+        const Eigen::Vector3d p = s->mandible.V.row(v).transpose();
+        double depth = 1e300;
+        Eigen::Vector3d bary;
+        for (int f = 0; f < s->maxilla.num_faces(); ++f) {
+          const Eigen::Vector3d q = sculptor::closest_point_on_triangle(p, s->maxilla.V.row(s->maxilla.F(f, 0)),
+                                                              s->maxilla.V.row(s->maxilla.F(f, 1)),
+                                                              s->maxilla.V.row(s->maxilla.F(f, 2)), bary);
+          depth = std::min(depth, (q - p).norm());
+        }
+        worst = std::max(worst, depth);
+        if (depth > 0.3)
+          std::printf("seed %d %s: lower crown %d vertex %.2f mm inside the maxilla\n",
+                      static_cast<int>(seed), s == &pre ? "pre" : "post", (v - first) / 74, depth);
+      }
+    }
+  }
+  std::printf("deepest lower crown vertex inside the maxilla: %.3f mm\n", worst);
+  // Measured 0.83 mm (seed 129 pre-op, a lower lateral incisor; 17 vertices of 60 x 1036 deeper
+  // than 0.3 mm); before the fixes 2.6 mm and 50-150 vertices per post-op subject.
+  EXPECT_LT(worst, 0.9);
 }

@@ -32,7 +32,7 @@ void write_population(const std::filesystem::path& dir, int n, std::uint64_t see
   for (int i = 0; i < n; ++i) {
     const auto sd = dir / fmt::format("subject_{:03d}", i);
     const sa::Subject pre = sa::generate_subject(sa::sample_params(seed + i), ao);
-    const sa::SurgeryPlan plan = sa::sample_plan(seed + i, sa::measure(pre).skeletal_class);
+    const sa::SurgeryPlan plan = sa::sample_plan(seed + i, sa::measure(pre));
     sa::write_subject(sd / "pre", pre);
     sa::write_subject(sd / "post", sa::apply_surgery(pre, plan));
     sculptor::write_bytes_atomic(sd / "plan.json", plan.to_json().dump());
@@ -79,7 +79,7 @@ TEST(Dataset, ExpressionScansAreReadAndMoveOnlyTheFace) {
   write_population(tmp.path(), 2, 7);
   const sa::FaceExpression x{.smile = 0.8};
   const sa::Subject pre = sa::generate_subject(sa::sample_params(8), {sa::AnatomyResolution::coarse(), 0});
-  const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(8, sa::measure(pre).skeletal_class));
+  const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(8, sa::measure(pre)));
   sa::write_subject(tmp / "subject_001" / "expression", sa::express_face(post, x));
   sculptor::write_bytes_atomic(tmp / "subject_001" / "expression" / "expression.json", x.to_json().dump());
   const sl::RegisteredDataset disk = sl::load_dataset(tmp.path());

@@ -40,8 +40,9 @@ struct SoftTissueResponse {
 Subject apply_surgery(const Subject& pre, const SurgeryPlan& plan,
                       const SoftTissueResponse& response = {});
 
-// A plan typical for the class: II -> BSSO advancement or bimaxillary, optional genioplasty;
-// III -> BSSO setback, Le Fort advancement or bimaxillary; I -> Le Fort impaction or genioplasty.
-SurgeryPlan sample_plan(std::uint64_t seed, SkeletalClass cls);
+// A plan typical for the pre-op subject's class: II -> BSSO advancement or bimaxillary, optional
+// genioplasty; III -> BSSO setback, Le Fort advancement or bimaxillary; I -> Le Fort impaction
+// or genioplasty. The sagittal jaw movements bring the overjet to 2-3 mm (class I occlusion).
+SurgeryPlan sample_plan(std::uint64_t seed, const Measurements& pre);
 
 }  // namespace sculptor::anatomy
