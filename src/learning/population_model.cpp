@@ -13,7 +13,7 @@ namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 8;  // 8: appearance (app branch 7) + anatomy fixes (main 6)
+constexpr int kBuilderVersion = 9;  // 9: occlusion-consistent surgery plans and crowns
 }  // namespace
 
 void PopulationModelOptions::validate() const {
