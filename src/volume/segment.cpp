@@ -456,9 +456,14 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     if (from_landmarks) rep.seeds = fmt::format("landmarks: {} mandible and {} maxilla seed voxels", seeds_mand.size(), seeds_max.size());
     else rep.warnings.push_back("landmarks given but none lies within 3 mm of bone for both jaws");
   }
+  // The occlusal plane (when found): loose pieces (crowns without a bony connection) join the jaw
+  // on their side of it.
+  bool occlusal = false;
+  Eigen::Vector3d plane(0, 0, 0), plane_mid(0, 0, 0);
+  auto occl_y = [&](const Eigen::Vector3d& x) { return plane(0) + plane(1) * x.z() + plane(2) * (x.x() - plane_mid.x()); };
   if (o.separate_jaws) {
     // Automatic markers (also added to landmark seeds). The chin is the lowest anterior bone and
-    // the top of the bone is maxilla (or cranium). The occlusal plane y = a + b z is fitted to
+    // the top of the bone is maxilla (or cranium). The occlusal plane y = a + b z + c x is fitted to
     // the enamel (the densest tissue, > cortex + 600 HU) in the anterior lower half; bone well
     // below it (4 mm) is mandible and enamel just above it is upper crowns, enamel just below
     // lower crowns, so teeth go to their jaw even where crowns touch; midline bone 15 mm above
@@ -479,8 +484,11 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       return spine && x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0;
     };
     const double enamel = pk.cortical + 600.0;
-    Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
-    Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+    // y = a + b z + c x: the plane may roll (an asymmetric mandible cants it); a plane without
+    // the x term sat 1-2 mm off the crowns of one side and left them unseeded (seed 102: three
+    // upper crowns flooded from the mandible).
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
     std::size_t n_enamel = 0;
     double enamel_front_z = -1e300;
     const double half_y = chin_y + 0.5 * (top_y - chin_y);
@@ -489,19 +497,20 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       const Eigen::Vector3d x = world(p);
       if (x.y() > half_y || x.z() < mid.z() - 10.0 || in_spine_zone(x) || hu[p] >= 3000) continue;
       enamel_front_z = std::max(enamel_front_z, x.z());
-      const Eigen::Vector2d r(1.0, x.z());
+      const Eigen::Vector3d r(1.0, x.z(), x.x() - mid.x());
       ata += r * r.transpose();
       atb += r * x.y();
       ++n_enamel;
     }
-    bool occlusal = n_enamel >= 200 && std::abs(ata.determinant()) > 1e-9;
-    Eigen::Vector2d plane(0, 0);
+    occlusal = n_enamel >= 200 && std::abs(ata.determinant()) > 1e-9;
+    plane_mid = mid;
     if (occlusal) {
       plane = ata.ldlt().solve(atb);
-      occlusal = std::isfinite(plane(0)) && std::abs(plane(1)) < 1.0 && plane(0) + plane(1) * chin.z() > chin_y + 5.0;
+      occlusal = plane.allFinite() && std::abs(plane(1)) < 1.0 && std::abs(plane(2)) < 0.5 &&
+                 plane(0) + plane(1) * chin.z() + plane(2) * (chin.x() - mid.x()) > chin_y + 5.0;
     }
-    auto occl_y = [&](const Eigen::Vector3d& x) { return plane(0) + plane(1) * x.z(); };
     std::size_t before_mand = seeds_mand.size(), before_max = seeds_max.size();
+    std::vector<std::size_t> crown_mand, crown_max;
     for (std::size_t p = 0; p < g.n(); ++p) {
       if (!core[p]) continue;
       const Eigen::Vector3d x = world(p);
@@ -517,16 +526,53 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
         // splits the edges at the overjet.
         const bool front_teeth = x.z() > enamel_front_z - 14.0;
         const double near_mm = front_teeth ? 4.0 : 1.0, far_mm = front_teeth ? 12.0 : 9.0;
-        if (hu[p] >= enamel && dy < -near_mm && dy > -far_mm) seeds_mand.push_back(p);
-        if (hu[p] >= enamel && dy > near_mm && dy < far_mm) seeds_max.push_back(p);
+        if (hu[p] >= enamel && dy < -near_mm && dy > -far_mm) crown_mand.push_back(p);
+        if (hu[p] >= enamel && dy > near_mm && dy < far_mm) crown_max.push_back(p);
         // Midline bone well above the teeth: palate, nasal skeleton, cranium (the rami are lateral).
         if (dy > 15.0 && std::abs(x.x() - chin.x()) < 25.0) seeds_max.push_back(p);
       }
     }
+    // Enamel seeds lie on the crowns' thin shell, so in the depth watershed they flood late, and
+    // where two crowns meet in a broad contact the other jaw's front entered the crown's deep
+    // dentine first (seed 102: 1.1 ml of upper crowns to the mandible). Each crown seed grows
+    // through its crown (bone on the same side of the plane and as far off it as the seeds, for
+    // 4 mm of in-plane voxel steps) so that the marker sits in the crown's basin.
+    if (occlusal) {
+      const double front_z = enamel_front_z - 14.0;
+      auto grow = [&](std::vector<std::size_t> front, double sign, std::vector<std::size_t>& out) {
+        std::vector<std::uint8_t> seen(g.n(), 0);
+        for (std::size_t p : front) seen[p] = 1;
+        out.insert(out.end(), front.begin(), front.end());
+        const int hops = static_cast<int>(std::ceil(4.0 / min_spacing));
+        for (int h = 0; h < hops && !front.empty(); ++h) {
+          std::vector<std::size_t> next;
+          for (std::size_t p : front) {
+            const Eigen::Vector3i c = g.ijk(p);
+            for (int a = 0; a < 3; ++a)
+              for (int dlt : {-1, 1}) {
+                Eigen::Vector3i e = c;
+                e(a) += dlt;
+                if (e(a) < 0 || e(a) >= g.dims(a)) continue;
+                const std::size_t q = g.idx(e.x(), e.y(), e.z());
+                if (seen[q] || !core[q]) continue;
+                seen[q] = 1;
+                const Eigen::Vector3d x = world(q);
+                const double off = sign * (x.y() - occl_y(x));
+                if (off < (x.z() > front_z ? 4.0 : 1.0)) continue;
+                next.push_back(q);
+              }
+          }
+          out.insert(out.end(), next.begin(), next.end());
+          front.swap(next);
+        }
+      };
+      grow(crown_mand, -1.0, seeds_mand);
+      grow(crown_max, 1.0, seeds_max);
+    }
     if (!occlusal) rep.warnings.push_back(fmt::format("no occlusal plane found ({} enamel voxels above {:.0f} HU, plane {:.1f} {:.3f}): jaws separated from the chin and top seeds only", n_enamel, enamel, plane(0), plane(1)));
     rep.seeds += fmt::format("{}automatic: chin (lowest anterior bone) at y {:.1f} mm, top of bone at y {:.1f} mm{}{}; {} mandible and {} maxilla marker voxels",
                              rep.seeds.empty() ? "" : "; ", chin_y, top_y,
-                             occlusal ? fmt::format(", occlusal plane y = {:.1f} + {:.3f} z mm from {} enamel voxels", plane(0), plane(1), n_enamel) : "",
+                             occlusal ? fmt::format(", occlusal plane y = {:.1f} + {:.3f} z + {:.3f} x mm from {} enamel voxels", plane(0), plane(1), plane(2), n_enamel) : "",
                              spine ? fmt::format(", spine (lowest posterior midline bone) at y {:.1f} mm", spine_y) : "",
                              seeds_mand.size() - before_mand, seeds_max.size() - before_max);
   } else {
@@ -609,8 +655,26 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     }
     std::vector<std::array<std::size_t, 8>> votes(static_cast<std::size_t>(ncomp) + 1);
     for (auto& v : votes) v.fill(0);
-    for (std::size_t p = 0; p < g.n(); ++p)
-      if (comp[p] && !lab[p] && reach[p]) ++votes[comp[p]][reach[p]];
+    std::vector<double> side(static_cast<std::size_t>(ncomp) + 1, 0.0);  // summed height over the plane
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!comp[p] || lab[p]) continue;
+      if (reach[p]) ++votes[comp[p]][reach[p]];
+      if (occlusal) {
+        const Eigen::Vector3d x = world(p);
+        side[comp[p]] += x.y() - occl_y(x);
+      }
+    }
+    // A loose crown touching the other jaw's crowns in occlusion is reached by that jaw first
+    // (seed 102: three upper crowns, 1.1 ml, went to the mandible; our crowns have no roots, so
+    // a crown is loose when its crest gap exceeds a voxel): a piece within reach of a jaw goes to
+    // the jaw on its side of the occlusal plane.
+    if (occlusal && o.separate_jaws)
+      for (int c = 1; c <= ncomp; ++c) {
+        auto& v = votes[static_cast<std::size_t>(c)];
+        if (v[kMand] + v[kMax] == 0) continue;
+        const bool above = side[static_cast<std::size_t>(c)] > 0;
+        v[above ? kMax : kMand] += v[kMand] + v[kMax] + 1;
+      }
     std::size_t removed = 0;
     for (std::size_t p = 0; p < g.n(); ++p) {
       if (!comp[p]) continue;
