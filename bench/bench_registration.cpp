@@ -5,7 +5,12 @@
 //
 //   bench_registration --benchmark_format=json [--ours]   # speed (--ours: the refined stages)
 //   bench_registration --table 20 [--first-seed 100] [--resolution coarse|full]
-//       [--template mean|subject1] [--methods rigid,nicp,paper,ours] [--face-only] [--csv F]
+//       [--template mean|subject1] [--methods rigid,nicp,paper,ours,prior,prioronly,
+//       priorpaper] [--face-only]
+//       [--parts mandible,maxilla,face] [--prior-subjects 100] [--prior-first-seed 1000]
+//       [--prior-components 80] [--prior-lambda 1e-3] [--prior-bone-sigma 5,2 (default: 5,2 / 5)]
+//       [--prior-fit-repair 0]
+//       [--prior-face-ed 20,8|none] [--prior-guard original|fit] [--csv F]   (methods: + truth = the ground truth's own flips)
 //   prints (or appends to F) one CSV line per run:
 //   part,method,seed,state,corr_mm,surface_mm,landmark_mm,flipped,degenerate,seconds
 //   (scripts/registration_table.sh runs it and writes the table into docs/registration.md)
@@ -13,18 +18,22 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "../tests/registration/lucy_fixture.hpp"
 #include "sculptor/anatomy/surgery.hpp"
+#include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/nicp.hpp"
+#include "sculptor/registration/shape_prior.hpp"
 
 namespace {
 
@@ -36,10 +45,13 @@ using sculptor::test::RegistrationCase;
 // ours = false: the paper's stages and weights exactly; true: the refined stages of
 // docs/registration.md (denser node-spacing schedule for the bones; for the face coarse
 // embedded-deformation stages first and rim-to-rim matches).
-sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool ours, int threads = 0) {
+// fold_reference: the original template when c.template_mesh is a shape-prior fit.
+sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool ours, int threads = 0,
+                                 const Eigen::MatrixX3d& fold_reference = {}) {
   if (part == sa::Part::Face) {
     sr::LaplacianRegistrationOptions o = ours ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
     o.threads = threads;
+    o.fold_reference = fold_reference;
     if (ours) o.correspondences.match_boundaries = true;  // the LUCY scans end where the template does
     return sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   }
@@ -47,6 +59,7 @@ sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool 
                                      : sr::EmbeddedDeformationOptions::mandible();
   if (ours) o.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
   o.threads = threads;
+  o.fold_reference = fold_reference;
   return sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o);
 }
 
@@ -111,9 +124,18 @@ void print_run(std::FILE* out, const char* part, const char* method, int seed, i
 
 struct TableOptions {
   int subjects = 20, first_seed = 100;
+  // Shape prior (methods "prior", "prioronly"): PCA of prior_subjects training subjects x
+  // pre/post from seeds prior_first_seed.., disjoint from the test seeds.
+  int prior_subjects = 100, prior_first_seed = 1000, prior_components = 80;
+  double prior_lambda = 1e-3;
+  std::vector<double> prior_bone_sigma, prior_face_ed;  // stages after the fit (empty: refined)
+  bool prior_face_ed_set = false;
+  bool prior_guard_original = true;
+  bool prior_fit_repair = false;  // the stages' guard repairs (for "prioronly": on)  // fold guard of the stages after the fit: original template or the fit
   bool coarse = true, face_only = false, mean_template = true;
   std::string methods = "rigid,nicp,paper,ours";
   std::string csv;
+  std::string parts;  // empty = all
 };
 
 int run_table(const TableOptions& t) {
@@ -129,6 +151,74 @@ int run_table(const TableOptions& t) {
     return 1;
   }
   auto wants = [&](const char* m) { return ("," + t.methods + ",").find(std::string(",") + m + ",") != std::string::npos; };
+  sr::ShapePrior priors[3];
+  if (wants("prior") || wants("prioronly") || wants("priorpaper")) {
+    SCULPTOR_CHECK(t.prior_first_seed >= t.first_seed + t.subjects || t.prior_first_seed + t.prior_subjects <= t.first_seed,
+                   sculptor::InvalidArgument, "bench_registration: prior seeds overlap the test seeds");
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<Eigen::MatrixX3d> shapes[3];
+    for (int k = 0; k < t.prior_subjects; ++k) {
+      const auto seed = static_cast<std::uint64_t>(t.prior_first_seed + k);
+      const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), opts);
+      const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
+      const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
+      for (int p = 0; p < 3; ++p) {
+        shapes[p].push_back(sculptor::test::part_mesh(pre, parts[p]).V);
+        shapes[p].push_back(sculptor::test::part_mesh(post, parts[p]).V);
+      }
+    }
+    for (int p = 0; p < 3; ++p) priors[p] = sr::build_shape_prior(shapes[p], t.prior_components);
+    std::fprintf(stderr, "table: shape prior from seeds %d..%d (pre/post): %d / %d / %d components in %.1f s\n",
+                 t.prior_first_seed, t.prior_first_seed + t.prior_subjects - 1, priors[0].components(),
+                 priors[1].components(), priors[2].components(),
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  // stages: 0 = the fit alone, 1 = + refined stages, 2 = + the paper's stages
+  auto run_prior = [&](const RegistrationCase& c, int p, int stages) {
+    sr::ShapePriorFitOptions fo;
+    fo.lambda_shape = t.prior_lambda;
+    fo.repair_folds = t.prior_fit_repair || stages == 0;
+    if (parts[p] == sa::Part::Face) fo.correspondences.match_boundaries = true;
+    const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, priors[p], c.target, c.landmarks, fo);
+    sr::RegistrationResult r;
+    if (stages == 0) {
+      r.mesh = fit.mesh;
+      r.mesh.V = fit.alignment.apply(fit.mesh.V);
+      r.initial_alignment = fit.alignment;
+    } else {
+      // The non-rigid stages start from the fit in the scan's frame (no second Procrustes);
+      // the fold guard measures against the original template (or, --prior-guard fit, the fit).
+      TriMesh start = fit.mesh;
+      start.V = fit.alignment.apply(fit.mesh.V);
+      const Eigen::MatrixX3d guard =
+          t.prior_guard_original ? fit.alignment.apply(c.template_mesh.V) : Eigen::MatrixX3d();
+      if (parts[p] != sa::Part::Face) {
+        auto o = parts[p] == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
+                                               : sr::EmbeddedDeformationOptions::mandible();
+        if (!t.prior_bone_sigma.empty()) o.node_spacing_mm = t.prior_bone_sigma;
+        else if (stages == 1) o.node_spacing_mm = sr::bone_schedule_after_prior(parts[p] == sa::Part::Maxilla);
+        o.align_landmarks = false;
+        o.fold_reference = guard;
+        r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
+      } else {
+        auto o = stages == 1 ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
+        if (t.prior_face_ed_set) o.embedded_spacing_mm = t.prior_face_ed;
+        if (stages == 1) o.correspondences.match_boundaries = true;
+        o.align_landmarks = false;
+        o.fold_reference = guard;
+        r = sr::register_laplacian(start, c.target, c.landmarks, o);
+      }
+      r.initial_alignment = fit.alignment;
+    }
+    r.seconds += fit.seconds;
+    if (std::getenv("BENCH_STAGES")) {
+      std::fprintf(stderr, "  prior fit: %d it, %d folds repaired, %.3f mm\n", fit.iterations, fit.folds_repaired, fit.mean_distance_mm);
+      for (const auto& st : r.stages)
+        std::fprintf(stderr, "  %s: %d it, mean %.3f mm, folds %d/%d, %.2f s\n", st.name.c_str(), st.iterations,
+                     st.mean_distance_mm, st.folds_repaired, st.folds_left, st.seconds);
+    }
+    return r;
+  };
   for (int k = 0; k < t.subjects; ++k) {
     const int seed = t.first_seed + k;
     const sa::Subject pre = sa::generate_subject(sa::sample_params(static_cast<std::uint64_t>(seed)), opts);
@@ -137,6 +227,7 @@ int run_table(const TableOptions& t) {
     for (int state = 0; state < 2; ++state) {
       const sa::Subject& target = state == 0 ? pre : post;
       for (int p = t.face_only ? 2 : 0; p < 3; ++p) {
+        if (!t.parts.empty() && ("," + t.parts + ",").find(std::string(",") + part_names[p] + ",") == std::string::npos) continue;
         const int nv = static_cast<int>(sculptor::test::part_mesh(templ, parts[p]).V.rows());
         const auto c = sculptor::test::make_case(templ, target, parts[p], 2 * nv, 0.02, 0.0,
                                                  static_cast<std::uint64_t>(seed) * 2 + static_cast<std::uint64_t>(state));
@@ -144,12 +235,33 @@ int run_table(const TableOptions& t) {
         if (wants("nicp")) print_run(out, part_names[p], "nicp", seed, state, c, sr::register_nicp(c.template_mesh, c.target, c.landmarks));
         if (wants("paper")) print_run(out, part_names[p], "paper", seed, state, c, run_paper(c, parts[p], false));
         if (wants("ours")) print_run(out, part_names[p], "ours", seed, state, c, run_paper(c, parts[p], true));
+        if (wants("truth")) {  // the ground truth itself: its flips against the template
+          sr::RegistrationResult r;
+          r.mesh = c.truth;
+          print_run(out, part_names[p], "truth", seed, state, c, r);
+        }
+        if (wants("prioronly")) print_run(out, part_names[p], "prioronly", seed, state, c, run_prior(c, p, 0));
+        if (wants("prior")) print_run(out, part_names[p], "prior", seed, state, c, run_prior(c, p, 1));
+        if (wants("priorpaper")) print_run(out, part_names[p], "priorpaper", seed, state, c, run_prior(c, p, 2));
       }
       std::fprintf(stderr, "table: subject %d (%d/%d) %s done\n", seed, k + 1, t.subjects, state == 0 ? "pre" : "post");
     }
   }
   if (out != stdout) std::fclose(out);
   return 0;
+}
+
+std::vector<double> parse_list(const std::string& s) {  // "8,5,3,2"; "none" = empty
+  std::vector<double> v;
+  if (s == "none") return v;
+  size_t a = 0;
+  while (a < s.size()) {
+    size_t b = s.find(',', a);
+    if (b == std::string::npos) b = s.size();
+    v.push_back(std::atof(s.substr(a, b - a).c_str()));
+    a = b + 1;
+  }
+  return v;
 }
 
 }  // namespace
@@ -167,6 +279,15 @@ int main(int argc, char** argv) {
     else if (a == "--csv" && has) t.csv = argv[++i];
     else if (a == "--template" && has) t.mean_template = std::strcmp(argv[++i], "mean") == 0;
     else if (a == "--face-only") t.face_only = true;
+    else if (a == "--parts" && has) t.parts = argv[++i];
+    else if (a == "--prior-subjects" && has) t.prior_subjects = std::atoi(argv[++i]);
+    else if (a == "--prior-first-seed" && has) t.prior_first_seed = std::atoi(argv[++i]);
+    else if (a == "--prior-components" && has) t.prior_components = std::atoi(argv[++i]);
+    else if (a == "--prior-lambda" && has) t.prior_lambda = std::atof(argv[++i]);
+    else if (a == "--prior-fit-repair" && has) t.prior_fit_repair = std::atoi(argv[++i]) != 0;
+    else if (a == "--prior-guard" && has) t.prior_guard_original = std::strcmp(argv[++i], "fit") != 0;
+    else if (a == "--prior-bone-sigma" && has) t.prior_bone_sigma = parse_list(argv[++i]);
+    else if (a == "--prior-face-ed" && has) { t.prior_face_ed = parse_list(argv[++i]); t.prior_face_ed_set = true; }
     else if (a == "--ours") g_ours = true;
   }
   if (table) return run_table(t);

@@ -454,7 +454,12 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
   result.mesh = template_mesh;
   result.initial_alignment = detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
   Eigen::MatrixX3d V = result.initial_alignment.apply(template_mesh.V);
-  const Eigen::MatrixX3d V_aligned = V;  // the fold guard's reference
+  SCULPTOR_CHECK(options.fold_reference.size() == 0 || options.fold_reference.rows() == template_mesh.V.rows(),
+                 InvalidArgument, "embedded deformation: fold_reference has {} rows, the template {} vertices",
+                 options.fold_reference.rows(), template_mesh.V.rows());
+  // the fold guard's reference
+  const Eigen::MatrixX3d V_aligned =
+      options.fold_reference.size() == 0 ? V : result.initial_alignment.apply(options.fold_reference);
 
   const SurfaceIndex target_index(target);
   const std::vector<int> samples = sample_target_vertices(

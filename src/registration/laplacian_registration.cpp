@@ -184,7 +184,12 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   result.initial_alignment =
       detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
   Eigen::MatrixX3d X0 = result.initial_alignment.apply(template_mesh.V);
-  const Eigen::MatrixX3d X_aligned = X0;  // the fold guard's reference
+  SCULPTOR_CHECK(options.fold_reference.size() == 0 || options.fold_reference.rows() == template_mesh.V.rows(),
+                 InvalidArgument, "laplacian registration: fold_reference has {} rows, the template {} vertices",
+                 options.fold_reference.rows(), template_mesh.V.rows());
+  // the fold guard's reference
+  const Eigen::MatrixX3d X_aligned =
+      options.fold_reference.size() == 0 ? X0 : result.initial_alignment.apply(options.fold_reference);
   if (!options.embedded_spacing_mm.empty()) {
     EmbeddedDeformationOptions ed;
     ed.node_spacing_mm = options.embedded_spacing_mm;
@@ -194,6 +199,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     ed.correspondences = options.correspondences;
     ed.repair_folds = options.repair_folds;
     ed.fold_repair = options.fold_repair;
+    ed.fold_reference = X_aligned;  // the ED stages run on the aligned template (identity alignment)
     ed.threads = threads;
     TriMesh aligned = template_mesh;
     aligned.V = X0;

@@ -58,6 +58,11 @@ struct EmbeddedDeformationOptions {
   // where triangles flipped or collapsed against the aligned template, so no output folds.
   bool repair_folds = true;
   FlipRepairOptions fold_repair{};
+  // The shape the fold guard measures against, in the template's frame and topology (empty: the
+  // template itself). Set it to the original template when the template passed in is already
+  // deformed (a shape-prior fit, shape_prior.hpp), so that no triangle ends up flipped against
+  // the original.
+  Eigen::MatrixX3d fold_reference{};
   CorrespondenceOptions correspondences{};
   int threads = 0;  // 0 = all available (OpenMP)
 

@@ -38,6 +38,8 @@ struct LaplacianRegistrationOptions {
   // where triangles flipped or collapsed against the aligned template, so no output folds.
   bool repair_folds = true;
   FlipRepairOptions fold_repair{};
+  // As EmbeddedDeformationOptions::fold_reference (empty: the template itself).
+  Eigen::MatrixX3d fold_reference{};
   CorrespondenceOptions correspondences{};
   int threads = 0;
   void validate() const;

@@ -1,0 +1,106 @@
+// The model-prior stage (shape_prior.hpp): PCA of training shapes, closest-point fit of the
+// shape space to a re-meshed scan, then the refined non-rigid stages from the fitted template.
+// The prior is learned from generator seeds 1000.. (pre/post), disjoint from the test subject
+// (seed 100), so the test subject is never in the training set.
+#include <gtest/gtest.h>
+
+#include "lucy_fixture.hpp"
+#include "sculptor/anatomy/surgery.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
+#include "sculptor/registration/embedded_deformation.hpp"
+#include "sculptor/registration/laplacian_registration.hpp"
+#include "sculptor/registration/metrics.hpp"
+#include "sculptor/registration/shape_prior.hpp"
+
+namespace sa = sculptor::anatomy;
+namespace sr = sculptor::registration;
+
+namespace {
+
+sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+
+// Training shapes of one part: seeds first.., pre- and post-op.
+std::vector<Eigen::MatrixX3d> training_shapes(sa::Part part, int first, int count) {
+  std::vector<Eigen::MatrixX3d> shapes;
+  for (int k = 0; k < count; ++k) {
+    const auto seed = static_cast<std::uint64_t>(first + k);
+    const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
+    const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
+    shapes.push_back(sculptor::test::part_mesh(pre, part).V);
+    shapes.push_back(sculptor::test::part_mesh(post, part).V);
+  }
+  return shapes;
+}
+
+double corr(const Eigen::MatrixX3d& V, const sculptor::test::RegistrationCase& c) {
+  return sr::pointwise_distances(V, c.truth.V).mean();
+}
+
+}  // namespace
+
+TEST(ShapePrior, PcaRecoversALowRankFamily) {
+  // Shapes = base + a u + b w: two components carry all the variance.
+  Eigen::MatrixX3d base = Eigen::MatrixX3d::Random(50, 3), u = Eigen::MatrixX3d::Random(50, 3),
+                   w = Eigen::MatrixX3d::Random(50, 3);
+  std::vector<Eigen::MatrixX3d> shapes;
+  for (int k = 0; k < 10; ++k) shapes.push_back(base + (k - 4.5) * u + ((k * 7) % 10 - 4.5) * w);
+  const sr::ShapePrior p = sr::build_shape_prior(shapes, 20);
+  EXPECT_EQ(p.components(), 2);
+  EXPECT_EQ(p.vertices(), 50);
+  EXPECT_NO_THROW(p.validate(50));
+  EXPECT_THROW(p.validate(49), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::build_shape_prior({base}, 5), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::build_shape_prior({base, Eigen::MatrixX3d::Zero(49, 3)}, 5), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::build_shape_prior({base, base}, 5), sculptor::InvalidArgument);  // no variance
+}
+
+// Far subject 100 (pre-op) against the mean-subject template, face, coarse: the refined stages
+// alone slide over the cheeks and forehead (1.16 mm, FarSubjectRefinedStages); from the fitted
+// shape space they start at the right correspondence.
+TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
+  const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
+  const int nv = static_cast<int>(a.face.V.rows());
+  const auto c = sculptor::test::make_case(a, b, sa::Part::Face, 2 * nv, 0.02, 0.0, 200);
+  const sr::ShapePrior prior = sr::build_shape_prior(training_shapes(sa::Part::Face, 1000, 50), 80);
+  sr::ShapePriorFitOptions fo;
+  fo.correspondences.match_boundaries = true;
+  const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
+  ASSERT_TRUE(fit.mesh.V.allFinite());
+  const double fit_corr = corr(fit.alignment.apply(fit.mesh.V), c);
+  const double start_corr = corr(sr::procrustes(sr::evaluate_locations(c.template_mesh.V, c.template_mesh.F,
+                                                                       c.landmarks.on_template),
+                                                c.landmarks.on_target)
+                                     .apply(c.template_mesh.V),
+                                 c);
+  auto o = sr::LaplacianRegistrationOptions::refined();
+  o.correspondences.match_boundaries = true;
+  const auto r = sr::register_laplacian(fit.mesh, c.target, c.landmarks, o);
+  const double final_corr = corr(r.mesh.V, c);
+  const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
+  const auto q = sculptor::triangle_quality(r.mesh.V, r.initial_alignment.apply(c.template_mesh.V), c.template_mesh.F);
+  std::printf("face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + refined %.3f mm, "
+              "surface %.3f mm, flipped %d, degenerate %d\n",
+              prior.components(), start_corr, fit_corr, fit.iterations, fit.seconds, final_corr,
+              surface, q.flipped, q.degenerate);
+  EXPECT_LT(fit_corr, 0.5 * start_corr);
+  EXPECT_LE(final_corr, 0.32);  // goal 0.8; measured 0.259 (refined stages alone: 1.16)
+  EXPECT_LE(surface, 0.1);
+  EXPECT_EQ(q.flipped, 0);
+  EXPECT_EQ(q.degenerate, 0);
+}
+
+TEST(ShapePrior, BadInputIsAClearError) {
+  const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
+  const auto c = sculptor::test::make_case(a, a, sa::Part::Face, 3000, 0.02);
+  sr::ShapePrior wrong;
+  wrong.mean = Eigen::VectorXd::Zero(9);
+  wrong.basis = Eigen::MatrixXd::Ones(9, 1);
+  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, wrong, c.target, c.landmarks), sculptor::InvalidArgument);
+  sr::ShapePriorFitOptions bad;
+  bad.lambda_shape = 0;
+  const sr::ShapePrior p = sr::build_shape_prior(training_shapes(sa::Part::Face, 1000, 2), 3);
+  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, p, c.target, c.landmarks, bad), sculptor::InvalidArgument);
+}
