@@ -99,6 +99,68 @@ void BM_Register(benchmark::State& state, sa::Part part) {
   state.counters["template_vertices"] = static_cast<double>(c.template_mesh.V.rows());
   state.counters["target_vertices"] = static_cast<double>(c.target.V.rows());
 }
+// The shape-prior pipeline at full resolution: PCA of 30 training subjects x pre/post (seeds
+// 1000..1029, not the timed pair 1 -> 2), the fit, then the stages after it
+// (bone_schedule_after_prior; for the face the refined stages).
+const sr::ShapePrior& full_prior(sa::Part part) {
+  static std::map<int, sr::ShapePrior> cache;
+  auto it = cache.find(static_cast<int>(part));
+  if (it != cache.end()) return it->second;
+  std::vector<Eigen::MatrixX3d> shapes;
+  for (int k = 0; k < 30; ++k) {
+    const sa::Subject& pre = full_subject(1000 + k);
+    const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(1000 + k), cls));
+    shapes.push_back(sculptor::test::part_mesh(pre, part).V);
+    shapes.push_back(sculptor::test::part_mesh(post, part).V);
+  }
+  return cache.emplace(static_cast<int>(part), sr::build_shape_prior(shapes, 80)).first->second;
+}
+
+void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
+  const auto c = sculptor::test::make_case(full_subject(1), full_subject(2), part, 60000, 0.02);
+  const sr::ShapePrior& prior = full_prior(part);
+  for (auto _ : state) {
+    sr::ShapePriorFitOptions fo;
+    fo.repair_folds = false;
+    if (part == sa::Part::Face) fo.correspondences.match_boundaries = true;
+    const auto t0 = std::chrono::steady_clock::now();
+    const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
+    TriMesh start = fit.mesh;
+    start.V = fit.alignment.apply(fit.mesh.V);
+    const Eigen::MatrixX3d guard = fit.alignment.apply(c.template_mesh.V);
+    sr::RegistrationResult r;
+    if (part == sa::Part::Face) {
+      auto o = sr::LaplacianRegistrationOptions::refined();
+      o.correspondences.match_boundaries = true;
+      o.align_landmarks = false;
+      o.fold_reference = guard;
+      r = sr::register_laplacian(start, c.target, c.landmarks, o);
+    } else {
+      auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
+                                         : sr::EmbeddedDeformationOptions::mandible();
+      o.node_spacing_mm = sr::bone_schedule_after_prior(part == sa::Part::Maxilla);
+      o.align_landmarks = false;
+      o.fold_reference = guard;
+      r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
+    }
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    benchmark::DoNotOptimize(r.mesh.V.data());
+    state.counters["fit_s"] = fit.seconds;
+    state.counters["total_s"] = total;
+    for (size_t s = 0; s < r.stages.size(); ++s) state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
+    state.counters["components"] = prior.components();
+    state.counters["mean_corr_mm"] = sr::pointwise_distances(r.mesh.V, c.truth.V).mean();
+    state.counters["mean_surface_mm"] = sr::surface_distances(r.mesh.V, c.target).mean();
+    state.counters["flipped"] = sculptor::triangle_quality(r.mesh.V, guard, c.template_mesh.F).flipped;
+  }
+  state.counters["template_vertices"] = static_cast<double>(c.template_mesh.V.rows());
+  state.counters["target_vertices"] = static_cast<double>(c.target.V.rows());
+}
+BENCHMARK_CAPTURE(BM_RegisterPrior, mandible, sa::Part::Mandible)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RegisterPrior, maxilla, sa::Part::Maxilla)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RegisterPrior, face, sa::Part::Face)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
 BENCHMARK_CAPTURE(BM_Register, mandible, sa::Part::Mandible)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Register, maxilla, sa::Part::Maxilla)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Register, face, sa::Part::Face)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

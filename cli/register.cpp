@@ -24,6 +24,7 @@
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/nicp.hpp"
+#include "sculptor/registration/shape_prior.hpp"
 
 namespace sculptor::cli {
 namespace {
@@ -41,6 +42,7 @@ struct RegisterOptions {
   bool allow_nonmanifold = false;
   bool face_coarse_ed = false;
   bool match_rims = false;
+  bool shape_prior = false;
   std::string stages = "refined";
   std::string stiff_landmarks;
   double stiff_radius_mm = 15.0;
@@ -53,6 +55,9 @@ struct TemplateInput {
   TriMesh mesh;
   std::optional<io::LandmarkSet> landmarks;
   std::string source;
+  // A model template's shape space on this part (shape and trait columns, std-scaled), for
+  // --shape-prior.
+  std::optional<sr::ShapePrior> prior;
 };
 
 bool is_model_spec(const std::string& s) {
@@ -109,6 +114,14 @@ TemplateInput model_template(const std::string& spec, const std::string& part) {
       lm.points.bottomRows(1) = x;
     }
   t.landmarks = unique_names(lm);
+  sr::ShapePrior prior;
+  prior.mean.resize(3 * p.num_vertices);
+  for (int i = 0; i < p.num_vertices; ++i) prior.mean.segment<3>(3 * i) = t.mesh.V.row(i).transpose();
+  const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(p.first_vertex), nr = 3 * static_cast<Eigen::Index>(p.num_vertices);
+  prior.basis.resize(nr, m.num_shape() + m.num_trait());
+  if (m.num_shape() > 0) prior.basis.leftCols(m.num_shape()) = m.shapedirs.middleRows(r0, nr).cast<double>();
+  if (m.num_trait() > 0) prior.basis.rightCols(m.num_trait()) = m.traitdirs.middleRows(r0, nr).cast<double>();
+  if (prior.basis.cols() > 0) t.prior = std::move(prior);
   spdlog::info("register: template = {} part '{}' ({} vertices, {} landmarks)", name, part,
                t.mesh.V.rows(), t.landmarks->names.size());
   return t;
@@ -242,7 +255,56 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   }
   sr::RegistrationResult r;
   const bool face = o.part == "face";
-  if (o.method == "paper") {
+  SCULPTOR_CHECK(!o.shape_prior || (T.prior.has_value() && o.method == "paper"), InvalidArgument,
+                 "--shape-prior needs a model template (--template builtin or a model .npz; {} is "
+                 "not) and --method paper",
+                 T.source);
+  std::optional<sr::ShapePriorFit> prior_fit;
+  if (o.shape_prior) {
+    // The model's shape space, moved with the template by any centroid/ICP pre-alignment.
+    sr::ShapePrior prior = *T.prior;
+    for (Eigen::Index i = 0; i < prior.mean.size() / 3; ++i) {
+      prior.mean.segment<3>(3 * i) = pre_alignment.apply(Eigen::Vector3d(prior.mean.segment<3>(3 * i)));
+      prior.basis.middleRows<3>(3 * i) = (pre_alignment.s * pre_alignment.R * prior.basis.middleRows<3>(3 * i)).eval();
+    }
+    sr::ShapePriorFitOptions fo;
+    fo.threads = o.threads;
+    fo.repair_folds = false;  // the stages' fold guard repairs against the original template
+    fo.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
+    fo.correspondences.match_boundaries = o.match_rims;
+    prior_fit = sr::fit_shape_prior(templ, prior, target, lm, fo);
+    spdlog::info("register: shape prior ({} components) fitted in {} iterations, {:.1f} s, mean {:.3f} mm",
+                 prior.components(), prior_fit->iterations, prior_fit->seconds, prior_fit->mean_distance_mm);
+  }
+  if (o.method == "paper" && prior_fit) {
+    // Non-rigid stages from the fit, in the scan's frame; the fold guard measures against the
+    // original template (shape_prior.hpp).
+    TriMesh start = templ;
+    start.V = prior_fit->alignment.apply(prior_fit->mesh.V);
+    const Eigen::MatrixX3d guard = prior_fit->alignment.apply(templ.V);
+    if (face) {
+      sr::LaplacianRegistrationOptions opts = o.stages == "refined" ? sr::LaplacianRegistrationOptions::refined()
+                                                                    : sr::LaplacianRegistrationOptions{};
+      opts.threads = o.threads;
+      opts.align_landmarks = false;
+      opts.fold_reference = guard;
+      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
+      opts.correspondences.match_boundaries = o.match_rims;
+      r = sr::register_laplacian(start, target, lm, opts);
+    } else {
+      auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
+                                      : sr::EmbeddedDeformationOptions::mandible();
+      opts.node_spacing_mm = sr::bone_schedule_after_prior(o.part == "maxilla");
+      opts.threads = o.threads;
+      opts.align_landmarks = false;
+      opts.fold_reference = guard;
+      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
+      opts.correspondences.match_boundaries = o.match_rims;
+      r = sr::register_embedded_deformation(start, target, lm, opts, reg_weights);
+    }
+    r.initial_alignment = prior_fit->alignment;
+    r.seconds += prior_fit->seconds;
+  } else if (o.method == "paper") {
     const bool refined = o.stages == "refined";
     if (face) {
       sr::LaplacianRegistrationOptions opts =
@@ -299,6 +361,9 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   j["part"] = o.part;
   j["method"] = o.method;
   if (o.method == "paper") j["stages_schedule"] = o.stages;
+  if (prior_fit)
+    j["shape_prior"] = {{"components", T.prior->components()}, {"iterations", prior_fit->iterations},
+                        {"mean_distance_mm", prior_fit->mean_distance_mm}, {"seconds", prior_fit->seconds}};
   j["match_rims"] = o.match_rims;
   j["target_scale"] = o.target_scale;
   j["template_vertices"] = templ.V.rows();
@@ -353,7 +418,8 @@ int run_register(const RegisterOptions& o) {
 
 struct BatchOptions {
   std::string dir, out, templ = "builtin", method = "paper", parts = "mandible,maxilla,face";
-  bool allow_nonmanifold = false, face_coarse_ed = false, force = false, match_rims = false;
+  bool allow_nonmanifold = false, face_coarse_ed = false, force = false, match_rims = false,
+       shape_prior = false;
   std::string stages = "refined";
   int threads = 0;
 };
@@ -465,6 +531,7 @@ int run_batch(const BatchOptions& b) {
       o.face_coarse_ed = b.face_coarse_ed;
       o.stages = b.stages;
       o.match_rims = b.match_rims;
+      o.shape_prior = b.shape_prior;
       o.threads = b.threads;
       std::optional<io::LandmarkSet> lm;
       const fs::path lm_file = job.c->dir / "landmarks.mrk.json";
@@ -559,6 +626,8 @@ Run add_register(CLI::App& app) {
       "      --landmarks-template t/landmarks.mrk.json --landmarks-target scan/landmarks.mrk.json \\\n"
       "      --part mandible -o out/mandible.ply --report out/report.json\n"
       "  sculptor register --template builtin --target scan/face.ply \\\n"
+      "      --landmarks-target scan/landmarks.mrk.json --part face -o out/face.ply\n"
+      "  sculptor register --template builtin --shape-prior --target scan/face.ply \\\n"
       "      --landmarks-target scan/landmarks.mrk.json --part face -o out/face.ply");
   auto o = std::make_shared<RegisterOptions>();
   o->templ = "builtin";
@@ -581,6 +650,9 @@ Run add_register(CLI::App& app) {
                   "Template per-vertex property with E_reg weights (e.g. 50 on orbits and nose)");
   cmd->add_flag("--allow-nonmanifold", o->allow_nonmanifold,
                "Accept a scan with edges shared by more than two triangles");
+  cmd->add_flag("--shape-prior", o->shape_prior,
+                "Model templates: first fit the model's shape space (shape + trait) to the scan, "
+                "then short non-rigid stages from there (docs/registration.md)");
   cmd->add_flag("--face-coarse-ed", o->face_coarse_ed,
                "Face: embedded deformation (50, 20, 8 mm) before the Laplacian stages (not in "
                "the paper; halves the error for very different faces)");
@@ -628,6 +700,7 @@ Run add_register(CLI::App& app) {
   batch->add_option("--stages", bo->stages, "refined (default) or paper, as for one registration")
       ->check(CLI::IsMember({"refined", "paper"}));
   batch->add_flag("--match-rims", bo->match_rims, "As for one registration");
+  batch->add_flag("--shape-prior", bo->shape_prior, "As for one registration");
   batch->add_flag("--force", bo->force, "Register again even where a report exists");
   batch->add_option("--threads", bo->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
   return [o, bo, batch] {

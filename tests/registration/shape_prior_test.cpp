@@ -92,6 +92,41 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   EXPECT_EQ(q.degenerate, 0);
 }
 
+// The bones of the same far subject: fit, then the short schedules after it
+// (bone_schedule_after_prior), from the fit in the scan frame, guarded against the original.
+TEST(ShapePrior, BonesFromPrior) {
+  const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
+  const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
+  for (const sa::Part part : {sa::Part::Mandible, sa::Part::Maxilla}) {
+    const bool maxilla = part == sa::Part::Maxilla;
+    const int nv = static_cast<int>(sculptor::test::part_mesh(a, part).V.rows());
+    const auto c = sculptor::test::make_case(a, b, part, 2 * nv, 0.02, 0.0, 200);
+    const sr::ShapePrior prior = sr::build_shape_prior(training_shapes(part, 1000, 50), 80);
+    sr::ShapePriorFitOptions fo;
+    fo.repair_folds = false;
+    const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
+    sculptor::TriMesh start = fit.mesh;
+    start.V = fit.alignment.apply(fit.mesh.V);
+    auto o = maxilla ? sr::EmbeddedDeformationOptions::maxilla() : sr::EmbeddedDeformationOptions::mandible();
+    o.node_spacing_mm = sr::bone_schedule_after_prior(maxilla);
+    o.align_landmarks = false;
+    o.fold_reference = fit.alignment.apply(c.template_mesh.V);
+    const auto r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
+    const double final_corr = corr(r.mesh.V, c);
+    const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
+    const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
+    std::printf("%s prior: %d components, fit %.3f mm, + stages %.3f mm, surface %.3f mm, flipped %d, degenerate %d\n",
+                maxilla ? "maxilla" : "mandible", prior.components(), corr(start.V, c), final_corr,
+                surface, q.flipped, q.degenerate);
+    // measured 0.281 / 0.097 (goal 0.5); the maxilla fit alone is 0.153: the fold guard
+    // repairs 12 sliver triangles the fit folds, and that costs accuracy (docs/registration.md)
+    EXPECT_LE(final_corr, maxilla ? 0.33 : 0.12);
+    EXPECT_LE(surface, 0.1);
+    EXPECT_EQ(q.flipped, 0);
+    EXPECT_EQ(q.degenerate, 0);
+  }
+}
+
 TEST(ShapePrior, BadInputIsAClearError) {
   const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
   const auto c = sculptor::test::make_case(a, a, sa::Part::Face, 3000, 0.02);
