@@ -42,6 +42,8 @@ namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 using sculptor::test::RegistrationCase;
 
+int g_face_iterations = 0;  // --face-iterations N: Laplacian updates per stage (0: the default)
+
 // ours = false: the paper's stages and weights exactly; true: the refined stages of
 // docs/registration.md (denser node-spacing schedule for the bones; for the face coarse
 // embedded-deformation stages first and rim-to-rim matches).
@@ -52,6 +54,7 @@ sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool 
     sr::LaplacianRegistrationOptions o = ours ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
     o.threads = threads;
     o.fold_reference = fold_reference;
+    if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
     if (ours) o.correspondences.match_boundaries = true;  // the LUCY scans end where the template does
     return sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   }
@@ -131,10 +134,10 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
     const Eigen::MatrixX3d guard = fit.alignment.apply(c.template_mesh.V);
     sr::RegistrationResult r;
     if (part == sa::Part::Face) {
-      auto o = sr::LaplacianRegistrationOptions::refined();
+      auto o = sr::LaplacianRegistrationOptions::after_prior();
       o.correspondences.match_boundaries = true;
-      o.align_landmarks = false;
       o.fold_reference = guard;
+      if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
       r = sr::register_laplacian(start, c.target, c.landmarks, o);
     } else {
       auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
@@ -263,11 +266,12 @@ int run_table(const TableOptions& t) {
         o.fold_reference = guard;
         r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
       } else {
-        auto o = stages == 1 ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
+        auto o = stages == 1 ? sr::LaplacianRegistrationOptions::after_prior() : sr::LaplacianRegistrationOptions{};
         if (t.prior_face_ed_set) o.embedded_spacing_mm = t.prior_face_ed;
         if (stages == 1) o.correspondences.match_boundaries = true;
         o.align_landmarks = false;
         o.fold_reference = guard;
+        if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
         r = sr::register_laplacian(start, c.target, c.landmarks, o);
       }
       r.initial_alignment = fit.alignment;
@@ -351,6 +355,7 @@ int main(int argc, char** argv) {
     else if (a == "--prior-bone-sigma" && has) t.prior_bone_sigma = parse_list(argv[++i]);
     else if (a == "--prior-face-ed" && has) { t.prior_face_ed = parse_list(argv[++i]); t.prior_face_ed_set = true; }
     else if (a == "--ours") g_ours = true;
+    else if (a == "--face-iterations" && has) g_face_iterations = std::atoi(argv[++i]);
   }
   if (table) return run_table(t);
   benchmark::Initialize(&argc, argv);

@@ -283,7 +283,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
     start.V = prior_fit->alignment.apply(prior_fit->mesh.V);
     const Eigen::MatrixX3d guard = prior_fit->alignment.apply(templ.V);
     if (face) {
-      sr::LaplacianRegistrationOptions opts = o.stages == "refined" ? sr::LaplacianRegistrationOptions::refined()
+      sr::LaplacianRegistrationOptions opts = o.stages == "refined" ? sr::LaplacianRegistrationOptions::after_prior()
                                                                     : sr::LaplacianRegistrationOptions{};
       opts.threads = o.threads;
       opts.align_landmarks = false;

@@ -8,6 +8,7 @@
 #   scripts/registration_table.sh [SUBJECTS (20)] [BUILD_DIR (build/release)] [CSV_OUT]
 #   METHODS=prioronly,prior scripts/registration_table.sh 20   # only those rows: they replace
 #       or join the rows already in the table, the others stay (say in the doc which run made which)
+#   PARTS=face METHODS=prior scripts/registration_table.sh 20  # one part's rows
 # The shape-prior rows ("prior", "prioronly") learn their PCA from seeds 1000..1099 (pre/post),
 # disjoint from the test seeds 100..
 set -euo pipefail
@@ -20,12 +21,13 @@ bench="$build/bin/bench_registration"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 methods=${METHODS:-rigid,nicp,paper,ours}
+parts=${PARTS:-mandible,maxilla,face}
 h=$(( (n + 1) / 2 ))
 start=$(date +%s)
-OMP_NUM_THREADS=1 "$bench" --table "$h" --first-seed 100 --methods "$methods" --csv "$tmp/a.csv" 2> "$tmp/a.log" &
+OMP_NUM_THREADS=1 "$bench" --table "$h" --first-seed 100 --methods "$methods" --parts "$parts" --csv "$tmp/a.csv" 2> "$tmp/a.log" &
 pa=$!
 if (( n - h > 0 )); then
-  OMP_NUM_THREADS=1 "$bench" --table $(( n - h )) --first-seed $(( 100 + h )) --methods "$methods" --csv "$tmp/b.csv" 2> "$tmp/b.log" &
+  OMP_NUM_THREADS=1 "$bench" --table $(( n - h )) --first-seed $(( 100 + h )) --methods "$methods" --parts "$parts" --csv "$tmp/b.csv" 2> "$tmp/b.log" &
   pb=$!
   wait "$pb"
 fi

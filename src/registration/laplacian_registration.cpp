@@ -21,6 +21,13 @@ LaplacianRegistrationOptions LaplacianRegistrationOptions::refined() {
   return o;
 }
 
+LaplacianRegistrationOptions LaplacianRegistrationOptions::after_prior() {
+  LaplacianRegistrationOptions o = refined();
+  o.iterations_per_stage = 5;
+  o.align_landmarks = false;
+  return o;
+}
+
 void LaplacianRegistrationOptions::validate() const {
   SCULPTOR_CHECK(lambda_d >= 0 && lambda_d <= 1, InvalidArgument,
                  "laplacian registration: lambda_d {} outside [0, 1]", lambda_d);

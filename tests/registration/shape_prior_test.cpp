@@ -75,12 +75,15 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
                                                 c.landmarks.on_target)
                                      .apply(c.template_mesh.V),
                                  c);
-  auto o = sr::LaplacianRegistrationOptions::refined();
+  auto o = sr::LaplacianRegistrationOptions::after_prior();
   o.correspondences.match_boundaries = true;
-  const auto r = sr::register_laplacian(fit.mesh, c.target, c.landmarks, o);
+  o.fold_reference = fit.alignment.apply(c.template_mesh.V);
+  sculptor::TriMesh start = fit.mesh;
+  start.V = fit.alignment.apply(fit.mesh.V);
+  const auto r = sr::register_laplacian(start, c.target, c.landmarks, o);
   const double final_corr = corr(r.mesh.V, c);
   const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
-  const auto q = sculptor::triangle_quality(r.mesh.V, r.initial_alignment.apply(c.template_mesh.V), c.template_mesh.F);
+  const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
   std::printf("face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + refined %.3f mm, "
               "surface %.3f mm, flipped %d, degenerate %d\n",
               prior.components(), start_corr, fit_corr, fit.iterations, fit.seconds, final_corr,

@@ -49,6 +49,11 @@ struct LaplacianRegistrationOptions {
   // "refined" rows). The paper's weights in its own stages. (Rim-to-rim matches, for scans cut where the
   // template ends, are CorrespondenceOptions::match_boundaries.)
   static LaplacianRegistrationOptions refined();
+  // After a shape-prior fit (shape_prior.hpp): the refined stages with 5 correspondence updates
+  // per stage instead of 10 (the fit has done the coarse work: on far LUCY subjects 0.01 mm
+  // worse, half the time; docs/registration.md). Start them from the fit in the scan frame
+  // (align_landmarks = false) with fold_reference = the aligned original template.
+  static LaplacianRegistrationOptions after_prior();
 };
 
 RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMesh& target,
