@@ -43,6 +43,7 @@ using sculptor::TriMesh;
 using sculptor::test::RegistrationCase;
 
 int g_face_iterations = 0;  // --face-iterations N: Laplacian updates per stage (0: the default)
+int g_face_ed_iterations = 0;  // --face-ed-iterations N: the face's ED updates per stage
 
 // ours = false: the paper's stages and weights exactly; true: the refined stages of
 // docs/registration.md (denser node-spacing schedule for the bones; for the face coarse
@@ -55,6 +56,7 @@ sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool 
     o.threads = threads;
     o.fold_reference = fold_reference;
     if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
+      if (g_face_ed_iterations > 0) o.embedded_iterations = g_face_ed_iterations;
     if (ours) o.correspondences.match_boundaries = true;  // the LUCY scans end where the template does
     return sr::register_laplacian(c.template_mesh, c.target, c.landmarks, o);
   }
@@ -138,6 +140,7 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
       o.correspondences.match_boundaries = true;
       o.fold_reference = guard;
       if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
+      if (g_face_ed_iterations > 0) o.embedded_iterations = g_face_ed_iterations;
       r = sr::register_laplacian(start, c.target, c.landmarks, o);
     } else {
       auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
@@ -272,6 +275,7 @@ int run_table(const TableOptions& t) {
         o.align_landmarks = false;
         o.fold_reference = guard;
         if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
+      if (g_face_ed_iterations > 0) o.embedded_iterations = g_face_ed_iterations;
         r = sr::register_laplacian(start, c.target, c.landmarks, o);
       }
       r.initial_alignment = fit.alignment;
@@ -356,6 +360,7 @@ int main(int argc, char** argv) {
     else if (a == "--prior-face-ed" && has) { t.prior_face_ed = parse_list(argv[++i]); t.prior_face_ed_set = true; }
     else if (a == "--ours") g_ours = true;
     else if (a == "--face-iterations" && has) g_face_iterations = std::atoi(argv[++i]);
+    else if (a == "--face-ed-iterations" && has) g_face_ed_iterations = std::atoi(argv[++i]);
   }
   if (table) return run_table(t);
   benchmark::Initialize(&argc, argv);

@@ -203,6 +203,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     ed.lambda_d = options.lambda_d;
     ed.lambda_l = options.embedded_lambda_l >= 0 ? options.embedded_lambda_l : options.lambda_l;
     ed.align_landmarks = false;
+    if (options.embedded_iterations >= 1) ed.iterations_per_stage = options.embedded_iterations;
     ed.correspondences = options.correspondences;
     ed.repair_folds = options.repair_folds;
     ed.fold_repair = options.fold_repair;

@@ -4,6 +4,9 @@
 // (seed 100), so the test subject is never in the training set.
 #include <gtest/gtest.h>
 
+#include <map>
+#include <utility>
+
 #include "lucy_fixture.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
@@ -20,17 +23,24 @@ namespace {
 
 sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
 
-// Training shapes of one part: seeds first.., pre- and post-op.
+// Training shapes of one part: seeds first.., pre- and post-op (subjects generated once per
+// test binary and shared by the parts).
 std::vector<Eigen::MatrixX3d> training_shapes(sa::Part part, int first, int count) {
-  std::vector<Eigen::MatrixX3d> shapes;
-  for (int k = 0; k < count; ++k) {
-    const auto seed = static_cast<std::uint64_t>(first + k);
-    const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
-    const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
-    shapes.push_back(sculptor::test::part_mesh(pre, part).V);
-    shapes.push_back(sculptor::test::part_mesh(post, part).V);
+  static std::map<std::pair<int, int>, std::vector<sa::Subject>> cache;
+  auto it = cache.find({first, count});
+  if (it == cache.end()) {
+    std::vector<sa::Subject> subjects;
+    for (int k = 0; k < count; ++k) {
+      const auto seed = static_cast<std::uint64_t>(first + k);
+      sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
+      const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
+      subjects.push_back(sa::apply_surgery(pre, sa::sample_plan(seed, cls)));
+      subjects.push_back(std::move(pre));
+    }
+    it = cache.emplace(std::make_pair(first, count), std::move(subjects)).first;
   }
+  std::vector<Eigen::MatrixX3d> shapes;
+  for (const sa::Subject& s : it->second) shapes.push_back(sculptor::test::part_mesh(s, part).V);
   return shapes;
 }
 
@@ -58,7 +68,8 @@ TEST(ShapePrior, PcaRecoversALowRankFamily) {
 
 // Far subject 100 (pre-op) against the mean-subject template, face, coarse: the refined stages
 // alone slide over the cheeks and forehead (1.16 mm, FarSubjectRefinedStages); from the fitted
-// shape space they start at the right correspondence.
+// shape space they start at the right correspondence (then LaplacianRegistrationOptions::
+// after_prior, from the fit in the scan frame, guarded against the original template).
 TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   const sa::Subject a = sa::generate_subject(sa::AnatomyParams{}, coarse());
   const sa::Subject b = sa::generate_subject(sa::sample_params(100), coarse());
@@ -84,12 +95,12 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   const double final_corr = corr(r.mesh.V, c);
   const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
   const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
-  std::printf("face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + refined %.3f mm, "
+  std::printf("face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + stages %.3f mm, "
               "surface %.3f mm, flipped %d, degenerate %d\n",
               prior.components(), start_corr, fit_corr, fit.iterations, fit.seconds, final_corr,
               surface, q.flipped, q.degenerate);
   EXPECT_LT(fit_corr, 0.5 * start_corr);
-  EXPECT_LE(final_corr, 0.32);  // goal 0.8; measured 0.259 (refined stages alone: 1.16)
+  EXPECT_LE(final_corr, 0.32);  // goal 0.8; measured 0.264 (refined stages alone: 1.16)
   EXPECT_LE(surface, 0.1);
   EXPECT_EQ(q.flipped, 0);
   EXPECT_EQ(q.degenerate, 0);

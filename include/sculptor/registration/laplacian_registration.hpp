@@ -31,6 +31,7 @@ struct LaplacianRegistrationOptions {
   // not in the paper; empty by default.
   std::vector<double> embedded_spacing_mm{};
   double embedded_lambda_l = -1;  // their landmark weight (< 0: lambda_l)
+  int embedded_iterations = -1;   // their correspondence updates per stage (< 1: the ED default, 12)
   int iterations_per_stage = 10;
   double convergence_mm = 0.005;
   bool align_landmarks = true;
