@@ -1,16 +1,19 @@
 // Registration speed at the paper's resolution (template ~9.5k mandible, ~17.5k maxilla,
 // ~10.7k face vertices; re-meshed scans of 60k vertices), split by stage, and, with --table,
 // the accuracy table of docs/registration.md over many virtual-LUCY subjects x pre/post for
-// the paper's method and the baselines (rigid ICP, NICP).
+// the paper's method, the shape-prior pipeline and the baselines (rigid ICP, NICP).
 //
-//   bench_registration --benchmark_format=json [--ours]   # speed (--ours: the refined stages)
+//   bench_registration --benchmark_format=json [--ours]   # speed (--ours: the refined stages;
+//       BM_RegisterPrior: the shape-prior pipeline, prior from seeds 1000..1029)
 //   bench_registration --table 20 [--first-seed 100] [--resolution coarse|full]
-//       [--template mean|subject1] [--methods rigid,nicp,paper,ours,prior,prioronly,
-//       priorpaper] [--face-only]
-//       [--parts mandible,maxilla,face] [--prior-subjects 100] [--prior-first-seed 1000]
-//       [--prior-components 80] [--prior-lambda 1e-3] [--prior-bone-sigma 5,2 (default: 5,2 / 5)]
-//       [--prior-fit-repair 0]
-//       [--prior-face-ed 20,8|none] [--prior-guard original|fit] [--csv F]   (methods: + truth = the ground truth's own flips)
+//       [--template mean|subject1] [--face-only] [--parts mandible,maxilla,face] [--csv F]
+//       [--methods rigid,nicp,paper,ours,prior,prioronly,priorpaper,truth]
+//         (prior = fit + short stages, prioronly = the fit alone, priorpaper = fit + the
+//          paper's stages, truth = the ground truth's own flips against the template)
+//       [--prior-subjects 100] [--prior-first-seed 1000] [--prior-components 80]
+//       [--prior-lambda 1e-3] [--prior-bone-sigma 5,2 (default: 5,2 mandible / 5 maxilla)]
+//       [--prior-face-ed 20,8|none] [--prior-guard original|fit] [--prior-fit-repair 0|1]
+//       [--face-iterations N] [--face-ed-iterations N]   (experiments, docs/registration.md)
 //   prints (or appends to F) one CSV line per run:
 //   part,method,seed,state,corr_mm,surface_mm,landmark_mm,flipped,degenerate,seconds
 //   (scripts/registration_table.sh runs it and writes the table into docs/registration.md)
