@@ -25,7 +25,8 @@ void ShapePrior::validate(int num_vertices) const {
 
 ShapePrior build_shape_prior(const std::vector<Eigen::MatrixX3d>& shapes, int max_components,
                              double variance_kept) {
-  SCULPTOR_CHECK(shapes.size() >= 2, InvalidArgument, "shape prior: {} shapes, need >= 2", shapes.size());
+  SCULPTOR_CHECK(shapes.size() >= 2, InvalidArgument, "shape prior: {} shapes, need >= 2",
+                 shapes.size());
   SCULPTOR_CHECK(max_components >= 1, InvalidArgument, "shape prior: max_components must be >= 1");
   SCULPTOR_CHECK(variance_kept > 0 && variance_kept <= 1, InvalidArgument,
                  "shape prior: variance_kept {} outside (0, 1]", variance_kept);
@@ -54,7 +55,8 @@ ShapePrior build_shape_prior(const std::vector<Eigen::MatrixX3d>& shapes, int ma
     ++k;
   }
   SCULPTOR_CHECK(k >= 1, InvalidArgument, "shape prior: the shapes do not vary");
-  p.basis = svd.matrixU().leftCols(k) * (sv.head(k) / std::sqrt(static_cast<double>(m - 1))).asDiagonal();
+  p.basis =
+      svd.matrixU().leftCols(k) * (sv.head(k) / std::sqrt(static_cast<double>(m - 1))).asDiagonal();
   return p;
 }
 
@@ -110,10 +112,11 @@ ShapePriorFit fit_shape_prior(const TriMesh& template_mesh, const ShapePrior& pr
   Eigen::MatrixX3d current = fit.alignment.apply(mean_mesh.V);
   for (int it = 0; it < options.iterations; ++it) {
     const Correspondences c = find_correspondences(current, F, target_index, samples, copts);
-    SCULPTOR_CHECK(c.vertex.size() >= 3, NumericalError,
-                   "shape prior fit: only {} template vertices found a scan point within {} mm; are "
-                   "the meshes aligned and in the same units?",
-                   c.vertex.size(), copts.max_distance_mm);
+    SCULPTOR_CHECK(
+        c.vertex.size() >= 3, NumericalError,
+        "shape prior fit: only {} template vertices found a scan point within {} mm; are "
+        "the meshes aligned and in the same units?",
+        c.vertex.size(), copts.max_distance_mm);
     fit.mean_distance_mm = mean_match_distance(current, c);
     const Eigen::Matrix3d sR = fit.alignment.s * fit.alignment.R;
     // r(c) = A c + b per term; normal equations H c = -g.
@@ -140,7 +143,8 @@ ShapePriorFit fit_shape_prior(const TriMesh& template_mesh, const ShapePrior& pr
     for (size_t m = 0; m < c.vertex.size(); ++m) {
       const int v = c.vertex[m];
       A.noalias() = sR * prior.basis.middleRows<3>(3 * v);
-      const Eigen::Vector3d b = sR * prior.mean.segment<3>(3 * v) + fit.alignment.t - c.target_point[m];
+      const Eigen::Vector3d b =
+          sR * prior.mean.segment<3>(3 * v) + fit.alignment.t - c.target_point[m];
       const Eigen::Vector3d& nn = c.target_normal[m];
       add(ld / nf * Eigen::Matrix3d::Identity() + (1 - ld) / nf * nn * nn.transpose(), b);
     }
@@ -151,7 +155,8 @@ ShapePriorFit fit_shape_prior(const TriMesh& template_mesh, const ShapePrior& pr
     }
     for (int l = 0; l < landmarks.size(); ++l) {
       const SurfaceLocation& loc = landmarks.on_template[static_cast<size_t>(l)];
-      const Eigen::Vector3d b = point_terms(loc.face, loc.bary, landmarks.on_target.row(l).transpose());
+      const Eigen::Vector3d b =
+          point_terms(loc.face, loc.bary, landmarks.on_target.row(l).transpose());
       add(options.lambda_l * Eigen::Matrix3d::Identity(), b);
     }
     fit.coefficients = H.ldlt().solve(-g);
@@ -186,7 +191,8 @@ ShapePriorFit fit_shape_prior(const TriMesh& template_mesh, const ShapePrior& pr
   fit.mesh = template_mesh;
   fit.mesh.V = shape(fit.coefficients);
   if (options.repair_folds)
-    fit.folds_repaired = repair_flips(fit.mesh.V, template_mesh.V, F, options.fold_repair).bad_before;
+    fit.folds_repaired =
+        repair_flips(fit.mesh.V, template_mesh.V, F, options.fold_repair).bad_before;
   fit.mesh.N.resize(0, 3);
   fit.mesh.F_n.resize(0, 3);
   SCULPTOR_CHECK(fit.mesh.V.allFinite(), NumericalError, "shape prior fit: non-finite vertices");

@@ -2,6 +2,8 @@
 // shape space to a re-meshed scan, then the refined non-rigid stages from the fitted template.
 // The prior is learned from generator seeds 1000.. (pre/post), disjoint from the test subject
 // (seed 100), so the test subject is never in the training set.
+#include "sculptor/registration/shape_prior.hpp"
+
 #include <gtest/gtest.h>
 
 #include <map>
@@ -14,14 +16,15 @@
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/metrics.hpp"
-#include "sculptor/registration/shape_prior.hpp"
 
 namespace sa = sculptor::anatomy;
 namespace sr = sculptor::registration;
 
 namespace {
 
-sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+sa::AnatomyOptions coarse() {
+  return {sa::AnatomyResolution::coarse(), 0};
+}
 
 // Training shapes of one part: seeds first.., pre- and post-op (subjects generated once per
 // test binary and shared by the parts).
@@ -62,7 +65,8 @@ TEST(ShapePrior, PcaRecoversALowRankFamily) {
   EXPECT_NO_THROW(p.validate(50));
   EXPECT_THROW(p.validate(49), sculptor::InvalidArgument);
   EXPECT_THROW(sr::build_shape_prior({base}, 5), sculptor::InvalidArgument);
-  EXPECT_THROW(sr::build_shape_prior({base, Eigen::MatrixX3d::Zero(49, 3)}, 5), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::build_shape_prior({base, Eigen::MatrixX3d::Zero(49, 3)}, 5),
+               sculptor::InvalidArgument);
   EXPECT_THROW(sr::build_shape_prior({base, base}, 5), sculptor::InvalidArgument);  // no variance
 }
 
@@ -78,14 +82,16 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   const sr::ShapePrior prior = sr::build_shape_prior(training_shapes(sa::Part::Face, 1000, 50), 80);
   sr::ShapePriorFitOptions fo;
   fo.correspondences.match_boundaries = true;
-  const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
+  const sr::ShapePriorFit fit =
+      sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
   ASSERT_TRUE(fit.mesh.V.allFinite());
   const double fit_corr = corr(fit.alignment.apply(fit.mesh.V), c);
-  const double start_corr = corr(sr::procrustes(sr::evaluate_locations(c.template_mesh.V, c.template_mesh.F,
-                                                                       c.landmarks.on_template),
-                                                c.landmarks.on_target)
-                                     .apply(c.template_mesh.V),
-                                 c);
+  const double start_corr = corr(
+      sr::procrustes(
+          sr::evaluate_locations(c.template_mesh.V, c.template_mesh.F, c.landmarks.on_template),
+          c.landmarks.on_target)
+          .apply(c.template_mesh.V),
+      c);
   auto o = sr::LaplacianRegistrationOptions::after_prior();
   o.correspondences.match_boundaries = true;
   o.fold_reference = fit.alignment.apply(c.template_mesh.V);
@@ -95,10 +101,11 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   const double final_corr = corr(r.mesh.V, c);
   const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
   const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
-  std::printf("face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + stages %.3f mm, "
-              "surface %.3f mm, flipped %d, degenerate %d\n",
-              prior.components(), start_corr, fit_corr, fit.iterations, fit.seconds, final_corr,
-              surface, q.flipped, q.degenerate);
+  std::printf(
+      "face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + stages %.3f mm, "
+      "surface %.3f mm, flipped %d, degenerate %d\n",
+      prior.components(), start_corr, fit_corr, fit.iterations, fit.seconds, final_corr, surface,
+      q.flipped, q.degenerate);
   EXPECT_LT(fit_corr, 0.5 * start_corr);
   EXPECT_LE(final_corr, 0.32);  // goal 0.8; measured 0.264 (refined stages alone: 1.16)
   EXPECT_LE(surface, 0.1);
@@ -118,10 +125,12 @@ TEST(ShapePrior, BonesFromPrior) {
     const sr::ShapePrior prior = sr::build_shape_prior(training_shapes(part, 1000, 50), 80);
     sr::ShapePriorFitOptions fo;
     fo.repair_folds = false;
-    const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
+    const sr::ShapePriorFit fit =
+        sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
     sculptor::TriMesh start = fit.mesh;
     start.V = fit.alignment.apply(fit.mesh.V);
-    auto o = maxilla ? sr::EmbeddedDeformationOptions::maxilla() : sr::EmbeddedDeformationOptions::mandible();
+    auto o = maxilla ? sr::EmbeddedDeformationOptions::maxilla()
+                     : sr::EmbeddedDeformationOptions::mandible();
     o.node_spacing_mm = sr::bone_schedule_after_prior(maxilla);
     o.align_landmarks = false;
     o.fold_reference = fit.alignment.apply(c.template_mesh.V);
@@ -129,9 +138,11 @@ TEST(ShapePrior, BonesFromPrior) {
     const double final_corr = corr(r.mesh.V, c);
     const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
     const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
-    std::printf("%s prior: %d components, fit %.3f mm, + stages %.3f mm, surface %.3f mm, flipped %d, degenerate %d\n",
-                maxilla ? "maxilla" : "mandible", prior.components(), corr(start.V, c), final_corr,
-                surface, q.flipped, q.degenerate);
+    std::printf(
+        "%s prior: %d components, fit %.3f mm, + stages %.3f mm, surface %.3f mm, flipped %d, "
+        "degenerate %d\n",
+        maxilla ? "maxilla" : "mandible", prior.components(), corr(start.V, c), final_corr, surface,
+        q.flipped, q.degenerate);
     // measured 0.281 / 0.097 (goal 0.5); the maxilla fit alone is 0.153: the fold guard
     // repairs 12 sliver triangles the fit folds, and that costs accuracy (docs/registration.md)
     EXPECT_LE(final_corr, maxilla ? 0.33 : 0.12);
@@ -147,9 +158,11 @@ TEST(ShapePrior, BadInputIsAClearError) {
   sr::ShapePrior wrong;
   wrong.mean = Eigen::VectorXd::Zero(9);
   wrong.basis = Eigen::MatrixXd::Ones(9, 1);
-  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, wrong, c.target, c.landmarks), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, wrong, c.target, c.landmarks),
+               sculptor::InvalidArgument);
   sr::ShapePriorFitOptions bad;
   bad.lambda_shape = 0;
   const sr::ShapePrior p = sr::build_shape_prior(training_shapes(sa::Part::Face, 1000, 2), 3);
-  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, p, c.target, c.landmarks, bad), sculptor::InvalidArgument);
+  EXPECT_THROW(sr::fit_shape_prior(c.template_mesh, p, c.target, c.landmarks, bad),
+               sculptor::InvalidArgument);
 }

@@ -41,10 +41,10 @@ ShapePrior build_shape_prior(const std::vector<Eigen::MatrixX3d>& shapes, int ma
                              double variance_kept = 0.9999);
 
 struct ShapePriorFitOptions {
-  int iterations = 15;         // correspondence updates
-  double lambda_d = 0.5;       // point vs point-to-plane mix, as the registrations
-  double lambda_l = 0.03;      // landmark weight (sum of squared residuals)
-  double lambda_shape = 1e-3;  // Tikhonov weight on the coefficients (std units)
+  int iterations = 15;           // correspondence updates
+  double lambda_d = 0.5;         // point vs point-to-plane mix, as the registrations
+  double lambda_l = 0.03;        // landmark weight (sum of squared residuals)
+  double lambda_shape = 1e-3;    // Tikhonov weight on the coefficients (std units)
   bool align_landmarks = true;   // start from the landmark Procrustes of the mean
   bool refine_alignment = true;  // re-estimate the rigid T after each coefficient solve
   double convergence_mm = 0.01;
