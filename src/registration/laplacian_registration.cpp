@@ -21,6 +21,13 @@ LaplacianRegistrationOptions LaplacianRegistrationOptions::refined() {
   return o;
 }
 
+LaplacianRegistrationOptions LaplacianRegistrationOptions::after_prior() {
+  LaplacianRegistrationOptions o = refined();
+  o.iterations_per_stage = 5;
+  o.align_landmarks = false;
+  return o;
+}
+
 void LaplacianRegistrationOptions::validate() const {
   SCULPTOR_CHECK(lambda_d >= 0 && lambda_d <= 1, InvalidArgument,
                  "laplacian registration: lambda_d {} outside [0, 1]", lambda_d);
@@ -184,16 +191,23 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   result.initial_alignment =
       detail::landmark_alignment(template_mesh, landmarks, options.align_landmarks);
   Eigen::MatrixX3d X0 = result.initial_alignment.apply(template_mesh.V);
-  const Eigen::MatrixX3d X_aligned = X0;  // the fold guard's reference
+  SCULPTOR_CHECK(options.fold_reference.size() == 0 || options.fold_reference.rows() == template_mesh.V.rows(),
+                 InvalidArgument, "laplacian registration: fold_reference has {} rows, the template {} vertices",
+                 options.fold_reference.rows(), template_mesh.V.rows());
+  // the fold guard's reference
+  const Eigen::MatrixX3d X_aligned =
+      options.fold_reference.size() == 0 ? X0 : result.initial_alignment.apply(options.fold_reference);
   if (!options.embedded_spacing_mm.empty()) {
     EmbeddedDeformationOptions ed;
     ed.node_spacing_mm = options.embedded_spacing_mm;
     ed.lambda_d = options.lambda_d;
     ed.lambda_l = options.embedded_lambda_l >= 0 ? options.embedded_lambda_l : options.lambda_l;
     ed.align_landmarks = false;
+    if (options.embedded_iterations >= 1) ed.iterations_per_stage = options.embedded_iterations;
     ed.correspondences = options.correspondences;
     ed.repair_folds = options.repair_folds;
     ed.fold_repair = options.fold_repair;
+    ed.fold_reference = X_aligned;  // the ED stages run on the aligned template (identity alignment)
     ed.threads = threads;
     TriMesh aligned = template_mesh;
     aligned.V = X0;

@@ -31,6 +31,7 @@ struct LaplacianRegistrationOptions {
   // not in the paper; empty by default.
   std::vector<double> embedded_spacing_mm{};
   double embedded_lambda_l = -1;  // their landmark weight (< 0: lambda_l)
+  int embedded_iterations = -1;   // their correspondence updates per stage (< 1: the ED default, 12)
   int iterations_per_stage = 10;
   double convergence_mm = 0.005;
   bool align_landmarks = true;
@@ -38,6 +39,8 @@ struct LaplacianRegistrationOptions {
   // where triangles flipped or collapsed against the aligned template, so no output folds.
   bool repair_folds = true;
   FlipRepairOptions fold_repair{};
+  // As EmbeddedDeformationOptions::fold_reference (empty: the template itself).
+  Eigen::MatrixX3d fold_reference{};
   CorrespondenceOptions correspondences{};
   int threads = 0;
   void validate() const;
@@ -47,6 +50,11 @@ struct LaplacianRegistrationOptions {
   // "refined" rows). The paper's weights in its own stages. (Rim-to-rim matches, for scans cut where the
   // template ends, are CorrespondenceOptions::match_boundaries.)
   static LaplacianRegistrationOptions refined();
+  // After a shape-prior fit (shape_prior.hpp): the refined stages with 5 correspondence updates
+  // per stage instead of 10 (the fit has done the coarse work: on far LUCY subjects 0.01 mm
+  // worse, half the time; docs/registration.md). Start them from the fit in the scan frame
+  // (align_landmarks = false) with fold_reference = the aligned original template.
+  static LaplacianRegistrationOptions after_prior();
 };
 
 RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMesh& target,
