@@ -86,16 +86,18 @@ TEST(SegmentSynthetic, ReducedLucyCtMeetsTheIssueTolerances) {
             << " maxilla " << volume::non_manifold_or_boundary_edges(seg.maxilla) << "\n";
   // The issue's targets (at LUCY's 0.48 x 0.48 x 1 mm) are mean <= 0.25 mm (bones), <= 0.3 mm
   // (face), p95 <= 0.8 mm, >= 99 % labelled. This reduced case (0.6 mm in-plane, seed 11)
-  // measured mandible 0.243 / 0.48 mm, maxilla 0.258 / 0.36 mm, labelled 98.9 / 99.7 %, face
-  // 0.148 / 0.24 mm; the bounds below leave a little room over that (the coarser voxels put
-  // the maxilla just over 0.25 mm; docs/ct-validation.md has the full-resolution table).
+  // measured mandible 0.136 / 0.38 mm, maxilla 0.197 / 0.35 mm, labelled 98.96 / 99.98 %, face
+  // 0.149 / 0.23 mm (session 4, after the crown seeds grow through their crowns; before:
+  // 0.243 / 0.48, 0.258 / 0.36, 98.4 / 99.9 %); the bounds are the issue's targets except the
+  // mandible's labelled share, just under 99 % at this coarser in-plane spacing
+  // (docs/ct-validation.md has the full-resolution table).
   EXPECT_LE(df.mean, 0.3);
   EXPECT_LE(df.p95, 0.8);
-  EXPECT_LE(dm.mean, 0.3);
-  EXPECT_LE(dx.mean, 0.3);
+  EXPECT_LE(dm.mean, 0.25);
+  EXPECT_LE(dx.mean, 0.25);
   EXPECT_LE(dm.p95, 0.8);
   EXPECT_LE(dx.p95, 0.8);
-  EXPECT_GE(fm, 0.98);  // 0.989, 0.984 after the session-3 anatomy changes (goal 0.99)
+  EXPECT_GE(fm, 0.985);  // 0.9896 (goal 0.99)
   EXPECT_GE(fx, 0.99);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.mandible), 0);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.maxilla), 0);
