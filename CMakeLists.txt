@@ -85,6 +85,9 @@ sculptor_add_module(anatomy DEPS sculptor::io)
 # learning: render for PNG textures (appearance), registration for the MakeHuman alignment
 sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy sculptor::render
                     sculptor::registration)
+# LBFGS++ (liblbfgspp-dev, header-only): the L-BFGS-B solver of E_F (joint_pose_learning.cpp)
+find_path(LBFGSPP_INCLUDE_DIR LBFGSB.h REQUIRED)
+target_include_directories(sculptor_learning SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR})
 sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
 
 # CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to

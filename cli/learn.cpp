@@ -20,19 +20,27 @@ Run add_learn(CLI::App& app) {
   cmd->footer(
       "Shape S and template T: PCA of the post-op scans; trait D: PCA of post - pre (paper,\n"
       "\"Parameter Learning\"). --variant simple learns the SCULPTOR-SIMPLE ablation (every scan\n"
-      "as shape, no trait). W is assigned by rule and P is zero (the model file says so).\n"
+      "as shape, no trait). W and P: from the dataset's jaw-open scans (DIR/<subject>/open/), with\n"
+      "their post-op templates known (--pose known, per-vertex LM) or by the paper's E_F (--pose\n"
+      "joint: per-scan beta, gamma, theta with W and P, skull collision term, L-BFGS-B); without\n"
+      "jaw-open scans W is assigned by rule and P is zero (the model file says so).\n"
+      "--alternations N alternates the LUCY stage (each scan's minor jaw pose fitted and taken\n"
+      "out, PCA again) with the pose stage until the total energy stops decreasing.\n"
       "Appearance: PCA of skin textures in the face's UV layout: the MakeHuman textures in\n"
       "--textures (default ../shared/data/texture/makehuman when it exists) mapped to our UV,\n"
       "plus procedural variants; without them, procedural skins only (docs/appearance.md).\n\n"
       "Examples:\n"
       "  sculptor synth population --subjects 72 -o lucy && sculptor learn lucy -o lucy.npz\n"
-      "  sculptor learn synthetic:72:coarse --shape 40 --trait 20 -o small.npz");
+      "  sculptor learn synthetic:72:coarse --shape 40 --trait 20 -o small.npz\n"
+      "  sculptor learn synthetic:72 --pose joint --alternations 3 -o joint.npz");
   struct Opts {
     std::string data, out, variant = "sculptor";
     int shape = 50, trait = 10, texture_size = 256, appearance = -1;
     std::optional<std::string> textures;
     std::string dump_textures, ict;
     int face_only = 0;
+    std::string pose = "known";
+    int alternations = 1;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -47,6 +55,12 @@ Run add_learn(CLI::App& app) {
                   "With --ict: faces sampled from ICT's identity space, skulls fitted by the model, "
                   "added to the shape PCA (the paper's FaceScape role)")
       ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--pose", o->pose,
+                  "W and P from jaw-open scans: known (templates = post-op scans) or joint (E_F, templates unknown)")
+      ->check(CLI::IsMember({"known", "joint"}));
+  cmd->add_option("--alternations", o->alternations,
+                  "At most this many LUCY-stage / pose-stage passes (1 = one pass)")
+      ->check(CLI::Range(1, 20));
   cmd->add_option("--textures", o->textures,
                   "Folder of MakeHuman skin textures (*_diffuse*.png + human_full_size.threejs.json); "
                   "'none' = procedural only");
@@ -65,7 +79,10 @@ Run add_learn(CLI::App& app) {
     lo.name = o->variant == "simple" ? "sculptor-simple" : "sculptor-learned";
     lo.ict_facekit = o->ict;
     lo.face_only.count = o->face_only;
-    SculptorModel m = learning::learn_model(data, lo);
+    lo.pose_method = o->pose == "joint" ? learning::PoseMethod::Joint : learning::PoseMethod::KnownTemplates;
+    lo.max_alternations = o->alternations;
+    learning::LearnReport lr;
+    SculptorModel m = learning::learn_model(data, lo, &lr);
     learning::AppearanceOptions ao;
     ao.width = ao.height = o->texture_size;
     ao.num_components = o->appearance;
@@ -95,6 +112,10 @@ Run add_learn(CLI::App& app) {
     save_model(o->out, m);
     fmt::print("{}: {} vertices, {} shape + {} trait components; {}\n", o->out, m.num_vertices(),
                m.num_shape(), m.num_trait(), m.provenance);
+    for (std::size_t i = 0; i < lr.iterations.size() && lr.iterations.size() > 1; ++i)
+      fmt::print("alternation {}: E_L {:.6g} + E_F {:.6g} = {:.6g}{}\n", i + 1, lr.iterations[i].lucy_energy,
+                 lr.iterations[i].pose_energy, lr.iterations[i].total(),
+                 static_cast<int>(i) == lr.kept ? " (kept)" : "");
     fmt::print("appearance: {} components explain {:.1f} % of {}\n", m.num_appearance(),
                100.0 * ar.explained, ar.source);
     return 0;

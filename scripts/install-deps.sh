@@ -8,6 +8,7 @@ packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
   libzip-dev zlib1g-dev libtinygltf-dev libstb-dev libnanoflann-dev libsuitesparse-dev libvtk9-dev
+  liblbfgspp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
   python3 python3-numpy

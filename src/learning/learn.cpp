@@ -97,6 +97,10 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
                  "learn: the dataset has {} parts, expected mandible, maxilla, face",
                  data.parts.size());
   face_only.validate();
+  SCULPTOR_CHECK(max_alternations >= 1 && alternation_tolerance >= 0 && lucy_fit_stride >= 1, InvalidArgument,
+                 "learn: max_alternations {} and lucy_fit_stride {} must be >= 1, alternation_tolerance {} >= 0",
+                 max_alternations, lucy_fit_stride, alternation_tolerance);
+  if (pose_method == PoseMethod::Joint || max_alternations > 1) joint_pose.validate();
   SCULPTOR_CHECK(face_only.count == 0 || !ict_facekit.empty(), InvalidArgument,
                  "learn: {} face-only subjects need an ICT-FaceKit folder (ict_facekit)", face_only.count);
 }
@@ -113,16 +117,18 @@ void set_shape_space(SculptorModel& m, const Pca& shape, int V) {
 }
 }  // namespace
 
-SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) {
-  o.validate(data);
+namespace {
+
+// T, S, D from the templates (rows: subjects; post- and pre-op), W by rule, P = 0.
+SculptorModel identity_model(const RegisteredDataset& data, const Eigen::MatrixXd& pre, const Eigen::MatrixXd& post,
+                             const LearnOptions& o, Eigen::MatrixXd& shape_samples) {
   const int N = data.num_subjects(), V = data.num_vertices();
   const bool simple = o.variant == ModelVariant::Simple;
-  Eigen::MatrixXd shape_samples;
   if (simple) {
     shape_samples.resize(2 * N, 3 * V);
-    shape_samples << data.pre, data.post;
+    shape_samples << pre, post;
   } else {
-    shape_samples = data.post;
+    shape_samples = post;
   }
   const int ks = o.num_shape == -1 ? static_cast<int>(shape_samples.rows()) - 1 : o.num_shape;
   const Pca shape = pca(shape_samples, ks, /*centred=*/true);
@@ -135,7 +141,7 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
     m.traitdirs.resize(3 * V, 0);
   } else {
     const int kt = o.num_trait == -1 ? N : o.num_trait;
-    const Pca trait = pca(data.post - data.pre, kt, /*centred=*/false);
+    const Pca trait = pca(post - pre, kt, /*centred=*/false);
     m.traitdirs = (trait.components * trait.variance.cwiseSqrt().asDiagonal()).cast<float>();
     m.trait_explained_variance = explained(trait);
     trait_share = trait.total_variance > 0 ? trait.variance.sum() / trait.total_variance : 0.0;
@@ -155,14 +161,106 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o) 
   skinning_weights_by_rule(m, nm, nx);
   m.joint_regressor = condyle_midpoint_regressor(V, data.condyle_left, data.condyle_right);
   m.landmarks = data.landmarks;
-  if (o.learn_pose && !data.posed.empty()) {
+  return m;
+}
+
+// The pose stage: W and P from the jaw-open scans; returns its final energy.
+double learn_pose_stage(SculptorModel& m, const RegisteredDataset& data, const LearnOptions& o, LearnIteration& it) {
+  std::string note;
+  double energy = 0;
+  if (o.pose_method == PoseMethod::Joint) {
+    const JointPoseReport pr = learn_pose_jointly(m, data, o.joint_pose);
+    it.pose_rounds = pr.energy;
+    energy = pr.energy.back().total();
+    note = fmt::format(
+        "W and P learned by E_F from {} jaw-open scans, templates unknown ({} L-BFGS-B rounds, E {:.4g} -> {:.4g}, "
+        "face RMS {:.3f} -> {:.3f} mm, {} face vertices behind the skull)",
+        pr.scans, pr.energy.size() - 1, pr.energy.front().total(), energy, pr.face_rms_mm.front(),
+        pr.face_rms_mm.back(), pr.penetrating.back());
+  } else {
     const PoseLearningReport pr = learn_skinning_and_correctives(m, data, o.pose);
-    const std::string pose_note = fmt::format(
-        "W and P learned from {} jaw-open scans ({} iterations, face RMS {:.3f} -> {:.3f} mm)",
-        pr.scans, pr.energy.size() - 1, pr.face_rms_mm.front(), pr.face_rms_mm.back());
-    const auto at = m.provenance.rfind("W by rule; P = 0");
-    if (at != std::string::npos) m.provenance.replace(at, std::string("W by rule; P = 0").size(), pose_note);
+    it.pose_energy_per_iteration = pr.energy;
+    energy = pr.energy.back();
+    note = fmt::format("W and P learned from {} jaw-open scans ({} iterations, face RMS {:.3f} -> {:.3f} mm)", pr.scans,
+                       pr.energy.size() - 1, pr.face_rms_mm.front(), pr.face_rms_mm.back());
   }
+  const std::string rule_note = "W by rule; P = 0";
+  const auto at = m.provenance.rfind(rule_note);
+  if (at != std::string::npos) m.provenance.replace(at, rule_note.size(), note);
+  return energy;
+}
+
+}  // namespace
+
+SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, LearnReport* report) {
+  o.validate(data);
+  const int N = data.num_subjects(), V = data.num_vertices();
+  const bool simple = o.variant == ModelVariant::Simple;
+  const bool with_pose = o.learn_pose && !data.posed.empty();
+  LearnReport rep;
+  Eigen::MatrixXd pre = data.pre, post = data.post, shape_samples, kept_samples;
+  SculptorModel m;
+  std::vector<Eigen::VectorXd> scans;  // the LUCY stage's scans: pre rows, then post rows
+  if (o.max_alternations > 1) {
+    for (int i = 0; i < N; ++i) scans.push_back(data.pre.row(i).transpose());
+    for (int i = 0; i < N; ++i) scans.push_back(data.post.row(i).transpose());
+  }
+  for (int iter = 0; iter < o.max_alternations; ++iter) {
+    LearnIteration it;
+    SculptorModel cand = identity_model(data, pre, post, o, shape_samples);
+    if (with_pose) it.pose_energy = learn_pose_stage(cand, data, o, it);
+    if (o.max_alternations == 1) {
+      m = std::move(cand);
+      kept_samples = shape_samples;
+      rep.iterations.push_back(it);
+      break;
+    }
+    // LUCY stage fit: every scan's minor jaw pose with this model (W, P fixed).
+    JointPoseOptions fo;
+    fo.optimise_pose_space = false;
+    fo.lambda_collision = 0;  // E_col belongs to E_F
+    fo.lambda_shape = o.joint_pose.lambda_shape;
+    fo.lambda_trait = o.joint_pose.lambda_trait;
+    fo.data_stride = o.lucy_fit_stride;
+    fo.max_rounds = 1;
+    fo.lbfgs_iterations = o.joint_pose.lbfgs_iterations;
+    SculptorModel fitted = cand;
+    const JointPoseReport fr = learn_pose_jointly(fitted, scans, fo);
+    it.lucy_energy = fr.energy.back().total();
+    double sum_deg = 0;
+    for (const ScanPoseFit& f : fr.fits) {
+      const double deg = f.jaw_rot.norm() * 180.0 / 3.14159265358979323846;
+      sum_deg += deg;
+      it.max_jaw_rot_deg = std::max(it.max_jaw_rot_deg, deg);
+    }
+    it.mean_jaw_rot_deg = sum_deg / static_cast<double>(fr.fits.size());
+    spdlog::info("learn: alternation {}: E_L {:.6g} + E_F {:.6g} = {:.6g} (LUCY scans' jaw poses: mean {:.3f}, max {:.3f} deg)",
+                 iter + 1, it.lucy_energy, it.pose_energy, it.total(), it.mean_jaw_rot_deg, it.max_jaw_rot_deg);
+    const bool first = rep.iterations.empty();
+    const double prev = first ? 0.0 : rep.iterations.back().total();
+    rep.iterations.push_back(it);
+    if (!first && it.total() > prev) break;  // worse: the previous model stands
+    m = std::move(cand);
+    kept_samples = shape_samples;
+    rep.kept = iter;
+    if (!first && prev - it.total() <= o.alternation_tolerance * prev) break;
+    // The templates for the next pass: the scans with their minor poses taken out.
+    for (int i = 0; i < N; ++i) {
+      const ScanPoseFit& fp = fr.fits[static_cast<std::size_t>(i)];
+      const ScanPoseFit& fq = fr.fits[static_cast<std::size_t>(N + i)];
+      pre.row(i) = unpose_scan(m, scans[static_cast<std::size_t>(i)], fp.jaw_rot, fp.jaw_trans).transpose();
+      post.row(i) = unpose_scan(m, scans[static_cast<std::size_t>(N + i)], fq.jaw_rot, fq.jaw_trans).transpose();
+    }
+  }
+  shape_samples = kept_samples;
+  if (rep.iterations.size() > 1) {
+    std::string steps;
+    for (std::size_t i = 0; i < rep.iterations.size(); ++i)
+      steps += fmt::format("{}{}: E_L {:.5g} + E_F {:.5g} = {:.5g}", i ? ", " : "", i + 1, rep.iterations[i].lucy_energy,
+                           rep.iterations[i].pose_energy, rep.iterations[i].total());
+    m.provenance += fmt::format("; alternation of the LUCY and pose stages ({}; kept {})", steps, rep.kept + 1);
+  }
+  if (report) *report = rep;
   if (!o.ict_facekit.empty()) {
     const IctFaceKit ict = read_ict_facekit(o.ict_facekit);
     Eigen::VectorXi ibug;

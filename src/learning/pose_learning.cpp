@@ -39,9 +39,6 @@ Eigen::Matrix4d rigid_fit(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& d
 }
 
 Vec3 vertex(const Eigen::VectorXd& x, Eigen::Index v) { return x.segment<3>(3 * v); }
-Vec3 vertex(const Eigen::MatrixXd& rows, Eigen::Index row, Eigen::Index v) {
-  return Vec3(rows(row, 3 * v), rows(row, 3 * v + 1), rows(row, 3 * v + 2));
-}
 
 // x'(w, P_v) of one face vertex in one scan.
 Vec3 posed(const Vec3& x, double w, const Eigen::Matrix<double, 3, 9>& P, const ScanPose& s) {
@@ -62,23 +59,40 @@ void PoseLearningOptions::validate() const {
 
 PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const RegisteredDataset& data,
                                                   const PoseLearningOptions& o) {
-  o.validate();
   SCULPTOR_CHECK(!data.posed.empty(), InvalidArgument,
                  "learn_skinning_and_correctives: the dataset has no jaw-open scans (DIR/<subject>/open/)");
   SCULPTOR_CHECK(m.num_vertices() == data.num_vertices(), InvalidArgument,
                  "learn_skinning_and_correctives: the model has {} vertices, the dataset {}", m.num_vertices(),
                  data.num_vertices());
-  const ModelPart& mand = data.part("mandible");
-  const ModelPart& face = data.part("face");
-  const int S = static_cast<int>(data.posed.size()), V = m.num_vertices();
+  std::vector<Eigen::VectorXd> templates, scans;
+  for (const PosedScan& p : data.posed) {
+    templates.push_back(data.post.row(p.subject).transpose());
+    scans.push_back(p.vertices);
+  }
+  return learn_skinning_and_correctives(m, templates, scans, o);
+}
+
+PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const std::vector<Eigen::VectorXd>& templates,
+                                                  const std::vector<Eigen::VectorXd>& scans,
+                                                  const PoseLearningOptions& o) {
+  o.validate();
+  SCULPTOR_CHECK(!scans.empty() && templates.size() == scans.size(), InvalidArgument,
+                 "learn_skinning_and_correctives: {} templates for {} scans", templates.size(), scans.size());
+  for (std::size_t s = 0; s < scans.size(); ++s)
+    SCULPTOR_CHECK(scans[s].size() == 3 * m.num_vertices() && templates[s].size() == scans[s].size(), InvalidArgument,
+                   "learn_skinning_and_correctives: scan {} has {} values, its template {}, the model {} vertices", s,
+                   scans[s].size(), templates[s].size(), m.num_vertices());
+  const ModelPart& mand = m.parts[static_cast<std::size_t>(m.find_part("mandible"))];
+  const ModelPart& face = m.parts[static_cast<std::size_t>(m.find_part("face"))];
+  const int S = static_cast<int>(scans.size()), V = m.num_vertices();
 
   // Jaw pose of every scan from its mandible (rigid), about the neutral condyle midpoint.
   std::vector<ScanPose> poses(static_cast<std::size_t>(S));
   PoseLearningReport rep;
   rep.scans = S;
   for (int s = 0; s < S; ++s) {
-    const Eigen::VectorXd x = data.post.row(data.posed[s].subject).transpose();
-    const Eigen::VectorXd& y = data.posed[s].vertices;
+    const Eigen::VectorXd& x = templates[static_cast<std::size_t>(s)];
+    const Eigen::VectorXd& y = scans[static_cast<std::size_t>(s)];
     Eigen::Matrix3Xd src(3, mand.num_vertices), dst(3, mand.num_vertices);
     for (int v = 0; v < mand.num_vertices; ++v) {
       src.col(v) = vertex(x, mand.first_vertex + v);
@@ -88,8 +102,8 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const Regist
     ScanPose& p = poses[static_cast<std::size_t>(s)];
     p.R = T.topLeftCorner<3, 3>();
     Vec3 J = Vec3::Zero();
-    for (int v : data.condyle_left) J += 0.5 / data.condyle_left.size() * vertex(x, v);
-    for (int v : data.condyle_right) J += 0.5 / data.condyle_right.size() * vertex(x, v);
+    for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, kJawJoint); it; ++it)
+      J += static_cast<double>(it.value()) * vertex(x, it.col());
     p.J = J;
     p.t = T.topRightCorner<3, 1>() - J + p.R * J;  // x' = R (x - J) + J + t
     const Mat3 D = p.R - Mat3::Identity();
@@ -113,8 +127,8 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const Regist
     for (int v = 0; v < nf; ++v) {
       const Eigen::Index g = face.first_vertex + v;
       for (int s = 0; s < S; ++s) {
-        const Vec3 x = vertex(data.post, data.posed[s].subject, g);
-        data_term += (posed(x, w[v], P[v], poses[s]) - vertex(data.posed[s].vertices, g)).squaredNorm();
+        const Vec3 x = vertex(templates[static_cast<std::size_t>(s)], g);
+        data_term += (posed(x, w[v], P[v], poses[s]) - vertex(scans[static_cast<std::size_t>(s)], g)).squaredNorm();
       }
       reg += o.lambda_weights * (w[v] - w0[v]) * (w[v] - w0[v]) + o.lambda_correctives * P[v].squaredNorm();
     }
@@ -136,8 +150,8 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const Regist
       auto vertex_energy = [&](double wv, const Eigen::Matrix<double, 3, 9>& Pv) {
         double e = 0;
         for (int s = 0; s < S; ++s) {
-          const Vec3 x = vertex(data.post, data.posed[s].subject, g);
-          e += (posed(x, wv, Pv, poses[s]) - vertex(data.posed[s].vertices, g)).squaredNorm() / S;
+          const Vec3 x = vertex(templates[static_cast<std::size_t>(s)], g);
+          e += (posed(x, wv, Pv, poses[s]) - vertex(scans[static_cast<std::size_t>(s)], g)).squaredNorm() / S;
         }
         return e + o.lambda_weights * (wv - w0[v]) * (wv - w0[v]) + o.lambda_correctives * Pv.squaredNorm();
       };
@@ -145,13 +159,13 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const Regist
       Eigen::Matrix<double, 28, 1> grad = Eigen::Matrix<double, 28, 1>::Zero();  // -dE/dp / 2
       for (int s = 0; s < S; ++s) {
         const ScanPose& p = poses[s];
-        const Vec3 x = vertex(data.post, data.posed[s].subject, g);
+        const Vec3 x = vertex(templates[static_cast<std::size_t>(s)], g);
         const Mat3 M = Mat3::Identity() + w[v] * (p.R - Mat3::Identity());
         const Vec3 y = x + P[v] * p.f;
         Eigen::Matrix<double, 3, 28> Jac;
         for (int k = 0; k < 9; ++k) Jac.middleCols<3>(3 * k) = p.f(k) * M;  // d x' / d vec(P)
         Jac.col(27) = (p.R - Mat3::Identity()) * y + p.b;                    // d x' / d w
-        const Vec3 r = vertex(data.posed[s].vertices, g) - posed(x, w[v], P[v], p);
+        const Vec3 r = vertex(scans[static_cast<std::size_t>(s)], g) - posed(x, w[v], P[v], p);
         A += Jac.transpose() * Jac / S;
         grad += Jac.transpose() * r / S;
       }

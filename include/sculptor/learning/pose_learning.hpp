@@ -44,5 +44,10 @@ struct PoseLearningReport {
 // jaw-open scans.
 PoseLearningReport learn_skinning_and_correctives(SculptorModel& model, const RegisteredDataset& data,
                                                   const PoseLearningOptions& options = {});
+// The same with each scan's template given (3V each, the model's order); the jaw joint from the
+// model's regressor.
+PoseLearningReport learn_skinning_and_correctives(SculptorModel& model, const std::vector<Eigen::VectorXd>& templates,
+                                                  const std::vector<Eigen::VectorXd>& scans,
+                                                  const PoseLearningOptions& options = {});
 
 }  // namespace sculptor::learning
