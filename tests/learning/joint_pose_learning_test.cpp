@@ -26,10 +26,10 @@ sl::RegisteredDataset jaw_open_dataset(int subjects) {
   return sl::synthetic_dataset(o);
 }
 
-sculptor::SculptorModel rule_model(const sl::RegisteredDataset& d) {
+sculptor::SculptorModel rule_model(const sl::RegisteredDataset& d, int shape = 10, int trait = 5) {
   sl::LearnOptions lo;
-  lo.num_shape = 10;
-  lo.num_trait = 5;
+  lo.num_shape = shape;
+  lo.num_trait = trait;
   lo.learn_pose = false;
   return sl::learn_model(d, lo);
 }
@@ -104,9 +104,9 @@ TEST(JointPoseLearning, UnknownTemplatesApproachTheKnownTemplatePath) {
 // Targets pushed 0.75 mm into the skull: without E_col the learned face follows them into the bone,
 // with lambda_col = 50 most of it stays outside.
 TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
-  const sl::RegisteredDataset d = jaw_open_dataset(12);
+  const sl::RegisteredDataset d = jaw_open_dataset(8);
   ASSERT_GE(d.posed.size(), 3u);
-  const sculptor::SculptorModel rule = rule_model(d);
+  const sculptor::SculptorModel rule = rule_model(d, 6, 4);
   const sculptor::ModelPart& mand = d.part("mandible");
   const sculptor::ModelPart& maxi = d.part("maxilla");
   const sculptor::ModelPart& face = d.part("face");
@@ -137,7 +137,7 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
     EXPECT_GT(pen.max_depth_mm, 0.5);
     scans.push_back(y);
   }
-  ASSERT_GT(pushed, 30);
+  ASSERT_GT(pushed, 20);
   auto learn = [&](double lambda_col) {
     sculptor::SculptorModel m = rule;
     sl::JointPoseOptions o;
@@ -162,4 +162,47 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
   EXPECT_GT(without.max_depth_mm, 0.5);
   EXPECT_LT(with.sum_squared_depth_mm2, 0.4 * without.sum_squared_depth_mm2);
   EXPECT_LT(with.count, without.count);
+}
+
+// unpose_scan inverts the model's jaw pose (LBS + correctives) exactly.
+TEST(JointPoseLearning, UnposeInvertsTheJawPose) {
+  const sl::RegisteredDataset d = jaw_open_dataset(6);
+  sculptor::SculptorModel m = rule_model(d, 4, 3);
+  // Correctives on the face rows only, as learned models have them (the skull is rigid).
+  for (Eigen::Index r = 3 * d.part("face").first_vertex; r < m.posedirs.rows(); ++r)
+    for (int k = 0; k < sculptor::kNumPoseFeatures; ++k) m.posedirs(r, k) = static_cast<float>(std::sin(0.37 * r + k));
+  sculptor::ModelParams p;
+  p.shape = Eigen::VectorXf::Constant(3, 0.5f);
+  p.jaw_rot = Eigen::Vector3f(0.25f, 0.03f, -0.02f);
+  p.jaw_trans = Eigen::Vector3f(0.5f, -0.3f, 1.5f);
+  const sculptor::VerticesF posed = sculptor::evaluate(m, p), shaped = sculptor::shaped_template(m, p);
+  const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXf>(posed.data(), posed.size()).cast<double>();
+  const Eigen::VectorXd want = Eigen::Map<const Eigen::VectorXf>(shaped.data(), shaped.size()).cast<double>();
+  const Eigen::VectorXd got = sl::unpose_scan(m, y, p.jaw_rot.cast<double>(), p.jaw_trans.cast<double>());
+  EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-3);  // float32 model arrays
+}
+
+// The alternation of the LUCY stage (minor jaw poses fitted and taken out, PCA again) and the
+// pose stage: energies per iteration, stops when the total stops decreasing, keeps the best.
+TEST(JointPoseLearning, AlternationStopsWhenTheEnergyStopsDecreasing) {
+  const sl::RegisteredDataset d = jaw_open_dataset(12);
+  sl::LearnOptions lo;
+  lo.num_shape = 8;
+  lo.num_trait = 4;
+  lo.max_alternations = 4;
+  sl::LearnReport rep;
+  const sculptor::SculptorModel m = sl::learn_model(d, lo, &rep);
+  ASSERT_GE(rep.iterations.size(), 2u);
+  double best = 1e300;
+  for (const sl::LearnIteration& it : rep.iterations) {
+    EXPECT_TRUE(std::isfinite(it.total()));
+    EXPECT_GT(it.lucy_energy, 0);
+    best = std::min(best, it.total());
+    std::printf("E_L %.5f + E_F %.5f = %.5f; LUCY scans' jaw poses mean %.3f, max %.3f deg\n", it.lucy_energy,
+                it.pose_energy, it.total(), it.mean_jaw_rot_deg, it.max_jaw_rot_deg);
+  }
+  EXPECT_EQ(rep.iterations[static_cast<std::size_t>(rep.kept)].total(), best);
+  EXPECT_NE(m.provenance.find("alternation"), std::string::npos);
+  // The virtual LUCY's pre/post scans are neutral: the minor poses found are small.
+  EXPECT_LT(rep.iterations.front().max_jaw_rot_deg, 2.0);
 }

@@ -82,7 +82,8 @@ JointPoseReport learn_pose_jointly(SculptorModel& model, const RegisteredDataset
                                    const JointPoseOptions& options = {});
 
 // Inverse of the model's jaw pose for one scan: the template X with
-// LBS(W, J(X), X + P f(theta)) = posed (the root at identity), J from the posed condyles.
+// LBS(W, J(X), X + P f(theta)) = posed (the root at identity), J from the posed condyles
+// (exact when the joint's vertices have no correctives, as in learned models: P acts on the face).
 Eigen::VectorXd unpose_scan(const SculptorModel& model, const Eigen::VectorXd& posed, const Eigen::Vector3d& jaw_rot,
                             const Eigen::Vector3d& jaw_trans);
 
