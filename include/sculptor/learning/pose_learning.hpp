@@ -11,8 +11,9 @@
 // P_v; w_v stays in [0, 1]); a step is kept only where it lowers that vertex's energy, so the
 // total never increases. Given the poses the vertices are independent, so 28-unknown
 // Gauss-Newton solves replace the paper's joint L-BFGS and converge in a few iterations. The collision term
-// E_col and per-scan beta/gamma are not needed here (the personal templates are known) and are
-// not implemented.
+// E_col and per-scan beta/gamma are not needed here (the personal templates are known); for scans
+// whose templates are unknown see joint_pose_learning.hpp (the paper's E_F, which also uses this
+// solver as its warm start).
 #include <Eigen/Core>
 #include <vector>
 
