@@ -4,8 +4,8 @@
 #include <omp.h>
 #include <spdlog/spdlog.h>
 
-#include <Eigen/Geometry>
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
@@ -47,15 +47,16 @@ Vec9 pose_feature(const Mat3& A) {
 }
 
 struct CollisionPair {
-  int face_vertex;     // global id
+  int face_vertex;       // global id
   Eigen::Vector3i bone;  // global ids of the skull triangle
-  Vec3 bary, normal;   // closest point = bary . bone, outward normal (fixed within a round)
+  Vec3 bary, normal;     // closest point = bary . bone, outward normal (fixed within a round)
 };
 
 // Everything one evaluation of E_F needs.
 class JointProblem {
  public:
-  JointProblem(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans, const JointPoseOptions& o)
+  JointProblem(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans,
+               const JointPoseOptions& o)
       : m_(m), scans_(scans), o_(o) {
     V_ = m.num_vertices();
     S_ = static_cast<int>(scans.size());
@@ -79,7 +80,8 @@ class JointProblem {
     observed_.assign(static_cast<std::size_t>(V_), o.data_parts.empty() ? 1 : 0);
     for (const std::string& name : o.data_parts) {
       const int p = m.find_part(name);
-      SCULPTOR_CHECK(p >= 0, InvalidArgument, "JointPoseOptions.data_parts: the model has no part '{}'", name);
+      SCULPTOR_CHECK(p >= 0, InvalidArgument,
+                     "JointPoseOptions.data_parts: the model has no part '{}'", name);
       const ModelPart& part = m.parts[static_cast<std::size_t>(p)];
       std::fill_n(observed_.begin() + part.first_vertex, part.num_vertices, 1);
     }
@@ -95,17 +97,19 @@ class JointProblem {
       if (active[static_cast<std::size_t>(v)]) active_.push_back(v);
     for (const char* name : {"mandible", "maxilla"}) {
       const int p = m.find_part(name);
-      SCULPTOR_CHECK(p >= 0, InvalidArgument, "learn_pose_jointly: the model has no part '{}'", name);
+      SCULPTOR_CHECK(p >= 0, InvalidArgument, "learn_pose_jointly: the model has no part '{}'",
+                     name);
       const ModelPart& part = m.parts[static_cast<std::size_t>(p)];
       bone_parts_.push_back(&part);
     }
-    mandible_observed_ = !o.data_parts.empty()
-                             ? std::find(o.data_parts.begin(), o.data_parts.end(), "mandible") != o.data_parts.end()
-                             : true;
+    mandible_observed_ = !o.data_parts.empty() ? std::find(o.data_parts.begin(), o.data_parts.end(),
+                                                           "mandible") != o.data_parts.end()
+                                               : true;
     pairs_.resize(static_cast<std::size_t>(S_));
     basis_sq_ = Eigen::VectorXd::Zero(k_);
     for (int v = 0; v < V_; ++v)
-      if (observed_[static_cast<std::size_t>(v)]) basis_sq_ += B_.middleRows<3>(3 * v).colwise().squaredNorm().transpose();
+      if (observed_[static_cast<std::size_t>(v)])
+        basis_sq_ += B_.middleRows<3>(3 * v).colwise().squaredNorm().transpose();
   }
 
   int num_variables() const { return 28 * nf_ + S_ * (k_ + 6); }
@@ -125,7 +129,9 @@ class JointProblem {
         Eigen::MatrixX3d src(mand.num_vertices, 3), dst(mand.num_vertices, 3);
         for (int v = 0; v < mand.num_vertices; ++v) {
           src.row(v) = mean_.segment<3>(3 * (mand.first_vertex + v)).transpose();
-          dst.row(v) = scans_[static_cast<std::size_t>(s)].segment<3>(3 * (mand.first_vertex + v)).transpose();
+          dst.row(v) = scans_[static_cast<std::size_t>(s)]
+                           .segment<3>(3 * (mand.first_vertex + v))
+                           .transpose();
         }
         const registration::SimilarityTransform T = registration::procrustes(src, dst);
         x.segment<3>(scan_offset(s) + k_) = axis_angle_from_rotation(T.R);
@@ -143,8 +149,8 @@ class JointProblem {
 
   // Template X_s = T + B c_s and posed vertices y_s at x: every vertex, or (full = false) only
   // the active ones (the others are left as they are).
-  void pose_scan(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y, bool full = true,
-                 bool parallel = true) const {
+  void pose_scan(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y,
+                 bool full = true, bool parallel = true) const {
     const int off = scan_offset(s);
     const Eigen::VectorXd c = x.segment(off, k_);
     if (full) {
@@ -175,8 +181,9 @@ class JointProblem {
   }
 
   // E_vert and E_col of scan s, gradient added into *g.
-  void scan_energy(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y, Eigen::VectorXd& gy,
-                   Eigen::VectorXd& gX, EnergyTerms& e, Eigen::VectorXd* g) const {
+  void scan_energy(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y,
+                   Eigen::VectorXd& gy, Eigen::VectorXd& gX, EnergyTerms& e,
+                   Eigen::VectorXd* g) const {
     const double sv = 1.0 / (S_ * n_obs_);
     const Eigen::VectorXd& z = scans_[static_cast<std::size_t>(s)];
     pose_scan(x, s, X, y, /*full=*/false, /*parallel=*/false);
@@ -233,7 +240,8 @@ class JointProblem {
     }
     for (const auto& [v, wt] : joint_) gX.segment<3>(3 * v) += wt * gJ;
     Eigen::VectorXd gc = Eigen::VectorXd::Zero(k_);
-    for (const int v : active_) gc.noalias() += B_.middleRows<3>(3 * v).transpose() * gX.segment<3>(3 * v);
+    for (const int v : active_)
+      gc.noalias() += B_.middleRows<3>(3 * v).transpose() * gX.segment<3>(3 * v);
     g->segment(off, k_) += gc;
     Mat3 dR[3];
     rotation_derivatives(r, R, dR);
@@ -356,7 +364,8 @@ class JointProblem {
         Vec3 u;
         vertex_state(x, X, v, f, wv, u);
         dt += 2 * sv * wv * wv;
-        for (int i = 0; i < 3; ++i) dr(i) += 2 * sv * wv * wv * Vec3::Unit(i).cross(u - J).squaredNorm();
+        for (int i = 0; i < 3; ++i)
+          dr(i) += 2 * sv * wv * wv * Vec3::Unit(i).cross(u - J).squaredNorm();
         const int fv = v - face0_;
         if (fv >= 0 && fv < nf_) {
           d(fv) += 2 * sv * (A * (u - J) + t).squaredNorm();
@@ -377,7 +386,8 @@ class JointProblem {
   // F = 2/(S n) sum_s f_s f_s^T + 2 lambda_P / n: the Gauss-Newton block of one face vertex's
   // correctives of one coordinate (the factor (I + w A) left out).
   Eigen::Matrix<double, 9, 9> pose_feature_gram(const Eigen::VectorXd& x) const {
-    Eigen::Matrix<double, 9, 9> F = Eigen::Matrix<double, 9, 9>::Identity() * (2 * o_.lambda_correctives / n_obs_);
+    Eigen::Matrix<double, 9, 9> F =
+        Eigen::Matrix<double, 9, 9>::Identity() * (2 * o_.lambda_correctives / n_obs_);
     for (int s = 0; s < S_; ++s) {
       const Vec9 f = pose_feature(rodrigues(x.segment<3>(scan_offset(s) + k_)) - Mat3::Identity());
       F += 2.0 / (S_ * n_obs_) * f * f.transpose();
@@ -402,17 +412,29 @@ class JointProblem {
     return out;
   }
 
-  int num_face() const { return nf_; }
-  bool mandible_observed() const { return mandible_observed_; }
-  int face0() const { return face0_; }
-  int num_coeffs() const { return k_; }
-  int num_shape() const { return ks_; }
-  const std::vector<CollisionPair>& pairs(int s) const { return pairs_[static_cast<std::size_t>(s)]; }
+  int num_face() const {
+    return nf_;
+  }
+  bool mandible_observed() const {
+    return mandible_observed_;
+  }
+  int face0() const {
+    return face0_;
+  }
+  int num_coeffs() const {
+    return k_;
+  }
+  int num_shape() const {
+    return ks_;
+  }
+  const std::vector<CollisionPair>& pairs(int s) const {
+    return pairs_[static_cast<std::size_t>(s)];
+  }
 
  private:
   // Jaw weight and u = X + P f of vertex v.
-  void vertex_state(const Eigen::VectorXd& x, const Eigen::VectorXd& X, int v, const Vec9& f, double& wv,
-                    Vec3& u) const {
+  void vertex_state(const Eigen::VectorXd& x, const Eigen::VectorXd& X, int v, const Vec9& f,
+                    double& wv, Vec3& u) const {
     const int fv = v - face0_;
     if (fv >= 0 && fv < nf_) {
       wv = x(fv);
@@ -445,23 +467,28 @@ class JointProblem {
 // optimiser's curvature is near 1 in every direction.
 struct Preconditioner {
   Eigen::VectorXd scale;  // diagonal part (P entries unused)
-  Eigen::Matrix<double, 9, 9> C = Eigen::Matrix<double, 9, 9>::Identity(), Cinv = Eigen::Matrix<double, 9, 9>::Identity();
+  Eigen::Matrix<double, 9, 9> C = Eigen::Matrix<double, 9, 9>::Identity(),
+                              Cinv = Eigen::Matrix<double, 9, 9>::Identity();
   int p0 = 0, np = 0;  // P entries: [p0, p0 + 27 np)
-  Eigen::VectorXd vertex_factor;  // per face vertex: 1, or 1/sqrt(1 + lambda_col) where E_col is active
+  Eigen::VectorXd
+      vertex_factor;  // per face vertex: 1, or 1/sqrt(1 + lambda_col) where E_col is active
   Eigen::VectorXd to_x(const Eigen::VectorXd& z) const {
     Eigen::VectorXd x = z.cwiseProduct(scale);
-    for (int b = 0; b < 3 * np; ++b) x.segment<9>(p0 + 9 * b) = vertex_factor(b / 3) * (C * z.segment<9>(p0 + 9 * b));
+    for (int b = 0; b < 3 * np; ++b)
+      x.segment<9>(p0 + 9 * b) = vertex_factor(b / 3) * (C * z.segment<9>(p0 + 9 * b));
     return x;
   }
   Eigen::VectorXd to_z(const Eigen::VectorXd& x) const {
     Eigen::VectorXd z = x.cwiseQuotient(scale);
-    for (int b = 0; b < 3 * np; ++b) z.segment<9>(p0 + 9 * b) = (Cinv * x.segment<9>(p0 + 9 * b)) / vertex_factor(b / 3);
+    for (int b = 0; b < 3 * np; ++b)
+      z.segment<9>(p0 + 9 * b) = (Cinv * x.segment<9>(p0 + 9 * b)) / vertex_factor(b / 3);
     return z;
   }
   Eigen::VectorXd gradient_z(const Eigen::VectorXd& gx) const {  // g_z = T^T g_x
     Eigen::VectorXd gz = gx.cwiseProduct(scale);
     for (int b = 0; b < 3 * np; ++b)
-      gz.segment<9>(p0 + 9 * b) = vertex_factor(b / 3) * (C.transpose() * gx.segment<9>(p0 + 9 * b));
+      gz.segment<9>(p0 + 9 * b) =
+          vertex_factor(b / 3) * (C.transpose() * gx.segment<9>(p0 + 9 * b));
     return gz;
   }
 };
@@ -506,31 +533,39 @@ Penetration penetration_of(const std::vector<CollisionPair>& pairs, const Eigen:
 }  // namespace
 
 void JointPoseOptions::validate() const {
-  SCULPTOR_CHECK(lambda_collision >= 0 && lambda_shape >= 0 && lambda_trait >= 0 && lambda_weights >= 0 &&
-                     lambda_correctives > 0,
+  SCULPTOR_CHECK(
+      lambda_collision >= 0 && lambda_shape >= 0 && lambda_trait >= 0 && lambda_weights >= 0 &&
+          lambda_correctives > 0,
+      InvalidArgument,
+      "JointPoseOptions: lambdas must be >= 0 (collision {}, shape {}, trait {}, weights {}) and "
+      "lambda_correctives {} > 0",
+      lambda_collision, lambda_shape, lambda_trait, lambda_weights, lambda_correctives);
+  SCULPTOR_CHECK(
+      collision_search_mm > 0 && collision_margin_mm >= 0, InvalidArgument,
+      "JointPoseOptions: collision_search_mm {} must be > 0, collision_margin_mm {} >= 0",
+      collision_search_mm, collision_margin_mm);
+  SCULPTOR_CHECK(max_rounds >= 1 && lbfgs_iterations >= 1 && lbfgs_memory >= 1 && tolerance >= 0,
                  InvalidArgument,
-                 "JointPoseOptions: lambdas must be >= 0 (collision {}, shape {}, trait {}, weights {}) and "
-                 "lambda_correctives {} > 0",
-                 lambda_collision, lambda_shape, lambda_trait, lambda_weights, lambda_correctives);
-  SCULPTOR_CHECK(collision_search_mm > 0 && collision_margin_mm >= 0, InvalidArgument,
-                 "JointPoseOptions: collision_search_mm {} must be > 0, collision_margin_mm {} >= 0",
-                 collision_search_mm, collision_margin_mm);
-  SCULPTOR_CHECK(max_rounds >= 1 && lbfgs_iterations >= 1 && lbfgs_memory >= 1 && tolerance >= 0, InvalidArgument,
-                 "JointPoseOptions: max_rounds {}, lbfgs_iterations {}, lbfgs_memory {} must be >= 1, tolerance {} >= 0",
+                 "JointPoseOptions: max_rounds {}, lbfgs_iterations {}, lbfgs_memory {} must be >= "
+                 "1, tolerance {} >= 0",
                  max_rounds, lbfgs_iterations, lbfgs_memory, tolerance);
   SCULPTOR_CHECK(data_stride >= 1 && (data_stride == 1 || !optimise_pose_space), InvalidArgument,
-                 "JointPoseOptions.data_stride is {}, expected 1, or > 1 only when fitting (optimise_pose_space "
+                 "JointPoseOptions.data_stride is {}, expected 1, or > 1 only when fitting "
+                 "(optimise_pose_space "
                  "= false: W and P of unobserved face vertices would not be learned)",
                  data_stride);
-  SCULPTOR_CHECK(data_parts.empty() || std::find(data_parts.begin(), data_parts.end(), "face") != data_parts.end(),
-                 InvalidArgument, "JointPoseOptions.data_parts must contain \"face\" (E_F fits faces)");
+  SCULPTOR_CHECK(data_parts.empty() ||
+                     std::find(data_parts.begin(), data_parts.end(), "face") != data_parts.end(),
+                 InvalidArgument,
+                 "JointPoseOptions.data_parts must contain \"face\" (E_F fits faces)");
 }
 
-Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y, const Eigen::Vector3d& jaw_rot,
-                            const Eigen::Vector3d& jaw_trans) {
+Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y,
+                            const Eigen::Vector3d& jaw_rot, const Eigen::Vector3d& jaw_trans) {
   const int V = m.num_vertices();
   SCULPTOR_CHECK(y.size() == 3 * V && y.allFinite(), InvalidArgument,
-                 "unpose_scan: {} values (finite: {}) for a model of {} vertices", y.size(), y.allFinite(), V);
+                 "unpose_scan: {} values (finite: {}) for a model of {} vertices", y.size(),
+                 y.allFinite(), V);
   const Mat3 A = rodrigues(jaw_rot) - Mat3::Identity();
   const Vec9 f = pose_feature(A);
   const bool has_p = m.posedirs.rows() == 3 * V;
@@ -538,12 +573,13 @@ Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y, co
   // to 1, so their posed mean is J + t.
   Vec3 J = -jaw_trans;
   double sum = 0;
-  for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, kJawJoint); it; ++it) {
+  for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, kJawJoint);
+       it; ++it) {
     J += static_cast<double>(it.value()) * y.segment<3>(3 * it.col());
     sum += it.value();
   }
-  SCULPTOR_CHECK(std::abs(sum - 1.0) < 1e-4, InvalidArgument, "unpose_scan: the jaw joint's weights sum to {}, expected 1",
-                 sum);
+  SCULPTOR_CHECK(std::abs(sum - 1.0) < 1e-4, InvalidArgument,
+                 "unpose_scan: the jaw joint's weights sum to {}, expected 1", sum);
   Eigen::VectorXd X(3 * V);
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < V; ++v) {
@@ -555,9 +591,11 @@ Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y, co
   return X;
 }
 
-Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& vertices, double search_mm) {
+Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& vertices,
+                             double search_mm) {
   SCULPTOR_CHECK(vertices.size() == 3 * model.num_vertices(), InvalidArgument,
-                 "face_penetration: {} values for a model of {} vertices", vertices.size(), model.num_vertices());
+                 "face_penetration: {} values for a model of {} vertices", vertices.size(),
+                 model.num_vertices());
   JointPoseOptions o;
   o.collision_search_mm = search_mm;
   const std::vector<Eigen::VectorXd> none;
@@ -565,7 +603,8 @@ Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& 
   return penetration_of(problem.collision_pairs(vertices), vertices);
 }
 
-JointPoseReport learn_pose_jointly(SculptorModel& m, const RegisteredDataset& data, const JointPoseOptions& o) {
+JointPoseReport learn_pose_jointly(SculptorModel& m, const RegisteredDataset& data,
+                                   const JointPoseOptions& o) {
   SCULPTOR_CHECK(!data.posed.empty(), InvalidArgument,
                  "learn_pose_jointly: the dataset has no jaw-open scans (DIR/<subject>/open/)");
   std::vector<Eigen::VectorXd> scans;
@@ -577,11 +616,12 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
                                    const JointPoseOptions& o) {
   o.validate();
   SCULPTOR_CHECK(!scans.empty(), InvalidArgument, "learn_pose_jointly: no scans");
-  SCULPTOR_CHECK(m.find_part("face") >= 0, InvalidArgument, "learn_pose_jointly: the model has no face part");
+  SCULPTOR_CHECK(m.find_part("face") >= 0, InvalidArgument,
+                 "learn_pose_jointly: the model has no face part");
   for (std::size_t s = 0; s < scans.size(); ++s)
     SCULPTOR_CHECK(scans[s].size() == 3 * m.num_vertices() && scans[s].allFinite(), InvalidArgument,
-                   "learn_pose_jointly: scan {} has {} values (finite: {}), expected {} finite", s, scans[s].size(),
-                   scans[s].allFinite(), 3 * m.num_vertices());
+                   "learn_pose_jointly: scan {} has {} values (finite: {}), expected {} finite", s,
+                   scans[s].size(), scans[s].allFinite(), 3 * m.num_vertices());
   JointProblem problem(m, scans, o);
   const int S = static_cast<int>(scans.size()), nf = problem.num_face(), k = problem.num_coeffs();
   Eigen::VectorXd x = problem.initial();
@@ -598,7 +638,8 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
     for (int s = 0; s < S; ++s) {
       problem.pose_scan(x, s, X, y);
       const Eigen::Index f0 = 3 * problem.face0();
-      sq += (y.segment(f0, 3 * nf) - scans[static_cast<std::size_t>(s)].segment(f0, 3 * nf)).squaredNorm();
+      sq += (y.segment(f0, 3 * nf) - scans[static_cast<std::size_t>(s)].segment(f0, 3 * nf))
+                .squaredNorm();
       const Penetration p = penetration_of(problem.pairs(s), y);
       pen.count += p.count;
       pen.max_depth_mm = std::max(pen.max_depth_mm, p.max_depth_mm);
@@ -609,10 +650,12 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
     rep.penetrating.push_back(pen.count);
     rep.max_penetration_mm.push_back(pen.max_depth_mm);
     spdlog::info(
-        "E_F round {} ({}): E = {:.6g} (vert {:.4g}, col {:.3g}, beta {:.3g}, gamma {:.3g}, W {:.3g}, P {:.3g}), "
-        "face RMS {:.4f} mm, {} face vertices behind the skull (max {:.3f} mm), {} L-BFGS iterations",
-        rep.energy.size() - 1, what, t.total(), t.vert, t.collision, t.shape, t.trait, t.weights, t.correctives,
-        rep.face_rms_mm.back(), pen.count, pen.max_depth_mm, iterations);
+        "E_F round {} ({}): E = {:.6g} (vert {:.4g}, col {:.3g}, beta {:.3g}, gamma {:.3g}, W "
+        "{:.3g}, P {:.3g}), "
+        "face RMS {:.4f} mm, {} face vertices behind the skull (max {:.3f} mm), {} L-BFGS "
+        "iterations",
+        rep.energy.size() - 1, what, t.total(), t.vert, t.collision, t.shape, t.trait, t.weights,
+        t.correctives, rep.face_rms_mm.back(), pen.count, pen.max_depth_mm, iterations);
   };
   record(0, "start");
 
@@ -644,7 +687,8 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
       for (int v = 0; v < nf; ++v) {
         x(v) = warm.lbs_weights(face0 + v, kJawJoint);
         for (int c = 0; c < 3; ++c)
-          for (int kk = 0; kk < kNumPoseFeatures; ++kk) x(nf + 27 * v + 9 * c + kk) = warm.posedirs(3 * (face0 + v) + c, kk);
+          for (int kk = 0; kk < kNumPoseFeatures; ++kk)
+            x(nf + 27 * v + 9 * c + kk) = warm.posedirs(3 * (face0 + v) + c, kk);
       }
       record(0, "W, P per vertex given the round-1 templates (warm start)");
     }
@@ -663,7 +707,8 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
     const Eigen::VectorXd& scale = pre.scale;
     Eigen::VectorXd z = pre.to_z(x);
     const double inf = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd lb = Eigen::VectorXd::Constant(z.size(), -inf), ub = Eigen::VectorXd::Constant(z.size(), inf);
+    Eigen::VectorXd lb = Eigen::VectorXd::Constant(z.size(), -inf),
+                    ub = Eigen::VectorXd::Constant(z.size(), inf);
     if (joint) {
       lb.head(nf).setZero();
       ub.head(nf) = scale.head(nf).cwiseInverse();  // w in [0, 1]
@@ -703,7 +748,8 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
   }
   if (o.optimise_pose_space) {
     const int face0 = problem.face0(), V = m.num_vertices();
-    if (m.posedirs.rows() != 3 * V || m.posedirs.cols() != kNumPoseFeatures) m.posedirs.setZero(3 * V, kNumPoseFeatures);
+    if (m.posedirs.rows() != 3 * V || m.posedirs.cols() != kNumPoseFeatures)
+      m.posedirs.setZero(3 * V, kNumPoseFeatures);
     for (int v = 0; v < nf; ++v) {
       m.lbs_weights(face0 + v, kJawJoint) = static_cast<float>(x(v));
       m.lbs_weights(face0 + v, kRootJoint) = static_cast<float>(1.0 - x(v));

@@ -1,13 +1,14 @@
 // E_F (paper, "Learning on FaceScape"): W and P learned jointly with each scan's beta, gamma and
 // jaw pose, the personal templates unknown; and the collision term that keeps the face outside
 // the skull.
+#include "sculptor/learning/joint_pose_learning.hpp"
+
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/learning/dataset.hpp"
-#include "sculptor/learning/joint_pose_learning.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/registration/surface_index.hpp"
@@ -35,10 +36,10 @@ sculptor::SculptorModel rule_model(const sl::RegisteredDataset& d, int shape = 1
 }
 
 // The model's forward pass with `neutral` as its template (W and P of m).
-Eigen::VectorXd model_posed(sculptor::SculptorModel m, const Eigen::VectorXd& neutral, const Eigen::Matrix3d& R,
-                            const Eigen::Vector3d& t) {
-  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(neutral.data(),
-                                                                                          neutral.size() / 3, 3)
+Eigen::VectorXd model_posed(sculptor::SculptorModel m, const Eigen::VectorXd& neutral,
+                            const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+                     neutral.data(), neutral.size() / 3, 3)
                      .cast<float>();
   m.shapedirs.setZero(m.shapedirs.rows(), 0);
   m.traitdirs.setZero(m.traitdirs.rows(), 0);
@@ -73,7 +74,8 @@ TEST(JointPoseLearning, UnknownTemplatesApproachTheKnownTemplatePath) {
   // The recovered personal templates: near the true post-op scans (never given to E_F).
   double template_rms = 0;
   for (std::size_t s = 0; s < d.posed.size(); ++s)
-    template_rms += face_rms(rep.fits[s].template_vertices, d.post.row(d.posed[s].subject).transpose(), face0);
+    template_rms +=
+        face_rms(rep.fits[s].template_vertices, d.post.row(d.posed[s].subject).transpose(), face0);
   template_rms /= static_cast<double>(d.posed.size());
 
   // A new subject and pose, not seen in learning: the learned W and P applied to its template.
@@ -90,10 +92,12 @@ TEST(JointPoseLearning, UnknownTemplatesApproachTheKnownTemplatePath) {
   const double e_rule = face_rms(model_posed(rule, x, R, t), want, face0);
   const double e_known = face_rms(model_posed(known, x, R, t), want, face0);
   const double e_joint = face_rms(model_posed(joint, x, R, t), want, face0);
-  std::printf("held-out face RMS: rule %.4f, known templates %.4f, joint E_F %.4f mm; posed-scan fit %.4f -> %.4f mm; "
-              "recovered templates' face RMS %.4f mm; rounds %zu\n",
-              e_rule, e_known, e_joint, rep.face_rms_mm.front(), rep.face_rms_mm.back(), template_rms,
-              rep.energy.size() - 1);
+  std::printf(
+      "held-out face RMS: rule %.4f, known templates %.4f, joint E_F %.4f mm; posed-scan fit %.4f "
+      "-> %.4f mm; "
+      "recovered templates' face RMS %.4f mm; rounds %zu\n",
+      e_rule, e_known, e_joint, rep.face_rms_mm.front(), rep.face_rms_mm.back(), template_rms,
+      rep.energy.size() - 1);
   // Measured (16 coarse subjects, 10 shape + 5 trait): rule 3.30, known 0.142, joint 0.434 mm.
   // Tolerance: within 0.35 mm of the known-template path. The gap is the recovered templates'
   // error (0.75 mm face RMS: 15 components cannot hold each subject's face) that W and P absorb.
@@ -114,11 +118,12 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
   int pushed = 0;
   for (const sl::PosedScan& p : d.posed) {
     const sl::Penetration clean = sl::face_penetration(rule, p.vertices);
-    std::printf("clean jaw-open scan: %d face vertices behind the skull, max %.3f mm\n", clean.count,
-                clean.max_depth_mm);
+    std::printf("clean jaw-open scan: %d face vertices behind the skull, max %.3f mm\n",
+                clean.count, clean.max_depth_mm);
     sculptor::TriMesh bone;
     bone.V.resize(mand.num_vertices + maxi.num_vertices, 3);
-    for (int v = 0; v < bone.V.rows(); ++v) bone.V.row(v) = p.vertices.segment<3>(3 * v).transpose();
+    for (int v = 0; v < bone.V.rows(); ++v)
+      bone.V.row(v) = p.vertices.segment<3>(3 * v).transpose();
     bone.F.resize(mand.faces.rows() + maxi.faces.rows(), 3);
     bone.F << mand.faces, maxi.faces.array() + mand.num_vertices;
     const sculptor::registration::SurfaceIndex index(bone);
@@ -150,18 +155,21 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
       worst.max_depth_mm = std::max(worst.max_depth_mm, p.max_depth_mm);
       worst.sum_squared_depth_mm2 += p.sum_squared_depth_mm2;
     }
-    std::printf("lambda_col %.0f: %d face vertices behind the skull, max %.3f mm, sum of squared depths %.3f mm2 (%d "
-                "targets pushed)\n",
-                lambda_col, worst.count, worst.max_depth_mm, worst.sum_squared_depth_mm2, pushed);
+    std::printf(
+        "lambda_col %.0f: %d face vertices behind the skull, max %.3f mm, sum of squared depths "
+        "%.3f mm2 (%d "
+        "targets pushed)\n",
+        lambda_col, worst.count, worst.max_depth_mm, worst.sum_squared_depth_mm2, pushed);
     return worst;
   };
   const sl::Penetration without = learn(0.0), with = learn(50.0);
-  // Measured: sum of squared depths 87.4 -> 25.0 mm2, 60 -> 45 vertices. Not all: the pairs are
-  // found again between rounds, and a vertex near thin bone whose closest point flips to the far
-  // side escapes the round it flips in (the max depth is not reduced, docs/learning.md).
+  // Measured (8 coarse subjects, 4 scans, 131 targets): sum of squared depths 164.9 -> 18.9 mm2,
+  // 34 -> 30 vertices, deepest 7.5 -> 3.3 mm. Not all: the pairs are found again between rounds,
+  // and a vertex near thin bone whose closest point flips to the far side escapes the round it
+  // flips in (docs/learning.md).
   EXPECT_GT(without.max_depth_mm, 0.5);
   EXPECT_LT(with.sum_squared_depth_mm2, 0.4 * without.sum_squared_depth_mm2);
-  EXPECT_LT(with.count, without.count);
+  EXPECT_LT(with.max_depth_mm, without.max_depth_mm);
 }
 
 // unpose_scan inverts the model's jaw pose (LBS + correctives) exactly.
@@ -170,15 +178,20 @@ TEST(JointPoseLearning, UnposeInvertsTheJawPose) {
   sculptor::SculptorModel m = rule_model(d, 4, 3);
   // Correctives on the face rows only, as learned models have them (the skull is rigid).
   for (Eigen::Index r = 3 * d.part("face").first_vertex; r < m.posedirs.rows(); ++r)
-    for (int k = 0; k < sculptor::kNumPoseFeatures; ++k) m.posedirs(r, k) = static_cast<float>(std::sin(0.37 * r + k));
+    for (int k = 0; k < sculptor::kNumPoseFeatures; ++k)
+      m.posedirs(r, k) = static_cast<float>(std::sin(0.37 * r + k));
   sculptor::ModelParams p;
   p.shape = Eigen::VectorXf::Constant(3, 0.5f);
   p.jaw_rot = Eigen::Vector3f(0.25f, 0.03f, -0.02f);
   p.jaw_trans = Eigen::Vector3f(0.5f, -0.3f, 1.5f);
-  const sculptor::VerticesF posed = sculptor::evaluate(m, p), shaped = sculptor::shaped_template(m, p);
-  const Eigen::VectorXd y = Eigen::Map<const Eigen::VectorXf>(posed.data(), posed.size()).cast<double>();
-  const Eigen::VectorXd want = Eigen::Map<const Eigen::VectorXf>(shaped.data(), shaped.size()).cast<double>();
-  const Eigen::VectorXd got = sl::unpose_scan(m, y, p.jaw_rot.cast<double>(), p.jaw_trans.cast<double>());
+  const sculptor::VerticesF posed = sculptor::evaluate(m, p),
+                            shaped = sculptor::shaped_template(m, p);
+  const Eigen::VectorXd y =
+      Eigen::Map<const Eigen::VectorXf>(posed.data(), posed.size()).cast<double>();
+  const Eigen::VectorXd want =
+      Eigen::Map<const Eigen::VectorXf>(shaped.data(), shaped.size()).cast<double>();
+  const Eigen::VectorXd got =
+      sl::unpose_scan(m, y, p.jaw_rot.cast<double>(), p.jaw_trans.cast<double>());
   EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-3);  // float32 model arrays
 }
 
@@ -198,8 +211,9 @@ TEST(JointPoseLearning, AlternationStopsWhenTheEnergyStopsDecreasing) {
     EXPECT_TRUE(std::isfinite(it.total()));
     EXPECT_GT(it.lucy_energy, 0);
     best = std::min(best, it.total());
-    std::printf("E_L %.5f + E_F %.5f = %.5f; LUCY scans' jaw poses mean %.3f, max %.3f deg\n", it.lucy_energy,
-                it.pose_energy, it.total(), it.mean_jaw_rot_deg, it.max_jaw_rot_deg);
+    std::printf("E_L %.5f + E_F %.5f = %.5f; LUCY scans' jaw poses mean %.3f, max %.3f deg\n",
+                it.lucy_energy, it.pose_energy, it.total(), it.mean_jaw_rot_deg,
+                it.max_jaw_rot_deg);
   }
   EXPECT_EQ(rep.iterations[static_cast<std::size_t>(rep.kept)].total(), best);
   EXPECT_NE(m.provenance.find("alternation"), std::string::npos);

@@ -34,16 +34,17 @@ struct JointPoseOptions {
   // Every stride-th vertex of them enters E_vert: a subsample for fitting many scans (> 1 only
   // with optimise_pose_space = false).
   int data_stride = 1;
-  double lambda_collision = 50.0;       // lambda_col (paper)
-  double lambda_shape = 0.1;            // lambda_beta (paper)
-  double lambda_trait = 0.1;            // lambda_gamma (paper)
+  double lambda_collision = 50.0;  // lambda_col (paper)
+  double lambda_shape = 0.1;       // lambda_beta (paper)
+  double lambda_trait = 0.1;       // lambda_gamma (paper)
   // lambda_W and lambda_P per face vertex, as in PoseLearningOptions (measured there; the
   // paper's 0.2 and 2.0 belong to its own, unstated normalisation).
   double lambda_weights = 1.0;
   double lambda_correctives = 1e-4;
   double collision_margin_mm = 0.0;  // m: a face vertex must lie at least this far outside
-  double collision_search_mm = 10.0;  // face vertices farther than this from the skull are not tested
-  bool optimise_pose_space = true;    // false: W and P fixed, only beta, gamma, theta per scan
+  double collision_search_mm =
+      10.0;                         // face vertices farther than this from the skull are not tested
+  bool optimise_pose_space = true;  // false: W and P fixed, only beta, gamma, theta per scan
   int max_rounds = 4;
   int lbfgs_iterations = 100;  // per round
   int lbfgs_memory = 10;
@@ -58,19 +59,20 @@ struct EnergyTerms {
 
 struct ScanPoseFit {
   Eigen::VectorXd shape, trait;  // beta_s, gamma_s
-  Eigen::Vector3d jaw_rot = Eigen::Vector3d::Zero(), jaw_trans = Eigen::Vector3d::Zero();  // rad, mm
+  Eigen::Vector3d jaw_rot = Eigen::Vector3d::Zero(),
+                  jaw_trans = Eigen::Vector3d::Zero();  // rad, mm
   Eigen::VectorXd template_vertices;  // 3V: T + S beta + D gamma (the recovered personal template)
   Eigen::VectorXd posed_vertices;     // 3V: the model's posed scan
 };
 
 struct JointPoseReport {
   int scans = 0;
-  std::vector<EnergyTerms> energy;     // per round, [0] at the start (terms weighted by their lambda)
-  std::vector<int> lbfgs_iterations;   // per round ([0] = 0)
-  std::vector<double> face_rms_mm;     // RMS face error of the posed fits, per round
-  std::vector<int> penetrating;        // face vertices behind the skull, summed over scans, per round
+  std::vector<EnergyTerms> energy;  // per round, [0] at the start (terms weighted by their lambda)
+  std::vector<int> lbfgs_iterations;  // per round ([0] = 0)
+  std::vector<double> face_rms_mm;    // RMS face error of the posed fits, per round
+  std::vector<int> penetrating;  // face vertices behind the skull, summed over scans, per round
   std::vector<double> max_penetration_mm;
-  std::vector<ScanPoseFit> fits;       // per scan, at the end
+  std::vector<ScanPoseFit> fits;  // per scan, at the end
 };
 
 // scans: joint vertex arrays (3V, the model's order). With optimise_pose_space the model's face
@@ -84,16 +86,17 @@ JointPoseReport learn_pose_jointly(SculptorModel& model, const RegisteredDataset
 // Inverse of the model's jaw pose for one scan: the template X with
 // LBS(W, J(X), X + P f(theta)) = posed (the root at identity), J from the posed condyles
 // (exact when the joint's vertices have no correctives, as in learned models: P acts on the face).
-Eigen::VectorXd unpose_scan(const SculptorModel& model, const Eigen::VectorXd& posed, const Eigen::Vector3d& jaw_rot,
-                            const Eigen::Vector3d& jaw_trans);
+Eigen::VectorXd unpose_scan(const SculptorModel& model, const Eigen::VectorXd& posed,
+                            const Eigen::Vector3d& jaw_rot, const Eigen::Vector3d& jaw_trans);
 
 struct Penetration {
-  int count = 0;             // face vertices behind the skull surface
-  double max_depth_mm = 0;   // deepest of them
+  int count = 0;                     // face vertices behind the skull surface
+  double max_depth_mm = 0;           // deepest of them
   double sum_squared_depth_mm2 = 0;  // what E_col penalises
 };
 // Face vertices of `vertices` (3V, the model's parts) that lie behind the closest point of the
 // skull (mandible + maxilla) within search_mm, along its outward normal.
-Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& vertices, double search_mm = 10.0);
+Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& vertices,
+                             double search_mm = 10.0);
 
 }  // namespace sculptor::learning
