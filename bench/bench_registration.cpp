@@ -117,8 +117,7 @@ const sr::ShapePrior& full_prior(sa::Part part) {
   std::vector<Eigen::MatrixX3d> shapes;
   for (int k = 0; k < 30; ++k) {
     const sa::Subject& pre = full_subject(1000 + k);
-    const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(1000 + k), cls));
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(static_cast<std::uint64_t>(1000 + k), sa::measure(pre)));
     shapes.push_back(sculptor::test::part_mesh(pre, part).V);
     shapes.push_back(sculptor::test::part_mesh(post, part).V);
   }
@@ -231,8 +230,7 @@ int run_table(const TableOptions& t) {
     for (int k = 0; k < t.prior_subjects; ++k) {
       const auto seed = static_cast<std::uint64_t>(t.prior_first_seed + k);
       const sa::Subject pre = sa::generate_subject(sa::sample_params(seed), opts);
-      const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-      const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, cls));
+      const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre)));
       for (int p = 0; p < 3; ++p) {
         shapes[p].push_back(sculptor::test::part_mesh(pre, parts[p]).V);
         shapes[p].push_back(sculptor::test::part_mesh(post, parts[p]).V);

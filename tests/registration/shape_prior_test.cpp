@@ -36,8 +36,7 @@ std::vector<Eigen::MatrixX3d> training_shapes(sa::Part part, int first, int coun
     for (int k = 0; k < count; ++k) {
       const auto seed = static_cast<std::uint64_t>(first + k);
       sa::Subject pre = sa::generate_subject(sa::sample_params(seed), coarse());
-      const auto cls = sa::skeletal_class_of_anb(sa::measure(pre).anb_deg);
-      subjects.push_back(sa::apply_surgery(pre, sa::sample_plan(seed, cls)));
+      subjects.push_back(sa::apply_surgery(pre, sa::sample_plan(seed, sa::measure(pre))));
       subjects.push_back(std::move(pre));
     }
     it = cache.emplace(std::make_pair(first, count), std::move(subjects)).first;
