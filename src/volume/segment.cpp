@@ -43,6 +43,31 @@ struct Grid {
   }
 };
 
+// Breadth-first growth over the 6 face neighbours for `steps` voxel steps from `front`:
+// `join(p, q)` says whether neighbour q of front voxel p joins the next front (and marks it).
+// Returns every voxel that joined.
+template <class Join>
+std::vector<std::size_t> grow_by_steps(const Grid& g, std::vector<std::size_t> front, int steps, Join&& join) {
+  std::vector<std::size_t> joined;
+  for (int s = 0; s < steps && !front.empty(); ++s) {
+    std::vector<std::size_t> next;
+    for (std::size_t p : front) {
+      const Eigen::Vector3i c = g.ijk(p);
+      for (int a = 0; a < 3; ++a)
+        for (int dlt : {-1, 1}) {
+          Eigen::Vector3i e = c;
+          e(a) += dlt;
+          if (e(a) < 0 || e(a) >= g.dims(a)) continue;
+          const std::size_t q = g.idx(e.x(), e.y(), e.z());
+          if (join(p, q)) next.push_back(q);
+        }
+    }
+    joined.insert(joined.end(), next.begin(), next.end());
+    front.swap(next);
+  }
+  return joined;
+}
+
 // 6-connected labelling of voxels with mask[p] == value; labels start at 1 (0 = not in mask).
 // Returns the number of components and fills sizes (index = label). Works on runs along i
 // (union-find of runs that overlap in the neighbouring row and slice), which is several times
@@ -539,32 +564,18 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     // 4 mm of in-plane voxel steps) so that the marker sits in the crown's basin.
     if (occlusal) {
       const double front_z = enamel_front_z - 14.0;
-      auto grow = [&](std::vector<std::size_t> front, double sign, std::vector<std::size_t>& out) {
+      auto grow = [&](const std::vector<std::size_t>& crown, double sign, std::vector<std::size_t>& out) {
         std::vector<std::uint8_t> seen(g.n(), 0);
-        for (std::size_t p : front) seen[p] = 1;
-        out.insert(out.end(), front.begin(), front.end());
+        for (std::size_t p : crown) seen[p] = 1;
+        out.insert(out.end(), crown.begin(), crown.end());
         const int hops = static_cast<int>(std::ceil(4.0 / min_spacing));
-        for (int h = 0; h < hops && !front.empty(); ++h) {
-          std::vector<std::size_t> next;
-          for (std::size_t p : front) {
-            const Eigen::Vector3i c = g.ijk(p);
-            for (int a = 0; a < 3; ++a)
-              for (int dlt : {-1, 1}) {
-                Eigen::Vector3i e = c;
-                e(a) += dlt;
-                if (e(a) < 0 || e(a) >= g.dims(a)) continue;
-                const std::size_t q = g.idx(e.x(), e.y(), e.z());
-                if (seen[q] || !core[q]) continue;
-                seen[q] = 1;
-                const Eigen::Vector3d x = world(q);
-                const double off = sign * (x.y() - occl_y(x));
-                if (off < (x.z() > front_z ? 4.0 : 1.0)) continue;
-                next.push_back(q);
-              }
-          }
-          out.insert(out.end(), next.begin(), next.end());
-          front.swap(next);
-        }
+        const std::vector<std::size_t> grown = grow_by_steps(g, crown, hops, [&](std::size_t, std::size_t q) {
+          if (seen[q] || !core[q]) return false;
+          seen[q] = 1;
+          const Eigen::Vector3d x = world(q);
+          return sign * (x.y() - occl_y(x)) >= (x.z() > front_z ? 4.0 : 1.0);
+        });
+        out.insert(out.end(), grown.begin(), grown.end());
       };
       grow(crown_mand, -1.0, seeds_mand);
       grow(crown_max, 1.0, seeds_max);
@@ -636,23 +647,11 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     std::vector<std::size_t> front;
     for (std::size_t p = 0; p < g.n(); ++p)
       if (reach[p]) front.push_back(p);
-    for (int s = 0; s < steps && !front.empty(); ++s) {
-      std::vector<std::size_t> next;
-      for (std::size_t p : front) {
-        const Eigen::Vector3i c = g.ijk(p);
-        for (int a = 0; a < 3; ++a)
-          for (int dlt : {-1, 1}) {
-            Eigen::Vector3i e = c;
-            e(a) += dlt;
-            if (e(a) < 0 || e(a) >= g.dims(a)) continue;
-            const std::size_t q = g.idx(e.x(), e.y(), e.z());
-            if (reach[q] || (core[q] && lab[q])) continue;
-            reach[q] = reach[p];
-            next.push_back(q);
-          }
-      }
-      front.swap(next);
-    }
+    grow_by_steps(g, std::move(front), steps, [&](std::size_t p, std::size_t q) {
+      if (reach[q] || (core[q] && lab[q])) return false;
+      reach[q] = reach[p];
+      return true;
+    });
     std::vector<std::array<std::size_t, 8>> votes(static_cast<std::size_t>(ncomp) + 1);
     for (auto& v : votes) v.fill(0);
     std::vector<double> side(static_cast<std::size_t>(ncomp) + 1, 0.0);  // summed height over the plane
