@@ -90,16 +90,16 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "%s: mandible gt->seg %.3f/%.2f seg->gt %.3f/%.2f; maxilla gt->seg %.3f/%.2f seg->gt %.3f/%.2f\n",
                      dir.c_str(), a.mean, a.p95, b.mean, b.p95, c.mean, c.p95, e.mean, e.p95);
       }
-      std::printf("| %03d %s | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.1f %% | %.1f %% | %s | %.1f |\n",
+      std::printf("| %03d %s | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.2f %% | %.2f %% | %s | %.1f |\n",
                   static_cast<int>(seed), state == 0 ? "pre" : "post", dm.mean, dm.p95, dx.mean, dx.p95,
                   df.mean, df.p95, 100 * fm, 100 * fx, swap ? "yes" : "no", secs);
       std::fflush(stdout);
     }
   }
-  std::printf("| **mean of %d** | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.1f %% | %.1f %% | %d swaps | |\n",
+  std::printf("| **mean of %d** | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.2f %% | %.2f %% | %d swaps | |\n",
               volumes, sum[0] / volumes, sum[1] / volumes, sum[2] / volumes, sum[3] / volumes,
               sum[4] / volumes, sum[5] / volumes, 100 * sum[6] / volumes, 100 * sum[7] / volumes, swaps);
-  std::printf("| **worst** | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.1f %% | %.1f %% | | |\n", worst[0],
+  std::printf("| **worst** | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.2f %% | %.2f %% | | |\n", worst[0],
               worst[1], worst[2], worst[3], worst[4], worst[5], 100 * worst[6], 100 * worst[7]);
   return 0;
 }
