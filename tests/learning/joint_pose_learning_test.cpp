@@ -10,6 +10,7 @@
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
+#include "learning/model_posed.hpp"
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/registration/surface_index.hpp"
 
@@ -35,21 +36,7 @@ sculptor::SculptorModel rule_model(const sl::RegisteredDataset& d, int shape = 1
   return sl::learn_model(d, lo);
 }
 
-// The model's forward pass with `neutral` as its template (W and P of m).
-Eigen::VectorXd model_posed(sculptor::SculptorModel m, const Eigen::VectorXd& neutral,
-                            const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-                     neutral.data(), neutral.size() / 3, 3)
-                     .cast<float>();
-  m.shapedirs.setZero(m.shapedirs.rows(), 0);
-  m.traitdirs.setZero(m.traitdirs.rows(), 0);
-  sculptor::ModelParams p;
-  const Eigen::AngleAxisd aa(R);
-  p.jaw_rot = (aa.angle() * aa.axis()).cast<float>();
-  p.jaw_trans = t.cast<float>();
-  const sculptor::VerticesF v = sculptor::evaluate(m, p);
-  return Eigen::Map<const Eigen::VectorXf>(v.data(), v.size()).cast<double>();
-}
+using sculptor::test::model_posed;
 
 double face_rms(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int face0) {
   const Eigen::Index n = a.size() - 3 * face0;

@@ -8,6 +8,7 @@
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
+#include "learning/model_posed.hpp"
 #include "sculptor/model/evaluate.hpp"
 
 namespace sl = sculptor::learning;
@@ -21,21 +22,7 @@ sa::Subject coarse_subject(std::uint64_t seed) {
   return sa::generate_subject(sa::sample_params(seed), ao);
 }
 
-// The model's forward pass with the subject as template, W and P given.
-Eigen::VectorXd model_posed(sculptor::SculptorModel m, const Eigen::VectorXd& neutral,
-                            const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-  m.v_template = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-                     neutral.data(), neutral.size() / 3, 3)
-                     .cast<float>();
-  m.shapedirs.setZero(m.shapedirs.rows(), 0);
-  m.traitdirs.setZero(m.traitdirs.rows(), 0);
-  sculptor::ModelParams p;
-  const Eigen::AngleAxisd aa(R);
-  p.jaw_rot = (aa.angle() * aa.axis()).cast<float>();
-  p.jaw_trans = t.cast<float>();
-  const sculptor::VerticesF v = sculptor::evaluate(m, p);
-  return Eigen::Map<const Eigen::VectorXf>(v.data(), v.size()).cast<double>();
-}
+using sculptor::test::model_posed;
 
 }  // namespace
 
