@@ -1,6 +1,7 @@
 // Mandible: a plate over (u, v) in [0,1]^2 (u from the left posterior ramus border through the
 // symphysis to the right one, v from the lower border to the upper contour), thickened along
 // its normal into two sheets glued at a rounded rim; lower crowns as separate components.
+#include <algorithm>
 #include <array>
 
 #include "anatomy/geometry.hpp"
@@ -68,12 +69,16 @@ struct Plate {
   }
   // Lateral (+1) or medial (-1) surface point.
   Vector3d surface(double u, double v, int sheet) const {
-    const double du = 1e-4, dv = 1e-4;
+    const double uu = std::min(u, 1.0 - u), um = std::abs(u - 0.5);
+    // Where the anterior ramus border drops into the crest the plate twists within one grid
+    // column, and the exact normal swung by ~40 degrees there: the sheets offset along it
+    // notched and crossed (default resolution). About the ramus the normal is taken over a
+    // span of about one column (0.006 in u), which smooths the swing.
+    const double du = 0.006, dv = 1e-4;
     const Vector3d mu = mid(std::min(u + du, 1.0), v) - mid(std::max(u - du, 0.0), v);
     const Vector3d mv = mid(u, std::min(v + dv, 1.0)) - mid(u, std::max(v - dv, 0.0));
     const Vector3d n = mv.cross(mu).normalized();
     const Vector3d m = mid(u, v);
-    const double uu = std::min(u, 1.0 - u), um = std::abs(u - 0.5);
     const double ramus = 1.0 - smoothstep(0.085, 0.15, uu);
     double t0 = (1 - ramus) * (4.6 + 2.0 * gauss(um, 0.12)) + ramus * 2.8;
     t0 -= 1.2 * gauss(uu - 0.1, 0.02) * smoothstep(0.4, 1.0, v);  // retromolar twist
@@ -88,7 +93,17 @@ struct Plate {
     // of the mid-surface (toward that sheet): where the plate bends or twists tightly (the
     // anterior ramus meeting the retromolar crest, the plate fanning about the gonion), the
     // sheet is brought in to a share of the local radius of curvature.
-    const double kappa = max_curvature_toward(u, v, n, sheet);
+    // The curvature peaks at the contour's knots (the anterior ramus turning into the crest):
+    // bounded point by point, the sheet thinned to a groove in one grid column whose sides then
+    // crossed (default resolution). The bound uses the largest curvature within ±0.02 in u
+    // (tapered), so the plate thins gradually around a knot.
+    double kappa = max_curvature_toward(u, v, n, sheet);
+    if (uu < 0.2)
+      for (int k = 1; k <= 4; ++k) {
+        const double w = 1.0 - (k / 5.0) * (k / 5.0);
+        for (int side : {-1, 1})
+          kappa = std::max(kappa, w * max_curvature_toward(u + side * 0.005 * k, v, n, sheet));
+      }
     // 35 % about the ramus and retromolar region, 60 % along the body (a tighter bound there
     // grooved the chin where the arch turns).
     const double share = 0.35 + 0.25 * smoothstep(0.15, 0.25, uu);
@@ -97,7 +112,7 @@ struct Plate {
   }
 };
 
-Plate make_plate(const Layout& lay) {
+Plate make_plate(const Layout& lay, const std::array<double, 7>& extra_depth) {
   Plate pl;
   pl.lay = &lay;
   const AnatomyParams& p = lay.p;
@@ -131,14 +146,14 @@ Plate make_plate(const Layout& lay) {
   // Alveolar crest under the left lower crowns (teeth 0..6), distal to mesial.
   std::vector<Vector3d> crest;
   const Tooth& m2 = lay.teeth.lower[6];
-  crest.push_back(m2.cervix() + 1.1 * m2.md * m2.mesiodistal - Vector3d(0, 2.8, 0));
+  crest.push_back(m2.cervix() + 1.3 * m2.md * m2.mesiodistal - Vector3d(0, 3.2 + extra_depth[6], 0));
   // The crest runs 1.2 mm below the incisors' cervix and deeper under the wide posterior crowns,
   // whose flat cervical ends tilt against the crest's rise (curve of Spee) and its rounded rim.
   const std::array<double, 7> crest_depth{1.2, 1.2, 1.4, 1.8, 2.0, 2.4, 2.4};
   for (int k = 6; k >= 0; --k)
-    crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, crest_depth[k], 0));
+    crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, crest_depth[k] + extra_depth[k], 0));
   const Tooth& c0 = lay.teeth.lower[0];
-  crest.push_back(Vector3d(0, c0.cervix().y() - 1.2, c0.cervix().z()));
+  crest.push_back(Vector3d(0, c0.cervix().y() - 1.2 - extra_depth[0], c0.cervix().z()));
   std::vector<double> arc(crest.size(), 0.0);
   for (size_t i = 1; i < crest.size(); ++i) arc[i] = arc[i - 1] + (crest[i] - crest[i - 1]).norm();
   for (size_t i = 0; i < crest.size(); ++i)
@@ -151,6 +166,26 @@ Plate make_plate(const Layout& lay) {
     pl.top.add(1.0 - left[i].u, q);
   }
   return pl;
+}
+
+// How far a point lies inside a crown, measured along the crown's axis from its cervical
+// surface (0 outside). The crown is append_crown's superellipsoid, inflated by `margin`.
+double depth_inside_crown(const Tooth& t, const Vector3d& p, double margin) {
+  const Vector3d a = t.axis;
+  const Vector3d m = (t.mesiodistal - t.mesiodistal.dot(a) * a).normalized();
+  const Vector3d b = a.cross(m);
+  const Vector3d q = p - t.center;
+  const double hz = 0.5 * t.height + margin, z = q.dot(a) / hz;
+  if (z >= 1.0 || z <= -1.0) return 0.0;
+  const double taper = 1.0 - (1.0 - t.occlusal_taper) * 0.5 * (z + 1.0);
+  const double x = std::abs(q.dot(m)) / (0.5 * t.md + margin);
+  const double y = std::abs(q.dot(b)) / (0.5 * t.bl * taper + margin);
+  // Ring radius s and height z satisfy s^(2/0.55) + |z|^(2/0.55) = 1; in the ring,
+  // (|x|/s)^(2/0.7) + (|y|/s)^(2/0.7) = 1.
+  const double s = std::pow(std::pow(x, 2 / 0.7) + std::pow(y, 2 / 0.7), 0.35);
+  if (s >= 1.0) return 0.0;
+  const double z_bottom = -std::pow(1.0 - std::pow(s, 2 / 0.55), 0.275);
+  return z > z_bottom && z < -z_bottom ? (z - z_bottom) * hz : 0.0;
 }
 }  // namespace
 
@@ -180,8 +215,10 @@ int mandible_row_of(const MandibleGrid& g, double v) {
   return best;
 }
 
-TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
-  Plate pl = make_plate(lay);
+namespace {
+// The bone's vertices: the body length that meets SNB, then both sheets over the grid.
+void build_mandible_bone(Plate& pl, const MandibleGrid& g, int threads, std::vector<Vector3d>& V) {
+  const Layout& lay = *pl.lay;
   // SNB is met by the body length: B-point is the lateral vertex of the midline column.
   const int ib = g.nu / 2, jb = mandible_row_of(g, kVB);
   const double ub = grid_u(ib / (g.nu - 1.0)), vb = grid_v(jb / (g.nv - 1.0));
@@ -202,8 +239,7 @@ TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
                  lay.p.snb_deg, l1);
   pl.body_length = l1;
 
-  const int n_bone = g.bone_vertices();
-  std::vector<Vector3d> V(static_cast<size_t>(n_bone));
+  V.assign(static_cast<size_t>(g.bone_vertices()), Vector3d::Zero());
 #pragma omp parallel for num_threads(threads) schedule(static)
   for (int j = 0; j < g.nv; ++j) {
     const double v = grid_v(j / (g.nv - 1.0));
@@ -213,7 +249,9 @@ TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
       if (i > 0 && j > 0 && i < g.nu - 1 && j < g.nv - 1) V[g.vertex(i, j, false)] = pl.surface(u, v, -1);
     }
   }
-  std::vector<Eigen::Vector3i> F;
+}
+
+void mandible_bone_faces(const MandibleGrid& g, std::vector<Eigen::Vector3i>& F) {
   F.reserve(static_cast<size_t>(4 * (g.nu - 1) * (g.nv - 1)));
   for (int sheet = 0; sheet < 2; ++sheet) {
     const bool lat = sheet == 0;
@@ -232,10 +270,47 @@ TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
         }
       }
   }
-  // The crest carries the asymmetry (upper()), so the lower crowns follow it: otherwise the
-  // rounded crest rises into the crowns of an asymmetric subject.
-  for (int k = 0; k < 14; ++k)
-    lay.teeth.lower[k].center.x() += lay.p.asymmetry_mm * pl.asym_weight(pl.tooth_u[k % 7]);
+}
+}  // namespace
+
+TriMesh build_mandible(Layout& lay, const MandibleGrid& g, int threads) {
+  // The crest is built at fixed depths under the crowns' cervices; where a crown still reaches
+  // into the bone (tilted or crowded crowns: 3 of seeds 1-72 at the default resolution had bone
+  // vertices up to 1.7 mm inside a crown), the crest under it is lowered by that depth and the
+  // plate rebuilt, at most twice.
+  std::array<double, 7> extra{};
+  std::vector<Vector3d> V;
+  std::vector<Tooth> crowns;
+  for (int round = 0;; ++round) {
+    Plate pl = make_plate(lay, extra);
+    build_mandible_bone(pl, g, threads, V);
+    // The crest carries the asymmetry (upper()), so the lower crowns follow it: otherwise the
+    // rounded crest rises into the crowns of an asymmetric subject.
+    crowns = lay.teeth.lower;
+    for (int k = 0; k < 14; ++k)
+      crowns[k].center.x() += lay.p.asymmetry_mm * pl.asym_weight(pl.tooth_u[k % 7]);
+    std::array<double, 7> depth{};
+    for (int k = 0; k < 14; ++k) {
+      const Tooth& t = crowns[k];
+      const double reach = 0.5 * std::max({t.md, t.bl, t.height}) + 1.0;
+      for (const Vector3d& p : V)
+        if ((p - t.center).cwiseAbs().maxCoeff() < reach)
+          depth[k % 7] = std::max(depth[k % 7], depth_inside_crown(t, p, 0.2));
+    }
+    if (*std::max_element(depth.begin(), depth.end()) == 0.0 || round == 2) break;
+    for (int k = 0; k < 7; ++k) extra[k] += depth[k] > 0 ? depth[k] + 0.2 : 0.0;
+  }
+  // What is left (a lingual sheet rising behind a proclined canine does not sink with the
+  // crest) is carved: each such vertex moves along the crown's axis onto the inflated crown's
+  // cervical surface, 0.2 mm from the crown (moves under 1 mm).
+  for (const Tooth& t : crowns) {
+    const double reach = 0.5 * std::max({t.md, t.bl, t.height}) + 1.0;
+    for (Vector3d& p : V)
+      if ((p - t.center).cwiseAbs().maxCoeff() < reach) p -= depth_inside_crown(t, p, 0.2) * t.axis;
+  }
+  lay.teeth.lower = crowns;
+  std::vector<Eigen::Vector3i> F;
+  mandible_bone_faces(g, F);
   for (const Tooth& t : lay.teeth.lower) append_crown(t, false, kCrownRings, kCrownSegments, V, F);
   return to_mesh(V, F);
 }

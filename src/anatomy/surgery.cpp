@@ -83,17 +83,29 @@ Subject apply_surgery(const Subject& pre, const SurgeryPlan& plan, const SoftTis
   const double z_split = gonion.z() + 2.0;
   const double y_split = at(pre, "upper_first_molar_cusp_left").y() + 4.0;
   const double y_chin = menton.y() + 0.6 * (b_point.y() - menton.y());
+  // Each blend is a warp; it stays one-to-one (no crossings in the moved mesh) while a movement
+  // that compresses the blend zone (a setback across a blend rising forward, an impaction across
+  // one falling upward) is at most 0.75 of the zone's width / 1.5 (smoothstep's steepest slope):
+  // zones are widened to 2 mm per mm of such movement. Narrow zones had folded the post-op
+  // maxilla of every impaction over 2 mm and the mandible of setbacks over 5.3 mm.
+  auto blend_width = [](double base, double compression_mm) { return std::max(base, 2.0 * std::max(compression_mm, 0.0)); };
+  const double w_split = blend_width(8.0, -plan.bsso_mm);
+  // The occlusal-level zone (z moves with y there, a shear) widens with large movements too:
+  // the flat triangles of a thin, strongly sheared ramus plate crossed (coarse meshes, 9 mm).
+  const double w_occlusal = blend_width(10.0, 0.75 * std::abs(plan.bsso_mm));
+  const double w_chin = blend_width(4.0, -plan.genioplasty_mm);
   auto mandible_shift = [&](const Eigen::Vector3d& p) {
     const double distal =
-        smoothstep(z_split, z_split + 8.0, p.z()) * (1.0 - smoothstep(y_split, y_split + 8.0, p.y()));
+        smoothstep(z_split, z_split + w_split, p.z()) * (1.0 - smoothstep(y_split, y_split + w_occlusal, p.y()));
     const double chin = (1.0 - smoothstep(y_chin - 1.5, y_chin + 1.5, p.y())) *
-                        smoothstep(b_point.z() - 22.0, b_point.z() - 18.0, p.z());
+                        smoothstep(b_point.z() - 20.0 - 0.5 * w_chin, b_point.z() - 20.0 + 0.5 * w_chin, p.z());
     return Eigen::Vector3d(0, 0, distal * plan.bsso_mm + chin * plan.genioplasty_mm);
   };
   // Maxilla: below the Le Fort I line (2 mm above ANS) the segment moves.
   const double y_lefort = ans.y() + 2.0;
+  const double w_lefort = blend_width(3.0, 1.5 * plan.lefort_impaction_mm);
   auto maxilla_shift = [&](const Eigen::Vector3d& p) {
-    const double w = 1.0 - smoothstep(y_lefort, y_lefort + 3.0, p.y());
+    const double w = 1.0 - smoothstep(y_lefort, y_lefort + w_lefort, p.y());
     return Eigen::Vector3d(0, w * plan.lefort_impaction_mm, w * plan.lefort_advance_mm);
   };
   for (Eigen::Index v = 0; v < pre.mandible.V.rows(); ++v)

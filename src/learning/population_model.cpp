@@ -13,7 +13,7 @@ namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 9;  // 9: occlusion-consistent surgery plans and crowns
+constexpr int kBuilderVersion = 10;  // 10: fold-free mandible sheets and surgery blends
 }  // namespace
 
 void PopulationModelOptions::validate() const {

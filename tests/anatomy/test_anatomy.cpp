@@ -176,35 +176,48 @@ TEST(Anatomy, MandibleHasNoSelfIntersectionsAtCoarseResolution) {
   EXPECT_EQ(self_intersections(default_coarse().mandible), 0);
 }
 
-// Sampled subjects (all classes, asymmetry): every part free of crossings.
+// Sampled subjects (all classes, asymmetry), before and after their surgery: every part free
+// of crossings. Environment (for the full check, about 2 minutes):
+//   SCULPTOR_CROSSINGS_DEFAULT_RES=1  the default (paper) resolution instead of the coarse one
+//   SCULPTOR_CROSSINGS_SEEDS=N        N seeds (default 30)
+//   SCULPTOR_CROSSINGS_FIRST=S        from seed S (default 1)
 TEST(Anatomy, SampledSubjectsHaveNoSelfIntersections) {
+  const sa::AnatomyOptions res = std::getenv("SCULPTOR_CROSSINGS_DEFAULT_RES") ? sa::AnatomyOptions{} : coarse();
+  const char* seeds_env = std::getenv("SCULPTOR_CROSSINGS_SEEDS");
+  const int seeds = seeds_env ? std::atoi(seeds_env) : 30;
+  const char* first_env = std::getenv("SCULPTOR_CROSSINGS_FIRST");
+  const int first = first_env ? std::atoi(first_env) : 1;
   int mandible = 0, maxilla = 0, face = 0, bad = 0;
-  for (int i = 0; i < 30; ++i) {
-    const sa::Subject s = sa::generate_subject(sa::sample_params(1 + i), coarse());
-    const int a = self_intersections(s.mandible), b = self_intersections(s.maxilla),
-              c = self_intersections(s.face);
-    mandible += a;
-    maxilla += b;
-    face += c;
-    bad += (a + b + c) > 0;
-    if (a + b + c > 0) std::printf("subject %d: mandible %d maxilla %d face %d\n", 1 + i, a, b, c);
-    if (std::getenv("SCULPTOR_DEBUG_CROSSINGS")) {
-      for (const TriMesh* m : {&s.mandible, &s.maxilla}) {
-        std::vector<std::pair<int, int>> pairs;
-        self_intersections(*m, &pairs);
-        const int crown_faces = 14 * 144, first_crown = m->num_faces() - crown_faces;
-        for (size_t k = 0; k < std::min<size_t>(pairs.size(), 6); ++k) {
-          const auto [f, g] = pairs[k];
-          auto where = [&](int t) { return t >= first_crown ? (t - first_crown) / 144 : -1; };
-          const Eigen::Vector3d c = (m->V.row(m->F(f, 0)) + m->V.row(m->F(f, 1)) + m->V.row(m->F(f, 2))) / 3.0;
-          std::printf("  %s pair %d (crown %d) %d (crown %d) at %.1f %.1f %.1f\n", m == &s.mandible ? "mand" : "max", f, where(f), g, where(g), c.x(), c.y(), c.z());
+  for (int i = 0; i < seeds; ++i) {
+    const sa::Subject pre = sa::generate_subject(sa::sample_params(first + i), res);
+    const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(first + i, sa::measure(pre)));
+    for (const sa::Subject* s : {&pre, &post}) {
+      const int a = self_intersections(s->mandible), b = self_intersections(s->maxilla),
+                c = self_intersections(s->face);
+      mandible += a;
+      maxilla += b;
+      face += c;
+      bad += (a + b + c) > 0;
+      if (a + b + c > 0)
+        std::printf("subject %d %s: mandible %d maxilla %d face %d\n", first + i, s == &pre ? "pre" : "post", a, b, c);
+      if (std::getenv("SCULPTOR_DEBUG_CROSSINGS")) {
+        for (const TriMesh* m : {&s->mandible, &s->maxilla}) {
+          std::vector<std::pair<int, int>> pairs;
+          self_intersections(*m, &pairs);
+          const int crown_faces = 14 * 144, first_crown = m->num_faces() - crown_faces;
+          for (size_t k = 0; k < std::min<size_t>(pairs.size(), 6); ++k) {
+            const auto [f, g] = pairs[k];
+            auto where = [&](int t) { return t >= first_crown ? (t - first_crown) / 144 : -1; };
+            const Eigen::Vector3d c = (m->V.row(m->F(f, 0)) + m->V.row(m->F(f, 1)) + m->V.row(m->F(f, 2))) / 3.0;
+            std::printf("  %s pair %d (crown %d) %d (crown %d) at %.1f %.1f %.1f\n", m == &s->mandible ? "mand" : "max", f, where(f), g, where(g), c.x(), c.y(), c.z());
+          }
         }
       }
     }
   }
-  std::printf("30 subjects: %d with crossings; pairs mandible %d maxilla %d face %d\n", bad, mandible, maxilla, face);
-  // Coarse resolution: none (session start: 15 of 30, 435 pairs). At the default resolution 7 of
-  // 30 mandibles still have crossings (393 pairs, was 30 / 10042): docs/anatomy.md.
+  std::printf("%d subjects x pre/post: %d states with crossings; pairs mandible %d maxilla %d face %d\n", seeds, bad, mandible, maxilla, face);
+  // Coarse resolution: none (session 3 start: 15 of 30, 435 pairs). Default resolution, 30 seeds
+  // pre-op: 0 since session 5 (was 7 / 393 in session 3, 6 / 311 at session 5 start).
   EXPECT_EQ(bad, 0);
   EXPECT_EQ(mandible, 0);
   EXPECT_EQ(maxilla, 0);
