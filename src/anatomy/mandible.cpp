@@ -84,6 +84,10 @@ struct Plate {
     t0 -= 1.2 * gauss(uu - 0.1, 0.02) * smoothstep(0.4, 1.0, v);  // retromolar twist
     t0 += 6.5 * (1.0 - smoothstep(0.016, 0.03, uu)) * smoothstep(0.66, 0.86, v);
     t0 -= 1.2 * gauss(uu - 0.062, 0.012) * smoothstep(0.6, 0.95, v);  // thin coronoid
+    // The ramus centre, below the sigmoid notch, thins to under 0.4 mm (two 0.18 mm sheets): thinner
+    // than a CT voxel (0.48 mm in-plane), as the thinnest real ramus is in places.
+    const double r_thin = std::hypot((uu - 0.04) / 0.02, (v - 0.6) / 0.2);
+    t0 -= (t0 - 0.18) * (1.0 - smoothstep(0.4, 1.0, r_thin));
     if (sheet > 0) t0 += lay->p.chin_prominence_mm * gauss(um, 0.05) * gauss(v - kVPog, 0.14);
     const double len = (upper(u) - lower(u)).norm();
     const double end = u <= 0.5 ? 0.0 : 1.0;

@@ -172,6 +172,35 @@ TEST(Anatomy, NoSelfIntersectionsAtCoarseResolution) {
   EXPECT_EQ(self_intersections(s.face), 0);
 }
 
+// The ramus centre is thinner than a CT voxel (0.48 mm in-plane), as thin real bone is in
+// places (issue: "thin bone that falls below one voxel"), but the plate stays closed: its
+// thickness there (lateral to medial sheet, through opposite-facing vertices) is 0.2..0.48 mm,
+// and only there: the rest of the ramus and the body are thicker than 1 mm.
+TEST(Anatomy, RamusCentreIsThinnerThanAVoxel) {
+  const sa::Subject s = sa::generate_subject({}, sa::AnatomyOptions{});
+  const TriMesh& m = s.mandible;
+  const Eigen::MatrixX3d N = sculptor::per_vertex_normals(m.V, m.F);
+  const int bone = static_cast<int>(m.V.rows()) - 14 * 74;
+  double thinnest = 1e9;
+  Eigen::Vector3d where = Eigen::Vector3d::Zero();
+  int thin = 0;
+  for (int i = 0; i < bone; ++i) {
+    if (m.V(i, 0) < 20) continue;  // left ramus and body
+    double best = 1e9;
+    for (int j = 0; j < bone; ++j)
+      if (N.row(i).dot(N.row(j)) < -0.7) best = std::min(best, (m.V.row(i) - m.V.row(j)).norm());
+    if (best < thinnest) { thinnest = best; where = m.V.row(i).transpose(); }
+    thin += best < 0.48;
+  }
+  std::printf("thinnest %.3f mm at (%.1f, %.1f, %.1f); %d lateral-side vertices under 0.48 mm\n", thinnest,
+              where.x(), where.y(), where.z(), thin);
+  EXPECT_LT(thinnest, 0.48);
+  EXPECT_GT(thinnest, 0.2);
+  EXPECT_GT(thin, 2);
+  // Only in a patch (about 5 mm across at 0.8 mm spacing: tens of vertices, not hundreds).
+  EXPECT_LT(thin, 120);
+}
+
 TEST(Anatomy, MandibleHasNoSelfIntersectionsAtCoarseResolution) {
   EXPECT_EQ(self_intersections(default_coarse().mandible), 0);
 }
