@@ -156,8 +156,14 @@ Plate make_plate(const Layout& lay, const std::array<double, 7>& extra_depth) {
   const std::array<double, 7> crest_depth{1.2, 1.2, 1.4, 1.8, 2.0, 2.4, 2.4};
   for (int k = 6; k >= 0; --k)
     crest.push_back(lay.teeth.lower[k].cervix() - Vector3d(0, crest_depth[k] + extra_depth[k], 0));
+  // The midline point lies on the arch, in front of the central incisors' cervices (the arch
+  // is about parabolic there, z = z0 - c x^2): at their depth it pulled the contour back into
+  // a V-notch that ran down the labial symphysis as a 1-1.5 mm groove.
   const Tooth& c0 = lay.teeth.lower[0];
-  crest.push_back(Vector3d(0, c0.cervix().y() - 1.2 - extra_depth[0], c0.cervix().z()));
+  const Tooth& c1 = lay.teeth.lower[1];
+  const double x0 = c0.cervix().x(), x1 = c1.cervix().x();
+  const double arch_c = std::max(0.0, (c0.cervix().z() - c1.cervix().z()) / (x1 * x1 - x0 * x0));
+  crest.push_back(Vector3d(0, c0.cervix().y() - 1.2 - extra_depth[0], c0.cervix().z() + arch_c * x0 * x0));
   std::vector<double> arc(crest.size(), 0.0);
   for (size_t i = 1; i < crest.size(); ++i) arc[i] = arc[i - 1] + (crest[i] - crest[i - 1]).norm();
   for (size_t i = 0; i < crest.size(); ++i)

@@ -13,7 +13,7 @@ namespace sculptor::learning {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 11;  // 10: fold-free mandible sheets and surgery blends; 11: thin ramus centre
+constexpr int kBuilderVersion = 12;  // 10: fold-free sheets and surgery blends; 11: thin ramus; 12: no symphysis groove
 }  // namespace
 
 void PopulationModelOptions::validate() const {
