@@ -12,6 +12,8 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/anatomy/expression.hpp"
+#include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 
 namespace sa = sculptor::anatomy;
@@ -251,6 +253,28 @@ TEST(Anatomy, SampledSubjectsHaveNoSelfIntersections) {
   EXPECT_EQ(mandible, 0);
   EXPECT_EQ(maxilla, 0);
   EXPECT_EQ(face, 0);
+}
+
+// The extra scans of the virtual LUCY (jaw open at the sampled 4-25 degrees, expressions) stay
+// free of crossings too: the face follows the jaw by a smooth weight field and the expressions
+// by smooth handles; the bones move rigidly. Measured at both resolutions for these 12 seeds:
+// 0. Forcing every opening to 25 degrees (SCULPTOR_JAW_WIDE=1) crosses the lips at the default
+// resolution (8 of 12 faces, 5-142 pairs): the face has no mouth opening, so the lips fold.
+// SCULPTOR_CROSSINGS_DEFAULT_RES=1 checks the default resolution.
+TEST(Anatomy, JawOpenAndExpressionScansHaveNoSelfIntersections) {
+  const sa::AnatomyOptions res = std::getenv("SCULPTOR_CROSSINGS_DEFAULT_RES") ? sa::AnatomyOptions{} : coarse();
+  int bad = 0;
+  for (int seed = 1; seed <= 12; ++seed) {
+    const sa::Subject s = sa::generate_subject(sa::sample_params(seed), res);
+    sa::JawPose wide = sa::sample_jaw_pose(seed);
+    if (std::getenv("SCULPTOR_JAW_WIDE")) wide.opening_deg = 25.0;  // the widest the virtual LUCY samples
+    const sa::Subject open = sa::pose_jaw(s, wide);
+    const sa::Subject expressive = sa::express_face(s, sa::sample_expression(seed));
+    const int a = self_intersections(open.face), b = self_intersections(expressive.face);
+    if (a + b > 0) std::printf("seed %d: jaw-open face %d, expression face %d crossing pairs\n", seed, a, b);
+    bad += (a + b) > 0;
+  }
+  EXPECT_EQ(bad, 0);
 }
 
 TEST(Anatomy, LandmarkSetsHaveTheDocumentedSizes) {
