@@ -19,12 +19,15 @@ learning::RegisteredDataset load_dataset_arg(const std::string& arg) {
     o.num_subjects = std::stoi(fields[0]);
     for (std::size_t i = 1; i < fields.size(); ++i) {
       if (fields[i] == "coarse") o.resolution = anatomy::AnatomyResolution::coarse();
+      else if (fields[i].rfind("nonneutral=", 0) == 0) o.nonneutral_fraction = std::stod(fields[i].substr(11));
       else o.seed = std::stoull(fields[i]);
     }
   } catch (const std::exception&) {
     throw InvalidArgument(fmt::format(
-        "dataset '{}': expected synthetic:N[:coarse][:SEED], e.g. synthetic:84:coarse", arg));
+        "dataset '{}': expected synthetic:N[:coarse][:SEED][:nonneutral=F], e.g. synthetic:84:coarse", arg));
   }
+  SCULPTOR_CHECK(o.nonneutral_fraction >= 0 && o.nonneutral_fraction <= 1, InvalidArgument,
+                 "dataset '{}': nonneutral={}: expected a fraction 0..1", arg, o.nonneutral_fraction);
   return learning::synthetic_dataset(o);
 }
 

@@ -10,7 +10,8 @@ namespace sculptor::cli {
 
 inline constexpr const char* kDatasetHelp =
     "Registered dataset: a folder of subject_NNN/{pre,post}/ meshes (sculptor synth population), "
-    "or synthetic:N[:coarse][:SEED] to generate N virtual LUCY subjects in memory";
+    "or synthetic:N[:coarse][:SEED][:nonneutral=F] to generate N virtual LUCY subjects in memory "
+    "(F: the share of subjects with a non-neutral pre- or post-op scan, default 0.15)";
 
 learning::RegisteredDataset load_dataset_arg(const std::string& arg);
 

@@ -26,6 +26,11 @@ Run add_learn(CLI::App& app) {
       "jaw-open scans W is assigned by rule and P is zero (the model file says so).\n"
       "--alternations N alternates the LUCY stage (each scan's minor jaw pose fitted and taken\n"
       "out, PCA again) with the pose stage until the total energy stops decreasing.\n"
+      "--neutralise on (default): before any PCA, every pre- and post-op scan is neutralised\n"
+      "(paper eq. E_L): its minor jaw pose fitted and taken out, its expression (basis: the\n"
+      "dataset's paired expression scans, and ICT's with --ict) removed (docs/learning.md).\n"
+      "On by default because real scans are never exactly neutral; 'off' learns from the scans\n"
+      "as they are (exactly neutral synthetic data, or to save the time).\n"
       "Appearance: PCA of skin textures in the face's UV layout: the MakeHuman textures in\n"
       "--textures (default ../shared/data/texture/makehuman when it exists) mapped to our UV,\n"
       "plus procedural variants; without them, procedural skins only (docs/appearance.md).\n\n"
@@ -41,6 +46,8 @@ Run add_learn(CLI::App& app) {
     int face_only = 0;
     std::string pose = "known";
     int alternations = 1;
+    std::string neutralise = "on";
+    int neutralise_iterations = 3;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -60,6 +67,12 @@ Run add_learn(CLI::App& app) {
       ->check(CLI::IsMember({"known", "joint"}));
   cmd->add_option("--alternations", o->alternations,
                   "At most this many LUCY-stage / pose-stage passes (1 = one pass)")
+      ->check(CLI::Range(1, 20));
+  cmd->add_option("--neutralise", o->neutralise,
+                  "Per-scan neutralisation of minor jaw pose and expression before learning (on|off)")
+      ->check(CLI::IsMember({"on", "off"}));
+  cmd->add_option("--neutralise-iterations", o->neutralise_iterations,
+                  "Neutralisation iterations (the first fits pose only)")
       ->check(CLI::Range(1, 20));
   cmd->add_option("--textures", o->textures,
                   "Folder of MakeHuman skin textures (*_diffuse*.png + human_full_size.threejs.json); "
@@ -81,6 +94,8 @@ Run add_learn(CLI::App& app) {
     lo.face_only.count = o->face_only;
     lo.pose_method = o->pose == "joint" ? learning::PoseMethod::Joint : learning::PoseMethod::KnownTemplates;
     lo.max_alternations = o->alternations;
+    lo.neutralise.enabled = o->neutralise == "on";
+    lo.neutralise.iterations = o->neutralise_iterations;
     learning::LearnReport lr;
     SculptorModel m = learning::learn_model(data, lo, &lr);
     learning::AppearanceOptions ao;
@@ -112,6 +127,13 @@ Run add_learn(CLI::App& app) {
     save_model(o->out, m);
     fmt::print("{}: {} vertices, {} shape + {} trait components; {}\n", o->out, m.num_vertices(),
                m.num_shape(), m.num_trait(), m.provenance);
+    for (std::size_t i = 0; i < lr.neutralisation.size(); ++i) {
+      const learning::NeutralisationIteration& n = lr.neutralisation[i];
+      fmt::print("neutralisation {} ({}): E_vert {:.6g} + E_sreg {:.6g} = {:.6g}; {} of {} scans unposed (max {:.2f} deg), "
+                 "phi sum mean {:.3f}\n",
+                 i + 1, n.expression ? "pose + expression" : "pose", n.vert, n.sreg, n.total(), n.posed_scans,
+                 2 * data.num_subjects(), n.max_jaw_rot_deg, n.mean_phi);
+    }
     for (std::size_t i = 0; i < lr.iterations.size() && lr.iterations.size() > 1; ++i)
       fmt::print("alternation {}: E_L {:.6g} + E_F {:.6g} = {:.6g}{}\n", i + 1, lr.iterations[i].lucy_energy,
                  lr.iterations[i].pose_energy, lr.iterations[i].total(),

@@ -9,6 +9,7 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/anatomy/nonneutral.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
@@ -52,8 +53,12 @@ Run add_synth(CLI::App& app) {
       "DIR/subject_NNN/open/: the post-op state scanned with the jaw open (pose.json holds the\n"
       "generator's pose), the data `sculptor learn` learns W and P from, and about\n"
       "--expression-fraction get DIR/subject_NNN/expression/: the post-op face with a smile,\n"
-      "pucker or brow raise (expression.json; bones unchanged). Existing subject folders are\n"
-      "kept (resumable).\n"
+      "pucker or brow raise (expression.json; bones unchanged). About --nonneutral-fraction of\n"
+      "the subjects have their pre- or post-op scan itself taken with the jaw slightly open\n"
+      "(1-4 deg) and/or a mild expression, as real scans are never exactly neutral (what\n"
+      "`sculptor learn --neutralise` removes); DIR/subject_NNN/truth/nonneutral.json says which\n"
+      "({} = both neutral) and truth/pre or truth/post holds the neutral meshes. Existing subject\n"
+      "folders are kept (resumable).\n"
       "With --ct, each state also gets ct.nii.gz (HU, 0.48 x 0.48 x 1 mm, 512 x 512 in-plane,\n"
       "noise, PSF, --ct-metal fillings with streak artefacts) and labels.nii.gz (0 air, 1 soft\n"
       "tissue, 2 maxilla, 3 mandible; teeth belong to their jaw). The face is closed by a cone\n"
@@ -69,6 +74,7 @@ Run add_synth(CLI::App& app) {
     int subjects = 72;
     double jaw_open_fraction = 0.25;
     double expression_fraction = 0.15;
+    double nonneutral_fraction = 0.15;
     bool ct = false, ct_dicom = false;
     int ct_metal = 0;
   };
@@ -81,6 +87,9 @@ Run add_synth(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   pop->add_option("--expression-fraction", po->expression_fraction,
                   "Fraction of subjects with an extra expression scan")
+      ->check(CLI::Range(0.0, 1.0));
+  pop->add_option("--nonneutral-fraction", po->nonneutral_fraction,
+                  "Fraction of subjects whose pre- or post-op scan has the jaw slightly open and/or a mild expression")
       ->check(CLI::Range(0.0, 1.0));
   pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
   pop->add_flag("--ct-dicom", po->ct_dicom, "With --ct: also write the CT as a DICOM series (ct_dicom/)");
@@ -109,8 +118,16 @@ Run add_synth(CLI::App& app) {
           const anatomy::Measurements before = anatomy::measure(pre);
           const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, before);
           const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
-          anatomy::write_subject(dir / "pre", pre);
-          anatomy::write_subject(dir / "post", post);
+          // The scans as taken: one of them possibly not neutral (the truth kept beside them).
+          const auto nn = anatomy::sample_nonneutral_scan(seed, po->nonneutral_fraction);
+          const anatomy::Subject pre_scan = nn && !nn->post ? nn->apply(pre) : pre;
+          const anatomy::Subject post_scan = nn && nn->post ? nn->apply(post) : post;
+          anatomy::write_subject(dir / "pre", pre_scan);
+          anatomy::write_subject(dir / "post", post_scan);
+          if (nn) anatomy::write_subject(dir / "truth" / (nn->post ? "post" : "pre"), nn->post ? post : pre);
+          std::filesystem::create_directories(dir / "truth");
+          write_bytes_atomic(dir / "truth" / "nonneutral.json",
+                             (nn ? nn->to_json() : nlohmann::json::object()).dump(2));
           if (anatomy::has_jaw_open_scan(seed, po->jaw_open_fraction)) {
             const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
             anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
@@ -123,7 +140,7 @@ Run add_synth(CLI::App& app) {
           }
           if (po->ct) {
             for (int state = 0; state < 2; ++state) {
-              const anatomy::Subject& s = state == 0 ? pre : post;
+              const anatomy::Subject& s = state == 0 ? pre_scan : post_scan;
               std::vector<Eigen::Vector3d> metal;
               const auto structures = anatomy::subject_ct_structures(
                   s, {.metal_teeth = po->ct_metal, .seed = seed}, &metal);

@@ -8,6 +8,7 @@
 
 #include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/anatomy/nonneutral.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
@@ -179,6 +180,15 @@ RegisteredDataset RegisteredDataset::subset(const std::vector<int>& rows) const 
     for (const PosedScan& p : expressive)
       if (p.subject == r) out.expressive.push_back({static_cast<int>(i), p.vertices, p.truth});
   }
+  if (pre_neutral.rows() == num_subjects()) {
+    out.pre_neutral.resize(out.pre.rows(), pre.cols());
+    out.post_neutral.resize(out.post.rows(), post.cols());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      out.pre_neutral.row(static_cast<Eigen::Index>(i)) = pre_neutral.row(rows[i]);
+      out.post_neutral.row(static_cast<Eigen::Index>(i)) = post_neutral.row(rows[i]);
+      out.nonneutral.push_back(nonneutral[static_cast<std::size_t>(rows[i])]);
+    }
+  }
   return out;
 }
 
@@ -209,6 +219,8 @@ RegisteredDataset load_dataset(const fs::path& dir) {
                  dir.string());
   RegisteredDataset d;
   const int N = static_cast<int>(subjects.size());
+  bool all_truth = true;
+  std::vector<std::pair<int, Eigen::VectorXd>> neutral_pre, neutral_post;
   for (int i = 0; i < N; ++i) {
     const fs::path& sd = subjects[static_cast<std::size_t>(i)];
     d.ids.push_back(sd.filename().string());
@@ -241,7 +253,35 @@ RegisteredDataset load_dataset(const fs::path& dir) {
     };
     read_extra("open", "pose.json", d.posed);
     read_extra("expression", "expression.json", d.expressive);
+    // Ground truth of `synth population`: which scan is not neutral, and its neutral meshes.
+    const fs::path truth = sd / "truth" / "nonneutral.json";
+    if (fs::exists(truth)) {
+      nlohmann::json j;
+      try {
+        j = nlohmann::json::parse(read_file_bytes(truth));
+      } catch (const nlohmann::json::exception& e) {
+        throw FormatError(fmt::format("{}: {}", truth.string(), e.what()));
+      }
+      if (j.contains("state")) {
+        const std::string state = j["state"].is_string() ? j["state"].get<std::string>() : "";
+        SCULPTOR_CHECK(state == "pre" || state == "post", FormatError, "{}: state '{}', expected pre or post",
+                       truth.string(), state);
+        (state == "pre" ? neutral_pre : neutral_post)
+            .emplace_back(i, read_scan(d, sd / "truth" / state, N, subjects[0]));
+      }
+      d.nonneutral.push_back(std::move(j));
+    } else {
+      all_truth = false;
+    }
     if ((i + 1) % 10 == 0 || i + 1 == N) spdlog::info("dataset: {}/{} subjects read", i + 1, N);
+  }
+  if (all_truth) {
+    d.pre_neutral = d.pre;
+    d.post_neutral = d.post;
+    for (const auto& [i, x] : neutral_pre) d.pre_neutral.row(i) = x.transpose();
+    for (const auto& [i, x] : neutral_post) d.post_neutral.row(i) = x.transpose();
+  } else {
+    d.nonneutral.clear();
   }
   set_landmarks(d, read_ids(subjects[0] / "pre" / "landmark_ids.json"),
                 (subjects[0] / "pre" / "landmark_ids.json").string());
@@ -256,6 +296,8 @@ void SyntheticDatasetOptions::validate() const {
   SCULPTOR_CHECK(expression_fraction >= 0 && expression_fraction <= 1, InvalidArgument,
                  "SyntheticDatasetOptions.expression_fraction is {}, expected 0..1",
                  expression_fraction);
+  SCULPTOR_CHECK(nonneutral_fraction >= 0 && nonneutral_fraction <= 1, InvalidArgument,
+                 "SyntheticDatasetOptions.nonneutral_fraction is {}, expected 0..1", nonneutral_fraction);
   SCULPTOR_CHECK(threads >= 0, InvalidArgument, "SyntheticDatasetOptions.threads is {}, expected >= 0",
                  threads);
   resolution.validate();
@@ -273,6 +315,8 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   std::vector<nlohmann::json> open_pose(pre.size());
   std::vector<anatomy::Subject> expressed(pre.size());
   std::vector<nlohmann::json> expression(pre.size());
+  std::vector<anatomy::Subject> pre_scan(pre.size()), post_scan(pre.size());  // as taken
+  std::vector<nlohmann::json> nonneutral(pre.size(), nlohmann::json::object());
   const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (int i = 0; i < N; ++i) {
@@ -294,6 +338,10 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
       expressed[i] = anatomy::express_face(post[i], e);
       expression[i] = e.to_json();
     }
+    if (const auto nn = anatomy::sample_nonneutral_scan(seed, o.nonneutral_fraction)) {
+      (nn->post ? post_scan[i] : pre_scan[i]) = nn->apply(nn->post ? post[i] : pre[i]);
+      nonneutral[i] = nn->to_json();
+    }
   }
   RegisteredDataset d;
   const anatomy::Subject& ref = pre[0];
@@ -304,14 +352,21 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   }
   d.pre.resize(N, 3 * first);
   d.post.resize(N, 3 * first);
+  d.pre_neutral.resize(N, 3 * first);
+  d.post_neutral.resize(N, 3 * first);
   for (int i = 0; i < N; ++i) {
     d.ids.push_back(fmt::format("subject_{:03d}", i));
-    d.pre.row(i) = flatten(pre[i]).transpose();
-    d.post.row(i) = flatten(post[i]).transpose();
+    d.pre_neutral.row(i) = flatten(pre[i]).transpose();
+    d.post_neutral.row(i) = flatten(post[i]).transpose();
+    d.pre.row(i) = d.pre_neutral.row(i);
+    d.post.row(i) = d.post_neutral.row(i);
+    if (pre_scan[i].face.V.rows() > 0) d.pre.row(i) = flatten(pre_scan[i]).transpose();
+    if (post_scan[i].face.V.rows() > 0) d.post.row(i) = flatten(post_scan[i]).transpose();
     if (!open_pose[i].is_null()) d.posed.push_back({i, flatten(open[i]), open_pose[i]});
     if (!expression[i].is_null()) d.expressive.push_back({i, flatten(expressed[i]), expression[i]});
   }
   d.plans = std::move(plans);
+  d.nonneutral = std::move(nonneutral);
   set_landmarks(d, ids_of(ref), "synthetic_dataset");
   return d;
 }

@@ -1,11 +1,13 @@
 #include "sculptor/learning/learn.hpp"
 
 #include "sculptor/learning/expression_basis.hpp"
+#include "sculptor/learning/face_only.hpp"
 
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <cmath>
 
 #include "sculptor/core/error.hpp"
 
@@ -82,6 +84,17 @@ Pca pca(const Eigen::MatrixXd& X, int k, bool centred) {
   return out;
 }
 
+void NeutralisationOptions::validate() const {
+  SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1 && fit_stride >= 1,
+                 InvalidArgument,
+                 "NeutralisationOptions: iterations {}, fit_shape {}, fit_trait {}, identity_components {} and "
+                 "fit_stride {} must be >= 1",
+                 iterations, fit_shape, fit_trait, identity_components, fit_stride);
+  SCULPTOR_CHECK(std::isfinite(min_jaw_rot_deg) && min_jaw_rot_deg >= 0, InvalidArgument,
+                 "NeutralisationOptions.min_jaw_rot_deg is {}, expected >= 0", min_jaw_rot_deg);
+  face.validate();
+}
+
 void LearnOptions::validate(const RegisteredDataset& data) const {
   const int N = data.num_subjects();
   const int max_shape = variant == ModelVariant::Simple ? 2 * N - 1 : N - 1;
@@ -100,7 +113,8 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
   SCULPTOR_CHECK(max_alternations >= 1 && alternation_tolerance >= 0 && lucy_fit_stride >= 1, InvalidArgument,
                  "learn: max_alternations {} and lucy_fit_stride {} must be >= 1, alternation_tolerance {} >= 0",
                  max_alternations, lucy_fit_stride, alternation_tolerance);
-  if (pose_method == PoseMethod::Joint || max_alternations > 1) joint_pose.validate();
+  if (pose_method == PoseMethod::Joint || max_alternations > 1 || neutralise.enabled) joint_pose.validate();
+  if (neutralise.enabled) neutralise.validate();
   SCULPTOR_CHECK(face_only.count == 0 || !ict_facekit.empty(), InvalidArgument,
                  "learn: {} face-only subjects need an ICT-FaceKit folder (ict_facekit)", face_only.count);
 }
@@ -190,6 +204,141 @@ double learn_pose_stage(SculptorModel& m, const RegisteredDataset& data, const L
   return energy;
 }
 
+// The dataset with other templates (pre/post rows), for the pose stage's known templates.
+RegisteredDataset with_templates(const RegisteredDataset& d, const Eigen::MatrixXd& pre, const Eigen::MatrixXd& post) {
+  RegisteredDataset out;
+  out.ids = d.ids;
+  out.plans = d.plans;
+  out.parts = d.parts;
+  out.landmarks = d.landmarks;
+  out.condyle_left = d.condyle_left;
+  out.condyle_right = d.condyle_right;
+  out.posed = d.posed;
+  out.expressive = d.expressive;
+  out.pre = pre;
+  out.post = post;
+  return out;
+}
+
+// The LUCY stage's fit of every scan's minor jaw pose with `m` (W, P fixed; E_col belongs to E_F).
+JointPoseReport fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans,
+                               const LearnOptions& o, int stride) {
+  JointPoseOptions fo;
+  fo.optimise_pose_space = false;
+  fo.lambda_collision = 0;
+  fo.lambda_shape = o.joint_pose.lambda_shape;
+  fo.lambda_trait = o.joint_pose.lambda_trait;
+  fo.data_stride = stride;
+  fo.max_rounds = 1;
+  fo.lbfgs_iterations = o.joint_pose.lbfgs_iterations;
+  SculptorModel fitted = m;
+  return learn_pose_jointly(fitted, scans, fo);
+}
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+// Per-scan neutralisation (NeutralisationOptions, learn.hpp): pre and post become the
+// neutralised templates T_p of the dataset's pre- and post-op scans.
+void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eigen::MatrixXd& pre,
+                      Eigen::MatrixXd& post, std::vector<NeutralisationIteration>& log) {
+  const NeutralisationOptions& no = o.neutralise;
+  const int N = data.num_subjects(), V = data.num_vertices(), S = 2 * N;
+  const ModelPart& face = data.part("face");
+  const Eigen::Index f0 = 3 * static_cast<Eigen::Index>(face.first_vertex), nf = 3 * face.num_vertices;
+  std::vector<Eigen::VectorXd> scans;  // pre rows, then post rows
+  for (int i = 0; i < N; ++i) scans.push_back(data.pre.row(i).transpose());
+  for (int i = 0; i < N; ++i) scans.push_back(data.post.row(i).transpose());
+  Eigen::MatrixXd T(S, 3 * V);
+  T << data.pre, data.post;
+  std::vector<Eigen::VectorXd> expr(static_cast<std::size_t>(S), Eigen::VectorXd::Zero(nf));  // E phi per scan
+  LearnOptions fit = o;
+  fit.variant = ModelVariant::Sculptor;
+  fit.num_shape = std::min(no.fit_shape, N - 1);
+  fit.num_trait = std::min(no.fit_trait, N);
+  fit.pose_method = PoseMethod::KnownTemplates;
+  const bool with_pose = o.learn_pose && !data.posed.empty();
+  const bool with_ict = !o.ict_facekit.empty() && o.transfer_expressions;
+  IctFaceKit ict;
+  if (with_ict) ict = read_ict_facekit(o.ict_facekit);
+  for (int iter = 0; iter < no.iterations; ++iter) {
+    NeutralisationIteration rec;
+    rec.expression = iter > 0;
+    const Eigen::MatrixXd tpre = T.topRows(N), tpost = T.bottomRows(N);
+    Eigen::MatrixXd samples;
+    SculptorModel fm = identity_model(data, tpre, tpost, fit, samples);
+    if (with_pose) {
+      LearnIteration unused;
+      learn_pose_stage(fm, with_templates(data, tpre, tpost), fit, unused);
+    }
+    // Pose step: each scan, its current expression taken out, fitted with a jaw pose.
+    std::vector<Eigen::VectorXd> targets = scans;
+    for (int s = 0; s < S; ++s) targets[static_cast<std::size_t>(s)].segment(f0, nf) -= expr[static_cast<std::size_t>(s)];
+    const JointPoseReport fr = fit_scan_poses(fm, targets, o, no.fit_stride);
+    rec.vert = fr.energy.back().vert;
+    const double priors = fr.energy.back().shape + fr.energy.back().trait;
+    std::vector<Eigen::VectorXd> unposed(static_cast<std::size_t>(S));
+    double sum_deg = 0;
+    for (int s = 0; s < S; ++s) {
+      const ScanPoseFit& f = fr.fits[static_cast<std::size_t>(s)];
+      const double deg = f.jaw_rot.norm() * kRadToDeg;
+      sum_deg += deg;
+      rec.max_jaw_rot_deg = std::max(rec.max_jaw_rot_deg, deg);
+      const bool posed = deg >= no.min_jaw_rot_deg;
+      rec.posed_scans += posed ? 1 : 0;
+      unposed[static_cast<std::size_t>(s)] =
+          posed ? unpose_scan(fm, scans[static_cast<std::size_t>(s)], f.jaw_rot, f.jaw_trans) : scans[static_cast<std::size_t>(s)];
+    }
+    rec.mean_jaw_rot_deg = sum_deg / S;
+    // E_sreg's identity space: the unposed faces with their current expressions taken out.
+    Eigen::MatrixXd faces(S, nf);
+    for (int s = 0; s < S; ++s)
+      faces.row(s) = (unposed[static_cast<std::size_t>(s)].segment(f0, nf) - expr[static_cast<std::size_t>(s)]).transpose();
+    const Pca identity = pca(faces, std::min(no.identity_components, S - 1), /*centred=*/true);
+    // E: the paired expression scans against the current post-op templates (+ ICT's).
+    Eigen::MatrixXd E(nf, 0);
+    if (rec.expression) {
+      std::vector<Eigen::VectorXd> cols;
+      for (const PosedScan& e : data.expressive)
+        cols.push_back(e.vertices.segment(f0, nf) - T.row(N + e.subject).segment(f0, nf).transpose());
+      if (with_ict) {
+        Eigen::VectorXi ibug;
+        const ExpressionBasis b = transfer_expressions(mean_face(fm, &ibug), ibug, ict);
+        for (Eigen::Index c = 0; c < b.E.cols(); ++c) cols.push_back(b.E.col(c));
+      }
+      E.resize(nf, static_cast<Eigen::Index>(cols.size()));
+      for (std::size_t c = 0; c < cols.size(); ++c) E.col(static_cast<Eigen::Index>(c)) = cols[c];
+    }
+    rec.expression_columns = static_cast<int>(E.cols());
+    // Expression step and shape step: T_p = unposed scan - E phi.
+    double sreg = 0, sum_phi = 0, change = 0;
+    for (int s = 0; s < S; ++s) {
+      const std::size_t si = static_cast<std::size_t>(s);
+      const Neutralised r = neutralise_face(unposed[si].segment(f0, nf), identity, E, no.face);
+      sreg += r.residual_rms_mm * r.residual_rms_mm;
+      const double phi = r.phi.sum();
+      sum_phi += phi;
+      rec.max_phi = std::max(rec.max_phi, phi);
+      expr[si] = unposed[si].segment(f0, nf) - r.neutral;
+      Eigen::VectorXd t = unposed[si];
+      t.segment(f0, nf) = r.neutral;
+      change += std::sqrt((t - T.row(s).transpose()).squaredNorm() / V);
+      T.row(s) = t.transpose();
+    }
+    rec.sreg = sreg / S + priors;
+    rec.mean_phi = sum_phi / S;
+    rec.mean_change_mm = change / S;
+    spdlog::info(
+        "learn: neutralisation {}/{} ({}): E_vert {:.5g} + E_sreg {:.5g} = {:.5g}; jaw poses mean {:.3f}, max {:.3f} "
+        "deg, {} of {} scans unposed; {} expression columns, phi sum mean {:.3f}, max {:.3f}; templates moved {:.4f} mm",
+        iter + 1, no.iterations, rec.expression ? "pose + expression" : "pose", rec.vert, rec.sreg, rec.total(),
+        rec.mean_jaw_rot_deg, rec.max_jaw_rot_deg, rec.posed_scans, S, rec.expression_columns, rec.mean_phi,
+        rec.max_phi, rec.mean_change_mm);
+    log.push_back(rec);
+  }
+  pre = T.topRows(N);
+  post = T.bottomRows(N);
+}
+
 }  // namespace
 
 SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, LearnReport* report) {
@@ -199,16 +348,27 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
   const bool with_pose = o.learn_pose && !data.posed.empty();
   LearnReport rep;
   Eigen::MatrixXd pre = data.pre, post = data.post, shape_samples, kept_samples;
+  // With neutralisation, every later stage sees the neutralised templates (the pose stage's
+  // known templates and the LUCY stage's scans included).
+  RegisteredDataset neutral_data;
+  const RegisteredDataset* stage_data = &data;
+  if (o.neutralise.enabled) {
+    neutralise_scans(data, o, pre, post, rep.neutralisation);
+    rep.neutral_pre = pre;
+    rep.neutral_post = post;
+    neutral_data = with_templates(data, pre, post);
+    stage_data = &neutral_data;
+  }
   SculptorModel m;
   std::vector<Eigen::VectorXd> scans;  // the LUCY stage's scans: pre rows, then post rows
   if (o.max_alternations > 1) {
-    for (int i = 0; i < N; ++i) scans.push_back(data.pre.row(i).transpose());
-    for (int i = 0; i < N; ++i) scans.push_back(data.post.row(i).transpose());
+    for (int i = 0; i < N; ++i) scans.push_back(pre.row(i).transpose());
+    for (int i = 0; i < N; ++i) scans.push_back(post.row(i).transpose());
   }
   for (int iter = 0; iter < o.max_alternations; ++iter) {
     LearnIteration it;
     SculptorModel cand = identity_model(data, pre, post, o, shape_samples);
-    if (with_pose) it.pose_energy = learn_pose_stage(cand, data, o, it);
+    if (with_pose) it.pose_energy = learn_pose_stage(cand, *stage_data, o, it);
     if (o.max_alternations == 1) {
       m = std::move(cand);
       kept_samples = shape_samples;
@@ -216,16 +376,7 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
       break;
     }
     // LUCY stage fit: every scan's minor jaw pose with this model (W, P fixed).
-    JointPoseOptions fo;
-    fo.optimise_pose_space = false;
-    fo.lambda_collision = 0;  // E_col belongs to E_F
-    fo.lambda_shape = o.joint_pose.lambda_shape;
-    fo.lambda_trait = o.joint_pose.lambda_trait;
-    fo.data_stride = o.lucy_fit_stride;
-    fo.max_rounds = 1;
-    fo.lbfgs_iterations = o.joint_pose.lbfgs_iterations;
-    SculptorModel fitted = cand;
-    const JointPoseReport fr = learn_pose_jointly(fitted, scans, fo);
+    const JointPoseReport fr = fit_scan_poses(cand, scans, o, o.lucy_fit_stride);
     it.lucy_energy = fr.energy.back().total();
     double sum_deg = 0;
     for (const ScanPoseFit& f : fr.fits) {
@@ -253,6 +404,17 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
     }
   }
   shape_samples = kept_samples;
+  if (!rep.neutralisation.empty()) {
+    std::string steps;
+    for (std::size_t i = 0; i < rep.neutralisation.size(); ++i) {
+      const NeutralisationIteration& n = rep.neutralisation[i];
+      steps += fmt::format("{}{} ({}): E_vert {:.5g} + E_sreg {:.5g} = {:.5g}, {} scans unposed, phi sum mean {:.3g}",
+                           i ? "; " : "", i + 1, n.expression ? "pose + expression" : "pose", n.vert, n.sreg, n.total(),
+                           n.posed_scans, n.mean_phi);
+    }
+    m.provenance += fmt::format("; {} pre- and post-op scans neutralised before learning (E_L per iteration: {})",
+                                2 * N, steps);
+  }
   if (rep.iterations.size() > 1) {
     std::string steps;
     for (std::size_t i = 0; i < rep.iterations.size(); ++i)

@@ -40,6 +40,10 @@ SculptorModel build_population_model(const PopulationModelOptions& o) {
   data_options.num_subjects = o.num_subjects;
   data_options.seed = o.seed;
   data_options.resolution = o.resolution;
+  // The built-in model learns from exactly neutral scans (the generator's truth), as before
+  // non-neutral scans existed: it stays what it was (no kBuilderVersion bump) and needs no
+  // neutralisation stage (LearnOptions.neutralise is off by default).
+  data_options.nonneutral_fraction = 0;
   const RegisteredDataset data = synthetic_dataset(data_options);
   spdlog::info("default model: {} synthetic subjects (pre- and post-op) generated", o.num_subjects);
   LearnOptions learn;

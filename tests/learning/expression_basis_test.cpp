@@ -10,6 +10,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/expression_basis.hpp"
+#include "sculptor/learning/learn.hpp"
 #include "sculptor/learning/neutralise.hpp"
 #include "sculptor/model/fit.hpp"
 

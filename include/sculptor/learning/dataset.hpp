@@ -32,8 +32,14 @@ struct RegisteredDataset {
   std::vector<LandmarkGroup> landmarks;  // skeletal, facial, ibug68, condyle_left/right
   std::vector<int> condyle_left, condyle_right;  // global vertex ids (the jaw joint)
   std::vector<PosedScan> posed;                  // jaw-open scans (DIR/<subject>/open/)
-  std::vector<PosedScan> expressive;  // expression scans (DIR/<subject>/expression/); not yet
-                                      // used by learning (neutralisation, eq. E_L, is missing)
+  std::vector<PosedScan> expressive;  // expression scans (DIR/<subject>/expression/): the
+                                      // expression basis of the neutralisation stage (learn.hpp)
+  // Ground truth where the generator knows it (the synthetic LUCY; never read by learning):
+  // the neutral pre/post scans (equal to pre/post except where a scan was taken with the jaw
+  // slightly open or a mild expression, anatomy/nonneutral.hpp) and per subject what was done
+  // ({} = both scans neutral). Empty when unknown.
+  Eigen::MatrixXd pre_neutral, post_neutral;
+  std::vector<nlohmann::json> nonneutral;
 
   int num_subjects() const { return static_cast<int>(ids.size()); }
   int num_vertices() const { return static_cast<int>(pre.cols() / 3); }
@@ -48,7 +54,9 @@ Eigen::VectorXd flatten(const anatomy::Subject& subject);
 // Reads DIR/<subject>/{pre,post}/{mandible,maxilla,face}.<ply|obj|stl> and DIR/<subject>/plan.json
 // (the layout `sculptor synth population` writes) and, where present, DIR/<subject>/open/ (a
 // jaw-open scan of the post-op state, pose.json beside it) and DIR/<subject>/expression/ (an
-// expression scan, expression.json beside it), subjects in name order, landmarks from the
+// expression scan, expression.json beside it), and DIR/<subject>/truth/ (nonneutral.json and,
+// for a non-neutral scan, its neutral meshes in truth/pre or truth/post: the ground truth, read
+// into pre_neutral/post_neutral when every subject has it), subjects in name order, landmarks from the
 // first subject's pre/landmark_ids.json. Every scan must have the first one's vertex counts
 // (the error names the file). Folders without plan.json are incomplete and skipped with a warning.
 RegisteredDataset load_dataset(const std::filesystem::path& dir);
@@ -59,6 +67,9 @@ struct SyntheticDatasetOptions {
   anatomy::AnatomyResolution resolution{};
   double jaw_open_fraction = 0.25;  // subjects that also get a jaw-open scan (anatomy/jaw_pose.hpp)
   double expression_fraction = 0.15;  // ... and an expression scan (anatomy/expression.hpp)
+  // Subjects whose pre- or post-op scan itself is taken with the jaw slightly open and/or a
+  // mild expression (anatomy/nonneutral.hpp); the neutral scans go to pre_neutral/post_neutral.
+  double nonneutral_fraction = 0.15;
   int threads = 0;  // 0 = all (OpenMP); the data does not depend on the count
   void validate() const;
 };

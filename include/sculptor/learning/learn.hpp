@@ -13,21 +13,56 @@
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/face_only.hpp"
 #include "sculptor/learning/joint_pose_learning.hpp"
+#include "sculptor/learning/neutralise.hpp"
+#include "sculptor/learning/pca.hpp"
 #include "sculptor/learning/pose_learning.hpp"
 #include "sculptor/model/model.hpp"
 
 namespace sculptor::learning {
 
-// Principal components of the rows of `samples` (N x D): components are unit columns
-// (D x k), variances their sample variances; centred PCA subtracts the mean first, uncentred
-// PCA (for offsets such as d_i, where zero means "no change") does not.
-struct Pca {
-  Eigen::VectorXd mean;         // D (zeros when uncentred)
-  Eigen::MatrixXd components;   // D x k, orthonormal columns
-  Eigen::VectorXd variance;     // k, descending
-  double total_variance = 0.0;  // sum over all components
+// Per-scan neutralisation (paper eq. E_L, "Learning on LUCY"), run on every pre- and post-op
+// scan together before T, S and D are learned: each scan x_i is explained as its personal
+// template T_p^i posed by a minor jaw pose theta_i plus an expression E phi_i,
+//   E_L = lambda_vert E_vert + lambda_edge E_edge + lambda_lap E_lap + lambda_sreg E_sreg,
+// alternating pose/expression with shape. Pose/expression step: theta_i by fitting x_i (its
+// current expression taken out) with a small model learned from the current templates
+// (fit_shape + fit_trait components, W and P from the jaw-open scans when there are any:
+// the LUCY fit of the alternation below), then phi_i by neutralise_face on the unposed face
+// with E_sreg's identity space = the PCA of the current templates' faces. Shape step:
+// T_p^i = unpose(x_i, theta_i) - E phi_i (unpose_scan, exact inverse of LBS + correctives), so
+// that E_vert = E_edge = E_lap = 0 at the solution and the scan's own detail is kept.
+// Schedule as the paper: iteration 1 poses only (its lambda_edge = 1 "to update the initial
+// pose without any shape"), later iterations pose and expression (lambda_edge = 0).
+// E: the dataset's paired expression scans (their face minus the current template of their
+// subject's post-op scan, one column each, phi in [0, 1]) and, with ict_facekit, ICT's 53
+// expressions transferred onto the fit model's mean face.
+struct NeutralisationOptions {
+  bool enabled = false;  // learn_model's default; `sculptor learn --neutralise` defaults to on
+  int iterations = 3;
+  int fit_shape = 10, fit_trait = 5;  // the pose-fit model (clamped to what the data gives)
+  int identity_components = 10;       // E_sreg's identity PCA (clamped)
+  // Jaw rotations below this are fit noise, not pose (on exactly neutral synthetic scans the
+  // fit finds 0.2 deg mean, 0.5 deg max: shape residual absorbed by theta), and are not removed.
+  double min_jaw_rot_deg = 0.5;
+  int fit_stride = 4;  // the pose fit uses every 4th vertex
+  NeutraliseOptions face{};
+  void validate() const;
 };
-Pca pca(const Eigen::MatrixXd& samples, int k, bool centred);
+
+// One iteration of the neutralisation, energies as means over the 2N scans. E_vert: squared
+// distance of the pose fit to the scan (mm^2 per vertex, the fit's subsample), E_sreg: squared
+// distance of the neutralised face to the identity space (mm^2 per face vertex) plus the fit's
+// |beta|^2, |gamma|^2 priors. E_edge and E_lap are 0 (T_p is solved exactly, see above).
+struct NeutralisationIteration {
+  double vert = 0, sreg = 0;
+  double total() const { return vert + sreg; }
+  bool expression = false;  // this iteration estimated phi
+  int expression_columns = 0;
+  double mean_jaw_rot_deg = 0, max_jaw_rot_deg = 0;
+  int posed_scans = 0;                 // scans whose pose was removed (|theta| >= min_jaw_rot_deg)
+  double mean_phi = 0, max_phi = 0;    // sum of phi per scan
+  double mean_change_mm = 0;           // RMS change of the templates this iteration, mean over scans
+};
 
 enum class PoseMethod { KnownTemplates, Joint };
 
@@ -67,6 +102,7 @@ struct LearnOptions {
   std::filesystem::path ict_facekit;
   bool transfer_expressions = true;
   FaceOnlyOptions face_only{};
+  NeutralisationOptions neutralise{};
   void validate(const RegisteredDataset& data) const;
 };
 
@@ -85,6 +121,8 @@ struct LearnIteration {
 struct LearnReport {
   std::vector<LearnIteration> iterations;
   int kept = 0;  // the iteration whose model was returned (0-based)
+  std::vector<NeutralisationIteration> neutralisation;  // empty when off
+  Eigen::MatrixXd neutral_pre, neutral_post;  // the neutralised templates (subjects x 3V; empty when off)
 };
 
 SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& options = {},

@@ -1,0 +1,212 @@
+// Per-scan neutralisation inside learn_model (paper eq. E_L): the virtual LUCY's non-neutral
+// pre/post scans (jaw slightly open, mild expression; anatomy/nonneutral.hpp) against their
+// known neutral scans, with the stage on and off; and no harm on exactly neutral data.
+#include <gtest/gtest.h>
+
+#include <Eigen/QR>
+#include <chrono>
+
+#include "sculptor/anatomy/nonneutral.hpp"
+#include "sculptor/core/file.hpp"
+#include "sculptor/learning/dataset.hpp"
+#include "sculptor/learning/learn.hpp"
+#include "support/test_support.hpp"
+
+namespace sl = sculptor::learning;
+namespace sa = sculptor::anatomy;
+
+namespace {
+
+sl::SyntheticDatasetOptions data_options(int n, double nonneutral, std::uint64_t seed) {
+  sl::SyntheticDatasetOptions o;
+  o.num_subjects = n;
+  o.seed = seed;
+  o.resolution = sa::AnatomyResolution::coarse();
+  o.jaw_open_fraction = 0.25;
+  o.expression_fraction = 0.3;
+  o.nonneutral_fraction = nonneutral;
+  return o;
+}
+
+double rms(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return std::sqrt((a - b).squaredNorm() / (static_cast<double>(a.size()) / 3.0));
+}
+
+// Mean over the rows of the per-vertex RMS distance of templates to the truth.
+double mean_rms(const Eigen::MatrixXd& T, const Eigen::MatrixXd& truth, const std::vector<int>& rows) {
+  double s = 0;
+  for (int r : rows) s += rms(T.row(r).transpose(), truth.row(r).transpose());
+  return s / static_cast<double>(rows.size());
+}
+
+// Held-out neutral scans projected onto the model's shape space (least squares in beta): RMS.
+double heldout_rms(const sculptor::SculptorModel& m, const Eigen::MatrixXd& X) {
+  const Eigen::MatrixXd S = m.shapedirs.cast<double>();
+  const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> T = m.v_template.cast<double>();
+  const Eigen::VectorXd t = Eigen::Map<const Eigen::VectorXd>(T.data(), T.size());
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(S);
+  double s = 0;
+  for (Eigen::Index r = 0; r < X.rows(); ++r) {
+    const Eigen::VectorXd y = X.row(r).transpose() - t;
+    s += rms(S * qr.solve(y), y);
+  }
+  return s / static_cast<double>(X.rows());
+}
+
+// Share of the reference's first k components (scaled by their sd) outside the span of `m`'s
+// first k: 0 = the same subspace.
+double subspace_error(const Eigen::MatrixXf& ref, const Eigen::MatrixXf& m, int k) {
+  const Eigen::MatrixXd R = ref.leftCols(k).cast<double>();
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(m.leftCols(k).cast<double>());
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(R.rows(), k);
+  return (R - Q * (Q.transpose() * R)).norm() / R.norm();
+}
+
+struct Learned {
+  sculptor::SculptorModel model;
+  sl::LearnReport report;
+};
+Learned learn(const sl::RegisteredDataset& d, bool neutralise) {
+  sl::LearnOptions lo;
+  lo.num_shape = 8;
+  lo.num_trait = 4;
+  lo.neutralise.enabled = neutralise;
+  Learned l;
+  l.model = sl::learn_model(d, lo, &l.report);
+  return l;
+}
+
+}  // namespace
+
+TEST(Neutralisation, SyntheticLucyHasNonNeutralScansWithTheirTruth) {
+  sl::SyntheticDatasetOptions o = data_options(12, 0.5, 3);
+  const sl::RegisteredDataset d = sl::synthetic_dataset(o);
+  o.nonneutral_fraction = 0;
+  const sl::RegisteredDataset neutral = sl::synthetic_dataset(o);
+  ASSERT_EQ(d.pre_neutral.rows(), 12);
+  ASSERT_EQ(d.nonneutral.size(), 12u);
+  // The neutral truth is the data without non-neutral scans: seeds and other scans unchanged.
+  EXPECT_EQ((d.pre_neutral - neutral.pre).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((d.post_neutral - neutral.post).cwiseAbs().maxCoeff(), 0.0);
+  ASSERT_EQ(d.posed.size(), neutral.posed.size());
+  ASSERT_EQ(d.expressive.size(), neutral.expressive.size());
+  int count = 0;
+  for (int i = 0; i < d.num_subjects(); ++i) {
+    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
+    const double pre_moved = (d.pre.row(i) - d.pre_neutral.row(i)).cwiseAbs().maxCoeff();
+    const double post_moved = (d.post.row(i) - d.post_neutral.row(i)).cwiseAbs().maxCoeff();
+    if (j.empty()) {
+      EXPECT_EQ(pre_moved + post_moved, 0.0) << i;
+      continue;
+    }
+    ++count;
+    const bool post = j.at("state") == "post";
+    EXPECT_GT(post ? post_moved : pre_moved, 0.3) << j.dump();
+    EXPECT_EQ(post ? pre_moved : post_moved, 0.0) << j.dump();
+    if (j.contains("jaw_pose")) {
+      EXPECT_GE(j["jaw_pose"]["opening_deg"].get<double>(), 1.0);
+      EXPECT_LE(j["jaw_pose"]["opening_deg"].get<double>(), 4.0);
+    }
+    EXPECT_TRUE(j.contains("jaw_pose") || j.contains("expression"));
+  }
+  EXPECT_GE(count, 3);
+  EXPECT_LE(count, 9);
+  // subset keeps the truth.
+  const sl::RegisteredDataset sub = d.subset({2, 0});
+  EXPECT_EQ((sub.pre_neutral.row(1) - d.pre_neutral.row(0)).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(sub.nonneutral[0], d.nonneutral[2]);
+}
+
+TEST(Neutralisation, LoadDatasetReadsTheTruthFolder) {
+  sculptor::test::TempDir tmp;
+  sa::AnatomyOptions ao;
+  ao.resolution = sa::AnatomyResolution::coarse();
+  const sa::Subject neutral = sa::generate_subject(sa::sample_params(5), ao);
+  sa::NonNeutralScan nn;
+  nn.post = false;
+  nn.pose = sa::JawPose{.opening_deg = 3.0};
+  for (int i = 0; i < 2; ++i) {
+    const auto sd = tmp / fmt::format("subject_{:03d}", i);
+    sa::write_subject(sd / "pre", i == 1 ? nn.apply(neutral) : neutral);
+    sa::write_subject(sd / "post", neutral);
+    if (i == 1) sa::write_subject(sd / "truth" / "pre", neutral);
+    std::filesystem::create_directories(sd / "truth");
+    sculptor::write_bytes_atomic(sd / "truth" / "nonneutral.json",
+                                 (i == 1 ? nn.to_json() : nlohmann::json::object()).dump());
+    sculptor::write_bytes_atomic(sd / "plan.json", "{}");
+  }
+  const sl::RegisteredDataset d = sl::load_dataset(tmp.path());
+  ASSERT_EQ(d.pre_neutral.rows(), 2);
+  EXPECT_GT((d.pre.row(1) - d.pre_neutral.row(1)).cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_LT((d.pre.row(0) - d.pre_neutral.row(1)).cwiseAbs().maxCoeff(), 1e-4);  // float32 PLY
+  EXPECT_EQ(d.nonneutral[1]["state"], "pre");
+  EXPECT_EQ(d.nonneutral[1]["jaw_pose"]["opening_deg"], 3.0);
+  // A bad state names the file.
+  sculptor::write_bytes_atomic(tmp / "subject_001" / "truth" / "nonneutral.json", R"({"state": "mid"})");
+  const std::string msg = sculptor::test::error_message<sculptor::FormatError>([&] { sl::load_dataset(tmp.path()); });
+  EXPECT_NE(msg.find("subject_001/truth/nonneutral.json"), std::string::npos) << msg;
+}
+
+TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.5, 11));
+  const sl::RegisteredDataset held = sl::synthetic_dataset(data_options(6, 0, 101));
+  std::vector<int> bad, good;  // (scan row in [pre; post]) non-neutral / neutral
+  for (int i = 0; i < d.num_subjects(); ++i) {
+    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
+    for (int state = 0; state < 2; ++state) {
+      const bool nn = !j.empty() && (j["state"] == "post") == (state == 1);
+      (nn ? bad : good).push_back(state * d.num_subjects() + i);
+    }
+  }
+  ASSERT_GE(bad.size(), 6u);
+  Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols()), scans(truth.rows(), truth.cols());
+  truth << d.pre_neutral, d.post_neutral;
+  scans << d.pre, d.post;
+  const Learned off = learn(d, false), on = learn(d, true);
+  sl::RegisteredDataset td = d;
+  td.pre = d.pre_neutral;
+  td.post = d.post_neutral;
+  const Learned ref = learn(td, false);
+  ASSERT_EQ(on.report.neutralisation.size(), 3u);
+  Eigen::MatrixXd templ(truth.rows(), truth.cols());
+  templ << on.report.neutral_pre, on.report.neutral_post;
+
+  const double bad_off = mean_rms(scans, truth, bad), bad_on = mean_rms(templ, truth, bad);
+  const double good_on = mean_rms(templ, truth, good);
+  const double held_off = heldout_rms(off.model, held.post), held_on = heldout_rms(on.model, held.post),
+               held_ref = heldout_rms(ref.model, held.post);
+  const double sub_off = subspace_error(ref.model.shapedirs, off.model.shapedirs, 4),
+               sub_on = subspace_error(ref.model.shapedirs, on.model.shapedirs, 4);
+  const double trait_off = subspace_error(ref.model.traitdirs, off.model.traitdirs, 2),
+               trait_on = subspace_error(ref.model.traitdirs, on.model.traitdirs, 2);
+  std::printf(
+      "non-neutral scans (%zu): template RMS to the truth %.4f -> %.4f mm; neutral scans (%zu): 0 -> %.4f mm\n"
+      "held-out post-op projection RMS: off %.4f, on %.4f, truth model %.4f mm\n"
+      "first 4 shape components outside the truth model's: off %.4f, on %.4f; first 2 trait: off %.4f, on %.4f\n"
+      "%.1f s\n",
+      bad.size(), bad_off, bad_on, good.size(), good_on, held_off, held_on, held_ref, sub_off, sub_on, trait_off,
+      trait_on, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  for (const auto& n : on.report.neutralisation)
+    std::printf("  E_vert %.5f E_sreg %.5f unposed %d max %.2f deg phi %.3f moved %.4f mm\n", n.vert, n.sreg,
+                n.posed_scans, n.max_jaw_rot_deg, n.mean_phi, n.mean_change_mm);
+  EXPECT_LT(bad_on, 0.6 * bad_off);
+  EXPECT_NE(on.model.provenance.find("neutralised before learning"), std::string::npos);
+}
+
+TEST(Neutralisation, DoesNotHarmNeutralData) {
+  const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.0, 11));
+  const sl::RegisteredDataset held = sl::synthetic_dataset(data_options(6, 0, 101));
+  const Learned off = learn(d, false), on = learn(d, true);
+  Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols()), templ(truth.rows(), truth.cols());
+  truth << d.pre, d.post;
+  templ << on.report.neutral_pre, on.report.neutral_post;
+  std::vector<int> all(static_cast<std::size_t>(truth.rows()));
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+  const double moved = mean_rms(templ, truth, all);
+  const double held_off = heldout_rms(off.model, held.post), held_on = heldout_rms(on.model, held.post);
+  std::printf("neutral data: templates moved %.4f mm; held-out projection RMS off %.4f, on %.4f mm\n", moved,
+              held_off, held_on);
+  EXPECT_LT(moved, 0.1);
+  EXPECT_LT(held_on, 1.02 * held_off);
+}
