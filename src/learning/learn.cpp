@@ -281,6 +281,7 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
     for (int s = 0; s < S; ++s) {
       const ScanPoseFit& f = fr.fits[static_cast<std::size_t>(s)];
       const double deg = f.jaw_rot.norm() * kRadToDeg;
+      rec.jaw_rot_deg.push_back(deg);
       sum_deg += deg;
       rec.max_jaw_rot_deg = std::max(rec.max_jaw_rot_deg, deg);
       const bool posed = deg >= no.min_jaw_rot_deg;
@@ -316,6 +317,7 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
       const Neutralised r = neutralise_face(unposed[si].segment(f0, nf), identity, E, no.face);
       sreg += r.residual_rms_mm * r.residual_rms_mm;
       const double phi = r.phi.sum();
+      rec.phi_sum.push_back(phi);
       sum_phi += phi;
       rec.max_phi = std::max(rec.max_phi, phi);
       expr[si] = unposed[si].segment(f0, nf) - r.neutral;

@@ -66,8 +66,9 @@ struct Learned {
   sculptor::SculptorModel model;
   sl::LearnReport report;
 };
-Learned learn(const sl::RegisteredDataset& d, bool neutralise) {
+Learned learn(const sl::RegisteredDataset& d, bool neutralise, int iterations = 3) {
   sl::LearnOptions lo;
+  lo.neutralise.iterations = iterations;
   lo.num_shape = 8;
   lo.num_trait = 4;
   lo.neutralise.enabled = neutralise;
@@ -168,7 +169,6 @@ TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
   td.pre = d.pre_neutral;
   td.post = d.post_neutral;
   const Learned ref = learn(td, false);
-  ASSERT_EQ(on.report.neutralisation.size(), 3u);
   Eigen::MatrixXd templ(truth.rows(), truth.cols());
   templ << on.report.neutral_pre, on.report.neutral_post;
 
@@ -190,14 +190,34 @@ TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
   for (const auto& n : on.report.neutralisation)
     std::printf("  E_vert %.5f E_sreg %.5f unposed %d max %.2f deg phi %.3f moved %.4f mm\n", n.vert, n.sreg,
                 n.posed_scans, n.max_jaw_rot_deg, n.mean_phi, n.mean_change_mm);
+  for (int r : bad) {
+    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(r % d.num_subjects())];
+    std::printf("  scan %d: %s est %.2f deg phi %.3f\n", r, j.dump().c_str(),
+                on.report.neutralisation.back().jaw_rot_deg[static_cast<std::size_t>(r)],
+                on.report.neutralisation.back().phi_sum[static_cast<std::size_t>(r)]);
+  }
+  ASSERT_EQ(on.report.neutralisation.size(), 3u);
+  // Measured (20 coarse subjects, 10 of 40 scans non-neutral): 1.229 -> 0.523 mm on them,
+  // 0.084 mm on the neutral ones; held-out 1.487 -> 1.466 (truth model 1.472); subspaces 0.086
+  // -> 0.052 (shape), 0.197 -> 0.033 (trait).
   EXPECT_LT(bad_on, 0.6 * bad_off);
+  EXPECT_LT(good_on, 0.15);
+  EXPECT_LT(held_on, held_off);
+  EXPECT_LT(sub_on, 0.8 * sub_off);
+  EXPECT_LT(trait_on, 0.5 * trait_off);
+  EXPECT_FALSE(on.report.neutralisation[0].expression);  // the paper's schedule: pose first
+  EXPECT_TRUE(on.report.neutralisation[1].expression);
+  EXPECT_GT(on.report.neutralisation[1].expression_columns, 0);
   EXPECT_NE(on.model.provenance.find("neutralised before learning"), std::string::npos);
+  EXPECT_NE(on.model.provenance.find("E_vert"), std::string::npos);
+  EXPECT_EQ(off.model.provenance.find("neutralised"), std::string::npos);
 }
 
 TEST(Neutralisation, DoesNotHarmNeutralData) {
-  const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.0, 11));
+  const auto t0 = std::chrono::steady_clock::now();
+  const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(16, 0.0, 11));
   const sl::RegisteredDataset held = sl::synthetic_dataset(data_options(6, 0, 101));
-  const Learned off = learn(d, false), on = learn(d, true);
+  const Learned off = learn(d, false), on = learn(d, true, 2);
   Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols()), templ(truth.rows(), truth.cols());
   truth << d.pre, d.post;
   templ << on.report.neutral_pre, on.report.neutral_post;
@@ -205,8 +225,9 @@ TEST(Neutralisation, DoesNotHarmNeutralData) {
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   const double moved = mean_rms(templ, truth, all);
   const double held_off = heldout_rms(off.model, held.post), held_on = heldout_rms(on.model, held.post);
-  std::printf("neutral data: templates moved %.4f mm; held-out projection RMS off %.4f, on %.4f mm\n", moved,
-              held_off, held_on);
-  EXPECT_LT(moved, 0.1);
-  EXPECT_LT(held_on, 1.02 * held_off);
+  std::printf("neutral data: templates moved %.4f mm; held-out projection RMS off %.4f, on %.4f mm; %.1f s\n", moved,
+              held_off, held_on, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // Measured with 20 subjects, 3 iterations: 0.0046 mm, 1.4720 -> 1.4721 mm.
+  EXPECT_LT(moved, 0.05);
+  EXPECT_LT(held_on, 1.01 * held_off);
 }

@@ -41,9 +41,11 @@ struct NeutralisationOptions {
   int iterations = 3;
   int fit_shape = 10, fit_trait = 5;  // the pose-fit model (clamped to what the data gives)
   int identity_components = 10;       // E_sreg's identity PCA (clamped)
-  // Jaw rotations below this are fit noise, not pose (on exactly neutral synthetic scans the
-  // fit finds 0.2 deg mean, 0.5 deg max: shape residual absorbed by theta), and are not removed.
-  double min_jaw_rot_deg = 0.5;
+  // Jaw rotations below this are fit noise, not pose, and are not removed: on exactly neutral
+  // coarse synthetic scans the fit finds up to 0.6-1.1 deg (shape residual absorbed by theta);
+  // 0.5 deg unposed 20-28 of 40 scans and moved the neutral ones 0.40 mm, 1.0 deg 5-7 scans and
+  // 0.08 mm (docs/learning.md). The generator's minor poses are 1-4 deg.
+  double min_jaw_rot_deg = 1.0;
   int fit_stride = 4;  // the pose fit uses every 4th vertex
   NeutraliseOptions face{};
   void validate() const;
@@ -62,6 +64,7 @@ struct NeutralisationIteration {
   int posed_scans = 0;                 // scans whose pose was removed (|theta| >= min_jaw_rot_deg)
   double mean_phi = 0, max_phi = 0;    // sum of phi per scan
   double mean_change_mm = 0;           // RMS change of the templates this iteration, mean over scans
+  std::vector<double> jaw_rot_deg, phi_sum;  // per scan (pre rows, then post rows)
 };
 
 enum class PoseMethod { KnownTemplates, Joint };
