@@ -25,6 +25,7 @@ sl::RegisteredDataset jaw_open_dataset(int subjects) {
   o.resolution = sa::AnatomyResolution::coarse();
   o.jaw_open_fraction = 0.5;
   o.expression_fraction = 0;
+  o.nonneutral_fraction = 0;  // these tests measure against exactly neutral pre/post scans
   return sl::synthetic_dataset(o);
 }
 
