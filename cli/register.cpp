@@ -454,6 +454,12 @@ std::vector<BatchCase> find_cases(const fs::path& root, const fs::path& out) {
   consider(root);
   for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator(); ++it) {
     if (!it->is_directory()) continue;
+    // `synth population`'s ground truth (subject_NNN/truth/: neutral meshes of a non-neutral
+    // scan) is not a scan to register.
+    if (it->path().filename() == "truth" && fs::exists(it->path() / "nonneutral.json")) {
+      it.disable_recursion_pending();
+      continue;
+    }
     if (out_exists && fs::equivalent(it->path(), out)) {
       it.disable_recursion_pending();
       continue;

@@ -50,6 +50,31 @@ TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   }
 }
 
+// Non-neutral pre/post scans keep their truth beside them, and `learn` neutralises (its default).
+TEST_F(Cli, SynthPopulationKeepsTheTruthOfNonNeutralScansAndLearnNeutralises) {
+  const fs::path pop = fs::path(path("nonneutral_lucy"));
+  const RunResult s = run("synth population --quiet --subjects 3 --seed 2 --resolution coarse --jaw-open-fraction 0 "
+                          "--expression-fraction 1 --nonneutral-fraction 1 -o " + pop.string());
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  for (int i = 0; i < 3; ++i) {
+    const fs::path sd = pop / fmt::format("subject_{:03d}", i);
+    std::ifstream in(sd / "truth" / "nonneutral.json");
+    ASSERT_TRUE(in) << sd;
+    const nlohmann::json j = nlohmann::json::parse(in);
+    const std::string state = j.at("state").get<std::string>();
+    EXPECT_TRUE(fs::exists(sd / "truth" / state / "face.ply")) << j.dump();
+  }
+  const RunResult l = run("learn " + pop.string() + " --shape 2 --trait 2 --textures none --texture-size 16 "
+                          "--neutralise-iterations 2 -o " + path("neutralised.npz"));
+  ASSERT_EQ(l.exit_code, 0) << l.output;
+  EXPECT_NE(l.output.find("neutralisation 2 (pose + expression): E_vert"), std::string::npos) << l.output;
+  EXPECT_NE(l.output.find("neutralised before learning"), std::string::npos) << l.output;
+  const RunResult off = run("learn " + pop.string() + " --shape 2 --trait 2 --textures none --texture-size 16 "
+                            "--neutralise off -o " + path("plain.npz"));
+  ASSERT_EQ(off.exit_code, 0) << off.output;
+  EXPECT_EQ(off.output.find("neutralis"), std::string::npos) << off.output;
+}
+
 TEST_F(Cli, InfoJsonDescribesTheModel) {
   const RunResult r = run("info " + path("model.npz") + " --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
