@@ -28,4 +28,16 @@ Eigen::Vector3d axis_angle_from_rotation(const Eigen::Matrix3d& R) {
   return aa.angle() * aa.axis();
 }
 
+void rotation_derivatives(const Eigen::Vector3d& r, const Eigen::Matrix3d& R, Eigen::Matrix3d dR[3]) {
+  const double n2 = r.squaredNorm();
+  for (int i = 0; i < 3; ++i) {
+    const Eigen::Vector3d e = Eigen::Vector3d::Unit(i);
+    if (n2 < 1e-16) {
+      dR[i] = skew(e);
+    } else {
+      dR[i] = (r(i) * skew(r) + skew(r.cross((Eigen::Matrix3d::Identity() - R) * e))) / n2 * R;
+    }
+  }
+}
+
 }  // namespace sculptor

@@ -1,6 +1,12 @@
 #include "sculptor/model/fit.hpp"
 
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/rotation.hpp"
 
 namespace sculptor {
 
@@ -65,6 +71,219 @@ FitResult LinearFitter::fit(const Eigen::VectorXd& y) const {
   out.shape = c.head(ks_);
   out.trait = c.tail(kt_);
   out.vertices = mean_ + basis_ * c;
+  return out;
+}
+
+void PoseFitOptions::validate() const {
+  SCULPTOR_CHECK(max_iterations >= 1 && tolerance >= 0, InvalidArgument,
+                 "PoseFitOptions: max_iterations {} must be >= 1, tolerance {} >= 0", max_iterations,
+                 tolerance);
+}
+
+ModelParams PoseFitResult::params() const {
+  ModelParams p;
+  p.shape = shape.cast<float>();
+  p.trait = trait.cast<float>();
+  p.jaw_rot = jaw_rot.cast<float>();
+  p.jaw_trans = jaw_trans.cast<float>();
+  return p;
+}
+
+PoseFitter::PoseFitter(const SculptorModel& m, const FitOptions& o, const PoseFitOptions& po)
+    : model_(m), evaluator_(m), pose_(po) {
+  o.validate(m);
+  po.validate();
+  ks_ = o.num_shape == -1 ? m.num_shape() : o.num_shape;
+  kt_ = o.num_trait == -1 ? m.num_trait() : o.num_trait;
+  k_ = ks_ + kt_;
+  lambda_shape_ = o.lambda_shape;
+  lambda_trait_ = o.lambda_trait;
+  const int V = m.num_vertices();
+  const Eigen::Index D = 3 * static_cast<Eigen::Index>(V);
+  mean_ = Eigen::Map<const Eigen::VectorXf>(m.v_template.data(), D).cast<double>();
+  basis_.resize(D, k_);
+  basis_.leftCols(ks_) = m.shapedirs.leftCols(ks_).cast<double>();
+  basis_.rightCols(kt_) = m.traitdirs.leftCols(kt_).cast<double>();
+  joint0_.setZero();
+  joint_basis_.setZero(3, k_);
+  for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, kJawJoint);
+       it; ++it) {
+    const auto v = static_cast<Eigen::Index>(it.col());
+    joint0_ += static_cast<double>(it.value()) * mean_.segment<3>(3 * v);
+    joint_basis_ += static_cast<double>(it.value()) * basis_.middleRows<3>(3 * v);
+  }
+  const bool has_p = m.posedirs.rows() == D && m.posedirs.cols() == kNumPoseFeatures;
+  static_gram_.setZero(k_, k_);
+  for (const Eigen::Index r : part_rows(m, o.parts)) {
+    if (r % 3 != 0) continue;
+    const int v = static_cast<int>(r / 3);
+    const double wj = m.lbs_weights(v, kJawJoint), wr = m.lbs_weights(v, kRootJoint);
+    const Eigen::Matrix<double, 3, 9> P =
+        has_p ? Eigen::Matrix<double, 3, 9>(m.posedirs.middleRows<3>(3 * v).cast<double>())
+              : Eigen::Matrix<double, 3, 9>::Zero();
+    if (wj == 0 && wr == 1 && (P.array() == 0).all()) {
+      static_.push_back(v);
+      static_gram_.noalias() += basis_.middleRows<3>(3 * v).transpose() * basis_.middleRows<3>(3 * v);
+    } else {
+      dynamic_.push_back(v);
+      jaw_w_.push_back(wj);
+      root_w_.push_back(wr);
+      correctives_.push_back(P);
+    }
+  }
+  n_ = static_cast<double>(static_.size() + dynamic_.size());
+  SCULPTOR_CHECK(n_ > 0, InvalidArgument, "PoseFitter: no vertices in the data term");
+}
+
+PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
+  SCULPTOR_CHECK(z.size() == mean_.size(), InvalidArgument,
+                 "PoseFitter::fit: target has {} coordinates, the model {}", z.size(), mean_.size());
+  for (const std::vector<int>* set : {&static_, &dynamic_})
+    for (const int v : *set)
+      SCULPTOR_CHECK(z.segment<3>(3 * v).allFinite(), InvalidArgument,
+                     "PoseFitter::fit: target vertex {} is not finite", v);
+  const int k = k_;
+  const int np = k + 3 + (pose_.jaw_translation ? 3 : 0);  // c, r, t
+  // Static vertices (the pose does not move them): their part of the energy is the quadratic
+  // e0 + 2 g0.c + c^T G c, accumulated once.
+  double e0 = 0;
+  Eigen::VectorXd g0 = Eigen::VectorXd::Zero(k);
+  for (const int v : static_) {
+    const Eigen::Vector3d d = mean_.segment<3>(3 * v) - z.segment<3>(3 * v);
+    e0 += d.squaredNorm();
+    g0.noalias() += basis_.middleRows<3>(3 * v).transpose() * d;
+  }
+  Eigen::VectorXd lambda(k);
+  lambda.head(ks_).setConstant(lambda_shape_);
+  lambda.tail(kt_).setConstant(lambda_trait_);
+
+  // Energy at x = (c, r[, t]); with H, g: the Gauss-Newton system J^T J / n + Lambda and the
+  // half gradient J^T r / n + Lambda c.
+  const int nd = static_cast<int>(dynamic_.size());
+  constexpr int kChunk = 256;
+  const int chunks = (nd + kChunk - 1) / kChunk;
+  auto evaluate = [&](const Eigen::VectorXd& x, Eigen::MatrixXd* H, Eigen::VectorXd* g,
+                      double* data_term) {
+    const Eigen::VectorXd c = x.head(k);
+    const Eigen::Vector3d r = x.segment<3>(k);
+    const Eigen::Vector3d t =
+        pose_.jaw_translation ? Eigen::Vector3d(x.segment<3>(k + 3)) : Eigen::Vector3d::Zero();
+    const Eigen::Matrix3d R = rodrigues(r), A = R - Eigen::Matrix3d::Identity();
+    Eigen::Matrix3d dR[3];
+    rotation_derivatives(r, R, dR);
+    Eigen::Matrix<double, 9, 1> f, df[3];
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) {
+        f(3 * a + b) = A(a, b);
+        for (int i = 0; i < 3; ++i) df[i](3 * a + b) = dR[i](a, b);
+      }
+    const Eigen::Vector3d J = joint0_ + joint_basis_ * c;
+    const int threads = std::max(1, std::min(omp_get_max_threads(), chunks));
+    std::vector<double> sq(static_cast<std::size_t>(threads), 0.0);
+    std::vector<Eigen::MatrixXd> Ht(static_cast<std::size_t>(threads));
+    std::vector<Eigen::VectorXd> gt(static_cast<std::size_t>(threads));
+#pragma omp parallel num_threads(threads)
+    {
+      const auto me = static_cast<std::size_t>(omp_get_thread_num());
+      Eigen::MatrixXd Jc;
+      Eigen::VectorXd rc;
+      if (H) {
+        Ht[me].setZero(np, np);
+        gt[me].setZero(np);
+      }
+#pragma omp for schedule(static)
+      for (int ch = 0; ch < chunks; ++ch) {
+        const int i0 = ch * kChunk, n = std::min(kChunk, nd - i0);
+        if (H) {
+          Jc.setZero(3 * n, np);
+          rc.resize(3 * n);
+        }
+        for (int j = 0; j < n; ++j) {
+          const auto i = static_cast<std::size_t>(i0 + j);
+          const int v = dynamic_[i];
+          const double w = jaw_w_[i], s = root_w_[i] + w;
+          const auto Bv = basis_.middleRows<3>(3 * v);
+          const Eigen::Vector3d u = mean_.segment<3>(3 * v) + Bv * c + correctives_[i] * f;
+          const Eigen::Vector3d y = s * u + w * (A * (u - J) + t);
+          const Eigen::Vector3d d = y - z.segment<3>(3 * v);
+          sq[me] += d.squaredNorm();
+          if (!H) continue;
+          const Eigen::Matrix3d M = s * Eigen::Matrix3d::Identity() + w * A;
+          // Column by column (fixed-size products: GCC 12 misreads the 3x3 x 3xk one's bounds).
+          for (int col = 0; col < k; ++col)
+            Jc.block<3, 1>(3 * j, col) =
+                M * Eigen::Vector3d(Bv.col(col)) - w * (A * Eigen::Vector3d(joint_basis_.col(col)));
+          for (int a = 0; a < 3; ++a)
+            Jc.block<3, 1>(3 * j, k + a) = w * dR[a] * (u - J) + M * (correctives_[i] * df[a]);
+          if (pose_.jaw_translation) Jc.block<3, 3>(3 * j, k + 3) = w * Eigen::Matrix3d::Identity();
+          rc.segment<3>(3 * j) = d;
+        }
+        if (H) {
+          Ht[me].selfadjointView<Eigen::Lower>().rankUpdate(Jc.topRows(3 * n).transpose());
+          gt[me].noalias() += Jc.topRows(3 * n).transpose() * rc.head(3 * n);
+        }
+      }
+    }
+    double e = e0 + 2 * g0.dot(c) + c.dot(static_gram_ * c);
+    for (const double v : sq) e += v;
+    if (data_term) *data_term = e / n_;
+    if (H) {
+      H->setZero(np, np);
+      g->setZero(np);
+      for (int th = 0; th < threads; ++th) {
+        *H += Ht[static_cast<std::size_t>(th)].selfadjointView<Eigen::Lower>();
+        *g += gt[static_cast<std::size_t>(th)];
+      }
+      H->topLeftCorner(k, k) += static_gram_;
+      g->head(k) += g0 + static_gram_ * c;
+      *H /= n_;
+      *g /= n_;
+      H->diagonal().head(k) += lambda;
+      g->head(k) += lambda.cwiseProduct(c);
+    }
+    return e / n_ + c.dot(lambda.cwiseProduct(c));
+  };
+
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(np);
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g;
+  double E = evaluate(x, &H, &g, nullptr);
+  double mu = 1e-4;
+  int accepted = 0;
+  for (int it = 0; it < pose_.max_iterations && mu < 1e12; ++it) {
+    Eigen::MatrixXd Hd = H;
+    Hd.diagonal() += mu * H.diagonal().cwiseMax(1e-12);
+    const Eigen::VectorXd step = Hd.ldlt().solve(-g);
+    if (!step.allFinite()) {
+      mu *= 10;
+      continue;
+    }
+    const Eigen::VectorXd trial = x + step;
+    const double Et = evaluate(trial, nullptr, nullptr, nullptr);
+    if (std::isfinite(Et) && Et < E) {
+      const double decrease = E - Et;
+      x = trial;
+      ++accepted;
+      E = evaluate(x, &H, &g, nullptr);
+      mu = std::max(mu / 3, 1e-12);
+      if (decrease <= pose_.tolerance * E) break;
+    } else {
+      if (step.norm() <= 1e-14 * (1 + x.norm())) break;  // no representable progress left
+      mu *= 4;
+    }
+  }
+
+  PoseFitResult out;
+  out.shape = x.head(ks_);
+  out.trait = x.segment(ks_, kt_);
+  out.jaw_rot = x.segment<3>(k);
+  if (pose_.jaw_translation) out.jaw_trans = x.segment<3>(k + 3);
+  out.energy = evaluate(x, nullptr, nullptr, &out.data_term);
+  out.iterations = accepted;
+  out.template_vertices = mean_ + basis_ * x.head(k);
+  ForwardBatch batch;
+  evaluator_.evaluate({out.params()}, batch);
+  out.vertices = batch.vertices.row(0).transpose().cast<double>();
   return out;
 }
 

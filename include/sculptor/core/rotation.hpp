@@ -15,4 +15,8 @@ Eigen::Vector3d axis_angle_from_rotation(const Eigen::Matrix3d& R);
 // The cross-product matrix [v]x.
 Eigen::Matrix3d skew(const Eigen::Vector3d& v);
 
+// dR/dr_i (i = 0, 1, 2) of R = rodrigues(r), given that R (Gallego & Yezzi 2015, eq. (9));
+// [e_i]x at r = 0.
+void rotation_derivatives(const Eigen::Vector3d& r, const Eigen::Matrix3d& R, Eigen::Matrix3d dR[3]);
+
 }  // namespace sculptor
