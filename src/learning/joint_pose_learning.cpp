@@ -14,9 +14,9 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rotation.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/learning/pose_learning.hpp"
 #include "sculptor/registration/procrustes.hpp"
-#include "sculptor/registration/surface_index.hpp"
 
 namespace sculptor::learning {
 namespace {
@@ -26,19 +26,6 @@ using Vec3 = Eigen::Vector3d;
 using Vec9 = Eigen::Matrix<double, 9, 1>;
 using Mat39 = Eigen::Matrix<double, 3, 9, Eigen::RowMajor>;  // P_v: row = coordinate, col = feature
 
-// dR/dr_i of R = exp([r]x) (Gallego & Yezzi 2015, eq. (9)); [e_i]x at r = 0.
-void rotation_derivatives(const Vec3& r, const Mat3& R, Mat3 dR[3]) {
-  const double n2 = r.squaredNorm();
-  for (int i = 0; i < 3; ++i) {
-    const Vec3 e = Vec3::Unit(i);
-    if (n2 < 1e-16) {
-      dR[i] = skew(e);
-    } else {
-      dR[i] = (r(i) * skew(r) + skew(r.cross((Mat3::Identity() - R) * e))) / n2 * R;
-    }
-  }
-}
-
 Vec9 pose_feature(const Mat3& A) {
   Vec9 f;
   for (int r = 0; r < 3; ++r)
@@ -46,11 +33,37 @@ Vec9 pose_feature(const Mat3& A) {
   return f;
 }
 
-struct CollisionPair {
-  int face_vertex;       // global id
-  Eigen::Vector3i bone;  // global ids of the skull triangle
-  Vec3 bary, normal;     // closest point = bary . bone, outward normal (fixed within a round)
+// The posed skull (mandible + maxilla, closed meshes) of one scan: exact inside test and closest
+// point (core/triangle_bvh.hpp), and the model's ids of its vertices.
+struct PosedSkull {
+  TriangleBvh bvh;
+  const Eigen::MatrixX3i& F;    // its triangles
+  const std::vector<int>& ids;  // BVH vertex -> model vertex
 };
+
+// A face vertex inside the skull, or (margin m > 0) outside but nearer than m: h = m - s, s the
+// signed distance to the skull (negative inside), b = the closest skull point.
+struct Contact {
+  double h = 0;
+  Vec3 dh;              // dh / d(face vertex); dh / d(skull vertex i) = -bary_i dh
+  Eigen::Vector3i bone;  // model ids of the closest triangle's vertices
+  Vec3 bary;
+};
+
+bool contact(const PosedSkull& skull, const Vec3& q, double margin, Contact& c) {
+  const bool in = skull.bvh.inside(q);
+  if (!in && margin <= 0) return false;
+  const TriangleBvh::Closest cp =
+      skull.bvh.closest_point(q, in ? std::numeric_limits<double>::infinity() : margin);
+  if (cp.face < 0) return false;
+  c.h = margin + (in ? cp.distance : -cp.distance);
+  if (c.h <= 0) return false;
+  const Vec3 dir = cp.distance > 1e-12 ? Vec3((q - cp.point) / cp.distance) : Vec3::Zero();
+  c.dh = in ? dir : Vec3(-dir);
+  c.bary = cp.bary;
+  for (int i = 0; i < 3; ++i) c.bone(i) = skull.ids[static_cast<std::size_t>(skull.F(cp.face, i))];
+  return true;
+}
 
 // Everything one evaluation of E_F needs.
 class JointProblem {
@@ -105,7 +118,18 @@ class JointProblem {
     mandible_observed_ = !o.data_parts.empty() ? std::find(o.data_parts.begin(), o.data_parts.end(),
                                                            "mandible") != o.data_parts.end()
                                                : true;
-    pairs_.resize(static_cast<std::size_t>(S_));
+    // The skull's triangles in one index space (mandible then maxilla) for the inside test.
+    int tris = 0;
+    for (const ModelPart* part : bone_parts_) tris += static_cast<int>(part->faces.rows());
+    bone_F_.resize(tris, 3);
+    tris = 0;
+    for (const ModelPart* part : bone_parts_) {
+      bone_F_.middleRows(tris, part->faces.rows()) =
+          part->faces.array() + static_cast<int>(bone_ids_.size());
+      for (int v = 0; v < part->num_vertices; ++v) bone_ids_.push_back(part->first_vertex + v);
+      tris += static_cast<int>(part->faces.rows());
+    }
+    candidates_.resize(static_cast<std::size_t>(S_));
     basis_sq_ = Eigen::VectorXd::Zero(k_);
     for (int v = 0; v < V_; ++v)
       if (observed_[static_cast<std::size_t>(v)])
@@ -201,15 +225,17 @@ class JointProblem {
       e.vert += d.squaredNorm() * sv;
       gy.segment<3>(3 * v) = 2 * sv * d;
     }
-    for (const CollisionPair& p : pairs_[static_cast<std::size_t>(s)]) {
-      Vec3 b = Vec3::Zero();
-      for (int i = 0; i < 3; ++i) b += p.bary(i) * y.segment<3>(3 * p.bone(i));
-      const double h = o_.collision_margin_mm - p.normal.dot(y.segment<3>(3 * p.face_vertex) - b);
-      if (h <= 0) continue;
-      e.collision += o_.lambda_collision * sv * h * h;
-      const Vec3 gf = -2 * o_.lambda_collision * sv * h * p.normal;
-      gy.segment<3>(3 * p.face_vertex) += gf;
-      for (int i = 0; i < 3; ++i) gy.segment<3>(3 * p.bone(i)) -= p.bary(i) * gf;
+    const std::vector<int>& cand = candidates_[static_cast<std::size_t>(s)];
+    if (o_.lambda_collision > 0 && !cand.empty()) {
+      const PosedSkull skull = posed_skull(y);
+      Contact c;
+      for (const int v : cand) {
+        if (!contact(skull, y.segment<3>(3 * v), o_.collision_margin_mm, c)) continue;
+        e.collision += o_.lambda_collision * sv * c.h * c.h;
+        const Vec3 gf = 2 * o_.lambda_collision * sv * c.h * c.dh;
+        gy.segment<3>(3 * v) += gf;
+        for (int i = 0; i < 3; ++i) gy.segment<3>(3 * c.bone(i)) -= c.bary(i) * gf;
+      }
     }
     if (!g) return;
     // Back-propagation through u = X + P f, y = u + w (A (u - J) + t).
@@ -292,54 +318,46 @@ class JointProblem {
     return e.total();
   }
 
-  // Skull-face pairs of E_col at x (closest skull point of every face vertex within reach).
-  void refresh_pairs(const Eigen::VectorXd& x) {
+  // Face vertices E_col tests in each scan: those within collision_search_mm of the posed skull
+  // at x (found again before every round; the inside test itself runs at every evaluation).
+  void refresh_candidates(const Eigen::VectorXd& x) {
 #pragma omp parallel for schedule(static)
     for (int s = 0; s < S_; ++s) {
       Eigen::VectorXd X, y;
       pose_scan(x, s, X, y, /*full=*/true, /*parallel=*/false);
-      pairs_[static_cast<std::size_t>(s)] = collision_pairs(y);
+      candidates_[static_cast<std::size_t>(s)] = near_skull(y);
     }
   }
 
-  std::vector<CollisionPair> collision_pairs(const Eigen::VectorXd& y) const {
-    std::vector<int> ids;
-    TriMesh bone;
-    int rows = 0, tris = 0;
-    for (const ModelPart* p : bone_parts_) {
-      rows += p->num_vertices;
-      tris += static_cast<int>(p->faces.rows());
+  // The skull of the posed vertices y (3V).
+  PosedSkull posed_skull(const Eigen::VectorXd& y) const {
+    Eigen::MatrixX3d V(static_cast<Eigen::Index>(bone_ids_.size()), 3);
+    for (std::size_t i = 0; i < bone_ids_.size(); ++i)
+      V.row(static_cast<Eigen::Index>(i)) = y.segment<3>(3 * bone_ids_[i]).transpose();
+    return PosedSkull{TriangleBvh(V, bone_F_), bone_F_, bone_ids_};
+  }
+
+  std::vector<int> near_skull(const Eigen::VectorXd& y) const {
+    const PosedSkull skull = posed_skull(y);
+    std::vector<int> out;
+    for (int v = face0_; v < face0_ + nf_; ++v)
+      if (skull.bvh.closest_point(y.segment<3>(3 * v), o_.collision_search_mm).face >= 0)
+        out.push_back(v);
+    return out;
+  }
+
+  // Face vertices of y inside the skull (exact test), among the candidates of `cand`.
+  Penetration penetration(const Eigen::VectorXd& y, const std::vector<int>& cand) const {
+    Penetration p;
+    const PosedSkull skull = posed_skull(y);
+    Contact c;
+    for (const int v : cand) {
+      if (!contact(skull, y.segment<3>(3 * v), 0.0, c)) continue;
+      ++p.count;
+      p.sum_squared_depth_mm2 += c.h * c.h;
+      p.max_depth_mm = std::max(p.max_depth_mm, c.h);
     }
-    bone.V.resize(rows, 3);
-    bone.F.resize(tris, 3);
-    rows = tris = 0;
-    for (const ModelPart* p : bone_parts_) {
-      for (int v = 0; v < p->num_vertices; ++v) {
-        bone.V.row(rows + v) = y.segment<3>(3 * (p->first_vertex + v)).transpose();
-        ids.push_back(p->first_vertex + v);
-      }
-      bone.F.middleRows(tris, p->faces.rows()) = p->faces.array() + rows;
-      rows += p->num_vertices;
-      tris += static_cast<int>(p->faces.rows());
-    }
-    const registration::SurfaceIndex index(bone);
-    std::vector<CollisionPair> out(static_cast<std::size_t>(nf_));
-    std::vector<char> keep(static_cast<std::size_t>(nf_), 0);
-#pragma omp parallel for schedule(static)
-    for (int v = 0; v < nf_; ++v) {
-      const registration::SurfacePoint sp = index.closest_point(y.segment<3>(3 * (face0_ + v)));
-      if (sp.face < 0 || sp.on_boundary || sp.distance > o_.collision_search_mm) continue;
-      CollisionPair& p = out[static_cast<std::size_t>(v)];
-      p.face_vertex = face0_ + v;
-      for (int i = 0; i < 3; ++i) p.bone(i) = ids[static_cast<std::size_t>(bone.F(sp.face, i))];
-      p.bary = sp.bary;
-      p.normal = sp.normal;
-      keep[static_cast<std::size_t>(v)] = 1;
-    }
-    std::vector<CollisionPair> kept;
-    for (int v = 0; v < nf_; ++v)
-      if (keep[static_cast<std::size_t>(v)]) kept.push_back(out[static_cast<std::size_t>(v)]);
-    return kept;
+    return p;
   }
 
   // Jacobi (Gauss-Newton diagonal) scale of every variable at x: the optimiser sees
@@ -395,19 +413,18 @@ class JointProblem {
     return F;
   }
 
-  // 1/sqrt(1 + lambda_col) for face vertices behind the skull in some scan at x, else 1.
+  // 1/sqrt(1 + lambda_col) for face vertices E_col acts on in some scan at x, else 1.
   Eigen::VectorXd collision_factors(const Eigen::VectorXd& x) const {
     Eigen::VectorXd out = Eigen::VectorXd::Ones(nf_);
     if (o_.lambda_collision <= 0) return out;
     Eigen::VectorXd X, y;
     for (int s = 0; s < S_; ++s) {
       pose_scan(x, s, X, y);
-      for (const CollisionPair& p : pairs_[static_cast<std::size_t>(s)]) {
-        Vec3 b = Vec3::Zero();
-        for (int i = 0; i < 3; ++i) b += p.bary(i) * y.segment<3>(3 * p.bone(i));
-        if (o_.collision_margin_mm - p.normal.dot(y.segment<3>(3 * p.face_vertex) - b) > 0)
-          out(p.face_vertex - face0_) = 1.0 / std::sqrt(1.0 + o_.lambda_collision);
-      }
+      const PosedSkull skull = posed_skull(y);
+      Contact c;
+      for (const int v : candidates_[static_cast<std::size_t>(s)])
+        if (contact(skull, y.segment<3>(3 * v), o_.collision_margin_mm, c))
+          out(v - face0_) = 1.0 / std::sqrt(1.0 + o_.lambda_collision);
     }
     return out;
   }
@@ -427,8 +444,8 @@ class JointProblem {
   int num_shape() const {
     return ks_;
   }
-  const std::vector<CollisionPair>& pairs(int s) const {
-    return pairs_[static_cast<std::size_t>(s)];
+  const std::vector<int>& candidates(int s) const {
+    return candidates_[static_cast<std::size_t>(s)];
   }
 
  private:
@@ -457,7 +474,9 @@ class JointProblem {
   double n_obs_ = 0;
   std::vector<const ModelPart*> bone_parts_;
   bool mandible_observed_ = true;
-  std::vector<std::vector<CollisionPair>> pairs_;
+  Eigen::MatrixX3i bone_F_;             // skull triangles, indices into bone_ids_
+  std::vector<int> bone_ids_;           // skull vertex -> model vertex
+  std::vector<std::vector<int>> candidates_;  // per scan: face vertices E_col tests
 };
 
 // The change of variables the optimiser sees (a preconditioner): every variable divided by its
@@ -514,21 +533,6 @@ struct ScaledEnergy {
     return f;
   }
 };
-
-Penetration penetration_of(const std::vector<CollisionPair>& pairs, const Eigen::VectorXd& y) {
-  Penetration p;
-  for (const CollisionPair& c : pairs) {
-    Vec3 b = Vec3::Zero();
-    for (int i = 0; i < 3; ++i) b += c.bary(i) * y.segment<3>(3 * c.bone(i));
-    const double depth = -c.normal.dot(y.segment<3>(3 * c.face_vertex) - b);
-    if (depth > 0) {
-      ++p.count;
-      p.sum_squared_depth_mm2 += depth * depth;
-      p.max_depth_mm = std::max(p.max_depth_mm, depth);
-    }
-  }
-  return p;
-}
 
 }  // namespace
 
@@ -600,7 +604,7 @@ Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& 
   o.collision_search_mm = search_mm;
   const std::vector<Eigen::VectorXd> none;
   const JointProblem problem(model, none, o);
-  return penetration_of(problem.collision_pairs(vertices), vertices);
+  return problem.penetration(vertices, problem.near_skull(vertices));
 }
 
 JointPoseReport learn_pose_jointly(SculptorModel& m, const RegisteredDataset& data,
@@ -629,7 +633,7 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
   JointPoseReport rep;
   rep.scans = S;
   auto record = [&](int iterations, const char* what) {
-    problem.refresh_pairs(x);  // the pairs of the state reached: E_col is measured there
+    problem.refresh_candidates(x);  // the candidates of the state reached
     EnergyTerms t;
     problem.evaluate(x, nullptr, &t);
     double sq = 0;
@@ -640,7 +644,7 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
       const Eigen::Index f0 = 3 * problem.face0();
       sq += (y.segment(f0, 3 * nf) - scans[static_cast<std::size_t>(s)].segment(f0, 3 * nf))
                 .squaredNorm();
-      const Penetration p = penetration_of(problem.pairs(s), y);
+      const Penetration p = problem.penetration(y, problem.candidates(s));
       pen.count += p.count;
       pen.max_depth_mm = std::max(pen.max_depth_mm, p.max_depth_mm);
     }

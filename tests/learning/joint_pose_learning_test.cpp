@@ -11,6 +11,7 @@
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "learning/model_posed.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/registration/surface_index.hpp"
 
@@ -92,39 +93,57 @@ TEST(JointPoseLearning, UnknownTemplatesApproachTheKnownTemplatePath) {
   EXPECT_LT(e_joint, 0.2 * e_rule);
 }
 
-// Targets pushed 0.75 mm into the skull: without E_col the learned face follows them into the bone,
-// with lambda_col = 50 most of it stays outside.
-TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
-  const sl::RegisteredDataset d = jaw_open_dataset(8);
-  ASSERT_GE(d.posed.size(), 3u);
-  const sculptor::SculptorModel rule = rule_model(d, 6, 4);
+namespace {
+
+// The 8-subject case both collision tests use (generated once).
+const sl::RegisteredDataset& jaw_open_8() {
+  static const sl::RegisteredDataset d = jaw_open_dataset(8);
+  return d;
+}
+
+// Every face vertex of a scan within 8 mm of the skull moved depth_mm behind its closest skull
+// point (along the interpolated normal there).
+Eigen::VectorXd pushed_into_skull(const sl::RegisteredDataset& d, const Eigen::VectorXd& scan,
+                                  double depth_mm, int& pushed) {
   const sculptor::ModelPart& mand = d.part("mandible");
   const sculptor::ModelPart& maxi = d.part("maxilla");
   const sculptor::ModelPart& face = d.part("face");
+  sculptor::TriMesh bone;
+  bone.V.resize(mand.num_vertices + maxi.num_vertices, 3);
+  for (int v = 0; v < bone.V.rows(); ++v) bone.V.row(v) = scan.segment<3>(3 * v).transpose();
+  bone.F.resize(mand.faces.rows() + maxi.faces.rows(), 3);
+  bone.F << mand.faces, maxi.faces.array() + mand.num_vertices;
+  const sculptor::registration::SurfaceIndex index(bone);
+  Eigen::VectorXd y = scan;
+  for (int v = 0; v < face.num_vertices; ++v) {
+    const int g = face.first_vertex + v;
+    const sculptor::registration::SurfacePoint sp = index.closest_point(y.segment<3>(3 * g));
+    if (sp.distance > 8.0 || sp.on_boundary) continue;
+    y.segment<3>(3 * g) = sp.point - depth_mm * sp.normal;
+    ++pushed;
+  }
+  return y;
+}
+
+}  // namespace
+
+// Targets pushed 0.75 mm into the skull: without E_col the learned face follows them into the bone,
+// with lambda_col = 50 it stays outside but for a few hundredths of a millimetre.
+TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
+  const sl::RegisteredDataset& d = jaw_open_8();
+  ASSERT_GE(d.posed.size(), 3u);
+  const sculptor::SculptorModel rule = rule_model(d, 6, 4);
   std::vector<Eigen::VectorXd> scans;
   int pushed = 0;
   for (const sl::PosedScan& p : d.posed) {
     const sl::Penetration clean = sl::face_penetration(rule, p.vertices);
-    std::printf("clean jaw-open scan: %d face vertices behind the skull, max %.3f mm\n",
+    std::printf("clean jaw-open scan: %d face vertices inside the skull, max %.3f mm\n",
                 clean.count, clean.max_depth_mm);
-    sculptor::TriMesh bone;
-    bone.V.resize(mand.num_vertices + maxi.num_vertices, 3);
-    for (int v = 0; v < bone.V.rows(); ++v)
-      bone.V.row(v) = p.vertices.segment<3>(3 * v).transpose();
-    bone.F.resize(mand.faces.rows() + maxi.faces.rows(), 3);
-    bone.F << mand.faces, maxi.faces.array() + mand.num_vertices;
-    const sculptor::registration::SurfaceIndex index(bone);
-    Eigen::VectorXd y = p.vertices;
-    for (int v = 0; v < face.num_vertices; ++v) {
-      const int g = face.first_vertex + v;
-      const sculptor::registration::SurfacePoint sp = index.closest_point(y.segment<3>(3 * g));
-      if (sp.distance > 8.0 || sp.on_boundary) continue;
-      // Less than half the thinnest bone (alveolar process, ramus): deeper, the closest point
-      // flips to the far side and the point reads as outside again.
-      y.segment<3>(3 * g) = sp.point - 0.75 * sp.normal;
-      ++pushed;
-    }
+    const int before = pushed;
+    const Eigen::VectorXd y = pushed_into_skull(d, p.vertices, 0.75, pushed);
     const sl::Penetration pen = sl::face_penetration(rule, y);
+    std::printf("pushed scan: %d of %d moved vertices inside the skull, max %.3f mm\n", pen.count,
+                pushed - before, pen.max_depth_mm);
     EXPECT_GT(pen.count, 0);
     EXPECT_GT(pen.max_depth_mm, 0.5);
     scans.push_back(y);
@@ -134,6 +153,7 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
     sculptor::SculptorModel m = rule;
     sl::JointPoseOptions o;
     o.lambda_collision = lambda_col;
+    o.max_rounds = 3;  // per-scan, then two joint rounds (a third changed E_F by < 0.1 %)
     const sl::JointPoseReport rep = sl::learn_pose_jointly(m, scans, o);
     sl::Penetration worst;
     for (const sl::ScanPoseFit& f : rep.fits) {
@@ -143,20 +163,88 @@ TEST(JointPoseLearning, CollisionTermRemovesPenetration) {
       worst.sum_squared_depth_mm2 += p.sum_squared_depth_mm2;
     }
     std::printf(
-        "lambda_col %.0f: %d face vertices behind the skull, max %.3f mm, sum of squared depths "
-        "%.3f mm2 (%d "
-        "targets pushed)\n",
+        "lambda_col %.0f: %d face vertices inside the skull, max %.3f mm, sum of squared depths "
+        "%.4f mm2 (%d targets pushed)\n",
         lambda_col, worst.count, worst.max_depth_mm, worst.sum_squared_depth_mm2, pushed);
     return worst;
   };
   const sl::Penetration without = learn(0.0), with = learn(50.0);
-  // Measured (8 coarse subjects, 4 scans, 131 targets): sum of squared depths 164.9 -> 18.9 mm2,
-  // 34 -> 30 vertices, deepest 7.5 -> 3.3 mm. Not all: the pairs are found again between rounds,
-  // and a vertex near thin bone whose closest point flips to the far side escapes the round it
-  // flips in (docs/learning.md).
-  EXPECT_GT(without.max_depth_mm, 0.5);
-  EXPECT_LT(with.sum_squared_depth_mm2, 0.4 * without.sum_squared_depth_mm2);
-  EXPECT_LT(with.max_depth_mm, without.max_depth_mm);
+  // Measured with the exact inside test (8 coarse subjects, 4 scans, 131 targets moved, 99 of them
+  // inside; 3 rounds): 12 -> 4 vertices inside, sum of squared depths 0.788 -> 0.0005 mm2,
+  // deepest 0.410 -> 0.018 mm (5 rounds: 12 -> 8, 0.776 -> 0.002 mm2, 0.411 -> 0.029 mm).
+  // (The tangent-plane test this replaced read 34 -> 30 vertices, 164.9 -> 18.9 mm2, 7.5 -> 3.3
+  // mm: near thin bone it counted vertices outside the bone as deep inside.)
+  EXPECT_GE(without.count, 5);
+  EXPECT_GT(without.max_depth_mm, 0.3);
+  EXPECT_LT(with.sum_squared_depth_mm2, 0.05 * without.sum_squared_depth_mm2);
+  EXPECT_LT(with.max_depth_mm, 0.25 * without.max_depth_mm);
+}
+
+// face_penetration's inside test (ray-cast winding number, core/triangle_bvh.hpp) against the
+// generalised winding number summed over every skull triangle (solid angles, Van Oosterom &
+// Strackee) with the nearest skull point by brute force: the same vertices and depths, on a
+// clean jaw-open scan and the same scan with their face vertices near the skull pushed 0.75 and
+// 1.5 mm behind it (deeper than thin bone: some come out on the far side, outside again). The
+// skull meshes are closed (no boundary edge), which both need.
+TEST(JointPoseLearning, PenetrationCountMatchesTheBruteForceWindingNumber) {
+  const sl::RegisteredDataset& d = jaw_open_8();
+  ASSERT_GE(d.posed.size(), 2u);
+  const sculptor::SculptorModel rule = rule_model(d, 4, 3);
+  const sculptor::ModelPart& mand = d.part("mandible");
+  const sculptor::ModelPart& maxi = d.part("maxilla");
+  const sculptor::ModelPart& face = d.part("face");
+  for (const sculptor::ModelPart* p : {&mand, &maxi}) {
+    const std::vector<bool> boundary = sculptor::boundary_vertex_mask(p->faces, p->num_vertices);
+    EXPECT_EQ(std::count(boundary.begin(), boundary.end(), true), 0) << p->name;
+  }
+  Eigen::MatrixX3i F(mand.faces.rows() + maxi.faces.rows(), 3);
+  F << mand.faces, maxi.faces.array() + mand.num_vertices;
+  int inside_pushed = 0;
+  const double far = 10.0;  // face_penetration's search distance
+  for (std::size_t i = 0; i < 1; ++i)
+    for (const double depth : {0.0, 0.75, 1.5}) {
+      int pushed = 0;
+      const Eigen::VectorXd y = depth > 0
+                                    ? pushed_into_skull(d, d.posed[i].vertices, depth, pushed)
+                                    : d.posed[i].vertices;
+      auto vtx = [&](int k) { return Eigen::Vector3d(y.segment<3>(3 * k)); };
+      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+      for (int v = 0; v < mand.num_vertices + maxi.num_vertices; ++v) {
+        lo = lo.cwiseMin(vtx(v));
+        hi = hi.cwiseMax(vtx(v));
+      }
+      int count = 0;
+      double max_depth = 0;
+      for (int v = face.first_vertex; v < face.first_vertex + face.num_vertices; ++v) {
+        const Eigen::Vector3d q = vtx(v);
+        // Outside the skull's box grown by the search distance: neither inside nor counted.
+        if ((q.array() < lo.array() - far).any() || (q.array() > hi.array() + far).any()) continue;
+        double omega = 0, nearest = 1e300;
+        for (Eigen::Index f = 0; f < F.rows(); ++f) {
+          const Eigen::Vector3d a = vtx(F(f, 0)) - q, b = vtx(F(f, 1)) - q, c = vtx(F(f, 2)) - q;
+          const double la = a.norm(), lb = b.norm(), lc = c.norm();
+          omega += 2 * std::atan2(a.dot(b.cross(c)),
+                                  la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+          Eigen::Vector3d bary;
+          nearest = std::min(
+              nearest,
+              (sculptor::closest_point_on_triangle(q, vtx(F(f, 0)), vtx(F(f, 1)), vtx(F(f, 2)), bary) - q)
+                  .norm());
+        }
+        if (omega / (4 * M_PI) > 0.5 && nearest <= far) {
+          ++count;
+          max_depth = std::max(max_depth, nearest);
+        }
+      }
+      const sl::Penetration pen = sl::face_penetration(rule, y);
+      std::printf("jaw-open scan of subject %d, %d vertices pushed %.2f mm: %d face vertices inside "
+                  "the skull (brute force %d), deepest %.3f mm (brute force %.3f)\n",
+                  d.posed[i].subject, pushed, depth, pen.count, count, pen.max_depth_mm, max_depth);
+      EXPECT_EQ(pen.count, count);
+      EXPECT_NEAR(pen.max_depth_mm, max_depth, 1e-9);
+      if (depth > 0) inside_pushed += count;
+    }
+  EXPECT_GE(inside_pushed, 10);  // measured 6 + 6 of 16 moved vertices
 }
 
 // unpose_scan inverts the model's jaw pose (LBS + correctives) exactly.

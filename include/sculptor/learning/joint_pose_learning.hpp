@@ -5,10 +5,13 @@
 //   E_F = E_vert + lambda_col E_col + lambda_beta E_beta + lambda_gamma E_gamma
 //         + lambda_W |W - W~|^2 + lambda_P |P|_F^2
 //   E_vert  = 1/S sum_s 1/n sum_{v observed} |M_v(beta_s, gamma_s, theta_s; W, P) - y_sv|^2
-//   E_col   = 1/S sum_s 1/n sum_{face v} max(0, m - n_b . (M_v - b_v))^2
-//             (b_v the closest point of the posed skull, mandible + maxilla, to the posed face
-//             vertex, n_b its outward normal: a face vertex behind the bone surface is a
-//             penetration; a squared hinge, in the spirit of Hasson et al. 2019's repulsion)
+//   E_col   = 1/S sum_s 1/n sum_{face v} max(0, m - s_v)^2
+//             (s_v the signed distance of the posed face vertex to the posed skull, mandible +
+//             maxilla: minus the distance to its closest skull point where the vertex is inside
+//             the closed skull meshes, by an exact inside test (ray-cast winding number,
+//             core/triangle_bvh.hpp, at every evaluation), plus it outside; with the default
+//             margin m = 0 only vertices inside the bone are penalised, by their depth squared,
+//             the gradient along the direction to the closest skull point)
 //   E_beta  = 1/S sum_s |beta_s|^2 (whitened, as the model's coefficients), E_gamma alike,
 //   |W - W~|^2 and |P|_F^2 over the face rows, divided by n (the observed vertex count) so
 //   that every face vertex sees the same balance as in pose_learning.hpp.
@@ -19,7 +22,8 @@
 // whole job when optimise_pose_space = false, i.e. fitting with pose); where the mandible is
 // observed, W and P are then set per vertex given round 1's templates and poses
 // (pose_learning.hpp, E_F without E_col) as a warm start; every later round optimises all of
-// them jointly. The skull-face pairs of E_col are found again before each round.
+// them jointly. The face vertices E_col tests (those within collision_search_mm of the skull)
+// are found again before each round.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -90,12 +94,13 @@ Eigen::VectorXd unpose_scan(const SculptorModel& model, const Eigen::VectorXd& p
                             const Eigen::Vector3d& jaw_rot, const Eigen::Vector3d& jaw_trans);
 
 struct Penetration {
-  int count = 0;                     // face vertices behind the skull surface
+  int count = 0;                     // face vertices inside the skull
   double max_depth_mm = 0;           // deepest of them
   double sum_squared_depth_mm2 = 0;  // what E_col penalises
 };
-// Face vertices of `vertices` (3V, the model's parts) that lie behind the closest point of the
-// skull (mandible + maxilla) within search_mm, along its outward normal.
+// Face vertices of `vertices` (3V, the model's parts) inside the skull (mandible + maxilla, closed
+// meshes; exact inside test), among those within search_mm of it; depth = distance to the
+// closest skull point.
 Penetration face_penetration(const SculptorModel& model, const Eigen::VectorXd& vertices,
                              double search_mm = 10.0);
 
