@@ -353,6 +353,50 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   html.p("Paper (SCULPTOR-2, LUCY): missing maxilla 2.149/2.156 mm, missing mandible 2.259/2.193 mm "
          "Hausdorff, pre/post.");
 
+  // Fitting with pose: the test split's jaw-open scans (face observed, skull predicted).
+  if (!test.posed.empty()) {
+    spdlog::info("evaluate: fitting with pose, {} jaw-open test scans", test.posed.size());
+    html.h2("Fitting with pose (test split, jaw-open scans, SCULPTOR)");
+    FitOptions fo;
+    fo.parts = {"face"};
+    fo.lambda_shape = fo.lambda_trait = o.lambda;
+    const LinearFitter closed(full, fo);
+    const PoseFitter posed(full, fo);
+    const ModelPart& face = full.parts[static_cast<std::size_t>(full.find_part("face"))];
+    const ModelPart& mand = full.parts[static_cast<std::size_t>(full.find_part("mandible"))];
+    std::vector<double> face0, face1, mand0, mand1, opening;
+    for (const learning::PosedScan& scan : test.posed) {
+      const Eigen::VectorXd& y = scan.vertices;
+      const Eigen::VectorXd a = closed.fit(y).vertices;
+      const PoseFitResult b = posed.fit(y);
+      face0.push_back(error_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rmse_mm);
+      face1.push_back(error_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rmse_mm);
+      mand0.push_back(error_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
+      mand1.push_back(error_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
+      if (scan.truth.contains("opening_deg"))
+        opening.push_back(b.jaw_rot.norm() * 180.0 / 3.14159265358979323846 -
+                          std::abs(scan.truth["opening_deg"].get<double>()));
+    }
+    J["pose_fitting"] = {{"scans", test.posed.size()},
+                         {"without_pose", {{"face_rmse_mm", ci_json(mean_ci95(face0))},
+                                           {"mandible_mean_mm", ci_json(mean_ci95(mand0))}}},
+                         {"with_pose", {{"face_rmse_mm", ci_json(mean_ci95(face1))},
+                                        {"mandible_mean_mm", ci_json(mean_ci95(mand1))}}}};
+    if (opening.size() >= 2) J["pose_fitting"]["opening_error_deg"] = ci_json(mean_ci95(opening));
+    html.table({"fit", "face RMSE (mm, fitted)", "mandible mean error (mm, predicted)"},
+               {{"beta, gamma (theta = 0)", ci_text(mean_ci95(face0)), ci_text(mean_ci95(mand0))},
+                {"beta, gamma, jaw theta", ci_text(mean_ci95(face1)), ci_text(mean_ci95(mand1))}});
+    html.p(fmt::format(
+        "{} jaw-open scans of the test subjects, the face fitted (lambda {}), the skull predicted. "
+        "With pose: the jaw rotation about the condyle midpoint and its translation are fitted "
+        "with beta and gamma (model/fit.hpp, PoseFitter).{}",
+        test.posed.size(), o.lambda,
+        opening.size() >= 2
+            ? fmt::format(" Fitted jaw rotation minus the generator's opening: {} deg.",
+                          ci_text(mean_ci95(opening)))
+            : std::string()));
+  }
+
   // Trait meaning: coefficients of the training offsets against the surgery plans.
   const bool compatible = model.num_vertices() == data.num_vertices() && model.num_trait() > 0;
   const SculptorModel& tm = compatible ? model : full;
