@@ -19,5 +19,6 @@ Run add_learn(CLI::App& app);
 Run add_evaluate(CLI::App& app);
 Run add_ct(CLI::App& app);
 Run add_register(CLI::App& app);
+Run add_fit(CLI::App& app);
 
 }  // namespace sculptor::cli

@@ -43,7 +43,7 @@ fs::path Cli::dir_;
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   for (const char* sub : {"info", "forward", "convert", "import-official", "bench", "bench forward",
                           "bench load", "render", "synth", "synth subject", "synth population", "generate",
-                          "ct", "ct segment", "register", "learn", "evaluate-model"}) {
+                          "ct", "ct segment", "register", "learn", "evaluate-model", "fit"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
@@ -75,6 +75,42 @@ TEST_F(Cli, ForwardWritesVerticesJointsAndMeshes) {
     EXPECT_TRUE(fs::exists(dir_ / "meshes" / "000" / (std::string(part) + ".ply"))) << part;
     EXPECT_TRUE(fs::exists(dir_ / "meshes" / "001" / (std::string(part) + ".ply"))) << part;
   }
+}
+
+// `sculptor fit --pose` recovers the jaw pose of a `forward` output from its face alone; without
+// --pose the jaw stays closed and the face fits worse.
+TEST_F(Cli, FitWithPoseRecoversTheJawPoseFromTheFace) {
+  write("posed.json", R"({"shape":[1,-0.5],"trait":[0.5],"jaw_rot":[0.25,0.02,0],"jaw_trans":[0,0.5,1]})");
+  ASSERT_EQ(run("forward --quiet --model " + path("model.npz") + " --params " + path("posed.json") +
+                " -o " + path("posed.npz") + " --meshes " + path("posed") + " --format ply")
+                .exit_code,
+            0);
+  fs::remove(dir_ / "posed" / "mandible.ply");  // the face and maxilla observed, the jaw predicted
+  const RunResult r = run("fit --quiet " + path("posed") + " --model " + path("model.npz") +
+                          " --parts face --pose --lambda 0 -o " + path("fit.json") + " --report " +
+                          path("fit_report.json") + " --meshes " + path("fitted"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir_ / "fit.json"));
+  EXPECT_NEAR(j["jaw_rot"][0].get<double>(), 0.25, 1e-4);
+  EXPECT_NEAR(j["jaw_rot"][1].get<double>(), 0.02, 1e-4);
+  EXPECT_NEAR(j["jaw_trans"][2].get<double>(), 1.0, 1e-3);
+  const nlohmann::json rep = nlohmann::json::parse(std::ifstream(dir_ / "fit_report.json"));
+  EXPECT_LT(rep["rms_mm"]["face"].get<double>(), 1e-3);
+  // The parameters are forward's input.
+  ASSERT_EQ(run("forward --quiet --model " + path("model.npz") + " --params " + path("fit.json") +
+                " -o " + path("refit.npz")).exit_code, 0);
+  EXPECT_TRUE(fs::exists(dir_ / "fitted" / "mandible.obj"));
+  ASSERT_EQ(run("fit --quiet " + path("posed") + " --model " + path("model.npz") +
+                " --parts face --lambda 0 -o " + path("fit0.json") + " --report " + path("fit0_report.json"))
+                .exit_code,
+            0);
+  const nlohmann::json k = nlohmann::json::parse(std::ifstream(dir_ / "fit0_report.json"));
+  EXPECT_GT(k["rms_mm"]["face"].get<double>(), 10 * rep["rms_mm"]["face"].get<double>());
+  const RunResult bad = run("fit --quiet " + path("posed") + " --model " + path("model.npz") +
+                            " --parts mandible -o " + path("fit1.json"));
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.output.find("mandible"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir_ / "fit1.json"));
 }
 
 TEST_F(Cli, BadInputGivesOneLineErrorNamingTheFieldAndNoOutput) {
