@@ -357,13 +357,20 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   if (!test.posed.empty()) {
     spdlog::info("evaluate: fitting with pose, {} jaw-open test scans", test.posed.size());
     html.h2("Fitting with pose (test split, jaw-open scans, SCULPTOR)");
+    // SCULPTOR with W and P learned from the training split's jaw-open scans (the identity
+    // tables above fit neutral scans, where W and P play no part).
+    learning::LearnOptions lp;
+    lp.num_shape = -1;
+    lp.num_trait = -1;
+    lp.name = "sculptor with W, P (training split)";
+    const SculptorModel pm = learning::learn_model(train, lp);
     FitOptions fo;
     fo.parts = {"face"};
     fo.lambda_shape = fo.lambda_trait = o.lambda;
-    const LinearFitter closed(full, fo);
-    const PoseFitter posed(full, fo);
-    const ModelPart& face = full.parts[static_cast<std::size_t>(full.find_part("face"))];
-    const ModelPart& mand = full.parts[static_cast<std::size_t>(full.find_part("mandible"))];
+    const LinearFitter closed(pm, fo);
+    const PoseFitter posed(pm, fo);
+    const ModelPart& face = pm.parts[static_cast<std::size_t>(pm.find_part("face"))];
+    const ModelPart& mand = pm.parts[static_cast<std::size_t>(pm.find_part("mandible"))];
     std::vector<double> face0, face1, mand0, mand1, opening;
     for (const learning::PosedScan& scan : test.posed) {
       const Eigen::VectorXd& y = scan.vertices;
@@ -378,6 +385,7 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
                           std::abs(scan.truth["opening_deg"].get<double>()));
     }
     J["pose_fitting"] = {{"scans", test.posed.size()},
+                         {"pose_space_learned", pm.posedirs_learned},
                          {"without_pose", {{"face_rmse_mm", ci_json(mean_ci95(face0))},
                                            {"mandible_mean_mm", ci_json(mean_ci95(mand0))}}},
                          {"with_pose", {{"face_rmse_mm", ci_json(mean_ci95(face1))},
@@ -387,10 +395,12 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
                {{"beta, gamma (theta = 0)", ci_text(mean_ci95(face0)), ci_text(mean_ci95(mand0))},
                 {"beta, gamma, jaw theta", ci_text(mean_ci95(face1)), ci_text(mean_ci95(mand1))}});
     html.p(fmt::format(
-        "{} jaw-open scans of the test subjects, the face fitted (lambda {}), the skull predicted. "
-        "With pose: the jaw rotation about the condyle midpoint and its translation are fitted "
-        "with beta and gamma (model/fit.hpp, PoseFitter).{}",
+        "{} jaw-open scans of the test subjects, the face fitted (lambda {}), the skull predicted, "
+        "by SCULPTOR with W and P learned from the training split's jaw-open scans ({}). With "
+        "pose: the jaw rotation about the condyle midpoint and its translation are fitted with "
+        "beta and gamma (model/fit.hpp, PoseFitter).{}",
         test.posed.size(), o.lambda,
+        pm.posedirs_learned ? "learned" : "none there: rule W, P = 0",
         opening.size() >= 2
             ? fmt::format(" Fitted jaw rotation minus the generator's opening: {} deg.",
                           ci_text(mean_ci95(opening)))
