@@ -108,6 +108,33 @@ int TriangleBvh::build(int first, int count, std::vector<Eigen::Vector3d>& centr
   return id;
 }
 
+void TriangleBvh::refit(const Eigen::MatrixX3d& V) {
+  SCULPTOR_CHECK(V.rows() == V_.rows() && V.allFinite(), InvalidArgument,
+                 "TriangleBvh::refit: {} vertices (finite: {}), the hierarchy has {}", V.rows(),
+                 V.allFinite(), V_.rows());
+  V_ = V;
+  // Children are created after their parent (build is pre-order): reverse order is bottom-up.
+  for (auto n = static_cast<std::ptrdiff_t>(nodes_.size()) - 1; n >= 0; --n) {
+    Node& node = nodes_[static_cast<std::size_t>(n)];
+    if (node.left >= 0) {
+      const Node& l = nodes_[static_cast<std::size_t>(node.left)];
+      const Node& r = nodes_[static_cast<std::size_t>(node.right)];
+      node.lo = l.lo.cwiseMin(r.lo);
+      node.hi = l.hi.cwiseMax(r.hi);
+      continue;
+    }
+    node.lo.setConstant(std::numeric_limits<double>::infinity());
+    node.hi = -node.lo;
+    for (int i = node.first; i < node.first + node.count; ++i) {
+      const int f = tri_[static_cast<std::size_t>(i)];
+      for (int k = 0; k < 3; ++k) {
+        node.lo = node.lo.cwiseMin(V_.row(F_(f, k)).transpose());
+        node.hi = node.hi.cwiseMax(V_.row(F_(f, k)).transpose());
+      }
+    }
+  }
+}
+
 TriangleBvh::Closest TriangleBvh::closest_point(const Eigen::Vector3d& p,
                                                 double max_distance) const {
   Closest best;

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "sculptor/core/error.hpp"
@@ -130,6 +131,7 @@ class JointProblem {
       tris += static_cast<int>(part->faces.rows());
     }
     candidates_.resize(static_cast<std::size_t>(S_));
+    skulls_.resize(static_cast<std::size_t>(S_));
     basis_sq_ = Eigen::VectorXd::Zero(k_);
     for (int v = 0; v < V_; ++v)
       if (observed_[static_cast<std::size_t>(v)])
@@ -227,7 +229,10 @@ class JointProblem {
     }
     const std::vector<int>& cand = candidates_[static_cast<std::size_t>(s)];
     if (o_.lambda_collision > 0 && !cand.empty()) {
-      const PosedSkull skull = posed_skull(y);
+      // The round's hierarchy of this scan's skull, refitted to the skull at x (rebuilding it
+      // at every evaluation cost about 60 ms per scan at full size).
+      PosedSkull& skull = *skulls_[static_cast<std::size_t>(s)];
+      skull.bvh.refit(skull_vertices(y));
       Contact c;
       for (const int v : cand) {
         if (!contact(skull, y.segment<3>(3 * v), o_.collision_margin_mm, c)) continue;
@@ -326,15 +331,19 @@ class JointProblem {
       Eigen::VectorXd X, y;
       pose_scan(x, s, X, y, /*full=*/true, /*parallel=*/false);
       candidates_[static_cast<std::size_t>(s)] = near_skull(y);
+      skulls_[static_cast<std::size_t>(s)].emplace(posed_skull(y));
     }
   }
 
   // The skull of the posed vertices y (3V).
   PosedSkull posed_skull(const Eigen::VectorXd& y) const {
+    return PosedSkull{TriangleBvh(skull_vertices(y), bone_F_), bone_F_, bone_ids_};
+  }
+  Eigen::MatrixX3d skull_vertices(const Eigen::VectorXd& y) const {
     Eigen::MatrixX3d V(static_cast<Eigen::Index>(bone_ids_.size()), 3);
     for (std::size_t i = 0; i < bone_ids_.size(); ++i)
       V.row(static_cast<Eigen::Index>(i)) = y.segment<3>(3 * bone_ids_[i]).transpose();
-    return PosedSkull{TriangleBvh(V, bone_F_), bone_F_, bone_ids_};
+    return V;
   }
 
   std::vector<int> near_skull(const Eigen::VectorXd& y) const {
@@ -477,6 +486,9 @@ class JointProblem {
   Eigen::MatrixX3i bone_F_;             // skull triangles, indices into bone_ids_
   std::vector<int> bone_ids_;           // skull vertex -> model vertex
   std::vector<std::vector<int>> candidates_;  // per scan: face vertices E_col tests
+  // Per scan: the skull hierarchy of the round (built with the candidates, refitted at every
+  // evaluation; each scan is evaluated by one thread at a time).
+  mutable std::vector<std::optional<PosedSkull>> skulls_;
 };
 
 // The change of variables the optimiser sees (a preconditioner): every variable divided by its
@@ -656,7 +668,7 @@ JointPoseReport learn_pose_jointly(SculptorModel& m, const std::vector<Eigen::Ve
     spdlog::info(
         "E_F round {} ({}): E = {:.6g} (vert {:.4g}, col {:.3g}, beta {:.3g}, gamma {:.3g}, W "
         "{:.3g}, P {:.3g}), "
-        "face RMS {:.4f} mm, {} face vertices behind the skull (max {:.3f} mm), {} L-BFGS "
+        "face RMS {:.4f} mm, {} face vertices inside the skull (max {:.3f} mm), {} L-BFGS "
         "iterations",
         rep.energy.size() - 1, what, t.total(), t.vert, t.collision, t.shape, t.trait, t.weights,
         t.correctives, rep.face_rms_mm.back(), pen.count, pen.max_depth_mm, iterations);

@@ -79,6 +79,25 @@ TEST(TriangleBvh, InsideMatchesTheSolids) {
   EXPECT_GT(tested, 19000);
 }
 
+// A refitted hierarchy (the vertices moved, the triangles kept) answers as a fresh one.
+TEST(TriangleBvh, RefitAnswersAsARebuild) {
+  const TriMesh s = icosphere_mesh(3, 10.0);
+  TriangleBvh bvh(s.V, s.F);
+  Eigen::MatrixX3d moved = s.V;
+  for (Eigen::Index v = 0; v < moved.rows(); ++v)
+    moved.row(v) = Eigen::RowVector3d(1.5 * moved(v, 0) + 3, 0.7 * moved(v, 1), moved(v, 2) - 2);
+  bvh.refit(moved);
+  const TriangleBvh fresh(moved, s.F);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-20, 20);
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    EXPECT_EQ(bvh.inside(p), fresh.inside(p));
+    EXPECT_NEAR(bvh.closest_point(p).distance, fresh.closest_point(p).distance, 1e-12);
+  }
+  EXPECT_THROW(bvh.refit(moved.topRows(5)), std::exception);
+}
+
 TEST(TriangleBvh, EmptyMeshIsNeverInside) {
   const TriangleBvh bvh(Eigen::MatrixX3d(0, 3), Eigen::MatrixX3i(0, 3));
   EXPECT_FALSE(bvh.inside(Eigen::Vector3d::Zero()));

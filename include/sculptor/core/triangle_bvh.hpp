@@ -33,6 +33,10 @@ class TriangleBvh {
   // Inside the closed surface(s): winding number >= 1 along at least two of three rays.
   bool inside(const Eigen::Vector3d& p) const;
 
+  // New positions of the same vertices (same triangles): the boxes are recomputed bottom-up,
+  // the tree kept (O(n), no allocation; queries stay exact, only looser boxes can slow them).
+  void refit(const Eigen::MatrixX3d& V);
+
   int num_triangles() const { return static_cast<int>(F_.rows()); }
 
  private:

@@ -74,7 +74,7 @@ struct JointPoseReport {
   std::vector<EnergyTerms> energy;  // per round, [0] at the start (terms weighted by their lambda)
   std::vector<int> lbfgs_iterations;  // per round ([0] = 0)
   std::vector<double> face_rms_mm;    // RMS face error of the posed fits, per round
-  std::vector<int> penetrating;  // face vertices behind the skull, summed over scans, per round
+  std::vector<int> penetrating;  // face vertices inside the skull, summed over scans, per round
   std::vector<double> max_penetration_mm;
   std::vector<ScanPoseFit> fits;  // per scan, at the end
 };
