@@ -67,8 +67,9 @@ TEST(PoseFit, RecoversAKnownInstanceFromEveryPart) {
   const double rot_err_deg = (r.jaw_rot - truth.jaw_rot.cast<double>()).norm() * kDeg;
   const double trans_err = (r.jaw_trans - truth.jaw_trans.cast<double>()).norm();
   const double vert_err = (r.vertices - y).cwiseAbs().maxCoeff();
-  std::printf("all parts: theta error %.2e deg, translation %.2e mm, max vertex %.2e mm, %d steps\n",
-              rot_err_deg, trans_err, vert_err, r.iterations);
+  std::printf(
+      "all parts: theta error %.2e deg, translation %.2e mm, max vertex %.2e mm, %d steps\n",
+      rot_err_deg, trans_err, vert_err, r.iterations);
   EXPECT_LT(rot_err_deg, 0.05);
   EXPECT_LT(trans_err, 0.01);
   EXPECT_LT((r.shape - truth.shape.cast<double>()).cwiseAbs().maxCoeff(), 1e-3);
@@ -89,8 +90,9 @@ TEST(PoseFit, RecoversAKnownInstanceFromTheFaceOnly) {
   const PoseFitResult r = PoseFitter(m, fo).fit(y);
   const double rot_err_deg = (r.jaw_rot - truth.jaw_rot.cast<double>()).norm() * kDeg;
   const double vert_err = (r.vertices - y).cwiseAbs().maxCoeff();
-  std::printf("face only: theta error %.2e deg, translation %.2e mm, max vertex (whole head) %.2e mm\n",
-              rot_err_deg, (r.jaw_trans - truth.jaw_trans.cast<double>()).norm(), vert_err);
+  std::printf(
+      "face only: theta error %.2e deg, translation %.2e mm, max vertex (whole head) %.2e mm\n",
+      rot_err_deg, (r.jaw_trans - truth.jaw_trans.cast<double>()).norm(), vert_err);
   EXPECT_LT(rot_err_deg, 0.05);
   EXPECT_LT((r.jaw_trans - truth.jaw_trans.cast<double>()).norm(), 0.01);
   EXPECT_LT(vert_err, 1e-3);
