@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
@@ -45,6 +46,7 @@ namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 using sculptor::test::RegistrationCase;
 
+bool g_separable = true;  // --no-separable: the previous solver (stale full factor as preconditioner)
 int g_face_iterations = 0;  // --face-iterations N: Laplacian updates per stage (0: the default)
 int g_face_ed_iterations = 0;  // --face-ed-iterations N: the face's ED updates per stage
 
@@ -58,6 +60,7 @@ sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool 
     sr::LaplacianRegistrationOptions o = ours ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
     o.threads = threads;
     o.fold_reference = fold_reference;
+    o.separable_preconditioner = g_separable;
     if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
       if (g_face_ed_iterations > 0) o.embedded_iterations = g_face_ed_iterations;
     if (ours) o.correspondences.match_boundaries = true;  // the LUCY scans end where the template does
@@ -68,6 +71,7 @@ sr::RegistrationResult run_paper(const RegistrationCase& c, sa::Part part, bool 
   if (ours) o.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
   o.threads = threads;
   o.fold_reference = fold_reference;
+  o.separable_preconditioner = g_separable;
   return sr::register_embedded_deformation(c.template_mesh, c.target, c.landmarks, o);
 }
 
@@ -92,10 +96,21 @@ const sa::Subject& full_subject(int seed) {
 
 bool g_ours = false;  // --ours: the refined stages
 
+// CPU seconds of the whole process (all threads): the wall time on the shared 2 cores depends
+// on what else runs there.
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 void BM_Register(benchmark::State& state, sa::Part part) {
   const auto c = sculptor::test::make_case(full_subject(1), full_subject(2), part, 60000, 0.02);
   for (auto _ : state) {
+    const double cpu0 = process_cpu_seconds();
     const auto r = run_paper(c, part, g_ours);
+    state.counters["process_cpu_s"] = process_cpu_seconds() - cpu0;  // all threads
+    state.counters["total_s"] = r.seconds;
     benchmark::DoNotOptimize(r.mesh.V.data());
     for (size_t s = 0; s < r.stages.size(); ++s) {
       state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
@@ -132,6 +147,7 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
     fo.repair_folds = false;
     if (part == sa::Part::Face) fo.correspondences.match_boundaries = true;
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = process_cpu_seconds();
     const sr::ShapePriorFit fit = sr::fit_shape_prior(c.template_mesh, prior, c.target, c.landmarks, fo);
     TriMesh start = fit.mesh;
     start.V = fit.alignment.apply(fit.mesh.V);
@@ -143,6 +159,7 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
       o.fold_reference = guard;
       if (g_face_iterations > 0) o.iterations_per_stage = g_face_iterations;
       if (g_face_ed_iterations > 0) o.embedded_iterations = g_face_ed_iterations;
+      o.separable_preconditioner = g_separable;
       r = sr::register_laplacian(start, c.target, c.landmarks, o);
     } else {
       auto o = part == sa::Part::Maxilla ? sr::EmbeddedDeformationOptions::maxilla()
@@ -150,10 +167,12 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
       o.node_spacing_mm = sr::bone_schedule_after_prior(part == sa::Part::Maxilla);
       o.align_landmarks = false;
       o.fold_reference = guard;
+      o.separable_preconditioner = g_separable;
       r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
     }
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     benchmark::DoNotOptimize(r.mesh.V.data());
+    state.counters["process_cpu_s"] = process_cpu_seconds() - cpu0;
     state.counters["fit_s"] = fit.seconds;
     state.counters["total_s"] = total;
     for (size_t s = 0; s < r.stages.size(); ++s) state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
@@ -359,6 +378,7 @@ int main(int argc, char** argv) {
     else if (a == "--prior-bone-sigma" && has) t.prior_bone_sigma = parse_list(argv[++i]);
     else if (a == "--prior-face-ed" && has) { t.prior_face_ed = parse_list(argv[++i]); t.prior_face_ed_set = true; }
     else if (a == "--ours") g_ours = true;
+    else if (a == "--no-separable") g_separable = false;
     else if (a == "--face-iterations" && has) g_face_iterations = std::atoi(argv[++i]);
     else if (a == "--face-ed-iterations" && has) g_face_ed_iterations = std::atoi(argv[++i]);
   }

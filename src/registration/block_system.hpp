@@ -27,12 +27,33 @@ using CholmodFor = std::conditional_t<(B >= 6),
     Eigen::CholmodSimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper>>;
 
 template <int B>
+class BlockSystem;
+struct NoReducedSystem {};
+// The coordinate-averaged system of a BlockSystem<B> with B = 3 m (see separable below).
+template <int B>
+using ReducedSystemOf = std::conditional_t<(B % 3 == 0), BlockSystem<B / 3>, NoReducedSystem>;
+
+template <int B>
 class BlockSystem {
+  template <int>
+  friend class BlockSystem;
+
  public:
   using Block = Eigen::Matrix<double, B, B>;
 
   // pairs: node pairs that interact (either order, repeats allowed); the diagonal is added.
-  BlockSystem(int num_nodes, const std::vector<std::pair<int, int>>& pairs) : n_(num_nodes) {
+  // separable (B = 3 m only; within a block the unknown m d + q belongs to coordinate d, as the
+  // registrations lay them out): solve() preconditions conjugate gradients with the m x m
+  // block system R whose blocks are the mean of each block's three coordinate sub-blocks
+  // (d, d), factorised afresh every solve; R (x) I_3 equals H wherever the terms are isotropic
+  // (point-to-point data, landmarks, Laplacian, graph regulariser) and differs only by the
+  // normal term's b n n^T (and ED's rotation term), so CG converges in a few iterations while
+  // R has (1/3)^2 of H's nonzeros and about (1/3)^3 of its factorisation cost. R's factor is
+  // reused while CG converges quickly with it; if CG misses the tolerance with a reused factor,
+  // R is refactorised and CG retried, and if it misses with a fresh one, H itself is
+  // factorised (as without the option).
+  BlockSystem(int num_nodes, const std::vector<std::pair<int, int>>& pairs, bool separable = false)
+      : n_(num_nodes) {
     std::vector<std::vector<int>> rows_of(static_cast<size_t>(n_));  // column k -> rows j <= k
     for (int k = 0; k < n_; ++k) rows_of[static_cast<size_t>(k)].push_back(k);
     for (auto [a, b] : pairs) {
@@ -81,6 +102,9 @@ class BlockSystem {
       }
     }
     rhs_ = Eigen::VectorXd::Zero(dim);
+    if constexpr (B % 3 == 0) {
+      if (separable) reduced_ = std::make_unique<BlockSystem<B / 3>>(num_nodes, pairs);
+    }
   }
 
   int dim() const { return n_ * B; }
@@ -126,7 +150,17 @@ class BlockSystem {
              int pcg_iterations = 20, double pcg_tolerance = 1e-6) {
     fill_values(damping, floor);
     const auto t0 = std::chrono::steady_clock::now();
-    if (reuse_factor && factor_valid_ && pcg(x, pcg_iterations, pcg_tolerance)) {
+    if constexpr (B % 3 == 0) {
+      if (reduced_) {
+        const bool ok = solve_separable(damping, floor, x, std::max(pcg_iterations, kSeparableIterations), pcg_tolerance);
+        solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (ok) return true;
+        factor_valid_ = false;
+        ++separable_misses_;
+      }
+    }
+    if (reuse_factor && factor_valid_ && pcg([this](const Eigen::VectorXd& r) { return Eigen::VectorXd(solver_.solve(r)); },
+                                            x, pcg_iterations, pcg_tolerance)) {
       solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       return true;
     }
@@ -137,6 +171,8 @@ class BlockSystem {
     return solver_.info() == Eigen::Success && x.allFinite();
   }
   int factorisations() const { return factorisations_; }
+  int separable_misses() const { return separable_misses_; }  // separable CG fell back to H
+  long cg_iterations() const { return cg_iterations_; }
 
  private:
   void fill_values(double damping, double floor) {
@@ -164,28 +200,77 @@ class BlockSystem {
     factor_valid_ = solver_.info() == Eigen::Success;
     return factor_valid_;
   }
-  // Preconditioned conjugate gradients on the current H with the stored factor.
-  bool pcg(Eigen::VectorXd& x, int iterations, double tolerance) {
+  static constexpr int kSeparableIterations = 60;
+  // R's factor is kept for the next solve while CG needed fewer iterations than this (the
+  // correspondences change little between steps); measured on the full-resolution face: 8 ->
+  // 12 of 40 Laplacian steps factorised, 13.6 s CPU; refactoring every step 17.1 s; 15 -> 15.7 s.
+  static constexpr int kSeparableRefactorIterations = 8;
+  // H's values are filled: fills and factorises the coordinate-averaged system, then CG on H.
+  bool solve_separable(double damping, double floor, Eigen::VectorXd& x, int iterations, double tolerance) {
+    constexpr int m = B / 3;
+    auto& R = *reduced_;
+    auto refactor = [&]() {
+      for (size_t id = 0; id < blocks_.size(); ++id) {
+        const Block& M = blocks_[id];
+        auto& out = R.blocks_[id];
+        for (int cc = 0; cc < m; ++cc)
+          for (int rr = 0; rr < m; ++rr)
+            out(rr, cc) = (M(rr, cc) + M(m + rr, m + cc) + M(2 * m + rr, 2 * m + cc)) / 3.0;
+      }
+      R.fill_values(damping, floor);
+      return R.factor();
+    };
+    Eigen::MatrixXd in(static_cast<Eigen::Index>(n_) * m, 3);
+    auto apply = [&](const Eigen::VectorXd& r) {
+      for (int j = 0; j < n_; ++j)
+        for (int d = 0; d < 3; ++d)
+          for (int q = 0; q < m; ++q) in(j * m + q, d) = r(j * B + m * d + q);
+      const Eigen::MatrixXd out = R.solver_.solve(in);
+      Eigen::VectorXd z(r.size());
+      for (int j = 0; j < n_; ++j)
+        for (int d = 0; d < 3; ++d)
+          for (int q = 0; q < m; ++q) z(j * B + m * d + q) = out(j * m + q, d);
+      return z;
+    };
+    bool fresh = false;
+    if (!R.factor_valid_ || last_separable_iterations_ >= kSeparableRefactorIterations) {
+      if (!refactor()) return false;
+      fresh = true;
+    }
+    long before = cg_iterations_;
+    bool ok = pcg(apply, x, iterations, tolerance);
+    if (!ok && !fresh) {
+      if (!refactor()) return false;
+      before = cg_iterations_;
+      ok = pcg(apply, x, iterations, tolerance);
+    }
+    last_separable_iterations_ = static_cast<int>(cg_iterations_ - before);
+    return ok;
+  }
+  // Preconditioned conjugate gradients on the current H; precondition(r) ~ H^-1 r.
+  template <class Precondition>
+  bool pcg(Precondition&& precondition, Eigen::VectorXd& x, int iterations, double tolerance) {
     const auto A = H_.template selfadjointView<Eigen::Upper>();
     const double bnorm = rhs_.norm();
     if (!(bnorm > 0)) {
       x = Eigen::VectorXd::Zero(rhs_.size());
       return true;
     }
-    x = solver_.solve(rhs_);
+    x = precondition(rhs_);
     Eigen::VectorXd r = rhs_ - A * x;
-    Eigen::VectorXd z = solver_.solve(r);
+    Eigen::VectorXd z = precondition(r);
     Eigen::VectorXd p = z;
     double rz = r.dot(z);
     for (int it = 0; it < iterations; ++it) {
       if (r.norm() <= tolerance * bnorm) return x.allFinite();
+      ++cg_iterations_;
       const Eigen::VectorXd Ap = A * p;
       const double pAp = p.dot(Ap);
       if (!(pAp > 0)) return false;
       const double alpha = rz / pAp;
       x += alpha * p;
       r -= alpha * Ap;
-      z = solver_.solve(r);
+      z = precondition(r);
       const double rz_next = r.dot(z);
       p = z + (rz_next / rz) * p;
       rz = rz_next;
@@ -214,6 +299,10 @@ class BlockSystem {
   double solve_seconds_ = 0.0;
   bool factor_valid_ = false;
   int factorisations_ = 0;
+  int separable_misses_ = 0;
+  int last_separable_iterations_ = 0;
+  long cg_iterations_ = 0;
+  std::unique_ptr<ReducedSystemOf<B>> reduced_;
 };
 
 }  // namespace sculptor::registration::detail

@@ -29,30 +29,11 @@ std::vector<int> sample_target_vertices(int num_vertices, int max_samples) {
 
 namespace {
 
-std::vector<std::pair<int, int>> boundary_edges(const Eigen::MatrixX3i& F) {
-  std::vector<std::pair<int, int>> e;
-  e.reserve(static_cast<size_t>(3 * F.rows()));
-  for (int f = 0; f < F.rows(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      e.emplace_back(std::min(a, b), std::max(a, b));
-    }
-  std::sort(e.begin(), e.end());
-  std::vector<std::pair<int, int>> out;
-  for (size_t i = 0; i < e.size();) {
-    size_t j = i;
-    while (j < e.size() && e[j] == e[i]) ++j;
-    if (j - i == 1) out.push_back(e[i]);
-    i = j;
-  }
-  return out;
-}
-
 // Template rim vertex -> closest point on the scan's boundary edges (zero normal: the
 // registrations then use the point-to-point part only).
 void add_boundary_matches(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F,
                           const SurfaceIndex& target, double max_distance, Correspondences& c) {
-  const auto te = boundary_edges(target.faces());
+  const auto& te = target.boundary_edges();
   if (te.empty()) return;
   const std::vector<bool> rim = boundary_vertex_mask(F, static_cast<int>(V.rows()));
   const Eigen::MatrixX3d& T = target.vertices();

@@ -194,7 +194,7 @@ class Problem {
       for (int a = 0; a < t.size; ++a)
         for (int b = a + 1; b < t.size; ++b) pairs.emplace_back(t.node[static_cast<size_t>(a)], t.node[static_cast<size_t>(b)]);
     }
-    sys_ = std::make_unique<detail::BlockSystem<kB>>(nn, pairs);
+    sys_ = std::make_unique<detail::BlockSystem<kB>>(nn, pairs, o.separable_preconditioner);
   }
 
   int unknowns() const { return static_cast<int>(p_.size()); }

@@ -65,7 +65,7 @@ class FaceProblem {
     for (const SurfaceLocation& loc : lm.on_template)
       for (int a = 0; a < 3; ++a)
         for (int b = 0; b < 3; ++b) pairs.emplace_back(F(loc.face, a), F(loc.face, b));
-    sys_ = std::make_unique<detail::BlockSystem<3>>(n, pairs);
+    sys_ = std::make_unique<detail::BlockSystem<3>>(n, pairs, o.separable_preconditioner);
     D_ = Eigen::MatrixX3d::Zero(n, 3);
   }
 
@@ -209,6 +209,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
     ed.fold_repair = options.fold_repair;
     ed.fold_reference = X_aligned;  // the ED stages run on the aligned template (identity alignment)
     ed.threads = threads;
+    ed.separable_preconditioner = options.separable_preconditioner;
     TriMesh aligned = template_mesh;
     aligned.V = X0;
     const RegistrationResult pre = register_embedded_deformation(aligned, target, landmarks, ed);

@@ -2,6 +2,7 @@
 
 #include <nanoflann.hpp>
 
+#include <algorithm>
 #include <limits>
 
 #include "sculptor/core/error.hpp"
@@ -71,6 +72,26 @@ SurfaceIndex::SurfaceIndex(const TriMesh& mesh, int candidates)
   tree_ = std::make_unique<Tree>(V_);
 }
 SurfaceIndex::~SurfaceIndex() = default;
+
+const std::vector<std::pair<int, int>>& SurfaceIndex::boundary_edges() const {
+  std::call_once(boundary_edges_once_, [this] {
+    std::vector<std::pair<int, int>> e;
+    e.reserve(static_cast<size_t>(3 * F_.rows()));
+    for (int f = 0; f < F_.rows(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = F_(f, k), b = F_(f, (k + 1) % 3);
+        e.emplace_back(std::min(a, b), std::max(a, b));
+      }
+    std::sort(e.begin(), e.end());
+    for (size_t i = 0; i < e.size();) {
+      size_t j = i;
+      while (j < e.size() && e[j] == e[i]) ++j;
+      if (j - i == 1) boundary_edges_.push_back(e[i]);
+      i = j;
+    }
+  });
+  return boundary_edges_;
+}
 
 int SurfaceIndex::nearest_vertex(const Eigen::Vector3d& p, double* squared_distance) const {
   Eigen::Index idx = 0;

@@ -53,6 +53,9 @@ struct EmbeddedDeformationOptions {
   // stage's last Cholesky factor; CHOLMOD refactors when that misses the tolerance.
   int pcg_iterations = 20;
   double pcg_tolerance = 1e-6;  // relative residual
+  // Precondition with the coordinate-averaged 4 x 4-block system instead (factorised every
+  // step; block_system.hpp), falling back to the full factor when CG misses the tolerance.
+  bool separable_preconditioner = true;
   bool align_landmarks = true;   // rigid Procrustes on the landmarks before the first stage
   // Fold guard after every stage (flip_guard.hpp; not in the paper): smooths the displacement
   // where triangles flipped or collapsed against the aligned template, so no output folds.

@@ -42,6 +42,10 @@ struct LaplacianRegistrationOptions {
   // As EmbeddedDeformationOptions::fold_reference (empty: the template itself).
   Eigen::MatrixX3d fold_reference{};
   CorrespondenceOptions correspondences{};
+  // Precondition each step's conjugate gradients with the coordinate-averaged system (one
+  // third of the unknowns, factorised every step; block_system.hpp) instead of a stale
+  // Cholesky factor of the full system (false: the previous solver). Same tolerance either way.
+  bool separable_preconditioner = true;
   int threads = 0;
   void validate() const;
   // Not in the paper: embedded-deformation stages (50, 20, 8 mm, landmark weight 0.3) before the

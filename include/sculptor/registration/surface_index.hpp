@@ -3,6 +3,8 @@
 // triangles around the nearest vertices. Queries are const and safe from many threads.
 #include <Eigen/Core>
 #include <memory>
+#include <mutex>
+#include <utility>
 #include <vector>
 
 #include "sculptor/core/mesh.hpp"
@@ -36,6 +38,9 @@ class SurfaceIndex {
   const Eigen::MatrixX3i& faces() const { return F_; }
   const Eigen::MatrixX3d& vertex_normals() const { return N_; }
   const std::vector<bool>& boundary() const { return boundary_; }
+  // Edges (a < b) used by one triangle only; found on the first call and kept (registrations
+  // ask for them at every correspondence update).
+  const std::vector<std::pair<int, int>>& boundary_edges() const;
 
  private:
   struct Tree;
@@ -46,6 +51,8 @@ class SurfaceIndex {
   std::vector<int> vf_offset_, vf_faces_;  // CSR vertex -> incident faces
   int candidates_ = 8;
   std::unique_ptr<Tree> tree_;
+  mutable std::once_flag boundary_edges_once_;
+  mutable std::vector<std::pair<int, int>> boundary_edges_;
 };
 
 // Nearest-neighbour index over a point set only.
@@ -65,6 +72,8 @@ class PointIndex {
   struct Tree;
   Eigen::MatrixX3d P_;
   std::unique_ptr<Tree> tree_;
+  mutable std::once_flag boundary_edges_once_;
+  mutable std::vector<std::pair<int, int>> boundary_edges_;
 };
 
 }  // namespace sculptor::registration
