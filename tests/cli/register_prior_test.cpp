@@ -54,10 +54,12 @@ TEST(RegisterShapePrior, SmallModelPriorRunsAndBeatsNoPrior) {
   const double err_plain = a["same_topology_vertex_error"]["mean_mm"].get<double>();
   const double err_prior = b["same_topology_vertex_error"]["mean_mm"].get<double>();
   EXPECT_TRUE(std::isfinite(err_prior));
-  // Measured (coarse, seed 100 pre): see docs/registration.md; the prior must take at least
-  // 20 % off the vertex error, and both must fit the surface.
-  EXPECT_LT(err_prior, 0.8 * err_plain) << "without prior " << err_plain << " mm, with " << err_prior << " mm";
-  EXPECT_LT(b["surface_distance"]["mean_mm"].get<double>(), 0.15);
+  // Measured 2026-12-14 (coarse, seed 100 pre, --stages paper): vertex error 0.475 mm without
+  // the prior, 0.097 mm with it (surface 0.138 / 0.032 mm). Tolerances: the prior at least
+  // halves the error and stays under 0.15 mm; its surface under 0.06 mm.
+  EXPECT_LT(err_prior, 0.5 * err_plain) << "without prior " << err_plain << " mm, with " << err_prior << " mm";
+  EXPECT_LT(err_prior, 0.15);
+  EXPECT_LT(b["surface_distance"]["mean_mm"].get<double>(), 0.06);
   EXPECT_EQ(b["flipped_triangles"].get<int>(), 0);
   EXPECT_EQ(b["degenerate_triangles"].get<int>(), 0);
 }
