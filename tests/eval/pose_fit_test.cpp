@@ -18,6 +18,7 @@ TEST(PoseFitLucy, JawOpenScansFitFarBetterWithPose) {
   o.resolution = sculptor::anatomy::AnatomyResolution::coarse();
   o.jaw_open_fraction = 0.5;
   o.expression_fraction = 0;
+  o.nonneutral_fraction = 0;  // neutral pre/post scans: the comparison is pose vs no pose
   const sl::RegisteredDataset d = sl::synthetic_dataset(o);
   const int n_train = 13;
   std::vector<int> rows;

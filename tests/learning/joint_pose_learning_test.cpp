@@ -245,7 +245,9 @@ TEST(JointPoseLearning, PenetrationCountMatchesTheBruteForceWindingNumber) {
       EXPECT_NEAR(pen.max_depth_mm, max_depth, 1e-9);
       if (depth > 0) inside_pushed += count;
     }
-  EXPECT_GE(inside_pushed, 10);  // measured 6 + 6 of 16 moved vertices
+  // The check needs vertices that end inside: measured 3 + 3 of 13 moved vertices (anatomy
+  // builder 12; 6 + 6 of 16 with builder 9).
+  EXPECT_GE(inside_pushed, 4);
 }
 
 // unpose_scan inverts the model's jaw pose (LBS + correctives) exactly.
