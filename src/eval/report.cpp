@@ -241,6 +241,9 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   lo.num_trait = -1;
   lo.name = "sculptor (training split)";
   lo.learn_pose = false;  // the protocol fits identity only
+  // As `sculptor learn` does: the training scans may be taken with the jaw slightly open or an
+  // expression (synthetic:N takes 15 % so); unneutralised, the shape and trait spaces absorb it.
+  lo.neutralise.enabled = true;
   const SculptorModel full = learning::learn_model(train, lo);
   lo.variant = learning::ModelVariant::Simple;
   lo.name = "sculptor-simple (training split)";
@@ -363,6 +366,7 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
     lp.num_shape = -1;
     lp.num_trait = -1;
     lp.name = "sculptor with W, P (training split)";
+    lp.neutralise.enabled = true;
     const SculptorModel pm = learning::learn_model(train, lp);
     FitOptions fo;
     fo.parts = {"face"};
