@@ -72,8 +72,9 @@ struct Plate {
     const double uu = std::min(u, 1.0 - u), um = std::abs(u - 0.5);
     // Where the anterior ramus border drops into the crest the plate twists within one grid
     // column, and the exact normal swung by ~40 degrees there: the sheets offset along it
-    // notched and crossed (default resolution). About the ramus the normal is taken over a
-    // span of about one column (0.006 in u), which smooths the swing.
+    // notched and crossed (default resolution). The normal is taken over a span of about one
+    // column (0.006 in u) everywhere, which smooths the swing (limited to the ramus, folds
+    // remained on the lingual symphysis of two subjects).
     const double du = 0.006, dv = 1e-4;
     const Vector3d mu = mid(std::min(u + du, 1.0), v) - mid(std::max(u - du, 0.0), v);
     const Vector3d mv = mid(u, std::min(v + dv, 1.0)) - mid(u, std::max(v - dv, 0.0));
