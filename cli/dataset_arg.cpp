@@ -20,14 +20,19 @@ learning::RegisteredDataset load_dataset_arg(const std::string& arg) {
     for (std::size_t i = 1; i < fields.size(); ++i) {
       if (fields[i] == "coarse") o.resolution = anatomy::AnatomyResolution::coarse();
       else if (fields[i].rfind("nonneutral=", 0) == 0) o.nonneutral_fraction = std::stod(fields[i].substr(11));
+      else if (fields[i].rfind("jawopen=", 0) == 0) o.jaw_open_fraction = std::stod(fields[i].substr(8));
       else o.seed = std::stoull(fields[i]);
     }
   } catch (const std::exception&) {
     throw InvalidArgument(fmt::format(
-        "dataset '{}': expected synthetic:N[:coarse][:SEED][:nonneutral=F], e.g. synthetic:84:coarse", arg));
+        "dataset '{}': expected synthetic:N[:coarse][:SEED][:nonneutral=F][:jawopen=F], e.g. "
+        "synthetic:84:coarse",
+        arg));
   }
   SCULPTOR_CHECK(o.nonneutral_fraction >= 0 && o.nonneutral_fraction <= 1, InvalidArgument,
                  "dataset '{}': nonneutral={}: expected a fraction 0..1", arg, o.nonneutral_fraction);
+  SCULPTOR_CHECK(o.jaw_open_fraction >= 0 && o.jaw_open_fraction <= 1, InvalidArgument,
+                 "dataset '{}': jawopen={}: expected a fraction 0..1", arg, o.jaw_open_fraction);
   return learning::synthetic_dataset(o);
 }
 

@@ -135,7 +135,8 @@ PoseFitter::PoseFitter(const SculptorModel& m, const FitOptions& o, const PoseFi
   SCULPTOR_CHECK(n_ > 0, InvalidArgument, "PoseFitter: no vertices in the data term");
 }
 
-PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
+PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z, const PoseFitResult* start,
+                              const std::vector<Eigen::Matrix3d>* sqrt_weights) const {
   SCULPTOR_CHECK(z.size() == mean_.size(), InvalidArgument,
                  "PoseFitter::fit: target has {} coordinates, the model {}", z.size(), mean_.size());
   for (const std::vector<int>* set : {&static_, &dynamic_})
@@ -144,15 +145,30 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
                      "PoseFitter::fit: target vertex {} is not finite", v);
   const int k = k_;
   const int np = k + 3 + (pose_.jaw_translation ? 3 : 0);  // c, r, t
+  SCULPTOR_CHECK(!sqrt_weights || static_cast<Eigen::Index>(sqrt_weights->size()) == mean_.size() / 3,
+                 InvalidArgument, "PoseFitter::fit: {} weight matrices for {} vertices",
+                 sqrt_weights ? sqrt_weights->size() : 0, mean_.size() / 3);
   // Static vertices (the pose does not move them): their part of the energy is the quadratic
-  // e0 + 2 g0.c + c^T G c, accumulated once.
+  // e0 + 2 g0.c + c^T G c, accumulated once (G precomputed without weights).
   double e0 = 0;
   Eigen::VectorXd g0 = Eigen::VectorXd::Zero(k);
+  Eigen::MatrixXd weighted_gram;
+  if (sqrt_weights) weighted_gram.setZero(k, k);
   for (const int v : static_) {
-    const Eigen::Vector3d d = mean_.segment<3>(3 * v) - z.segment<3>(3 * v);
+    Eigen::Vector3d d = mean_.segment<3>(3 * v) - z.segment<3>(3 * v);
+    if (sqrt_weights) {
+      // Dynamic sizes: GCC 12 misreads the bounds of the fixed-size products here.
+      const Eigen::MatrixXd S = (*sqrt_weights)[static_cast<std::size_t>(v)];
+      const Eigen::MatrixXd SB = S * basis_.middleRows(3 * v, 3);
+      d = Eigen::Vector3d(S * Eigen::VectorXd(d));
+      weighted_gram.noalias() += SB.transpose() * SB;
+      g0.noalias() += SB.transpose() * d;
+    } else {
+      g0.noalias() += basis_.middleRows<3>(3 * v).transpose() * d;
+    }
     e0 += d.squaredNorm();
-    g0.noalias() += basis_.middleRows<3>(3 * v).transpose() * d;
   }
+  const Eigen::MatrixXd& static_gram = sqrt_weights ? weighted_gram : static_gram_;
   Eigen::VectorXd lambda(k);
   lambda.head(ks_).setConstant(lambda_shape_);
   lambda.tail(kt_).setConstant(lambda_trait_);
@@ -205,7 +221,10 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
           const auto Bv = basis_.middleRows<3>(3 * v);
           const Eigen::Vector3d u = mean_.segment<3>(3 * v) + Bv * c + correctives_[i] * f;
           const Eigen::Vector3d y = s * u + w * (A * (u - J) + t);
-          const Eigen::Vector3d d = y - z.segment<3>(3 * v);
+          const Eigen::Matrix3d* S =
+              sqrt_weights ? &(*sqrt_weights)[static_cast<std::size_t>(v)] : nullptr;
+          const Eigen::Vector3d d = S ? Eigen::Vector3d(*S * (y - z.segment<3>(3 * v)))
+                                      : Eigen::Vector3d(y - z.segment<3>(3 * v));
           sq[me] += d.squaredNorm();
           if (!H) continue;
           const Eigen::Matrix3d M = s * Eigen::Matrix3d::Identity() + w * A;
@@ -216,6 +235,9 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
           for (int a = 0; a < 3; ++a)
             Jc.block<3, 1>(3 * j, k + a) = w * dR[a] * (u - J) + M * (correctives_[i] * df[a]);
           if (pose_.jaw_translation) Jc.block<3, 3>(3 * j, k + 3) = w * Eigen::Matrix3d::Identity();
+          if (S)
+            for (int col = 0; col < np; ++col)
+              Jc.block<3, 1>(3 * j, col) = *S * Eigen::Vector3d(Jc.block<3, 1>(3 * j, col));
           rc.segment<3>(3 * j) = d;
         }
         if (H) {
@@ -224,7 +246,7 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
         }
       }
     }
-    double e = e0 + 2 * g0.dot(c) + c.dot(static_gram_ * c);
+    double e = e0 + 2 * g0.dot(c) + c.dot(static_gram * c);
     for (const double v : sq) e += v;
     if (data_term) *data_term = e / n_;
     if (H) {
@@ -234,8 +256,8 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
         *H += Ht[static_cast<std::size_t>(th)].selfadjointView<Eigen::Lower>();
         *g += gt[static_cast<std::size_t>(th)];
       }
-      H->topLeftCorner(k, k) += static_gram_;
-      g->head(k) += g0 + static_gram_ * c;
+      H->topLeftCorner(k, k) += static_gram;
+      g->head(k) += g0 + static_gram * c;
       *H /= n_;
       *g /= n_;
       H->diagonal().head(k) += lambda;
@@ -245,6 +267,17 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z) const {
   };
 
   Eigen::VectorXd x = Eigen::VectorXd::Zero(np);
+  if (start) {
+    SCULPTOR_CHECK(start->shape.size() == ks_ && start->trait.size() == kt_, InvalidArgument,
+                   "PoseFitter::fit: the start has {} shape and {} trait coefficients, the fitter "
+                   "{} and {}",
+                   start->shape.size(), start->trait.size(), ks_, kt_);
+    x.head(ks_) = start->shape;
+    x.segment(ks_, kt_) = start->trait;
+    x.segment<3>(k) = start->jaw_rot;
+    if (pose_.jaw_translation) x.segment<3>(k + 3) = start->jaw_trans;
+    SCULPTOR_CHECK(x.allFinite(), InvalidArgument, "PoseFitter::fit: the start is not finite");
+  }
   Eigen::MatrixXd H;
   Eigen::VectorXd g;
   double E = evaluate(x, &H, &g, nullptr);

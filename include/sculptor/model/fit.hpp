@@ -81,7 +81,12 @@ class PoseFitter {
  public:
   PoseFitter(const SculptorModel& model, const FitOptions& options = {},
              const PoseFitOptions& pose = {});
-  PoseFitResult fit(const Eigen::VectorXd& target) const;  // 3V, only the fitted parts are read
+  // target: 3V, only the fitted parts are read. start: a previous result of this fitter to
+  // start from (closest-point iterations, mesh_fit.hpp); null starts at zero. sqrt_weights: V
+  // symmetric 3x3 matrices S_v; the data term becomes 1/n sum |S_v (M_v - y_v)|^2 (S_v = I: the
+  // plain energy; point-to-plane terms: S_v = n n^T; 0 drops a vertex); null: identity.
+  PoseFitResult fit(const Eigen::VectorXd& target, const PoseFitResult* start = nullptr,
+                    const std::vector<Eigen::Matrix3d>* sqrt_weights = nullptr) const;
   int num_shape() const { return ks_; }
   int num_trait() const { return kt_; }
 
