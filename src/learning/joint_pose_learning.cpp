@@ -99,9 +99,6 @@ class JointProblem {
       const ModelPart& part = m.parts[static_cast<std::size_t>(p)];
       std::fill_n(observed_.begin() + part.first_vertex, part.num_vertices, 1);
     }
-    if (o.data_stride > 1)
-      for (int v = 0; v < V_; ++v)
-        if (v % o.data_stride != 0) observed_[static_cast<std::size_t>(v)] = 0;
     n_obs_ = static_cast<double>(std::count(observed_.begin(), observed_.end(), 1));
     // Vertices an evaluation visits: the data term's and the joint's, or all (E_col pairs).
     std::vector<char> active = observed_;
@@ -565,11 +562,6 @@ void JointPoseOptions::validate() const {
                  "JointPoseOptions: max_rounds {}, lbfgs_iterations {}, lbfgs_memory {} must be >= "
                  "1, tolerance {} >= 0",
                  max_rounds, lbfgs_iterations, lbfgs_memory, tolerance);
-  SCULPTOR_CHECK(data_stride >= 1 && (data_stride == 1 || !optimise_pose_space), InvalidArgument,
-                 "JointPoseOptions.data_stride is {}, expected 1, or > 1 only when fitting "
-                 "(optimise_pose_space "
-                 "= false: W and P of unobserved face vertices would not be learned)",
-                 data_stride);
   SCULPTOR_CHECK(data_parts.empty() ||
                      std::find(data_parts.begin(), data_parts.end(), "face") != data_parts.end(),
                  InvalidArgument,

@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/model/fit.hpp"
 
 namespace sculptor::learning {
 namespace {
@@ -85,11 +86,10 @@ Pca pca(const Eigen::MatrixXd& X, int k, bool centred) {
 }
 
 void NeutralisationOptions::validate() const {
-  SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1 && fit_stride >= 1,
-                 InvalidArgument,
-                 "NeutralisationOptions: iterations {}, fit_shape {}, fit_trait {}, identity_components {} and "
-                 "fit_stride {} must be >= 1",
-                 iterations, fit_shape, fit_trait, identity_components, fit_stride);
+  SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1, InvalidArgument,
+                 "NeutralisationOptions: iterations {}, fit_shape {}, fit_trait {} and identity_components {} must be "
+                 ">= 1",
+                 iterations, fit_shape, fit_trait, identity_components);
   SCULPTOR_CHECK(std::isfinite(min_jaw_rot_deg) && min_jaw_rot_deg >= 0, InvalidArgument,
                  "NeutralisationOptions.min_jaw_rot_deg is {}, expected >= 0", min_jaw_rot_deg);
   face.validate();
@@ -110,9 +110,9 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
                  "learn: the dataset has {} parts, expected mandible, maxilla, face",
                  data.parts.size());
   face_only.validate();
-  SCULPTOR_CHECK(max_alternations >= 1 && alternation_tolerance >= 0 && lucy_fit_stride >= 1, InvalidArgument,
-                 "learn: max_alternations {} and lucy_fit_stride {} must be >= 1, alternation_tolerance {} >= 0",
-                 max_alternations, lucy_fit_stride, alternation_tolerance);
+  SCULPTOR_CHECK(max_alternations >= 1 && alternation_tolerance >= 0, InvalidArgument,
+                 "learn: max_alternations {} must be >= 1, alternation_tolerance {} >= 0", max_alternations,
+                 alternation_tolerance);
   if (pose_method == PoseMethod::Joint || max_alternations > 1 || neutralise.enabled) joint_pose.validate();
   if (neutralise.enabled) neutralise.validate();
   SCULPTOR_CHECK(face_only.count == 0 || !ict_facekit.empty(), InvalidArgument,
@@ -220,19 +220,39 @@ RegisteredDataset with_templates(const RegisteredDataset& d, const Eigen::Matrix
   return out;
 }
 
-// The LUCY stage's fit of every scan's minor jaw pose with `m` (W, P fixed; E_col belongs to E_F).
-JointPoseReport fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans,
-                               const LearnOptions& o, int stride) {
-  JointPoseOptions fo;
-  fo.optimise_pose_space = false;
-  fo.lambda_collision = 0;
+// Every scan's minor jaw pose fitted by `m` (W, P fixed; E_col belongs to E_F, not to E_L): beta,
+// gamma and theta per scan by PoseFitter (model/fit.hpp: Levenberg-Marquardt with the exact linear
+// solve inside) over every vertex of the scan, lambda_beta and lambda_gamma from joint_pose.
+struct ScanPoses {
+  std::vector<Eigen::Vector3d> jaw_rot, jaw_trans;  // per scan: rad, mm
+  // Means over the scans of PoseFitter's terms: vert = 1/n sum_v |M_v - y_v|^2 (mm^2 per vertex,
+  // n = every vertex), shape = lambda_beta |beta|^2, trait = lambda_gamma |gamma|^2. That is the
+  // normalisation of JointPoseReport's E_vert and priors (1/S sum_s, per vertex), so the logged
+  // energies keep their meaning (E_vert was over every 4th vertex before PoseFitter).
+  double vert = 0, shape = 0, trait = 0;
+  double total() const { return vert + shape + trait; }
+};
+
+ScanPoses fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans, const LearnOptions& o) {
+  FitOptions fo;
   fo.lambda_shape = o.joint_pose.lambda_shape;
   fo.lambda_trait = o.joint_pose.lambda_trait;
-  fo.data_stride = stride;
-  fo.max_rounds = 1;
-  fo.lbfgs_iterations = o.joint_pose.lbfgs_iterations;
-  SculptorModel fitted = m;
-  return learn_pose_jointly(fitted, scans, fo);
+  const PoseFitter fitter(m, fo);
+  ScanPoses out;
+  // One scan at a time: PoseFitter parallelises over the vertices inside.
+  for (const Eigen::VectorXd& y : scans) {
+    const PoseFitResult f = fitter.fit(y);
+    out.jaw_rot.push_back(f.jaw_rot);
+    out.jaw_trans.push_back(f.jaw_trans);
+    out.vert += f.data_term;
+    out.shape += fo.lambda_shape * f.shape.squaredNorm();
+    out.trait += fo.lambda_trait * f.trait.squaredNorm();
+  }
+  const double S = static_cast<double>(scans.size());
+  out.vert /= S;
+  out.shape /= S;
+  out.trait /= S;
+  return out;
 }
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
@@ -273,21 +293,20 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
     // Pose step: each scan, its current expression taken out, fitted with a jaw pose.
     std::vector<Eigen::VectorXd> targets = scans;
     for (int s = 0; s < S; ++s) targets[static_cast<std::size_t>(s)].segment(f0, nf) -= expr[static_cast<std::size_t>(s)];
-    const JointPoseReport fr = fit_scan_poses(fm, targets, o, no.fit_stride);
-    rec.vert = fr.energy.back().vert;
-    const double priors = fr.energy.back().shape + fr.energy.back().trait;
+    const ScanPoses fr = fit_scan_poses(fm, targets, o);
+    rec.vert = fr.vert;
+    const double priors = fr.shape + fr.trait;
     std::vector<Eigen::VectorXd> unposed(static_cast<std::size_t>(S));
     double sum_deg = 0;
     for (int s = 0; s < S; ++s) {
-      const ScanPoseFit& f = fr.fits[static_cast<std::size_t>(s)];
-      const double deg = f.jaw_rot.norm() * kRadToDeg;
+      const std::size_t si = static_cast<std::size_t>(s);
+      const double deg = fr.jaw_rot[si].norm() * kRadToDeg;
       rec.jaw_rot_deg.push_back(deg);
       sum_deg += deg;
       rec.max_jaw_rot_deg = std::max(rec.max_jaw_rot_deg, deg);
       const bool posed = deg >= no.min_jaw_rot_deg;
       rec.posed_scans += posed ? 1 : 0;
-      unposed[static_cast<std::size_t>(s)] =
-          posed ? unpose_scan(fm, scans[static_cast<std::size_t>(s)], f.jaw_rot, f.jaw_trans) : scans[static_cast<std::size_t>(s)];
+      unposed[si] = posed ? unpose_scan(fm, scans[si], fr.jaw_rot[si], fr.jaw_trans[si]) : scans[si];
     }
     rec.mean_jaw_rot_deg = sum_deg / S;
     // E_sreg's identity space: the unposed faces with their current expressions taken out.
@@ -378,15 +397,15 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
       break;
     }
     // LUCY stage fit: every scan's minor jaw pose with this model (W, P fixed).
-    const JointPoseReport fr = fit_scan_poses(cand, scans, o, o.lucy_fit_stride);
-    it.lucy_energy = fr.energy.back().total();
+    const ScanPoses fr = fit_scan_poses(cand, scans, o);
+    it.lucy_energy = fr.total();
     double sum_deg = 0;
-    for (const ScanPoseFit& f : fr.fits) {
-      const double deg = f.jaw_rot.norm() * 180.0 / 3.14159265358979323846;
+    for (const Eigen::Vector3d& r : fr.jaw_rot) {
+      const double deg = r.norm() * kRadToDeg;
       sum_deg += deg;
       it.max_jaw_rot_deg = std::max(it.max_jaw_rot_deg, deg);
     }
-    it.mean_jaw_rot_deg = sum_deg / static_cast<double>(fr.fits.size());
+    it.mean_jaw_rot_deg = sum_deg / static_cast<double>(fr.jaw_rot.size());
     spdlog::info("learn: alternation {}: E_L {:.6g} + E_F {:.6g} = {:.6g} (LUCY scans' jaw poses: mean {:.3f}, max {:.3f} deg)",
                  iter + 1, it.lucy_energy, it.pose_energy, it.total(), it.mean_jaw_rot_deg, it.max_jaw_rot_deg);
     const bool first = rep.iterations.empty();
@@ -399,10 +418,9 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
     if (!first && prev - it.total() <= o.alternation_tolerance * prev) break;
     // The templates for the next pass: the scans with their minor poses taken out.
     for (int i = 0; i < N; ++i) {
-      const ScanPoseFit& fp = fr.fits[static_cast<std::size_t>(i)];
-      const ScanPoseFit& fq = fr.fits[static_cast<std::size_t>(N + i)];
-      pre.row(i) = unpose_scan(m, scans[static_cast<std::size_t>(i)], fp.jaw_rot, fp.jaw_trans).transpose();
-      post.row(i) = unpose_scan(m, scans[static_cast<std::size_t>(N + i)], fq.jaw_rot, fq.jaw_trans).transpose();
+      const auto p = static_cast<std::size_t>(i), q = static_cast<std::size_t>(N + i);
+      pre.row(i) = unpose_scan(m, scans[p], fr.jaw_rot[p], fr.jaw_trans[p]).transpose();
+      post.row(i) = unpose_scan(m, scans[q], fr.jaw_rot[q], fr.jaw_trans[q]).transpose();
     }
   }
   shape_samples = kept_samples;

@@ -35,9 +35,6 @@ namespace sculptor::learning {
 
 struct JointPoseOptions {
   std::vector<std::string> data_parts;  // parts in E_vert; empty = every part. Must hold "face".
-  // Every stride-th vertex of them enters E_vert: a subsample for fitting many scans (> 1 only
-  // with optimise_pose_space = false).
-  int data_stride = 1;
   double lambda_collision = 50.0;  // lambda_col (paper)
   double lambda_shape = 0.1;       // lambda_beta (paper)
   double lambda_trait = 0.1;       // lambda_gamma (paper)

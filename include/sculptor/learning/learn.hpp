@@ -46,13 +46,12 @@ struct NeutralisationOptions {
   // 0.5 deg unposed 20-28 of 40 scans and moved the neutral ones 0.40 mm, 1.0 deg 5-7 scans and
   // 0.08 mm (docs/learning.md). The generator's minor poses are 1-4 deg.
   double min_jaw_rot_deg = 1.0;
-  int fit_stride = 4;  // the pose fit uses every 4th vertex
   NeutraliseOptions face{};
   void validate() const;
 };
 
 // One iteration of the neutralisation, energies as means over the 2N scans. E_vert: squared
-// distance of the pose fit to the scan (mm^2 per vertex, the fit's subsample), E_sreg: squared
+// distance of the pose fit to the scan (mm^2 per vertex, every vertex), E_sreg: squared
 // distance of the neutralised face to the identity space (mm^2 per face vertex) plus the fit's
 // |beta|^2, |gamma|^2 priors. E_edge and E_lap are 0 (T_p is solved exactly, see above).
 struct NeutralisationIteration {
@@ -97,7 +96,6 @@ struct LearnOptions {
   // (relative); a last iteration that raised it is discarded. 1 = one pass, no LUCY fit.
   int max_alternations = 1;
   double alternation_tolerance = 1e-3;
-  int lucy_fit_stride = 4;  // the LUCY stage's fit uses every 4th vertex (JointPoseOptions.data_stride)
   // An ICT-FaceKit folder (empty = none): its 53 expressions become E, transferred onto the
   // learned mean face (expression_basis.hpp), and face_only.count faces sampled from its
   // identity space, with skulls fitted by the first model, join the post-op scans in the shape
