@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "sculptor/anatomy/expression.hpp"
+#include "sculptor/anatomy/nonneutral.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/mesh_io.hpp"
@@ -25,16 +26,26 @@ sl::SyntheticDatasetOptions small(int n) {
   return o;
 }
 
-// The folder layout of `sculptor synth population` (cli/synth.cpp), written here directly.
-void write_population(const std::filesystem::path& dir, int n, std::uint64_t seed) {
+// The folder layout of `sculptor synth population` (cli/synth.cpp), written here directly; with
+// `nonneutral` > 0 about that fraction of the subjects has its pre- or post-op scan taken not
+// neutral, the neutral meshes and nonneutral.json in truth/, as the command writes them.
+void write_population(const std::filesystem::path& dir, int n, std::uint64_t seed, double nonneutral = 0) {
   sa::AnatomyOptions ao;
   ao.resolution = sa::AnatomyResolution::coarse();
   for (int i = 0; i < n; ++i) {
     const auto sd = dir / fmt::format("subject_{:03d}", i);
     const sa::Subject pre = sa::generate_subject(sa::sample_params(seed + i), ao);
     const sa::SurgeryPlan plan = sa::sample_plan(seed + i, sa::measure(pre));
-    sa::write_subject(sd / "pre", pre);
-    sa::write_subject(sd / "post", sa::apply_surgery(pre, plan));
+    const sa::Subject post = sa::apply_surgery(pre, plan);
+    const auto nn = sa::sample_nonneutral_scan(seed + i, nonneutral);
+    sa::write_subject(sd / "pre", nn && !nn->post ? nn->apply(pre) : pre);
+    sa::write_subject(sd / "post", nn && nn->post ? nn->apply(post) : post);
+    if (nonneutral > 0) {
+      if (nn) sa::write_subject(sd / "truth" / (nn->post ? "post" : "pre"), nn->post ? post : pre);
+      std::filesystem::create_directories(sd / "truth");
+      sculptor::write_bytes_atomic(sd / "truth" / "nonneutral.json",
+                                   (nn ? nn->to_json() : nlohmann::json::object()).dump(2));
+    }
     sculptor::write_bytes_atomic(sd / "plan.json", plan.to_json().dump());
   }
 }
@@ -42,17 +53,34 @@ void write_population(const std::filesystem::path& dir, int n, std::uint64_t see
 }  // namespace
 
 TEST(Dataset, FolderMatchesTheInMemoryDataset) {
+  // Seeds 7, 8, 9 at non-neutral fraction 0.5: some subjects have a non-neutral scan, some not (asserted).
+  constexpr double kNonNeutral = 0.5;
   TempDir tmp;
-  write_population(tmp.path(), 3, 7);
+  write_population(tmp.path(), 3, 7, kNonNeutral);
   std::filesystem::create_directories(tmp / "subject_999");  // incomplete: no plan.json, skipped
   const sl::RegisteredDataset disk = sl::load_dataset(tmp.path());
-  const sl::RegisteredDataset mem = sl::synthetic_dataset(small(3));
+  sl::SyntheticDatasetOptions o = small(3);
+  o.nonneutral_fraction = kNonNeutral;
+  const sl::RegisteredDataset mem = sl::synthetic_dataset(o);
   ASSERT_EQ(disk.num_subjects(), 3);
   EXPECT_EQ(disk.ids[0], "subject_000");
   ASSERT_EQ(disk.pre.cols(), mem.pre.cols());
+  // The data covers both kinds of subject: at least one with a non-neutral scan, one without.
+  ASSERT_EQ(mem.nonneutral.size(), 3u);
+  int nonneutral = 0;
+  for (const nlohmann::json& j : mem.nonneutral) nonneutral += j.empty() ? 0 : 1;
+  EXPECT_GE(nonneutral, 1);
+  EXPECT_LE(nonneutral, 2);
+  EXPECT_GT((mem.pre - mem.pre_neutral).cwiseAbs().maxCoeff() + (mem.post - mem.post_neutral).cwiseAbs().maxCoeff(),
+            0.3);
   // PLY stores float32: ~1e-5 mm at head scale.
   EXPECT_LT((disk.pre - mem.pre).cwiseAbs().maxCoeff(), 1e-4);
   EXPECT_LT((disk.post - mem.post).cwiseAbs().maxCoeff(), 1e-4);
+  ASSERT_EQ(disk.pre_neutral.rows(), 3);
+  ASSERT_EQ(disk.post_neutral.rows(), 3);
+  EXPECT_LT((disk.pre_neutral - mem.pre_neutral).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_LT((disk.post_neutral - mem.post_neutral).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_EQ(disk.nonneutral, mem.nonneutral);
   EXPECT_EQ(disk.plans[1]["bsso_mm"], mem.plans[1]["bsso_mm"]);
   ASSERT_EQ(disk.landmarks.size(), mem.landmarks.size());
   for (std::size_t g = 0; g < disk.landmarks.size(); ++g) {
