@@ -223,9 +223,9 @@ TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
     }
   }
   EXPECT_GE(jaw_only, 3);
-  // Measured (20 coarse subjects, 10 of 40 scans non-neutral): 1.229 -> 0.523 mm on them,
-  // 0.084 mm on the neutral ones; held-out 1.487 -> 1.466 (truth model 1.472); subspaces 0.086
-  // -> 0.052 (shape), 0.197 -> 0.033 (trait).
+  // Measured (20 coarse subjects, 10 of 40 scans non-neutral): 1.2255 -> 0.5111 mm on them,
+  // 0.0814 mm on the neutral ones; held-out 1.5223 -> 1.4986 (truth model 1.5023); subspaces
+  // 0.0860 -> 0.0510 (shape), 0.1961 -> 0.0283 (trait).
   EXPECT_LT(bad_on, 0.6 * bad_off);
   EXPECT_LT(good_on, 0.15);
   EXPECT_LT(held_on, held_off);
