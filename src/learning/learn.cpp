@@ -3,11 +3,13 @@
 #include "sculptor/learning/expression_basis.hpp"
 #include "sculptor/learning/face_only.hpp"
 
+#include <omp.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <exception>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/model/fit.hpp"
@@ -238,20 +240,43 @@ ScanPoses fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::Vector
   fo.lambda_shape = o.joint_pose.lambda_shape;
   fo.lambda_trait = o.joint_pose.lambda_trait;
   const PoseFitter fitter(m, fo);
+  const std::size_t S = scans.size();
   ScanPoses out;
-  // One scan at a time: PoseFitter parallelises over the vertices inside.
-  for (const Eigen::VectorXd& y : scans) {
-    const PoseFitResult f = fitter.fit(y);
-    out.jaw_rot.push_back(f.jaw_rot);
-    out.jaw_trans.push_back(f.jaw_trans);
-    out.vert += f.data_term;
-    out.shape += fo.lambda_shape * f.shape.squaredNorm();
-    out.trait += fo.lambda_trait * f.trait.squaredNorm();
+  out.jaw_rot.resize(S);
+  out.jaw_trans.resize(S);
+  std::vector<double> vert(S), shape(S), trait(S);
+  std::exception_ptr error;
+  // The scans in parallel, each fit on one thread: PoseFitter's own parallel regions (one per
+  // evaluation) cost more in barriers than they gain when another process holds a core (the
+  // neutralisation test took 1.6-20 s with them, by load). The sums are taken in scan order, so
+  // the result does not depend on the thread count.
+#pragma omp parallel
+  {
+    omp_set_num_threads(1);  // this thread's nested regions (PoseFitter, ModelEvaluator)
+#pragma omp for schedule(dynamic, 1)
+    for (std::size_t s = 0; s < S; ++s) {
+      try {
+        const PoseFitResult f = fitter.fit(scans[s]);
+        out.jaw_rot[s] = f.jaw_rot;
+        out.jaw_trans[s] = f.jaw_trans;
+        vert[s] = f.data_term;
+        shape[s] = fo.lambda_shape * f.shape.squaredNorm();
+        trait[s] = fo.lambda_trait * f.trait.squaredNorm();
+      } catch (...) {
+#pragma omp critical(sculptor_fit_scan_poses)
+        if (!error) error = std::current_exception();
+      }
+    }
   }
-  const double S = static_cast<double>(scans.size());
-  out.vert /= S;
-  out.shape /= S;
-  out.trait /= S;
+  if (error) std::rethrow_exception(error);
+  for (std::size_t s = 0; s < S; ++s) {
+    out.vert += vert[s];
+    out.shape += shape[s];
+    out.trait += trait[s];
+  }
+  out.vert /= static_cast<double>(S);
+  out.shape /= static_cast<double>(S);
+  out.trait /= static_cast<double>(S);
   return out;
 }
 
