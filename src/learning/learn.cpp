@@ -1,8 +1,5 @@
 #include "sculptor/learning/learn.hpp"
 
-#include "sculptor/learning/expression_basis.hpp"
-#include "sculptor/learning/face_only.hpp"
-
 #include <omp.h>
 #include <spdlog/spdlog.h>
 
@@ -12,6 +9,8 @@
 #include <exception>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/learning/expression_basis.hpp"
+#include "sculptor/learning/face_only.hpp"
 #include "sculptor/model/fit.hpp"
 
 namespace sculptor::learning {
@@ -88,9 +87,10 @@ Pca pca(const Eigen::MatrixXd& X, int k, bool centred) {
 }
 
 void NeutralisationOptions::validate() const {
-  SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1, InvalidArgument,
-                 "NeutralisationOptions: iterations {}, fit_shape {}, fit_trait {} and identity_components {} must be "
-                 ">= 1",
+  SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1,
+                 InvalidArgument,
+                 "NeutralisationOptions: iterations {}, fit_shape {}, fit_trait {} and "
+                 "identity_components {} must be >= 1",
                  iterations, fit_shape, fit_trait, identity_components);
   SCULPTOR_CHECK(std::isfinite(min_jaw_rot_deg) && min_jaw_rot_deg >= 0, InvalidArgument,
                  "NeutralisationOptions.min_jaw_rot_deg is {}, expected >= 0", min_jaw_rot_deg);
@@ -113,8 +113,8 @@ void LearnOptions::validate(const RegisteredDataset& data) const {
                  data.parts.size());
   face_only.validate();
   SCULPTOR_CHECK(max_alternations >= 1 && alternation_tolerance >= 0, InvalidArgument,
-                 "learn: max_alternations {} must be >= 1, alternation_tolerance {} >= 0", max_alternations,
-                 alternation_tolerance);
+                 "learn: max_alternations {} must be >= 1, alternation_tolerance {} >= 0",
+                 max_alternations, alternation_tolerance);
   if (pose_method == PoseMethod::Joint || max_alternations > 1 || neutralise.enabled) joint_pose.validate();
   if (neutralise.enabled) neutralise.validate();
   SCULPTOR_CHECK(face_only.count == 0 || !ict_facekit.empty(), InvalidArgument,
@@ -235,7 +235,8 @@ struct ScanPoses {
   double total() const { return vert + shape + trait; }
 };
 
-ScanPoses fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans, const LearnOptions& o) {
+ScanPoses fit_scan_poses(const SculptorModel& m, const std::vector<Eigen::VectorXd>& scans,
+                         const LearnOptions& o) {
   FitOptions fo;
   fo.lambda_shape = o.joint_pose.lambda_shape;
   fo.lambda_trait = o.joint_pose.lambda_trait;
@@ -331,7 +332,8 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
       rec.max_jaw_rot_deg = std::max(rec.max_jaw_rot_deg, deg);
       const bool posed = deg >= no.min_jaw_rot_deg;
       rec.posed_scans += posed ? 1 : 0;
-      unposed[si] = posed ? unpose_scan(fm, scans[si], fr.jaw_rot[si], fr.jaw_trans[si]) : scans[si];
+      unposed[si] =
+          posed ? unpose_scan(fm, scans[si], fr.jaw_rot[si], fr.jaw_trans[si]) : scans[si];
     }
     rec.mean_jaw_rot_deg = sum_deg / S;
     // E_sreg's identity space: the unposed faces with their current expressions taken out.

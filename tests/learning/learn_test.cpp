@@ -29,7 +29,8 @@ sl::SyntheticDatasetOptions small(int n) {
 // The folder layout of `sculptor synth population` (cli/synth.cpp), written here directly; with
 // `nonneutral` > 0 about that fraction of the subjects has its pre- or post-op scan taken not
 // neutral, the neutral meshes and nonneutral.json in truth/, as the command writes them.
-void write_population(const std::filesystem::path& dir, int n, std::uint64_t seed, double nonneutral = 0) {
+void write_population(const std::filesystem::path& dir, int n, std::uint64_t seed,
+                      double nonneutral = 0) {
   sa::AnatomyOptions ao;
   ao.resolution = sa::AnatomyResolution::coarse();
   for (int i = 0; i < n; ++i) {
@@ -53,7 +54,8 @@ void write_population(const std::filesystem::path& dir, int n, std::uint64_t see
 }  // namespace
 
 TEST(Dataset, FolderMatchesTheInMemoryDataset) {
-  // Seeds 7, 8, 9 at non-neutral fraction 0.5: some subjects have a non-neutral scan, some not (asserted).
+  // Seeds 7, 8, 9 at non-neutral fraction 0.5: some subjects have a non-neutral scan, some not
+  // (asserted).
   constexpr double kNonNeutral = 0.5;
   TempDir tmp;
   write_population(tmp.path(), 3, 7, kNonNeutral);
@@ -71,7 +73,8 @@ TEST(Dataset, FolderMatchesTheInMemoryDataset) {
   for (const nlohmann::json& j : mem.nonneutral) nonneutral += j.empty() ? 0 : 1;
   EXPECT_GE(nonneutral, 1);
   EXPECT_LE(nonneutral, 2);
-  EXPECT_GT((mem.pre - mem.pre_neutral).cwiseAbs().maxCoeff() + (mem.post - mem.post_neutral).cwiseAbs().maxCoeff(),
+  EXPECT_GT((mem.pre - mem.pre_neutral).cwiseAbs().maxCoeff() +
+                (mem.post - mem.post_neutral).cwiseAbs().maxCoeff(),
             0.3);
   // PLY stores float32: ~1e-5 mm at head scale.
   EXPECT_LT((disk.pre - mem.pre).cwiseAbs().maxCoeff(), 1e-4);

@@ -197,15 +197,15 @@ TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
                 on.report.neutralisation.back().phi_sum[static_cast<std::size_t>(r)]);
   }
   ASSERT_EQ(on.report.neutralisation.size(), 3u);
-  // Fitted jaw rotations of the last iteration against the generator's openings. Measured (PoseFitter,
-  // all vertices): jaw only 1.97 -> 1.73, 3.39 -> 2.59, 3.89 -> 3.12, 1.76 -> 1.36 deg (ratios 0.76-0.88);
-  // jaw + expression 1.27 -> 1.04, 1.37 -> 0.83, 1.38 -> 0.34; expression only 0.04-0.29 deg. They are
-  // low because the pose fit's shape and trait spaces are learned from these same scans and absorb
-  // part of the opening (docs/learning.md: the same fit with a model learned from the neutral truth
-  // is within 0.3 deg; the alternation converges only slowly). The bounds: jaw-only ratios 0.65-1.10
-  // (measured 0.76-0.88; 1.10 = the truth model's own overestimate, 2.11 for 1.97, with margin),
-  // no scan above its truth by more than that model's fit noise (0.3 deg), expression-only scans below
-  // min_jaw_rot_deg (not unposed).
+  // Fitted jaw rotations of the last iteration against the generator's openings. Measured
+  // (PoseFitter, all vertices): jaw only 1.97 -> 1.73, 3.39 -> 2.59, 3.89 -> 3.12, 1.76 -> 1.36 deg
+  // (ratios 0.76-0.88); jaw + expression 1.27 -> 1.04, 1.37 -> 0.83, 1.38 -> 0.34; expression only
+  // 0.04-0.29 deg. They are low because the pose fit's shape and trait spaces are learned from
+  // these same scans and absorb part of the opening (docs/learning.md: the same fit with a model
+  // learned from the neutral truth is within 0.3 deg; the alternation converges only slowly). The
+  // bounds: jaw-only ratios 0.65-1.10 (measured 0.76-0.88; 1.10 = the truth model's own
+  // overestimate, 2.11 for 1.97, with margin), no scan above its truth by more than that model's
+  // fit noise (0.3 deg), expression-only scans below min_jaw_rot_deg (not unposed).
   const sl::NeutralisationIteration& last = on.report.neutralisation.back();
   const double min_deg = sl::NeutralisationOptions{}.min_jaw_rot_deg;
   int jaw_only = 0;
