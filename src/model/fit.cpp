@@ -157,10 +157,15 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z, const PoseFitResult* sta
   for (const int v : static_) {
     Eigen::Vector3d d = mean_.segment<3>(3 * v) - z.segment<3>(3 * v);
     if (sqrt_weights) {
-      // Dynamic sizes: GCC 12 misreads the bounds of the fixed-size products here.
-      const Eigen::MatrixXd S = (*sqrt_weights)[static_cast<std::size_t>(v)];
-      const Eigen::MatrixXd SB = S * basis_.middleRows(3 * v, 3);
-      d = Eigen::Vector3d(S * Eigen::VectorXd(d));
+      // Written out: GCC 12 (-O3, AVX-512) misreads the bounds of Eigen's 3x3 products here.
+      const Eigen::Matrix3d& S = (*sqrt_weights)[static_cast<std::size_t>(v)];
+      Eigen::MatrixXd SB(3, k);
+      for (int a = 0; a < 3; ++a)
+        for (int col = 0; col < k; ++col)
+          SB(a, col) = S(a, 0) * basis_(3 * v, col) + S(a, 1) * basis_(3 * v + 1, col) +
+                       S(a, 2) * basis_(3 * v + 2, col);
+      const double d0 = d(0), d1 = d(1), d2 = d(2);
+      for (int a = 0; a < 3; ++a) d(a) = S(a, 0) * d0 + S(a, 1) * d1 + S(a, 2) * d2;
       weighted_gram.noalias() += SB.transpose() * SB;
       g0.noalias() += SB.transpose() * d;
     } else {
