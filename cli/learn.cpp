@@ -48,6 +48,7 @@ Run add_learn(CLI::App& app) {
     int alternations = 1;
     std::string neutralise = "on";
     int neutralise_iterations = 3;
+    std::string identity_basis = "dataset";
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
@@ -74,6 +75,10 @@ Run add_learn(CLI::App& app) {
   cmd->add_option("--neutralise-iterations", o->neutralise_iterations,
                   "Neutralisation iterations (the first fits pose only)")
       ->check(CLI::Range(1, 20));
+  cmd->add_option("--identity-basis", o->identity_basis,
+                  "Neutralisation's identity space (E_sreg): dataset (the scans' face PCA), ict "
+                  "(ICT-FaceKit's identity modes, the paper's; needs --ict) or both")
+      ->check(CLI::IsMember({"dataset", "ict", "both"}));
   cmd->add_option("--textures", o->textures,
                   "Folder of MakeHuman skin textures (*_diffuse*.png + human_full_size.threejs.json); "
                   "'none' = procedural only");
@@ -96,6 +101,12 @@ Run add_learn(CLI::App& app) {
     lo.max_alternations = o->alternations;
     lo.neutralise.enabled = o->neutralise == "on";
     lo.neutralise.iterations = o->neutralise_iterations;
+    SCULPTOR_CHECK(o->identity_basis == "dataset" || !o->ict.empty(), InvalidArgument,
+                   "--identity-basis {} needs --ict DIR (the ICT-FaceKit folder)", o->identity_basis);
+    using IdentityBasis = learning::NeutralisationOptions::IdentityBasis;
+    lo.neutralise.identity_basis = o->identity_basis == "ict"    ? IdentityBasis::IctFaceKit
+                                   : o->identity_basis == "both" ? IdentityBasis::Both
+                                                                 : IdentityBasis::Dataset;
     learning::LearnReport lr;
     SculptorModel m = learning::learn_model(data, lo, &lr);
     learning::AppearanceOptions ao;

@@ -304,8 +304,12 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
   fit.pose_method = PoseMethod::KnownTemplates;
   const bool with_pose = o.learn_pose && !data.posed.empty();
   const bool with_ict = !o.ict_facekit.empty() && o.transfer_expressions;
+  const bool ict_sreg = no.identity_basis != NeutralisationOptions::IdentityBasis::Dataset;
+  SCULPTOR_CHECK(!ict_sreg || !o.ict_facekit.empty(), InvalidArgument,
+                 "NeutralisationOptions.identity_basis IctFaceKit/Both needs LearnOptions.ict_facekit");
   IctFaceKit ict;
-  if (with_ict) ict = read_ict_facekit(o.ict_facekit);
+  if (with_ict || ict_sreg) ict = read_ict_facekit(o.ict_facekit);
+  ExpressionBasis ict_identity;  // transferred once, to the first iteration's mean face
   for (int iter = 0; iter < no.iterations; ++iter) {
     NeutralisationIteration rec;
     rec.expression = iter > 0;
@@ -340,7 +344,30 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
     Eigen::MatrixXd faces(S, nf);
     for (int s = 0; s < S; ++s)
       faces.row(s) = (unposed[static_cast<std::size_t>(s)].segment(f0, nf) - expr[static_cast<std::size_t>(s)]).transpose();
-    const Pca identity = pca(faces, std::min(no.identity_components, S - 1), /*centred=*/true);
+    Pca identity = pca(faces, std::min(no.identity_components, S - 1), /*centred=*/true);
+    if (no.identity_basis != NeutralisationOptions::IdentityBasis::Dataset) {
+      if (ict_identity.E.size() == 0) {
+        Eigen::VectorXi ibug;
+        ict_identity = transfer_identity(mean_face(fm, &ibug), ibug, ict);
+      }
+      // ICT's modes, each 1 sd: unit columns with the mode's variance, about the mean face.
+      const Eigen::Index ki = ict_identity.E.cols();
+      const bool both = no.identity_basis == NeutralisationOptions::IdentityBasis::Both;
+      const Eigen::Index k0 = both ? identity.components.cols() : 0;
+      Eigen::MatrixXd C(nf, k0 + ki);
+      Eigen::VectorXd var(k0 + ki);
+      if (both) {
+        C.leftCols(k0) = identity.components;
+        var.head(k0) = identity.variance;
+      }
+      for (Eigen::Index c = 0; c < ki; ++c) {
+        const double n = ict_identity.E.col(c).norm();
+        C.col(k0 + c) = ict_identity.E.col(c) / std::max(n, 1e-300);
+        var(k0 + c) = n * n;
+      }
+      identity.components = C;
+      identity.variance = var;
+    }
     // E: the paired expression scans against the current post-op templates (+ ICT's).
     Eigen::MatrixXd E(nf, 0);
     if (rec.expression) {

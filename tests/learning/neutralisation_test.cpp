@@ -5,6 +5,7 @@
 
 #include <Eigen/QR>
 #include <chrono>
+#include <filesystem>
 
 #include "sculptor/anatomy/nonneutral.hpp"
 #include "sculptor/core/file.hpp"
@@ -256,4 +257,56 @@ TEST(Neutralisation, DoesNotHarmNeutralData) {
   // Measured with 20 subjects, 3 iterations: 0.0046 mm, 1.4720 -> 1.4721 mm.
   EXPECT_LT(moved, 0.05);
   EXPECT_LT(held_on, 1.01 * held_off);
+}
+
+// E_sreg's identity space (NeutralisationOptions.identity_basis): the dataset's own face PCA,
+// ICT-FaceKit's identity modes (the paper's choice), or both, on the data of the test above.
+TEST(Neutralisation, IdentityBasisChoices) {
+  const std::filesystem::path ict = "../shared/data/ict-facekit";
+  if (!std::filesystem::exists(ict / "ict_facekit_shapes.npz"))
+    GTEST_SKIP() << "ICT-FaceKit not found at " << ict << " (see ../shared/data/README.md)";
+  const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.5, 11));
+  std::vector<int> bad, good;
+  for (int i = 0; i < d.num_subjects(); ++i) {
+    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
+    for (int state = 0; state < 2; ++state) {
+      const bool nn = !j.empty() && (j["state"] == "post") == (state == 1);
+      (nn ? bad : good).push_back(state * d.num_subjects() + i);
+    }
+  }
+  Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols());
+  truth << d.pre_neutral, d.post_neutral;
+  using B = sl::NeutralisationOptions::IdentityBasis;
+  double bad_rms[3], good_rms[3];
+  for (const B b : {B::Dataset, B::IctFaceKit, B::Both}) {
+    sl::LearnOptions lo;
+    lo.num_shape = 8;
+    lo.num_trait = 4;
+    lo.neutralise.enabled = true;
+    lo.neutralise.identity_basis = b;
+    lo.ict_facekit = ict;
+    lo.transfer_expressions = false;  // E from the dataset only: the comparison is E_sreg's space
+    lo.face_only.count = 0;
+    sl::LearnReport rep;
+    sl::learn_model(d, lo, &rep);
+    Eigen::MatrixXd templ(truth.rows(), truth.cols());
+    templ << rep.neutral_pre, rep.neutral_post;
+    const int k = static_cast<int>(b);
+    bad_rms[k] = mean_rms(templ, truth, bad);
+    good_rms[k] = mean_rms(templ, truth, good);
+    std::printf("identity basis %d: non-neutral templates %.4f mm, neutral %.4f mm; phi sum mean %.3f\n", k,
+                bad_rms[k], good_rms[k], rep.neutralisation.back().mean_phi);
+  }
+  Eigen::MatrixXd scans(truth.rows(), truth.cols());
+  scans << d.pre, d.post;
+  const double bad_off = mean_rms(scans, truth, bad);
+  // Measured (2026-12-18): non-neutral 1.2255 mm without the stage; 0.5111 / 0.5570 / 0.5655 mm
+  // (dataset / ICT / both), neutral 0.0814 / 0.1025 / 0.0677 mm. ICT's identity modes do not span
+  // the synthetic faces, so phi takes up part of the identity residual (phi sum 0.213 vs 0.125):
+  // the dataset's PCA stays the default.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_LT(bad_rms[k], 0.6 * bad_off) << k;
+    EXPECT_LT(good_rms[k], 0.15) << k;
+  }
+  EXPECT_LE(bad_rms[0], bad_rms[1]);
 }

@@ -41,6 +41,12 @@ struct NeutralisationOptions {
   int iterations = 3;
   int fit_shape = 10, fit_trait = 5;  // the pose-fit model (clamped to what the data gives)
   int identity_components = 10;       // E_sreg's identity PCA (clamped)
+  // E_sreg's identity space. Dataset: the PCA of the current templates' faces (they contain
+  // what is not yet removed, so part of each expression hides in it). IctFaceKit: the paper's
+  // choice, ICT-FaceKit's identity modes transferred to the face (needs LearnOptions.ict_facekit;
+  // about the current templates' mean face). Both: the two together.
+  enum class IdentityBasis { Dataset, IctFaceKit, Both };
+  IdentityBasis identity_basis = IdentityBasis::Dataset;
   // Jaw rotations below this are fit noise, not pose, and are not removed: on exactly neutral
   // coarse synthetic scans the fit finds up to 0.6-1.1 deg (shape residual absorbed by theta);
   // 0.5 deg unposed 20-28 of 40 scans and moved the neutral ones 0.40 mm, 1.0 deg 5-7 scans and
