@@ -63,6 +63,17 @@ double subspace_error(const Eigen::MatrixXf& ref, const Eigen::MatrixXf& m, int 
   return (R - Q * (Q.transpose() * R)).norm() / R.norm();
 }
 
+// Scan rows of [pre; post] whose scan is non-neutral (bad) or neutral (good).
+void split_scans(const sl::RegisteredDataset& d, std::vector<int>& bad, std::vector<int>& good) {
+  for (int i = 0; i < d.num_subjects(); ++i) {
+    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
+    for (int state = 0; state < 2; ++state) {
+      const bool nn = !j.empty() && (j["state"] == "post") == (state == 1);
+      (nn ? bad : good).push_back(state * d.num_subjects() + i);
+    }
+  }
+}
+
 struct Learned {
   sculptor::SculptorModel model;
   sl::LearnReport report;
@@ -154,13 +165,7 @@ TEST(Neutralisation, RemovesMinorPoseAndExpressionBeforeLearning) {
   const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.5, 11));
   const sl::RegisteredDataset held = sl::synthetic_dataset(data_options(6, 0, 101));
   std::vector<int> bad, good;  // (scan row in [pre; post]) non-neutral / neutral
-  for (int i = 0; i < d.num_subjects(); ++i) {
-    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
-    for (int state = 0; state < 2; ++state) {
-      const bool nn = !j.empty() && (j["state"] == "post") == (state == 1);
-      (nn ? bad : good).push_back(state * d.num_subjects() + i);
-    }
-  }
+  split_scans(d, bad, good);
   ASSERT_GE(bad.size(), 6u);
   Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols()), scans(truth.rows(), truth.cols());
   truth << d.pre_neutral, d.post_neutral;
@@ -267,13 +272,7 @@ TEST(Neutralisation, IdentityBasisChoices) {
     GTEST_SKIP() << "ICT-FaceKit not found at " << ict << " (see ../shared/data/README.md)";
   const sl::RegisteredDataset d = sl::synthetic_dataset(data_options(20, 0.5, 11));
   std::vector<int> bad, good;
-  for (int i = 0; i < d.num_subjects(); ++i) {
-    const nlohmann::json& j = d.nonneutral[static_cast<std::size_t>(i)];
-    for (int state = 0; state < 2; ++state) {
-      const bool nn = !j.empty() && (j["state"] == "post") == (state == 1);
-      (nn ? bad : good).push_back(state * d.num_subjects() + i);
-    }
-  }
+  split_scans(d, bad, good);
   Eigen::MatrixXd truth(2 * d.num_subjects(), d.pre.cols());
   truth << d.pre_neutral, d.post_neutral;
   using B = sl::NeutralisationOptions::IdentityBasis;
