@@ -56,6 +56,22 @@ Frame frame_of(const Plot& p) {
   return {x0, x1, y0, y1, 70.0, p.width - 20.0, 40.0, p.height - 50.0};
 }
 
+// Baseline y (pixels) of the legend's first entry: top right, or bottom right when a curve
+// passes through the top box and not through the bottom one (compactness curves end at 1).
+double legend_first_y(const Plot& p, const Frame& f) {
+  const double h = 16.0 * static_cast<double>(p.series.size());
+  auto crossed = [&](double box_top) {
+    for (const PlotSeries& s : p.series)
+      for (std::size_t i = 0; i < s.x.size(); ++i) {
+        const double x = f.px(s.x[i]), y = f.py(s.y[i]);
+        if (x >= f.right - 155 && y >= box_top && y <= box_top + h + 4) return true;
+      }
+    return false;
+  };
+  const double top = f.top + 6, bottom = f.bottom - h - 6;
+  return (crossed(top) && !crossed(bottom) ? bottom : top) + 8;
+}
+
 std::string hex(const Eigen::Vector3d& c) {
   auto u = [](double v) { return static_cast<int>(std::lround(std::clamp(v, 0.0, 1.0) * 255)); };
   return fmt::format("#{:02x}{:02x}{:02x}", u(c.x()), u(c.y()), u(c.z()));
@@ -122,6 +138,7 @@ void Plot::validate() const {
 std::string plot_svg(const Plot& p) {
   p.validate();
   const Frame f = frame_of(p);
+  const double legend_y = legend_first_y(p, f);
   std::string svg = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" "
       "font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n",
@@ -157,7 +174,7 @@ std::string plot_svg(const Plot& p) {
     std::string pts;
     for (std::size_t i = 0; i < s.x.size(); ++i) pts += fmt::format("{:.1f},{:.1f} ", f.px(s.x[i]), f.py(s.y[i]));
     svg += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n", pts, hex(s.color));
-    const double ly = f.top + 14 + 16.0 * static_cast<double>(k);
+    const double ly = legend_y + 16.0 * static_cast<double>(k);
     svg += fmt::format("<line x1=\"{:.1f}\" y1=\"{:.1f}\" x2=\"{:.1f}\" y2=\"{:.1f}\" stroke=\"{}\" stroke-width=\"2\"/>\n",
                        f.right - 150, ly, f.right - 130, ly, hex(s.color));
     svg += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\">{}</text>\n", f.right - 125, ly + 4, xml_escape(s.name));
@@ -169,6 +186,7 @@ std::string plot_svg(const Plot& p) {
 Image plot_image(const Plot& p) {
   p.validate();
   const Frame f = frame_of(p);
+  const double legend_y = legend_first_y(p, f);
   Image im = filled_image(p.width, p.height, Eigen::Vector3d::Ones());
   const Eigen::Vector3d black = Eigen::Vector3d::Zero(), grid = Eigen::Vector3d::Constant(0.87);
   const TextSize ts = text_size(p.title, 2);
@@ -205,7 +223,7 @@ Image plot_image(const Plot& p) {
     for (std::size_t i = 0; i + 1 < s.x.size(); ++i)
       line(im, f.px(s.x[i]), f.py(s.y[i]), f.px(s.x[i + 1]), f.py(s.y[i + 1]), s.color, 2);
     if (s.x.size() == 1) line(im, f.px(s.x[0]) - 2, f.py(s.y[0]), f.px(s.x[0]) + 2, f.py(s.y[0]), s.color, 3);
-    const double ly = f.top + 14 + 16.0 * static_cast<double>(k);
+    const double ly = legend_y + 16.0 * static_cast<double>(k);
     line(im, f.right - 150, ly, f.right - 130, ly, s.color, 2);
     draw_text(im, static_cast<int>(f.right) - 125, static_cast<int>(ly) - 4, s.name, black);
   }
