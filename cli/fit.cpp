@@ -189,9 +189,7 @@ Run add_fit(CLI::App& app) {
         spdlog::info("fit: rigid start from {} landmarks of {}", n, o->landmarks);
       }
       const MeshFitResult r = fit_to_surfaces(model, observed, fo, po, mo);
-      params.shape = r.fit.shape.cast<float>();
-      params.trait = r.fit.trait.cast<float>();
-      if (o->pose) params = r.fit.params();
+      params = r.fit.params();  // the jaw pose stays zero without --pose
       fitted = r.fit.vertices;
       report["energy"] = r.fit.energy;
       report["rounds"] = r.rounds.size();

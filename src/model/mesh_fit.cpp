@@ -332,7 +332,8 @@ MeshFitResult fit_to_surfaces(const SculptorModel& m, const std::vector<ScanSurf
   // frame) and scan vertices to the fitted surface (back, model frame).
   auto match_all = [&](MeshFitRound& rec) {
     double sq = 0, back_sq = 0;
-    rec.matched = rec.dropped = rec.scan_matched = 0;
+    int observed = 0;
+    rec.matched = rec.scan_matched = 0;
     const Eigen::Matrix3d& R = out.rotation;
     const Eigen::Vector3d& t = out.translation;
     const Eigen::Matrix3d Rt = R.transpose();
@@ -364,7 +365,7 @@ MeshFitResult fit_to_surfaces(const SculptorModel& m, const std::vector<ScanSurf
         ++rec.matched;
         sq += r.distance * r.distance;
       }
-      rec.dropped += mp.num_vertices;
+      observed += mp.num_vertices;
       if (o.scan_to_model_weight == 0) continue;
       const TriangleBvh model_surface(fitted, mp.faces);
       std::vector<BackMatch>& bi = back[i];
@@ -388,7 +389,7 @@ MeshFitResult fit_to_surfaces(const SculptorModel& m, const std::vector<ScanSurf
         back_sq += b.on_model.distance * b.on_model.distance;
       }
     }
-    rec.dropped -= rec.matched;
+    rec.dropped = observed - rec.matched;
     SCULPTOR_CHECK(rec.matched >= 3, NumericalError,
                    "fit_to_surfaces: {} of {} model vertices have a match within {} mm of the scan "
                    "(is the scan in the model's frame? see MeshFitOptions.initial_rotation)",
