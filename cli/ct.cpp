@@ -33,9 +33,11 @@ Run add_ct(CLI::App& app) {
     double bone_threshold = 0, bone_iso = 0, skin_iso = 0;
     std::vector<double> spacing;
     int bone_vertices = 0, face_vertices = 0, smoothing = 15;
+    double face_resolution = 1.0;
     bool no_split = false, no_crop = false;
     std::vector<std::string> flip;
     double window_lo = -1000, window_hi = 2000;
+    std::string orientation = "auto";
   };
   auto o = std::make_shared<Options>();
   seg->add_option("volume", o->input, "CT volume (file or folder)")->required();
@@ -51,19 +53,27 @@ Run add_ct(CLI::App& app) {
   seg->add_option("--spacing", o->spacing, "Voxel spacing X,Y,Z in mm (slice stacks; overrides headers)")
       ->delimiter(',')
       ->expected(3);
-  seg->add_option("--window", o->window_lo, "8-bit slice stacks: HU of grey value 0 (default -1000)");
-  seg->add_option("--window-high", o->window_hi, "8-bit slice stacks: HU of grey value 255 (default 2000)");
+  auto* window_lo = seg->add_option("--window", o->window_lo,
+                                    "8-bit slice stacks: HU of grey value 0 (default: inferred from the histogram)");
+  auto* window_hi = seg->add_option("--window-high", o->window_hi,
+                                    "8-bit slice stacks: HU of grey value 255 (default: inferred from the histogram)");
+  seg->add_option("--orientation", o->orientation,
+                  "auto: up and forward decided from the anatomy (the header's where a cue is weak; "
+                  "report.json 'orientation' lists the cues); header: as the file says")
+      ->check(CLI::IsMember({"auto", "header"}));
   seg->add_option("--bone-vertices", o->bone_vertices, "Decimate each bone to about N vertices");
   seg->add_option("--face-vertices", o->face_vertices, "Decimate the face to about N vertices");
+  seg->add_option("--face-resolution", o->face_resolution,
+                  "Contour the skin on blocks of about this many mm (default 1; 0 = the CT's voxels)");
   seg->add_option("--smoothing", o->smoothing, "Windowed-sinc iterations (0 = none)");
   seg->add_option("--flip", o->flip,
-                  "Mirror voxel axes i,j,k whose header orientation is wrong (e.g. --flip k for "
-                  "slices stored top to bottom without a header saying so)")
+                  "Mirror voxel axes i,j,k before anything else (an override; the orientation is "
+                  "otherwise decided from the anatomy, see --orientation)")
       ->delimiter(',')
       ->check(CLI::IsMember({"i", "j", "k"}));
   seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
   seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
-  return [o] {
+  return [o, window_lo, window_hi] {
     namespace fs = std::filesystem;
     const auto t0 = std::chrono::steady_clock::now();
     volume::ReadVolumeOptions ro;
@@ -94,9 +104,13 @@ Run add_ct(CLI::App& app) {
     so.skin_iso_hu = o->skin_iso;
     so.bone_target_vertices = o->bone_vertices;
     so.face_target_vertices = o->face_vertices;
+    so.face_resolution_mm = o->face_resolution;
     so.smoothing_iterations = o->smoothing;
     so.separate_jaws = !o->no_split;
     so.crop_face = !o->no_crop;
+    so.orient_from_anatomy = o->orientation == "auto" && o->flip.empty();  // --flip: the user knows
+    // A window given by the user makes the values HU; clipping and saturation are still detected.
+    so.calibration.stored_is_hu = window_lo->count() > 0 || window_hi->count() > 0;
     if (!o->landmarks.empty()) so.landmarks = io::read_landmarks(o->landmarks);
     int n = 0;
     so.progress = [&n](const std::string& step) { spdlog::info("ct segment: [{}/9] {}", ++n, step); };

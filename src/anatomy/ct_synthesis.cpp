@@ -327,16 +327,39 @@ TriMesh closed_head(const TriMesh& face, double back_mm) {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& [a, b] : boundary) centroid += face.V.row(a).transpose();
   centroid /= static_cast<double>(boundary.size());
+  // A dome, not a cone: rings p = c + (b - c) cos t + d sin t, t in (0, pi/2], from each boundary
+  // vertex b to the apex c + d (an ellipsoidal cap, round at the back like a head; a cone's
+  // point stood out of the back as sharply as a nose and misled the orientation from anatomy).
+  constexpr int kRings = 8;
+  std::map<int, int> slot;  // boundary vertex -> index in a ring
+  for (const auto& [a, b] : boundary) slot.try_emplace(a, static_cast<int>(slot.size()));
+  const int nb = static_cast<int>(slot.size()), nf = static_cast<int>(face.V.rows());
+  Eigen::Vector3d apex_pos = centroid;
+  apex_pos.z() = face.V.col(2).minCoeff() - back_mm;
+  const Eigen::Vector3d d = apex_pos - centroid;
   TriMesh head;
-  head.V.resize(face.V.rows() + 1, 3);
-  head.V.topRows(face.V.rows()) = face.V;
-  centroid.z() = face.V.col(2).minCoeff() - back_mm;
-  head.V.row(face.V.rows()) = centroid.transpose();
-  head.F.resize(face.F.rows() + static_cast<Eigen::Index>(boundary.size()), 3);
+  head.V.resize(nf + (kRings - 1) * nb + 1, 3);
+  head.V.topRows(nf) = face.V;
+  auto ring_vertex = [&](int ring, int v) { return ring == 0 ? v : nf + (ring - 1) * nb + slot.at(v); };
+  for (int ring = 1; ring < kRings; ++ring) {
+    const double t = 0.5 * M_PI * ring / kRings;
+    for (const auto& [v, i] : slot)
+      head.V.row(ring_vertex(ring, v)) =
+          (centroid + (face.V.row(v).transpose() - centroid) * std::cos(t) + d * std::sin(t)).transpose();
+  }
+  const int apex = nf + (kRings - 1) * nb;
+  head.V.row(apex) = apex_pos.transpose();
+  const Eigen::Index nfaces = face.F.rows() + static_cast<Eigen::Index>(boundary.size()) * (2 * kRings - 1);
+  head.F.resize(nfaces, 3);
   head.F.topRows(face.F.rows()) = face.F;
-  const int apex = static_cast<int>(face.V.rows());
-  for (std::size_t e = 0; e < boundary.size(); ++e)
-    head.F.row(face.F.rows() + static_cast<Eigen::Index>(e)) << boundary[e].second, boundary[e].first, apex;
+  Eigen::Index row = face.F.rows();
+  for (const auto& [a, b] : boundary) {
+    for (int ring = 1; ring < kRings; ++ring) {
+      head.F.row(row++) << ring_vertex(ring - 1, b), ring_vertex(ring - 1, a), ring_vertex(ring, a);
+      head.F.row(row++) << ring_vertex(ring - 1, b), ring_vertex(ring, a), ring_vertex(ring, b);
+    }
+    head.F.row(row++) << ring_vertex(kRings - 1, b), ring_vertex(kRings - 1, a), apex;
+  }
   double volume = 0;  // signed, by the divergence theorem
   for (int f = 0; f < head.num_faces(); ++f)
     volume += head.V.row(head.F(f, 0)).dot(head.V.row(head.F(f, 1)).cross(head.V.row(head.F(f, 2)))) / 6;

@@ -23,208 +23,18 @@
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/volume/surface.hpp"
+#include "volume/masks.hpp"
 
 namespace sculptor::volume {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-// A box of voxels [lo, hi) of a grid, and index helpers.
-struct Grid {
-  Eigen::Vector3i dims;
-  std::size_t n() const { return static_cast<std::size_t>(dims.x()) * dims.y() * dims.z(); }
-  std::size_t idx(int i, int j, int k) const {
-    return (static_cast<std::size_t>(k) * dims.y() + j) * dims.x() + i;
-  }
-  Eigen::Vector3i ijk(std::size_t p) const {
-    const int i = static_cast<int>(p % dims.x());
-    const std::size_t q = p / dims.x();
-    return {i, static_cast<int>(q % dims.y()), static_cast<int>(q / dims.y())};
-  }
-};
-
-// Breadth-first growth over the 6 face neighbours for `steps` voxel steps from `front`:
-// `join(p, q)` says whether neighbour q of front voxel p joins the next front (and marks it).
-// Returns every voxel that joined.
-template <class Join>
-std::vector<std::size_t> grow_by_steps(const Grid& g, std::vector<std::size_t> front, int steps, Join&& join) {
-  std::vector<std::size_t> joined;
-  for (int s = 0; s < steps && !front.empty(); ++s) {
-    std::vector<std::size_t> next;
-    for (std::size_t p : front) {
-      const Eigen::Vector3i c = g.ijk(p);
-      for (int a = 0; a < 3; ++a)
-        for (int dlt : {-1, 1}) {
-          Eigen::Vector3i e = c;
-          e(a) += dlt;
-          if (e(a) < 0 || e(a) >= g.dims(a)) continue;
-          const std::size_t q = g.idx(e.x(), e.y(), e.z());
-          if (join(p, q)) next.push_back(q);
-        }
-    }
-    joined.insert(joined.end(), next.begin(), next.end());
-    front.swap(next);
-  }
-  return joined;
-}
-
-// 6-connected labelling of voxels with mask[p] == value; labels start at 1 (0 = not in mask).
-// Returns the number of components and fills sizes (index = label). Works on runs along i
-// (union-find of runs that overlap in the neighbouring row and slice), which is several times
-// faster than a voxel flood on head-sized volumes.
-int label_components(const Grid& g, const std::vector<std::uint8_t>& mask, std::uint8_t value,
-                     std::vector<int>& labels, std::vector<std::size_t>& sizes,
-                     std::vector<bool>* touches_border = nullptr) {
-  const int nx = g.dims.x(), ny = g.dims.y(), nz = g.dims.z();
-  struct Run {
-    int i0, i1;  // [i0, i1)
-  };
-  std::vector<Run> runs;
-  std::vector<std::size_t> row_start(static_cast<std::size_t>(ny) * nz + 1, 0);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
-      row_start[row] = runs.size();
-      const std::uint8_t* m = mask.data() + g.idx(0, j, k);
-      int i = 0;
-      while (i < nx) {
-        while (i < nx && m[i] != value) ++i;
-        if (i == nx) break;
-        const int i0 = i;
-        while (i < nx && m[i] == value) ++i;
-        runs.push_back({i0, i});
-      }
-    }
-  row_start.back() = runs.size();
-  std::vector<std::uint32_t> parent(runs.size());
-  std::iota(parent.begin(), parent.end(), 0u);
-  auto find = [&](std::uint32_t x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  auto unite_rows = [&](std::size_t ra, std::size_t rb) {  // runs of two neighbouring rows
-    std::size_t a = row_start[ra], b = row_start[rb];
-    const std::size_t ae = row_start[ra + 1], be = row_start[rb + 1];
-    while (a < ae && b < be) {
-      if (runs[a].i0 < runs[b].i1 && runs[b].i0 < runs[a].i1) {
-        const std::uint32_t x = find(static_cast<std::uint32_t>(a)), y = find(static_cast<std::uint32_t>(b));
-        if (x != y) parent[std::max(x, y)] = std::min(x, y);
-      }
-      if (runs[a].i1 < runs[b].i1) ++a;
-      else ++b;
-    }
-  };
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
-      if (j > 0) unite_rows(row, row - 1);
-      if (k > 0) unite_rows(row, row - ny);
-    }
-  std::vector<int> comp_of(runs.size(), 0);
-  int count = 0;
-  sizes.assign(1, 0);
-  if (touches_border) touches_border->assign(1, false);
-  for (std::size_t r = 0; r < runs.size(); ++r) {
-    const std::uint32_t root = find(static_cast<std::uint32_t>(r));
-    if (root == r) {
-      comp_of[r] = ++count;
-      sizes.push_back(0);
-      if (touches_border) touches_border->push_back(false);
-    } else {
-      comp_of[r] = comp_of[root];  // roots are the smallest index of their set: seen first
-    }
-  }
-  labels.assign(g.n(), 0);
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      const std::size_t row = static_cast<std::size_t>(k) * ny + j;
-      const bool edge_row = j == 0 || k == 0 || j == ny - 1 || k == nz - 1;
-      for (std::size_t r = row_start[row]; r < row_start[row + 1]; ++r) {
-        const int c = comp_of[r];
-        sizes[c] += static_cast<std::size_t>(runs[r].i1 - runs[r].i0);
-        if (touches_border && (edge_row || runs[r].i0 == 0 || runs[r].i1 == nx)) (*touches_border)[c] = true;
-        int* l = labels.data() + g.idx(0, j, k);
-        std::fill(l + runs[r].i0, l + runs[r].i1, c);
-      }
-    }
-  return count;
-}
-
-// Sets mask to 1 in the enclosed holes (0-components not touching the border) that `accept`.
-template <class Accept>
-void fill_holes(const Grid& g, std::vector<std::uint8_t>& mask, Accept accept) {
-  std::vector<int> labels;
-  std::vector<std::size_t> sizes;
-  std::vector<bool> border;
-  const int n = label_components(g, mask, 0, labels, sizes, &border);
-  std::vector<bool> fill(static_cast<std::size_t>(n) + 1, false);
-  for (int c = 1; c <= n; ++c) fill[c] = !border[c] && accept(c, labels);
-  for (std::size_t p = 0; p < g.n(); ++p)
-    if (labels[p] && fill[labels[p]]) mask[p] = 1;
-}
-
-// Per-slice (2D) hole filling across the voxel axis `axis`.
-void fill_holes_2d(const Grid& g, std::vector<std::uint8_t>& mask, int axis, int threads) {
-  const int a1 = axis == 0 ? 1 : 0, a2 = axis == 2 ? 1 : 2;
-  const int n1 = g.dims(a1), n2 = g.dims(a2);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 4)
-  for (int s = 0; s < g.dims(axis); ++s) {
-    std::vector<std::uint8_t> seen(static_cast<std::size_t>(n1) * n2, 0);
-    auto at = [&](int u, int v) {
-      Eigen::Vector3i c;
-      c(axis) = s;
-      c(a1) = u;
-      c(a2) = v;
-      return g.idx(c.x(), c.y(), c.z());
-    };
-    std::vector<std::pair<int, int>> stack;
-    auto push = [&](int u, int v) {
-      const std::size_t l = static_cast<std::size_t>(v) * n1 + u;
-      if (!seen[l] && !mask[at(u, v)]) {
-        seen[l] = 1;
-        stack.emplace_back(u, v);
-      }
-    };
-    for (int u = 0; u < n1; ++u) push(u, 0), push(u, n2 - 1);
-    for (int v = 0; v < n2; ++v) push(0, v), push(n1 - 1, v);
-    while (!stack.empty()) {
-      const auto [u, v] = stack.back();
-      stack.pop_back();
-      if (u > 0) push(u - 1, v);
-      if (u + 1 < n1) push(u + 1, v);
-      if (v > 0) push(u, v - 1);
-      if (v + 1 < n2) push(u, v + 1);
-    }
-    for (int v = 0; v < n2; ++v)
-      for (int u = 0; u < n1; ++u)
-        if (!seen[static_cast<std::size_t>(v) * n1 + u]) mask[at(u, v)] = 1;
-  }
-}
-
-// Box dilation / erosion by r voxels along each axis (separable running max/min).
-void morph(const Grid& g, std::vector<std::uint8_t>& m, int r, bool dilate) {
-  if (r <= 0) return;
-  std::vector<std::uint8_t> line;
-  for (int axis = 0; axis < 3; ++axis) {
-    const int n = g.dims(axis), a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-    const std::size_t stride = axis == 0 ? 1 : axis == 1 ? g.dims.x() : static_cast<std::size_t>(g.dims.x()) * g.dims.y();
-    line.resize(static_cast<std::size_t>(n));
-    for (int p2 = 0; p2 < g.dims(a2); ++p2)
-      for (int p1 = 0; p1 < g.dims(a1); ++p1) {
-        Eigen::Vector3i c = Eigen::Vector3i::Zero();
-        c(a1) = p1;
-        c(a2) = p2;
-        std::uint8_t* base = m.data() + g.idx(c.x(), c.y(), c.z());
-        for (int q = 0; q < n; ++q) line[q] = base[q * stride];
-        for (int q = 0; q < n; ++q) {
-          std::uint8_t v = line[q];
-          for (int t = std::max(0, q - r); t <= std::min(n - 1, q + r); ++t)
-            v = dilate ? std::max(v, line[t]) : std::min(v, line[t]);
-          base[q * stride] = v;
-        }
-      }
-  }
-}
+using detail::Grid;
+using detail::fill_holes;
+using detail::fill_holes_2d;
+using detail::grow_by_steps;
+using detail::label_components;
+using detail::morph;
 
 struct Peaks {
   double air, soft, cortical, otsu;
@@ -288,7 +98,7 @@ nlohmann::json SegmentReport::to_json() const {
   j["thresholds"] = {{"bone_otsu_hu", bone_threshold_hu}, {"bone_iso_hu", bone_iso_hu},
                      {"skin_iso_hu", skin_iso_hu}};
   j["volumes_ml"] = {{"mandible", mandible_ml}, {"maxilla", maxilla_ml}, {"head", head_ml},
-                     {"removed_bone", removed_ml}};
+                     {"removed_bone", removed_ml}, {"objects_outside_head", objects_removed_ml}};
   j["vertices"] = {{"mandible", mandible_vertices}, {"maxilla", maxilla_vertices},
                    {"face", face_vertices}};
   j["seeds"] = seeds;
@@ -301,6 +111,8 @@ nlohmann::json SegmentReport::to_json() const {
   j["timings"] = t;
   j["total_seconds"] = total;
   j["warnings"] = warnings;
+  if (!intensity.is_null()) j["intensity"] = intensity;
+  if (!orientation.is_null()) j["orientation"] = orientation;
   return j;
 }
 
@@ -328,29 +140,47 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
 
   // --- 1. histogram ---------------------------------------------------------------------
   begin("histogram");
-  const VolumeI16* ctp = &ct_in;
-  VolumeI16 shifted;
-  {
-    // Volumes stored as HU + 1024 (air near 0, soft tissue near 1024) are shifted to HU.
-    // (A CT in HU has air near -1000; one without negative values but reaching bone densities
-    // is an unsigned export.)
+  IntensityCalibration cal;
+  if (o.calibrate) {
+    cal = calibrate_intensity(ct_in, o.calibration);
+  } else {
     const auto [mn, mx] = std::minmax_element(ct_in.voxels.begin(), ct_in.voxels.end());
     SCULPTOR_CHECK(*mn != *mx, NumericalError, "segment_ct: the volume is constant ({} HU): nothing to segment", *mn);
-    if (*mn >= -50 && *mx > 1500) {
-      shifted = ct_in;
-      for (std::int16_t& x : shifted.voxels) x = static_cast<std::int16_t>(std::max(-32768, x - 1024));
-      ctp = &shifted;
-      rep.warnings.push_back(fmt::format("no negative values (minimum {}): stored values taken as HU + 1024", *mn));
+  }
+  VolumeI16 ct = o.calibrate ? apply_calibration(ct_in, cal) : ct_in;
+  if (o.calibrate) {
+    rep.intensity = {{"encoding", to_string(cal.encoding)}, {"slope", cal.slope}, {"intercept", cal.intercept},
+                     {"stored_range", {cal.min_stored, cal.max_stored}}, {"distinct_values", cal.distinct_values},
+                     {"air_stored", cal.air_stored}, {"soft_tissue_stored", cal.soft_stored},
+                     {"bone_stored", cal.bone_stored}, {"air_clipped", cal.air_clipped},
+                     {"bone_saturated", cal.bone_saturated}, {"padding", cal.has_padding}, {"reasons", cal.reasons}};
+    if (cal.encoding != IntensityEncoding::Hounsfield || cal.bone_saturated)
+      rep.warnings.push_back(fmt::format("intensities: {}{} (HU = {:.4g} * stored {:+.1f}); report.json 'intensity' says why",
+                                         to_string(cal.encoding), cal.bone_saturated ? ", bone saturated" : "", cal.slope,
+                                         cal.intercept));
+  }
+  const Grid full{ct.dims};
+  std::vector<std::string> peak_warnings;  // superseded by the calibration's levels when it ran
+  Peaks pk = histogram_peaks(ct.voxels, peak_warnings);
+  if (!o.calibrate) rep.warnings.insert(rep.warnings.end(), peak_warnings.begin(), peak_warnings.end());
+  if (o.calibrate) {
+    // The calibration's levels hold where the histogram's fixed HU ranges do not (clipped air,
+    // saturated bone): all bone at one saturated value leaves no cortical mode or Otsu class.
+    pk.air = cal.to_hu(cal.air_stored);
+    pk.soft = cal.to_hu(cal.soft_stored);
+    if (cal.bone_saturated) {
+      const double step = cal.slope * (cal.max_stored - cal.min_stored) / std::max(1, cal.distinct_values - 1);
+      pk.cortical = cal.to_hu(cal.max_stored);
+      pk.otsu = pk.cortical - 0.75 * step;
     }
   }
-  const VolumeI16& ct = *ctp;
-  const Grid full{ct.dims};
-  const Peaks pk = histogram_peaks(ct.voxels, rep.warnings);
   rep.air_peak_hu = pk.air;
   rep.soft_peak_hu = pk.soft;
   rep.cortical_peak_hu = pk.cortical;
   rep.skin_iso_hu = o.skin_iso_hu != 0 ? o.skin_iso_hu : 0.5 * (pk.air + pk.soft);
-  rep.bone_iso_hu = o.bone_iso_hu != 0 ? o.bone_iso_hu : 0.5 * (pk.soft + pk.cortical);
+  rep.bone_iso_hu = o.bone_iso_hu != 0 ? o.bone_iso_hu
+                    : cal.bone_saturated ? pk.otsu  // the edge is above the window: the last level below saturation
+                                         : 0.5 * (pk.soft + pk.cortical);
   rep.bone_threshold_hu = o.bone_threshold_hu != 0 ? o.bone_threshold_hu : std::max(pk.otsu, rep.bone_iso_hu);
   {
     std::size_t tissue = 0;
@@ -359,16 +189,39 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   }
   SCULPTOR_CHECK(std::isfinite(rep.bone_iso_hu) && std::isfinite(rep.bone_threshold_hu), NumericalError,
                  "segment_ct: no voxels above soft tissue ({:.0f} HU): no bone in the volume", pk.soft);
+  if (o.orient_from_anatomy) {
+    const OrientationReport orient = orient_from_anatomy(ct, rep.skin_iso_hu, rep.bone_iso_hu, o.orientation);
+    rep.orientation = {{"header", orient.axes_string(false)}, {"anatomy", orient.axes_string(true)},
+                       {"header_agrees", orient.header_agrees}, {"left_right_decided", orient.left_right_decided},
+                       {"anterior_decided", orient.anterior_decided}, {"superior_decided", orient.superior_decided},
+                       {"symmetry_lr", orient.symmetry_dice_lr}, {"symmetry_ap", orient.symmetry_dice_ap},
+                       {"protrusion_front_mm", orient.protrusion_front_mm}, {"protrusion_back_mm", orient.protrusion_back_mm},
+                       {"nose_down_mm", orient.nose_down_mm}, {"cranium_cue", orient.cranium_cue},
+                       {"neck_cue", orient.neck_cue}, {"superior_score", orient.superior_score},
+                       {"evidence", orient.evidence}};
+    if (!orient.header_agrees)
+      rep.warnings.push_back(fmt::format("orientation: the header says {}, the anatomy {}; the anatomy's is used "
+                                         "(report.json 'orientation' lists the cues; --orientation header keeps the header's)",
+                                         orient.axes_string(false), orient.axes_string(true)));
+  }
   const double voxel_ml = ct.spacing_mm.prod() / 1000.0;
   const double min_spacing = ct.spacing_mm.minCoeff();
 
   // --- 2. bone mask on a crop around the bone ---------------------------------------------
+  begin("head region");
+  // Head rests, tables and masks against the head are cut off at their narrow contacts; bone and
+  // skin are looked for inside the head only.
+  const std::vector<std::uint8_t> head = o.remove_objects ? detail::head_region(ct, rep.skin_iso_hu, 2.0, 4.0, 40.0, &rep.objects_removed_ml)
+                                                          : std::vector<std::uint8_t>(full.n(), 1);
+  if (rep.objects_removed_ml > 1.0)
+    rep.warnings.push_back(fmt::format("{:.0f} ml of tissue-dense material outside the head removed (head rest, table, mask?)",
+                                       rep.objects_removed_ml));
   begin("bone mask");
   Eigen::Vector3i lo = ct.dims, hi = Eigen::Vector3i::Constant(-1);
   for (int k = 0; k < ct.dims.z(); ++k)
     for (int j = 0; j < ct.dims.y(); ++j)
       for (int i = 0; i < ct.dims.x(); ++i)
-        if (ct.voxels[full.idx(i, j, k)] >= rep.bone_threshold_hu) {
+        if (ct.voxels[full.idx(i, j, k)] >= rep.bone_threshold_hu && head[full.idx(i, j, k)]) {
           lo = lo.cwiseMin(Eigen::Vector3i(i, j, k));
           hi = hi.cwiseMax(Eigen::Vector3i(i, j, k));
         }
@@ -385,7 +238,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   std::vector<std::int16_t> hu(g.n());
   for (std::size_t p = 0; p < g.n(); ++p) hu[p] = ct.voxels[to_full(p)];
   std::vector<std::uint8_t> mask(g.n());
-  for (std::size_t p = 0; p < g.n(); ++p) mask[p] = hu[p] >= rep.bone_iso_hu;
+  for (std::size_t p = 0; p < g.n(); ++p) mask[p] = hu[p] >= rep.bone_iso_hu && head[to_full(p)];
   std::vector<int> comp;
   std::vector<std::size_t> sizes;
   {  // hysteresis: keep components with a voxel above the Otsu threshold
@@ -749,7 +602,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   // --- 5. skin ----------------------------------------------------------------------------
   begin("skin mask");
   std::vector<std::uint8_t> skin(full.n());
-  for (std::size_t p = 0; p < full.n(); ++p) skin[p] = ct.voxels[p] >= rep.skin_iso_hu;
+  for (std::size_t p = 0; p < full.n(); ++p) skin[p] = ct.voxels[p] >= rep.skin_iso_hu && head[p];
   {
     std::vector<int> sl;
     std::vector<std::size_t> ss;
@@ -769,24 +622,36 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   rep.head_ml = static_cast<double>(head_voxels) * voxel_ml;
   begin("skin surface");
   {
+    // The skin is contoured on blocks of about face_resolution_mm (block means of the field below):
+    // a 0.48 mm grid gives millions of vertices for detail the skin does not have.
+    Eigen::Vector3i b = Eigen::Vector3i::Ones();
+    if (o.face_resolution_mm > 0)
+      for (int a = 0; a < 3; ++a) b(a) = std::max(1, static_cast<int>(std::floor(o.face_resolution_mm / ct.spacing_mm(a) + 1e-9)));
+    const Eigen::Vector3i nb = (ct.dims + b - Eigen::Vector3i::Ones()).cwiseQuotient(b);
     VolumeF f;
-    f.dims = ct.dims + Eigen::Vector3i::Constant(2);  // one voxel of air all round: closed
-    f.spacing_mm = ct.spacing_mm;
+    f.dims = nb + Eigen::Vector3i::Constant(2);  // one block of air all round: closed
+    f.spacing_mm = ct.spacing_mm.cwiseProduct(b.cast<double>());
     f.direction = ct.direction;
-    f.origin_mm = ct.world(-1, -1, -1);
-    f.voxels.assign(f.num_voxels(), static_cast<float>(pk.air));
+    f.origin_mm = ct.world(0.5 * (b.x() - 1) - b.x(), 0.5 * (b.y() - 1) - b.y(), 0.5 * (b.z() - 1) - b.z());
+    f.voxels.assign(f.num_voxels(), 0.0f);
+    std::vector<float> count(f.num_voxels(), 0.0f);
     const float iso = static_cast<float>(rep.skin_iso_hu);
 #pragma omp parallel for num_threads(threads) schedule(static)
-    for (int k = 0; k < ct.dims.z(); ++k)
-      for (int j = 0; j < ct.dims.y(); ++j)
-        for (int i = 0; i < ct.dims.x(); ++i) {
-          const std::size_t p = full.idx(i, j, k);
-          const float v = ct.voxels[p];
-          float x;
-          if (skin_solid[p]) x = v >= iso ? v : static_cast<float>(pk.soft);
-          else x = v < iso ? v : static_cast<float>(pk.air);
-          f.voxels[f.index(i + 1, j + 1, k + 1)] = x;
-        }
+    for (int kb = 0; kb < nb.z(); ++kb)
+      for (int k = kb * b.z(); k < std::min(ct.dims.z(), (kb + 1) * b.z()); ++k)
+        for (int j = 0; j < ct.dims.y(); ++j)
+          for (int i = 0; i < ct.dims.x(); ++i) {
+            const std::size_t p = full.idx(i, j, k);
+            const float v = ct.voxels[p];
+            float x;
+            if (skin_solid[p]) x = v >= iso ? v : static_cast<float>(pk.soft);
+            else x = v < iso ? v : static_cast<float>(pk.air);
+            const std::size_t q = f.index(i / b.x() + 1, j / b.y() + 1, kb + 1);
+            f.voxels[q] += x;
+            count[q] += 1.0f;
+          }
+    for (std::size_t q = 0; q < f.voxels.size(); ++q)
+      f.voxels[q] = count[q] > 0 ? f.voxels[q] / count[q] : static_cast<float>(pk.air);
     SurfaceOptions so;
     so.iso = rep.skin_iso_hu;
     so.smoothing_iterations = o.smoothing_iterations;

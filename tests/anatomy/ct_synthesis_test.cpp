@@ -162,8 +162,15 @@ TEST(CtSynthesis, ClosedHeadClosesTheOpenFaceOutward) {
     volume += head.V.row(head.F(f, 0)).dot(head.V.row(head.F(f, 1)).cross(head.V.row(head.F(f, 2)))) / 6;
   }
   for (const auto& [e, n] : edges) EXPECT_EQ(n, 2);
-  // Box 80 x 100 x 40 plus a pyramid of height 50 over its 80 x 100 back.
-  EXPECT_NEAR(volume, 80.0 * 100 * 40 + 80.0 * 100 * 50 / 3, 1.0);
+  // Box 80 x 100 x 40 plus the dome of depth 50 over its 80 x 100 back: 8 rings, similar
+  // rectangles of area A cos^2 t at depth 50 sin t (t = pi/2 m/8), stacked frustums.
+  double dome = 0;
+  for (int m = 0; m < 8; ++m) {
+    const double t1 = M_PI / 2 * m / 8, t2 = M_PI / 2 * (m + 1) / 8;
+    const double a1 = 8000 * std::pow(std::cos(t1), 2), a2 = 8000 * std::pow(std::cos(t2), 2);
+    dome += 50 * (std::sin(t2) - std::sin(t1)) / 3 * (a1 + a2 + std::sqrt(a1 * a2));
+  }
+  EXPECT_NEAR(volume, 80.0 * 100 * 40 + dome, 1.0);
   EXPECT_NEAR(head.V.col(2).minCoeff(), -70.0, 1e-9);
 }
 

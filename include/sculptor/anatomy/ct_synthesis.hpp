@@ -74,11 +74,11 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures,
                           const CtSynthesisOptions& options = {});
 
 // The face is an OPEN surface (one boundary loop around the face, in front of the ears), so it
-// cannot bound the soft tissue by itself. closed_head() closes it with a cone: every boundary
-// vertex is joined to one apex on the loop's centroid line, `back_mm` behind (-Z) the face's
-// most posterior point, which makes a closed,
-// outward-oriented shell whose back part stands in for the rest of the head. Soft tissue then
-// fills the space between the face and the bones; the cone is not part of the face ground truth
+// cannot bound the soft tissue by itself. closed_head() closes it with a dome: rings from every
+// boundary vertex to one apex on the loop's centroid line, `back_mm` behind (-Z) the face's most
+// posterior point (an ellipsoidal cap: p = c + (b - c) cos t + d sin t), which makes a closed,
+// outward-oriented shell whose round back part stands in for the rest of the head. Soft tissue
+// then fills the space between the face and the bones; the dome is not part of the face ground truth
 // (validation measures the face region only).
 TriMesh closed_head(const TriMesh& face, double back_mm = 200.0);
 

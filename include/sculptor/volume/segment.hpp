@@ -3,6 +3,8 @@
 // separation and surfaces, with a report of what was done (docs/ct-validation.md).
 //
 // Steps (each timed in the report):
+//  0. intensity calibration (calibrate.hpp: HU, HU + 1024, raw, 8-bit windows; levels from the
+//     histogram) and orientation from anatomy (orient.hpp: up, forward from the head itself);
 //  1. histogram: air, soft-tissue and cortical-bone peaks; bone threshold by Otsu on the part
 //     above soft tissue; iso-levels halfway between peaks (where a blurred step edge lies);
 //  2. bone mask: hysteresis (voxels >= the bone iso connected to voxels >= the Otsu threshold),
@@ -27,6 +29,8 @@
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/core/volume.hpp"
 #include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/volume/calibrate.hpp"
+#include "sculptor/volume/orient.hpp"
 
 namespace sculptor::volume {
 
@@ -45,19 +49,33 @@ struct SegmentOptions {
   double smoothing_passband = 0.1;
   int bone_target_vertices = 0;  // decimation targets (0 = keep the flying-edges density)
   int face_target_vertices = 0;
+  // The skin is contoured on blocks of about this size (0 = the CT's own voxels): tens of
+  // thousands of face vertices rather than millions at 0.48 mm.
+  double face_resolution_mm = 1.0;
   bool crop_face = true;  // keep the skin in front of the condyles only
+  bool remove_objects = true;  // cut head rests, tables, masks off the head (masks.hpp head_region)
   int threads = 0;        // 0 = all (OpenMP)
+  // What the stored values mean is inferred from the histogram unless `calibrate` is off (the
+  // values are then HU as given); `calibration.stored_is_hu` keeps the values but still detects
+  // clipping and saturation (a window given by the user).
+  bool calibrate = true;
+  CalibrateOptions calibration;
+  // Orientation decided from the anatomy (the header's is kept where a cue is weak); off: the
+  // header's orientation as read.
+  bool orient_from_anatomy = true;
+  OrientOptions orientation;
   std::function<void(const std::string& step)> progress;  // called at the start of each step
 };
 
 struct SegmentReport {
   double air_peak_hu = 0, soft_peak_hu = 0, cortical_peak_hu = 0;
   double bone_threshold_hu = 0, bone_iso_hu = 0, skin_iso_hu = 0;
-  double mandible_ml = 0, maxilla_ml = 0, head_ml = 0, removed_ml = 0;
+  double mandible_ml = 0, maxilla_ml = 0, head_ml = 0, removed_ml = 0, objects_removed_ml = 0;
   int mandible_vertices = 0, maxilla_vertices = 0, face_vertices = 0;
   std::string seeds;  // how the jaw seeds were found
   std::vector<std::pair<std::string, double>> timings_s;
   std::vector<std::string> warnings;
+  nlohmann::json intensity, orientation;  // what calibration and orientation inferred, and why
   nlohmann::json to_json() const;
 };
 
