@@ -2,6 +2,11 @@
 // Each subcommand registers itself on the app and returns the callback that runs it.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <nlohmann/json.hpp>
+
+namespace sculptor::volume {
+struct VolumeInfo;
+}
 
 namespace sculptor::cli {
 
@@ -20,5 +25,9 @@ Run add_evaluate(CLI::App& app);
 Run add_ct(CLI::App& app);
 Run add_register(CLI::App& app);
 Run add_fit(CLI::App& app);
+
+// ct_series.cpp: `sculptor ct series`, and report.json's DICOM facts (empty for other formats).
+Run add_ct_series(CLI::App& ct);
+nlohmann::json dicom_input_json(const volume::VolumeInfo& info);
 
 }  // namespace sculptor::cli

@@ -18,7 +18,10 @@ namespace sculptor::cli {
 Run add_ct(CLI::App& app) {
   auto* cmd = app.add_subcommand("ct", "CT volumes to meshes");
   cmd->require_subcommand(1);
-  cmd->footer("Example:\n  sculptor ct segment ../shared/data/ct/cthead/CThead.nhdr -o out/cthead");
+  cmd->footer("Example:\n  sculptor ct segment ../shared/data/ct/cthead/CThead.nhdr -o out/cthead\n"
+              "  sculptor ct series ../shared/data/ct/ge-tilt");
+  const Run run_series = add_ct_series(*cmd);  // ct_series.cpp
+  CLI::App* series_cmd = cmd->get_subcommand("series");
   auto* seg = cmd->add_subcommand("segment", "Segment bone and skin; separate mandible and maxilla");
   seg->footer(
       "VOLUME: a DICOM series folder, .nii/.nii.gz, .nrrd/.nhdr, .mhd/.mha, or a folder of\n"
@@ -40,6 +43,10 @@ Run add_ct(CLI::App& app) {
   auto o = std::make_shared<Options>();
   seg->add_option("volume", o->input, "CT volume (file or folder)")->required();
   seg->add_option("-o,--output", o->out, "Output folder")->required();
+  auto series = std::make_shared<std::string>();
+  seg->add_option("--series", *series,
+                  "DICOM folder with several series: a SeriesInstanceUID or an index N from `sculptor ct "
+                  "series` (default: the largest axial CT series)");
   seg->add_option("--landmarks", o->landmarks,
                   "Landmarks guiding the jaw seeds (.mrk.json/.json/.csv/.fcsv; menton, pogonion, "
                   "B_point, ANS, PNS, A_point, ...)");
@@ -63,16 +70,19 @@ Run add_ct(CLI::App& app) {
       ->check(CLI::IsMember({"i", "j", "k"}));
   seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
   seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
-  return [o] {
+  return [o, series, series_cmd, run_series] {
+    if (series_cmd->parsed()) return run_series();
     namespace fs = std::filesystem;
     const auto t0 = std::chrono::steady_clock::now();
     volume::ReadVolumeOptions ro;
     if (o->spacing.size() == 3) ro.spacing_mm = {o->spacing[0], o->spacing[1], o->spacing[2]};
     ro.window_low_hu = o->window_lo;
     ro.window_high_hu = o->window_hi;
+    ro.series = *series;
     volume::VolumeInfo info;
     spdlog::info("ct segment: reading {}", o->input);
     VolumeI16 ct = volume::read_volume(o->input, ro, &info);
+    for (const std::string& w : info.warnings) spdlog::warn("ct segment: {}", w);
     for (const std::string& axis : o->flip) {
       // Reverse the voxels along the axis; the grid's geometry stays (a proper rotation).
       const int a = axis == "i" ? 0 : axis == "j" ? 1 : 2;
@@ -114,6 +124,7 @@ Run add_ct(CLI::App& app) {
                   {"dims", {ct.dims.x(), ct.dims.y(), ct.dims.z()}},
                   {"spacing_mm", {ct.spacing_mm.x(), ct.spacing_mm.y(), ct.spacing_mm.z()}},
                   {"read_seconds", read_s}};
+    j["input"].update(dicom_input_json(info));
     write_bytes_atomic(dir / "report.json", j.dump(2));
     for (const std::string& w : s.report.warnings) spdlog::warn("ct segment: {}", w);
     spdlog::info("ct segment: mandible {:.1f} ml ({} vertices), maxilla {:.1f} ml ({} vertices), "

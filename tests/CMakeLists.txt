@@ -27,6 +27,8 @@ sculptor_add_test_suite(anatomy DEPS sculptor::anatomy)
 sculptor_add_test_suite(learning DEPS sculptor::learning)
 sculptor_add_test_suite(eval DEPS sculptor::eval sculptor::remesh)
 sculptor_add_test_suite(volume DEPS sculptor::volume sculptor::anatomy sculptor::render stb)
+# slice_stack_test.cpp tests the resampler behind read_volume directly (src/volume/slice_stack.hpp).
+target_include_directories(test_volume PRIVATE ${PROJECT_SOURCE_DIR}/src)
 sculptor_add_test_suite(registration DEPS sculptor::registration sculptor::anatomy sculptor::remesh)
 sculptor_add_test_suite(cli DEPS sculptor::model)
 if(TARGET test_cli)

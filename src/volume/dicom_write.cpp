@@ -3,12 +3,15 @@
 #include "sculptor/volume/dicom.hpp"
 
 #include <gdcmAttribute.h>
+#include <gdcmDICOMDIRGenerator.h>
 #include <gdcmImage.h>
 #include <gdcmImageWriter.h>
 #include <gdcmMediaStorage.h>
 #include <gdcmUIDGenerator.h>
+#include <gdcmWriter.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -36,6 +39,12 @@ int write_dicom_series(const std::filesystem::path& dir, const VolumeI16& ct,
                  ct.dims.x(), ct.dims.y(), ct.dims.z());
   SCULPTOR_CHECK(ct.spacing_mm.allFinite() && ct.spacing_mm.minCoeff() > 0, InvalidArgument,
                  "write_dicom_series {}: spacing must be positive", dir.string());
+  SCULPTOR_CHECK(o.slice_offsets_mm.empty() || o.slice_offsets_mm.size() == static_cast<std::size_t>(ct.dims.z()),
+                 InvalidArgument, "write_dicom_series {}: {} slice offsets for {} slices", dir.string(),
+                 o.slice_offsets_mm.size(), ct.dims.z());
+  SCULPTOR_CHECK(std::isfinite(o.gantry_tilt_deg) && std::abs(o.gantry_tilt_deg) < 60, InvalidArgument,
+                 "write_dicom_series {}: gantry tilt {} degrees (expected |tilt| < 60)", dir.string(),
+                 o.gantry_tilt_deg);
   SCULPTOR_CHECK(std::isfinite(o.rescale_slope) && o.rescale_slope > 0 &&
                      std::isfinite(o.rescale_intercept),
                  InvalidArgument, "write_dicom_series {}: rescale slope must be > 0 (got {})",
@@ -75,7 +84,13 @@ int write_dicom_series(const std::filesystem::path& dir, const VolumeI16& ct,
     im.SetSpacing(0, ct.spacing_mm.x());
     im.SetSpacing(1, ct.spacing_mm.y());
     im.SetSpacing(2, ct.spacing_mm.z());
-    const Eigen::Vector3d pos = L * ct.world(0, 0, k);
+    Eigen::Vector3d first = ct.world(0, 0, k);
+    if (!o.slice_offsets_mm.empty() || o.gantry_tilt_deg != 0) {
+      const double offset = o.slice_offsets_mm.empty() ? k * ct.spacing_mm.z() : o.slice_offsets_mm[k];
+      first = ct.origin_mm + offset * ct.direction.col(2) +
+              offset * std::tan(o.gantry_tilt_deg * M_PI / 180.0) * ct.direction.col(1);
+    }
+    const Eigen::Vector3d pos = L * first;
     const double origin[3] = {pos.x(), pos.y(), pos.z()};
     im.SetOrigin(origin);
     const double cosines[6] = {row.x(), row.y(), row.z(), col.x(), col.y(), col.z()};
@@ -103,14 +118,38 @@ int write_dicom_series(const std::filesystem::path& dir, const VolumeI16& ct,
     put<0x0018, 0x0050>(ds, ct.spacing_mm.z());  // slice thickness
     put<0x0018, 0x0088>(ds, ct.spacing_mm.z());  // spacing between slices
     put<0x0020, 0x1041>(ds, pos.dot(row.cross(col)));  // slice location along the normal
+    if (o.gantry_tilt_deg != 0) put<0x0018, 0x1120>(ds, o.gantry_tilt_deg);
 
     std::ostringstream bytes(std::ios::binary);
     w.SetStream(bytes);
     SCULPTOR_CHECK(w.Write(), IoError, "write_dicom_series {}: GDCM could not encode slice {}",
                    dir.string(), f);
-    write_bytes_atomic(dir / fmt::format("{}{:04d}.dcm", o.file_prefix, f), bytes.str());
+    write_bytes_atomic(dir / fmt::format("{}{:04d}{}", o.file_prefix, f, o.file_extension), bytes.str());
   }
   return ct.dims.z();
+}
+
+void write_dicomdir(const std::filesystem::path& root) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file() && e.path().filename() != "DICOMDIR") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end());
+  SCULPTOR_CHECK(!files.empty(), IoError, "write_dicomdir {}: no files under the folder", root.string());
+  gdcm::DICOMDIRGenerator gen;
+  gen.SetFilenames(files);
+  gen.SetRootDirectory(root.string());
+  gen.SetDescriptor("SCULPTOR");
+  SCULPTOR_CHECK(gen.Generate(), IoError,
+                 "write_dicomdir {}: GDCM could not index the files (Explicit VR Little Endian, upper-case "
+                 "path components of at most 8 characters?)",
+                 root.string());
+  gdcm::Writer w;
+  w.SetFile(gen.GetFile());
+  std::ostringstream bytes(std::ios::binary);
+  w.SetStream(bytes);
+  SCULPTOR_CHECK(w.Write(), IoError, "write_dicomdir {}: GDCM could not encode the DICOMDIR", root.string());
+  write_bytes_atomic(root / "DICOMDIR", bytes.str());
 }
 
 }  // namespace sculptor::volume

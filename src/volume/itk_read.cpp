@@ -13,15 +13,21 @@
 #include <itkPNGImageIO.h>
 #include <itkTIFFImageIO.h>
 
+#include <fmt/ranges.h>
+#include <gdcmScanner.h>
+
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <cstring>
+#include <fstream>
 #include <limits>
+#include <map>
 #include <sstream>
+#include <tuple>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "volume/slice_stack.hpp"
 
 namespace sculptor::volume::detail {
 namespace fs = std::filesystem;
@@ -46,8 +52,27 @@ std::string volume_extension(const fs::path& p) {
   return ext;
 }
 
+// A file with DICM at byte 128 (a DICOM file whatever its name).
+bool has_dicm_magic(const fs::path& path) {
+  std::string head(132, '\0');
+  std::ifstream in(path, std::ios::binary);
+  return in.read(head.data(), 132) && head.compare(128, 4, "DICM") == 0;
+}
+
+// A DICOMDIR index (named so by the standard; its images lie in the folder below it).
+bool is_dicomdir(const fs::path& path) {
+  std::string name = path.filename().string();
+  std::transform(name.begin(), name.end(), name.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  return name == "DICOMDIR" && fs::is_regular_file(path);
+}
+
 itk::ImageIOBase::Pointer io_for_extension(const fs::path& path, std::string& format) {
   const std::string ext = volume_extension(path);
+  if (ext == "." && fs::is_regular_file(path) && has_dicm_magic(path)) {  // scanners' IM00001
+    format = "dicom";
+    return itk::GDCMImageIO::New().GetPointer();
+  }
   if (ext == ".nii" || ext == ".nii.gz") {
     format = "nifti";
     return itk::NiftiImageIO::New().GetPointer();
@@ -225,8 +250,9 @@ bool natural_less(const std::string& a, const std::string& b) {
 // explicit-VR meta group, then the data set in its transfer syntax: explicit or implicit VR,
 // little or big endian; sequences and items are entered, encapsulated pixel fragments skipped)
 // and checks that every element's value lies inside the file. It decodes no values but the
-// transfer syntax UID. Deflated data sets are not walked. Throws FormatError naming the file.
-void check_dicom_structure(const fs::path& file) {
+// transfer syntax UID. Deflated data sets are not walked. Throws FormatError naming the file;
+// returns false for a file that is clearly not DICOM (see below) and true for a sound one.
+bool check_dicom_structure(const fs::path& file) {
   const std::string b = read_file_bytes(file);
   const std::size_t n = b.size();
   auto u16 = [&](std::size_t at, bool big) {
@@ -242,9 +268,17 @@ void check_dicom_structure(const fs::path& file) {
                                   file.string(), what, at, n));
   };
   std::size_t pos = 0;
-  if (n >= 132 && b.compare(128, 4, "DICM") == 0) pos = 132;
-  else if (!(n >= 8 && (u16(0, false) == 0x0008 || u16(0, false) == 0x0002)))
+  if (n >= 132 && b.compare(128, 4, "DICM") == 0) {
+    pos = 132;
+  } else if (!(n >= 8 && (u16(0, false) == 0x0008 || u16(0, false) == 0x0002))) {
+    // Not DICOM unless its name says so or it is a preamble cut short (zeros only): those are
+    // DICOM files cut, an error; anything else (notes, licences, thumbnails) is skipped.
+    const std::string ext = lower_extension(file);
+    const bool named = ext == "dcm" || ext == "dicom" || ext == "ima";
+    const bool cut_preamble = n > 0 && n < 132 && b.find_first_not_of('\0') == std::string::npos;
+    if (!named && !cut_preamble) return false;
     fail(0, "no DICM prefix and no group 0002/0008 element at the start");
+  }
   bool explicit_vr = pos == 132, big = false, in_meta = pos == 132, deflated = false, encapsulated = false;
   bool rows = false, pixels = false;  // an image (Rows given) must end with its pixel data
   std::string syntax;
@@ -256,7 +290,7 @@ void check_dicom_structure(const fs::path& file) {
       explicit_vr = syntax != "1.2.840.10008.1.2";
       big = syntax == "1.2.840.10008.1.2.2";
       deflated = syntax == "1.2.840.10008.1.2.1.99";
-      if (deflated) return;
+      if (deflated) return true;
       continue;
     }
     if (pos + 8 > n) fail(pos, "element header cut");
@@ -308,109 +342,309 @@ void check_dicom_structure(const fs::path& file) {
     pos += header + len;
   }
   if (rows && !pixels) fail(n, "an image without its pixel data element");
+  return true;
 }
 
-RawVolume read_dicom_series(const fs::path& dir, const ItkReadOptions& o, RawVolume& info) {
-  // Every file GDCM will scan is checked first (GDCM aborts on truncated files).
-  for (const auto& e : fs::directory_iterator(dir))
-    if (e.is_regular_file() && e.path().filename().string().front() != '.') check_dicom_structure(e.path());
-  auto names = itk::GDCMSeriesFileNames::New();
-  names->SetUseSeriesDetails(true);
-  names->SetGlobalWarningDisplay(false);
-  names->SetDirectory(dir.string());
-  const std::vector<std::string> uids = names->GetSeriesUIDs();
-  SCULPTOR_CHECK(!uids.empty(), FormatError,
-                 "{}: no DICOM series found in the folder (and no .png/.tif slices)", dir.string());
-  if (uids.size() > 1) {
+// Files under a DICOM folder (recursive, as scanners write DICOM/IM00001 next to a DICOMDIR;
+// hidden entries skipped), each structurally checked; files that are clearly not DICOM are
+// skipped with a warning. A DICOMDIR file stands for its folder: every image under the folder
+// is found by the walk, so its directory records are not needed.
+std::vector<std::string> gather_dicom_files(const fs::path& path, std::vector<std::string>& warnings) {
+  const fs::path dir = fs::is_directory(path) ? path : path.parent_path();
+  std::vector<std::string> files, skipped;
+  std::error_code ec;
+  for (auto it = fs::recursive_directory_iterator(dir, fs::directory_options::skip_permission_denied, ec);
+       it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    SCULPTOR_CHECK(!ec, IoError, "{}: cannot list the folder ({})", dir.string(), ec.message());
+    const std::string name = it->path().filename().string();
+    if (!name.empty() && name.front() == '.') {
+      if (it->is_directory()) it.disable_recursion_pending();
+      continue;
+    }
+    if (!it->is_regular_file()) continue;
+    std::string upper = name;
+    std::transform(upper.begin(), upper.end(), upper.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    if (upper == "DICOMDIR") continue;  // the index, not an image
+    if (check_dicom_structure(it->path()))
+      files.push_back(it->path().string());
+    else
+      skipped.push_back(fs::relative(it->path(), dir).string());
+  }
+  std::sort(files.begin(), files.end(), natural_less);
+  if (!skipped.empty()) {
+    std::sort(skipped.begin(), skipped.end(), natural_less);
     std::string list;
-    for (const std::string& u : uids) list += (list.empty() ? "" : ", ") + u;
-    throw FormatError(fmt::format(
-        "{}: mixed DICOM series ({} series: {}); put one series per folder", dir.string(),
-        uids.size(), list));
+    for (std::size_t f = 0; f < std::min<std::size_t>(skipped.size(), 5); ++f) list += (f ? ", " : "") + skipped[f];
+    warnings.push_back(fmt::format("skipped {} non-DICOM file{} in {}: {}{}", skipped.size(),
+                                   skipped.size() == 1 ? "" : "s", dir.string(), list,
+                                   skipped.size() > 5 ? ", ..." : ""));
   }
-  const std::vector<std::string> files = names->GetFileNames(uids.front());  // sorted by position
-  SCULPTOR_CHECK(!files.empty(), FormatError, "{}: DICOM series has no files", dir.string());
-  auto io = itk::GDCMImageIO::New();
-  io->SetFileName(files.front());
-  try {
-    io->ReadImageInformation();
-  } catch (const itk::ExceptionObject& e) {
-    throw FormatError(fmt::format("{}: {}", files.front(), itk_message(e)));
+  return files;
+}
+
+std::string trimmed(const char* s) {
+  std::string t = s ? s : "";
+  t.erase(t.find_last_not_of(std::string(" \0", 2)) + 1);
+  t.erase(0, std::min(t.find_first_not_of(' '), t.size()));
+  return t;
+}
+
+// "a\b\c" (a DS value) -> numbers; fewer than want or unparseable: empty.
+std::vector<double> numbers(const char* s, std::size_t want) {
+  std::vector<double> v;
+  std::istringstream in(trimmed(s));
+  std::string item;
+  while (std::getline(in, item, '\\')) {
+    try {
+      v.push_back(std::stod(item));
+    } catch (const std::exception&) {
+      return {};
+    }
   }
-  check_header(dir, *io, files.size(), o, false);
-  info.rescale_slope = io->GetRescaleSlope();
-  info.rescale_intercept = io->GetRescaleIntercept();
-  info.pixel_type = itk::ImageIOBase::GetComponentTypeAsString(io->GetInternalComponentType());
-  // Slice positions along the slice normal: strictly monotonic, evenly spaced.
-  if (files.size() > 1) {
-    std::vector<double> pos;
-    std::array<double, 3> normal{0, 0, 0};
-    for (const std::string& f : files) {
-      auto sio = itk::GDCMImageIO::New();
-      sio->SetFileName(f);
+  return v.size() >= want ? v : std::vector<double>{};
+}
+
+struct FoundSeries {
+  SeriesSummary summary;
+  std::vector<std::string> files;
+};
+
+// The default pick: a CT before other modalities, axial before other orientations, then the
+// most slices (what dcm2niix users expect from a head CT folder with scouts and reformats).
+bool better_default(const SeriesSummary& a, const SeriesSummary& b) {
+  const auto key = [](const SeriesSummary& s) {
+    return std::make_tuple(s.modality == "CT", s.orientation == "axial", s.files);
+  };
+  return key(a) > key(b);
+}
+
+// The image series among the files: SeriesInstanceUID, split further by slice size and
+// orientation (a scout series can mix three orientations). Ordered by series number, then UID.
+std::vector<FoundSeries> find_series(const fs::path& path, const std::vector<std::string>& files,
+                                     std::vector<std::string>& warnings) {
+  const gdcm::Tag kUid(0x0020, 0x000e), kNumber(0x0020, 0x0011), kDescription(0x0008, 0x103e),
+      kModality(0x0008, 0x0060), kRows(0x0028, 0x0010), kCols(0x0028, 0x0011), kPosition(0x0020, 0x0032),
+      kOrientation(0x0020, 0x0037), kTilt(0x0018, 0x1120);
+  gdcm::Scanner scanner;
+  for (const gdcm::Tag& t : {kUid, kNumber, kDescription, kModality, kRows, kCols, kPosition, kOrientation, kTilt})
+    scanner.AddTag(t);
+  SCULPTOR_CHECK(scanner.Scan(files), FormatError, "{}: GDCM could not scan the DICOM files", path.string());
+  std::map<std::string, FoundSeries> groups;
+  std::map<std::string, std::vector<std::array<double, 3>>> positions;
+  std::map<std::string, std::pair<std::array<double, 3>, std::array<double, 3>>> orientations;
+  std::vector<std::string> no_image;
+  for (const std::string& f : files) {
+    const char* name = f.c_str();
+    std::vector<double> iop = numbers(scanner.GetValue(name, kOrientation), 6);
+    std::vector<double> ipp = numbers(scanner.GetValue(name, kPosition), 3);
+    if (scanner.IsKey(name) && (iop.empty() || ipp.empty())) {
+      // Enhanced (multi-frame) objects keep the geometry in functional group sequences, which
+      // the scanner (top-level tags only) does not see: ask GDCM's image reader through ITK.
+      auto io = itk::GDCMImageIO::New();
+      io->SetFileName(f);
       try {
-        sio->ReadImageInformation();
-      } catch (const itk::ExceptionObject& e) {
-        throw FormatError(fmt::format("{}: {}", f, itk_message(e)));
+        io->ReadImageInformation();
+        if (io->GetNumberOfDimensions() >= 2) {
+          iop = {io->GetDirection(0)[0], io->GetDirection(0)[1], io->GetDirection(0)[2],
+                 io->GetDirection(1)[0], io->GetDirection(1)[1], io->GetDirection(1)[2]};
+          ipp = {io->GetOrigin(0), io->GetOrigin(1), io->GetNumberOfDimensions() > 2 ? io->GetOrigin(2) : 0.0};
+        }
+      } catch (const itk::ExceptionObject&) {  // not an image: reported below
       }
-      SCULPTOR_CHECK(sio->GetDimensions(0) == io->GetDimensions(0) &&
-                         sio->GetDimensions(1) == io->GetDimensions(1),
-                     FormatError, "{}: slice size {}x{} differs from the series' {}x{}", f,
-                     sio->GetDimensions(0), sio->GetDimensions(1), io->GetDimensions(0),
-                     io->GetDimensions(1));
-      std::array<double, 3> p, r, c;
+    }
+    const int rows = std::atoi(trimmed(scanner.GetValue(name, kRows)).c_str());
+    const int cols = std::atoi(trimmed(scanner.GetValue(name, kCols)).c_str());
+    const std::string uid = trimmed(scanner.GetValue(name, kUid));
+    if (!scanner.IsKey(name) || rows <= 0 || cols <= 0 || iop.empty() || ipp.empty() || uid.empty()) {
+      no_image.push_back(fs::path(f).filename().string());
+      continue;
+    }
+    const std::string key = fmt::format("{}|{}x{}|{:.3f}", uid, cols, rows, fmt::join(iop.begin(), iop.begin() + 6, ","));
+    FoundSeries& g = groups[key];
+    if (g.files.empty()) {
+      SeriesSummary& s = g.summary;
+      s.uid = uid;
+      s.number = std::atoi(trimmed(scanner.GetValue(name, kNumber)).c_str());
+      s.description = trimmed(scanner.GetValue(name, kDescription));
+      s.modality = trimmed(scanner.GetValue(name, kModality));
+      s.rows = rows;
+      s.cols = cols;
+      const std::array<double, 3> r{iop[0], iop[1], iop[2]}, c{iop[3], iop[4], iop[5]};
+      orientations[key] = {r, c};
+      const std::array<double, 3> n{r[1] * c[2] - r[2] * c[1], r[2] * c[0] - r[0] * c[2], r[0] * c[1] - r[1] * c[0]};
+      const int axis = static_cast<int>(std::max_element(n.begin(), n.end(), [](double x, double y) {
+                                          return std::abs(x) < std::abs(y);
+                                        }) - n.begin());
+      // cos 37 degrees: a gantry tilt (up to ~30 degrees) keeps a slice axial.
+      s.orientation = std::abs(n[axis]) < 0.8 ? "oblique" : axis == 2 ? "axial" : axis == 1 ? "coronal" : "sagittal";
+      const std::vector<double> tilt = numbers(scanner.GetValue(name, kTilt), 1);
+      s.tilt_deg = tilt.empty() ? 0.0 : std::abs(tilt[0]);
+    }
+    g.files.push_back(f);
+    positions[key].push_back({ipp[0], ipp[1], ipp[2]});
+  }
+  if (!no_image.empty())
+    warnings.push_back(fmt::format("skipped {} DICOM file{} without an image (no Rows, ImagePositionPatient or "
+                                   "ImageOrientationPatient): {}{}",
+                                   no_image.size(), no_image.size() == 1 ? "" : "s",
+                                   fmt::join(no_image.begin(), no_image.begin() + std::min<std::size_t>(no_image.size(), 5), ", "),
+                                   no_image.size() > 5 ? ", ..." : ""));
+  std::vector<FoundSeries> out;
+  for (auto& [key, g] : groups) {
+    g.summary.files = static_cast<int>(g.files.size());
+    if (g.files.size() > 1)
+      g.summary.tilt_deg = stack_tilt_deg(positions[key], orientations[key].first, orientations[key].second);
+    out.push_back(std::move(g));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const FoundSeries& a, const FoundSeries& b) {
+    return std::tie(a.summary.number, a.summary.uid, a.summary.files) < std::tie(b.summary.number, b.summary.uid, b.summary.files);
+  });
+  std::size_t best = 0;
+  for (std::size_t s = 1; s < out.size(); ++s)
+    if (better_default(out[s].summary, out[best].summary)) best = s;
+  if (!out.empty()) out[best].summary.is_default = true;
+  return out;
+}
+
+std::vector<FoundSeries> scan_dicom_folder(const fs::path& path, std::vector<std::string>& warnings) {
+  const std::vector<std::string> files = gather_dicom_files(path, warnings);
+  SCULPTOR_CHECK(!files.empty(), FormatError, "{}: no DICOM series found in the folder (and no .png/.tif slices)",
+                 path.string());
+  std::vector<FoundSeries> found = find_series(path, files, warnings);
+  SCULPTOR_CHECK(!found.empty(), FormatError, "{}: no DICOM image series found ({} DICOM files, none an image)",
+                 path.string(), files.size());
+  return found;
+}
+
+// The series that ItkReadOptions::series names: a 0-based index into the listing, or a
+// SeriesInstanceUID (several sub-series with one UID: the default pick among them).
+std::size_t choose_series(const fs::path& path, const std::vector<FoundSeries>& found, const std::string& want) {
+  std::string list;
+  for (std::size_t s = 0; s < found.size(); ++s)
+    list += fmt::format("{}{} {} ({} files)", s ? ", " : "", s, found[s].summary.uid, found[s].summary.files);
+  if (want.empty()) {
+    for (std::size_t s = 0; s < found.size(); ++s)
+      if (found[s].summary.is_default) return s;
+  }
+  if (!want.empty() && std::all_of(want.begin(), want.end(), [](unsigned char c) { return std::isdigit(c); })) {
+    const std::size_t index = std::stoul(want);
+    SCULPTOR_CHECK(index < found.size(), InvalidArgument, "{}: series index {} out of range ({} series: {})",
+                   path.string(), want, found.size(), list);
+    return index;
+  }
+  std::size_t pick = found.size();
+  for (std::size_t s = 0; s < found.size(); ++s)
+    if (found[s].summary.uid == want && (pick == found.size() || better_default(found[s].summary, found[pick].summary)))
+      pick = s;
+  SCULPTOR_CHECK(pick < found.size(), InvalidArgument, "{}: no series '{}' (series: {})", path.string(), want, list);
+  return pick;
+}
+
+RawVolume read_dicom_series(const fs::path& path, const ItkReadOptions& o) {
+  RawVolume info;
+  const std::vector<FoundSeries> found = scan_dicom_folder(path, info.warnings);
+  const std::size_t chosen = choose_series(path, found, o.series);
+  const std::vector<std::string>& files = found[chosen].files;
+  for (const FoundSeries& f : found) info.series.push_back(f.summary);
+  info.series_uid = found[chosen].summary.uid;
+  info.series_description = found[chosen].summary.description;
+  if (found.size() > 1)
+    info.warnings.insert(info.warnings.begin(),
+                         fmt::format("{} series in the folder; took {} ({}, {} slices{}); --series UID|N to choose",
+                                     found.size(), chosen, info.series_uid, files.size(),
+                                     info.series_description.empty() ? "" : ", '" + info.series_description + "'"));
+  // Each slice on its own: its position, rescale and pixels (ITK's series reader would keep the
+  // first slice's origin and one spacing, shearing a tilted stack).
+  SliceStack stack;
+  for (std::size_t f = 0; f < files.size(); ++f) {
+    auto io = itk::GDCMImageIO::New();
+    io->SetFileName(files[f]);
+    auto reader = itk::ImageFileReader<FloatImage>::New();
+    reader->SetImageIO(io);
+    reader->SetFileName(files[f]);
+    try {
+      if (f == 0) {
+        io->ReadImageInformation();
+        check_header(path, *io, files.size(), o, false);
+      }
+      reader->Update();
+    } catch (const itk::ExceptionObject& e) {
+      throw FormatError(fmt::format("{}: {}", files[f], itk_message(e)));
+    }
+    FloatImage* img = reader->GetOutput();
+    const auto size = img->GetLargestPossibleRegion().GetSize();
+    if (f == 0) {
+      info.rescale_slope = io->GetRescaleSlope();
+      info.rescale_intercept = io->GetRescaleIntercept();
+      info.pixel_type = itk::ImageIOBase::GetComponentTypeAsString(io->GetInternalComponentType());
+      if (files.size() == 1 && size[2] > 1) {  // one multi-frame file: ITK's grid as it is
+        RawVolume v = to_raw(files[f], img, o, 1.0, 0.0);
+        v.format = "dicom";
+        v.pixel_type = info.pixel_type;
+        v.rescale_slope = info.rescale_slope;
+        v.rescale_intercept = info.rescale_intercept;
+        v.series_uid = info.series_uid;
+        v.series_description = info.series_description;
+        v.series = info.series;
+        v.warnings = info.warnings;
+        return v;
+      }
+      stack.cols = static_cast<int>(size[0]);
+      stack.rows = static_cast<int>(size[1]);
       for (int a = 0; a < 3; ++a) {
-        p[a] = sio->GetOrigin(a);
-        r[a] = sio->GetDirection(0)[a];
-        c[a] = sio->GetDirection(1)[a];
+        stack.row_dir[a] = img->GetDirection()[a][0];
+        stack.col_dir[a] = img->GetDirection()[a][1];
       }
-      if (pos.empty())
-        normal = {r[1] * c[2] - r[2] * c[1], r[2] * c[0] - r[0] * c[2], r[0] * c[1] - r[1] * c[0]};
-      pos.push_back(normal[0] * p[0] + normal[1] * p[1] + normal[2] * p[2]);
+      stack.spacing_i_mm = img->GetSpacing()[0];
+      stack.spacing_j_mm = img->GetSpacing()[1];
+      stack.single_slice_mm = img->GetSpacing()[2];
+      SCULPTOR_CHECK(std::isfinite(stack.spacing_i_mm) && stack.spacing_i_mm > 0 && std::isfinite(stack.spacing_j_mm) &&
+                         stack.spacing_j_mm > 0,
+                     FormatError, "{}: PixelSpacing {}\\{} (must be positive)", files[f], stack.spacing_j_mm,
+                     stack.spacing_i_mm);
     }
-    {  // duplicates first (GDCM then falls back to name order, which reads as non-monotonic)
-      std::vector<std::pair<double, std::size_t>> sorted;
-      for (std::size_t s = 0; s < pos.size(); ++s) sorted.emplace_back(pos[s], s);
-      std::sort(sorted.begin(), sorted.end());
-      for (std::size_t s = 1; s < sorted.size(); ++s)
-        SCULPTOR_CHECK(sorted[s].first - sorted[s - 1].first > 1e-3, FormatError,
-                       "{}: duplicate slice position {:.3f} mm ({} and {}): two slices at one place",
-                       dir.string(), sorted[s].first, files[sorted[s - 1].second], files[sorted[s].second]);
-    }
-    std::vector<double> gaps;
-    for (std::size_t s = 1; s < pos.size(); ++s) gaps.push_back(pos[s] - pos[s - 1]);
-    const double g0 = gaps.front();
-    for (std::size_t s = 0; s < gaps.size(); ++s) {
-      SCULPTOR_CHECK(std::abs(gaps[s]) > 1e-3, FormatError,
-                     "{}: duplicate slice position {:.3f} mm ({} and {}): two slices at one place",
-                     dir.string(), pos[s], files[s], files[s + 1]);
-      SCULPTOR_CHECK(gaps[s] * g0 > 0, FormatError,
-                     "{}: slice positions are not monotonic ({} and {} at {:.3f} and {:.3f} mm)",
-                     dir.string(), files[s], files[s + 1], pos[s], pos[s + 1]);
-      SCULPTOR_CHECK(std::abs(gaps[s] - g0) <= 0.01 * std::abs(g0) + 1e-3, FormatError,
-                     "{}: uneven slice spacing ({:.3f} mm between {} and {}, {:.3f} mm first); "
-                     "missing slices?",
-                     dir.string(), gaps[s], files[s], files[s + 1], g0);
-    }
+    SCULPTOR_CHECK(size[2] == 1, FormatError, "{}: {} frames in a file of a {}-file series (expected one slice per file)",
+                   files[f], size[2], files.size());
+    SCULPTOR_CHECK(static_cast<int>(size[0]) == stack.cols && static_cast<int>(size[1]) == stack.rows, FormatError,
+                   "{}: slice size {}x{} differs from the series' {}x{}", files[f], size[0], size[1], stack.cols,
+                   stack.rows);
+    double off = 0;
+    for (int a = 0; a < 3; ++a)
+      off = std::max({off, std::abs(img->GetDirection()[a][0] - stack.row_dir[a]),
+                      std::abs(img->GetDirection()[a][1] - stack.col_dir[a])});
+    SCULPTOR_CHECK(off < 1e-4, FormatError, "{}: ImageOrientationPatient differs from the series' first slice ({})",
+                   files[f], files.front());
+    SCULPTOR_CHECK(std::abs(img->GetSpacing()[0] - stack.spacing_i_mm) <= 1e-4 * stack.spacing_i_mm &&
+                       std::abs(img->GetSpacing()[1] - stack.spacing_j_mm) <= 1e-4 * stack.spacing_j_mm,
+                   FormatError, "{}: PixelSpacing {}\\{} differs from the series' {}\\{} ({})", files[f],
+                   img->GetSpacing()[1], img->GetSpacing()[0], stack.spacing_j_mm, stack.spacing_i_mm, files.front());
+    Slice s;
+    s.file = files[f];
+    for (int a = 0; a < 3; ++a) s.position_mm[a] = img->GetOrigin()[a];
+    const float* src = img->GetBufferPointer();
+    s.hu.assign(src, src + static_cast<std::size_t>(stack.cols) * stack.rows);
+    const std::size_t bad = std::count_if(s.hu.begin(), s.hu.end(), [](float x) { return !std::isfinite(x); });
+    SCULPTOR_CHECK(bad == 0, FormatError, "{}: {} pixels are NaN or infinite", files[f], bad);
+    stack.slices.push_back(std::move(s));
   }
-  using Reader = itk::ImageSeriesReader<FloatImage>;
-  auto reader = Reader::New();
-  reader->SetImageIO(io);
-  reader->SetFileNames(files);
+  RawVolume v;
   try {
-    reader->Update();
-  } catch (const itk::ExceptionObject& e) {
-    throw FormatError(fmt::format("{}: {}", dir.string(), itk_message(e)));
+    v = assemble_slice_stack(std::move(stack), SliceStackOptions{}, info.stack, info.warnings);
+  } catch (const FormatError& e) {
+    throw FormatError(fmt::format("{}: {}", path.string(), e.what()));
   }
-  info.format = "dicom";
-  info.files = static_cast<int>(files.size());
-  // GDCMImageIO already applied slope/intercept when reading into float.
-  RawVolume v = to_raw(dir, reader->GetOutput(), o, 1.0, 0.0);
-  v.format = info.format;
+  if (o.spacing_mm[0] > 0 && o.spacing_mm[1] > 0 && o.spacing_mm[2] > 0) v.spacing = o.spacing_mm;
+  v.format = "dicom";
+  v.files = static_cast<int>(files.size());
   v.pixel_type = info.pixel_type;
-  v.files = info.files;
   v.rescale_slope = info.rescale_slope;
   v.rescale_intercept = info.rescale_intercept;
+  v.series_uid = info.series_uid;
+  v.series_description = info.series_description;
+  v.series = std::move(info.series);
+  v.stack = info.stack;
+  v.warnings = std::move(info.warnings);
   return v;
 }
 
@@ -476,8 +710,10 @@ RawVolume itk_read(const fs::path& path, const ItkReadOptions& o) {
       std::sort(stack.begin(), stack.end(), natural_less);
       v = read_stack(path, stack, png.size() >= tif.size() ? "PNG" : "TIFF", o, info);
     } else {
-      v = read_dicom_series(path, o, info);
+      v = read_dicom_series(path, o);
     }
+  } else if (is_dicomdir(path)) {
+    v = read_dicom_series(path, o);
   } else {
     std::string format;
     itk::ImageIOBase::Pointer io = io_for_extension(path, format);
@@ -520,6 +756,17 @@ RawVolume itk_read(const fs::path& path, const ItkReadOptions& o) {
     }
   }
   return v;
+}
+
+std::vector<SeriesSummary> itk_list_dicom_series(const fs::path& path) {
+  std::error_code ec;
+  SCULPTOR_CHECK(fs::exists(path, ec), IoError, "{}: no such file or folder", path.string());
+  SCULPTOR_CHECK(fs::is_directory(path, ec) || is_dicomdir(path), InvalidArgument,
+                 "{}: not a folder or a DICOMDIR file", path.string());
+  std::vector<std::string> warnings;
+  std::vector<SeriesSummary> out;
+  for (const FoundSeries& f : scan_dicom_folder(path, warnings)) out.push_back(f.summary);
+  return out;
 }
 
 }  // namespace sculptor::volume::detail

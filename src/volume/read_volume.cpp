@@ -24,6 +24,7 @@ VolumeI16 read_volume(const std::filesystem::path& path, const ReadVolumeOptions
   io.window_low_hu = o.window_low_hu;
   io.window_high_hu = o.window_high_hu;
   io.max_bytes = o.max_bytes;
+  io.series = o.series;
   detail::RawVolume raw = detail::itk_read(path, io);
   VolumeI16 v;
   Eigen::Matrix3d d;
@@ -50,8 +51,22 @@ VolumeI16 read_volume(const std::filesystem::path& path, const ReadVolumeOptions
     info->rescale_slope = raw.rescale_slope;
     info->rescale_intercept = raw.rescale_intercept;
     info->files = raw.files;
+    info->series_uid = raw.series_uid;
+    info->series_description = raw.series_description;
+    info->series = raw.series;
+    info->tilt_deg = raw.stack.tilt_deg;
+    info->resampled = raw.stack.resampled;
+    info->min_gap_mm = raw.stack.min_gap_mm;
+    info->max_gap_mm = raw.stack.max_gap_mm;
+    info->slice_spacing_mm = raw.stack.spacing_mm;
+    info->large_gap_slices = raw.stack.large_gap_slices;
+    info->warnings = raw.warnings;
   }
   return v;
+}
+
+std::vector<SeriesSummary> list_dicom_series(const std::filesystem::path& dir) {
+  return detail::itk_list_dicom_series(dir);
 }
 
 }  // namespace sculptor::volume

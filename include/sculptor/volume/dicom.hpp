@@ -14,6 +14,7 @@
 // RescaleIntercept in every file (HU = stored * slope + intercept).
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "sculptor/core/volume.hpp"
 
@@ -28,6 +29,13 @@ struct DicomSeriesOptions {
   std::string study_uid{};   // empty: generated (GDCM's UID generator)
   std::string series_uid{};  // empty: generated
   std::string file_prefix = "CT";     // files are <prefix><k, 4 digits>.dcm
+  std::string file_extension = ".dcm";  // "" for scanner-style names (CT0000)
+  // Scanner geometries (to test readers): slice k at offset slice_offsets_mm[k] along d_k
+  // instead of k s_k (empty: even), and shifted by offset * tan(gantry_tilt_deg) along d_j, as
+  // a gantry tilted about the row axis writes while the table moves; GantryDetectorTilt is set.
+  // The voxels are written as given: slice k's pixels are taken to lie at those positions.
+  std::vector<double> slice_offsets_mm{};
+  double gantry_tilt_deg = 0;
 };
 
 // Writes dir/<prefix>0000.dcm ... (dir is created), one file per slice k, each atomically.
@@ -35,5 +43,11 @@ struct DicomSeriesOptions {
 // spacing or slope <= 0, and NumericalError when a voxel does not fit int16 after the rescale.
 int write_dicom_series(const std::filesystem::path& dir, const VolumeI16& ct_hu,
                        const DicomSeriesOptions& options = {});
+
+// Writes root/DICOMDIR indexing every DICOM file under root (GDCM's STD-GEN-CD generator: the
+// files must be Explicit VR Little Endian, as write_dicom_series writes them, with paths of
+// upper-case components of at most 8 characters, e.g. DICOM/S1/IM0001). Throws IoError when
+// GDCM refuses.
+void write_dicomdir(const std::filesystem::path& root);
 
 }  // namespace sculptor::volume
