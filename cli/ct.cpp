@@ -119,8 +119,9 @@ Run add_ct(CLI::App& app) {
     so.separate_jaws = !o->no_split;
     so.crop_face = !o->no_crop;
     so.orient_from_anatomy = o->orientation == "auto" && o->flip.empty();  // --flip: the user knows
-    // A window given by the user makes the values HU; clipping and saturation are still detected.
-    so.calibration.stored_is_hu = window_lo->count() > 0 || window_hi->count() > 0;
+    // A window given by the user, or a DICOM rescale, makes the values HU; clipping and saturation
+    // are still detected.
+    so.calibration.stored_is_hu = window_lo->count() > 0 || window_hi->count() > 0 || info.format == "dicom";
     if (!o->landmarks.empty()) so.landmarks = io::read_landmarks(o->landmarks);
     int n = 0;
     so.progress = [&n](const std::string& step) { spdlog::info("ct segment: [{}/9] {}", ++n, step); };

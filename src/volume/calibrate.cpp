@@ -155,17 +155,35 @@ IntensityCalibration calibrate_intensity(const VolumeI16& ct, const CalibrateOpt
     c.intercept = o.soft_tissue_hu - c.slope * c.soft_stored;
   } else {
     // Integer CT values: HU with some offset (and, for CBCT grey values, some scale).
-    const double lo = h.value[first];
-    int air = mode_in(h, s, first, last, lo, lo + 0.2 * range);
-    const bool air_found = air >= 0 && s[air] >= 0.02 * h.total;
+    // Modes of the smoothed histogram: local maxima over +-sigma, at least 1 % of the highest.
+    double top_s = 0;
+    for (int a = first; a <= last; ++a) top_s = std::max(top_s, s[a]);
+    std::vector<int> peaks;
+    for (int a = first; a <= last; ++a) {
+      if (s[a] < 0.01 * top_s) continue;
+      bool is_max = true;
+      for (int b = a - 1; b >= first && h.value[a] - h.value[b] <= sigma && is_max; --b) is_max = s[b] <= s[a];
+      for (int b = a + 1; b <= last && h.value[b] - h.value[a] <= sigma && is_max; ++b) is_max = s[b] < s[a];
+      if (is_max) peaks.push_back(a);
+    }
+    // Air and soft tissue: the pair of modes whose separation is nearest 1040 HU (as a ratio, so
+    // a CBCT scale is allowed) with the most voxels in its weaker mode. Padding outside the
+    // field of view (blended into air where a resampler interpolated it) and the cortical mode
+    // pair up worse.
+    int air = -1, soft = -1;
+    double best = 0;
+    for (std::size_t i = 0; i < peaks.size(); ++i)
+      for (std::size_t j = i + 1; j < peaks.size(); ++j) {
+        const double sep = h.value[peaks[j]] - h.value[peaks[i]];
+        const double score = std::min(s[peaks[i]], s[peaks[j]]) * std::exp(-3.0 * std::abs(std::log(sep / (o.soft_tissue_hu - kAirHu))));
+        if (score > best) best = score, air = peaks[i], soft = peaks[j];
+      }
+    const bool air_found = air >= 0;
+    if (!air_found) soft = peaks.empty() ? last : peaks.back();
     c.air_clipped = false;
     c.bone_saturated = top_plateau;
-    const double air_v = air_found ? h.value[air] : lo;
-    int soft = mode_in(h, s, first, last, air_v + 0.15 * range, air_v + 0.5 * range);
-    if (soft < 0) soft = mode_in(h, s, first, last, air_v + 1, h.value[last]);  // no bone: soft is the top
-    SCULPTOR_CHECK(soft >= 0, NumericalError, "calibrate_intensity: no soft-tissue mode above {} (a volume that is not a head CT?)", air_v);
     c.soft_stored = h.value[soft];
-    c.air_stored = air_found ? air_v : c.soft_stored - (o.soft_tissue_hu - kAirHu);
+    c.air_stored = air_found ? h.value[air] : c.soft_stored - (o.soft_tissue_hu - kAirHu);
     if (!air_found) c.reasons.push_back("no air mode (cropped inside the head?): air taken 1040 below the soft-tissue mode");
     const int top = top_plateau ? last - 1 : last;
     const int bone = mode_in(h, s, first, top, c.soft_stored + 0.5 * (c.soft_stored - c.air_stored), h.value[top]);

@@ -336,7 +336,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   }
   // The occlusal plane (when found): loose pieces (crowns without a bony connection) join the jaw
   // on their side of it.
-  bool occlusal = false;
+  bool occlusal = false, chin_in_view = true;
   Eigen::Vector3d plane(0, 0, 0), plane_mid(0, 0, 0);
   auto occl_y = [&](const Eigen::Vector3d& x) { return plane(0) + plane(1) * x.z() + plane(2) * (x.x() - plane_mid.x()); };
   if (o.separate_jaws) {
@@ -354,13 +354,40 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       if (!core[p]) continue;
       const Eigen::Vector3d x = world(p);
       top_y = std::max(top_y, x.y());
-      if (x.z() > mid.z() && x.y() < chin_y) chin_y = x.y(), chin = x;
+      // The chin: the bone farthest forward and down (1.5 z - y), which is the chin rather than
+      // the upper incisors (35 mm higher, a few mm ahead even in a class II bite) or the cervical
+      // spine (75 mm behind it, however far down the neck the scan goes within ~100 mm).
+      if (1.5 * x.z() - x.y() > 1.5 * chin.z() - chin_y || chin_y > 1e299) chin_y = x.y(), chin = x;
       if (x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0) spine_y = std::min(spine_y, x.y());
     }
     const bool spine = spine_y < chin_y + 25.0;
     auto in_spine_zone = [&](const Eigen::Vector3d& x) {
       return spine && x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0;
     };
+    // The chin must be in the field of view: anterior bone running out of the bottom of the grid
+    // is a scan that starts above the mandibular body (a cranium-only or skull-base scan); its
+    // lowest anterior bone is no chin, and no mandible is made up from it.
+    int s_axis = 0;
+    for (int a = 1; a < 3; ++a)
+      if (std::abs(ct.direction(1, a)) > std::abs(ct.direction(1, s_axis))) s_axis = a;
+    const int bottom_index = ct.direction(1, s_axis) > 0 ? 0 : ct.dims(s_axis) - 1;
+    auto at_bottom = [&](std::size_t p) { return std::abs(g.ijk(p)(s_axis) + lo(s_axis) - bottom_index) <= 1; };
+    double cut_front_mm2 = 0;
+    const double slice_mm2 = ct.spacing_mm.prod() / ct.spacing_mm(s_axis);
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (core[p] && at_bottom(p) && world(p).z() > chin.z() - 30.0) cut_front_mm2 += slice_mm2;
+    chin_in_view = cut_front_mm2 < 20.0;
+    if (!chin_in_view)
+      rep.warnings.push_back(fmt::format(
+          "no mandible in the field of view: {:.0f} mm^2 of anterior bone run out of the bottom of the grid, so the "
+          "chin is not in view (at most parts of the rami); all bone labelled maxilla / cranium", cut_front_mm2));
+    // Adult bounds of the mandible from its chin (menton): condylion at most ~95 mm above it and
+    // ~110 mm behind it (Co-Gn 120-130 mm in adult men); bone beyond these with a 20 mm margin
+    // is cranium, and bone below the chin well behind it is the cervical spine or the hyoid.
+    // Seeding them whole keeps the jaw's flood out of the skull base and the spine where the
+    // joints are fused at thick slices (CThead: 2 mm slices).
+    auto beyond_mandible = [&](const Eigen::Vector3d& x) { return x.y() > chin_y + 110.0 || x.z() < chin.z() - 112.0; };
+    auto below_and_behind = [&](const Eigen::Vector3d& x) { return x.y() < chin_y - 3.0 && x.z() < chin.z() - 35.0; };
     const double enamel = pk.cortical + 600.0;
     // y = a + b z + c x: the plane may roll (an asymmetric mandible cants it); a plane without
     // the x term sat 1-2 mm off the crowns of one side and left them unseeded (seed 102: three
@@ -392,10 +419,21 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     for (std::size_t p = 0; p < g.n(); ++p) {
       if (!core[p]) continue;
       const Eigen::Vector3d x = world(p);
-      if (x.y() > top_y - 3.0) seeds_max.push_back(p);
-      if (x.z() > mid.z() && x.y() < chin_y + 2.0 && std::abs(x.x() - chin.x()) < 10.0) seeds_mand.push_back(p);
+      if (x.y() > top_y - 3.0 || beyond_mandible(x)) seeds_max.push_back(p);
+      if (below_and_behind(x) || (at_bottom(p) && x.z() < chin.z() - 35.0)) seeds_spine.push_back(p);
+      // Midline bone well behind the chin is no mandible (a U whose symphysis is ~15 mm deep and
+      // whose arms are > 20 mm off the midline from the molars back): below the bite it is the
+      // spine or the hyoid, above it the palate and the skull base.
+      if (std::abs(x.x() - mid.x()) < 20.0 && x.z() < chin.z() - 50.0)
+        (x.y() < (occlusal ? occl_y(x) : chin_y + 35.0) ? seeds_spine : seeds_max).push_back(p);
+      if ((x - chin).norm() < 8.0) seeds_mand.push_back(p);
       if (in_spine_zone(x) && x.y() < spine_y + 3.0) seeds_spine.push_back(p);
-      if (occlusal && !in_spine_zone(x)) {
+      // The occlusal plane's seeds hold in the dental region only (the arch reaches ~50 mm behind
+      // the chin; a tilted plane extended to the back of the head put the occiput "below the
+      // bite": CThead's occipital bone went to the mandible).
+      const bool dental = x.z() > chin.z() - 70.0 && !beyond_mandible(x) &&
+                          !(std::abs(x.x() - mid.x()) < 20.0 && x.z() < chin.z() - 50.0);
+      if (occlusal && dental && !in_spine_zone(x)) {
         const double dy = x.y() - occl_y(x);
         if (dy < -4.0 && x.y() > chin_y - 1.0) seeds_mand.push_back(p);
         // Incisors and canines (the front 14 mm of the arch) only from 4 mm off the plane: with
@@ -460,7 +498,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     };
     if (o.separate_jaws) {
       seed(seeds_spine, kSpine);
-      seed(seeds_mand, kMand);
+      if (chin_in_view || from_landmarks) seed(seeds_mand, kMand);
     }
     seed(seeds_max, kMax);
     if (!o.separate_jaws) {
@@ -546,7 +584,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   for (std::uint8_t l : lab) n_mand += l == kMand, n_max += l == kMax;
   rep.mandible_ml = static_cast<double>(n_mand) * voxel_ml;
   rep.maxilla_ml = static_cast<double>(n_max) * voxel_ml;
-  if (o.separate_jaws && rep.mandible_ml < 15.0)
+  if (o.separate_jaws && chin_in_view && rep.mandible_ml < 15.0)
     rep.warnings.push_back(fmt::format("mandible only {:.1f} ml (an adult mandible is 40-80 ml): cropped volume, edentulous or not in the field of view?", rep.mandible_ml));
 
   // --- 4. surfaces of the jaws -------------------------------------------------------------
