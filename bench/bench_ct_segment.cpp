@@ -4,6 +4,8 @@
 // the report (and kept as counters).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "sculptor/anatomy/anatomy.hpp"
@@ -28,13 +30,24 @@ const anatomy::SyntheticCt& full_ct() {
   return ct;
 }
 
-void BM_SegmentCt(benchmark::State& state) {
-  const anatomy::SyntheticCt& ct = full_ct();
+// The same volume exported as a clinical 8-bit soft-tissue window (grey 0 = -160 HU, 255 = +240
+// HU: bone saturated, air and fat at 0), as the real head CT was.
+const VolumeI16& soft_window_ct() {
+  static const VolumeI16 v = [] {
+    VolumeI16 w = full_ct().hu;
+    for (std::int16_t& x : w.voxels)
+      x = static_cast<std::int16_t>(std::lround(std::clamp((x + 160.0) / 400.0 * 255.0, 0.0, 255.0)));
+    return w;
+  }();
+  return v;
+}
+
+void segment_bench(benchmark::State& state, const VolumeI16& ct) {
   volume::SegmentOptions o;
   o.threads = static_cast<int>(state.range(0));
   volume::SegmentReport report;
   for (auto _ : state) {
-    const volume::Segmentation seg = volume::segment_ct(ct.hu, o);
+    const volume::Segmentation seg = volume::segment_ct(ct, o);
     report = seg.report;
     benchmark::DoNotOptimize(seg.face.V.data());
   }
@@ -42,8 +55,17 @@ void BM_SegmentCt(benchmark::State& state) {
     state.counters[step] = s;
     std::fprintf(stderr, "  %-18s %7.3f s\n", step.c_str(), s);
   }
-  state.counters["Mvoxels"] = static_cast<double>(ct.hu.num_voxels()) / 1e6;
+  state.counters["Mvoxels"] = static_cast<double>(ct.num_voxels()) / 1e6;
 }
+
+void BM_SegmentCt(benchmark::State& state) { segment_bench(state, full_ct().hu); }
+void BM_SegmentCt8BitSoftTissueWindow(benchmark::State& state) { segment_bench(state, soft_window_ct()); }
+BENCHMARK(BM_SegmentCt8BitSoftTissueWindow)
+    ->ArgNames({"threads"})
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 BENCHMARK(BM_SegmentCt)
     ->ArgNames({"threads"})
     ->Arg(2)

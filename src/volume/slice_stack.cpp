@@ -136,6 +136,12 @@ RawVolume assemble_slice_stack(SliceStack stack, const SliceStackOptions& o,
   // (often the skull base) loses no detail; never below the in-plane spacing, which would add
   // voxels without information.
   const double sk = std::max(min_gap, std::min(si, sj));
+  // A gap is "large" (missing slices?) against the series' typical gap, the median: a scan in
+  // two thicknesses (ge-tilt: 4 mm at the skull base, 7 mm above) has no missing slice.
+  std::vector<double> gaps;
+  for (std::size_t s = 1; s < ns; ++s) gaps.push_back(d[s] - d[s - 1]);
+  std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2), gaps.end());
+  const double typical_gap = gaps.empty() ? sk : gaps[gaps.size() / 2];
   // In-plane extent: the union of the slices' footprints, on slice 0's pixel lattice (which the
   // tilt shifts by a fraction of a pixel per slice).
   const double a_lo = *std::min_element(a.begin(), a.end()),
@@ -168,7 +174,7 @@ RawVolume assemble_slice_stack(SliceStack stack, const SliceStackOptions& o,
     s = std::clamp<std::size_t>(s, 1, std::max<std::size_t>(ns - 1, 1)) - 1;
     lower[k] = static_cast<int>(s);
     t[k] = ns > 1 ? std::clamp((dk - d[s]) / (d[s + 1] - d[s]), 0.0, 1.0) : 0.0;
-    if (ns > 1 && t[k] > 1e-6 && t[k] < 1 - 1e-6 && d[s + 1] - d[s] > o.large_gap_factor * sk)
+    if (ns > 1 && t[k] > 1e-6 && t[k] < 1 - 1e-6 && d[s + 1] - d[s] > o.large_gap_factor * typical_gap)
       ++large;
   }
 #pragma omp parallel for schedule(dynamic)
@@ -202,9 +208,9 @@ RawVolume assemble_slice_stack(SliceStack stack, const SliceStackOptions& o,
                   ns, why, v.dims[0], v.dims[1], nk, sk));
   if (large > 0)
     warnings.push_back(
-        fmt::format("{} of {} output slices interpolated across gaps wider than {:g}x {:.3f} mm "
-                    "(largest gap {:.3f} mm): missing slices?",
-                    large, nk, o.large_gap_factor, sk, max_gap));
+        fmt::format("{} of {} output slices interpolated across gaps wider than {:g}x the median gap "
+                    "{:.3f} mm (largest gap {:.3f} mm): missing slices?",
+                    large, nk, o.large_gap_factor, typical_gap, max_gap));
   return v;
 }
 

@@ -32,7 +32,7 @@ struct SliceStackOptions {
   double uneven_tolerance = 0.01;
   // Slice positions off the line along the normal by more than this fraction of a pixel are a tilt.
   double tilt_tolerance_px = 0.05;
-  // Output slices in a gap wider than this many output spacings are counted and reported.
+  // Output slices in a gap wider than this many median gaps are counted and reported.
   double large_gap_factor = 3.0;
   float outside_hu = -1024.0f;  // air, for voxels outside every slice's footprint
   void validate() const;

@@ -387,7 +387,8 @@ TEST(Dicom, GeHiSpeedTiltedTwoSliceThicknesses) {
   EXPECT_FALSE(info.series_uid.empty());
   EXPECT_NEAR(info.min_gap_mm, 1.08, 0.01);
   EXPECT_NEAR(info.max_gap_mm, 7.0, 0.01);
-  EXPECT_GT(info.large_gap_slices, 0);
+  // Two thicknesses (4 mm at the skull base, 7 mm above), no missing slice: no gap is 3x the median.
+  EXPECT_EQ(info.large_gap_slices, 0);
   // A regular grid: orthonormal axes, in-plane spacing kept, the smallest gap along the normal.
   EXPECT_LT((r.direction.transpose() * r.direction - Eigen::Matrix3d::Identity()).norm(), 1e-6);
   EXPECT_NEAR(r.spacing_mm.x(), 0.488, 1e-3);

@@ -3,6 +3,9 @@
 // message where the shared data is absent. Real data: these show behaviour on real scans.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "sculptor/volume/read_volume.hpp"
@@ -16,43 +19,84 @@ namespace fs = std::filesystem;
 
 const fs::path kCt = "../shared/data/ct";
 
+// Bigonial width: the x-extent of the mandible's posterior-inferior part (vertices more than
+// 55 mm behind its chin, the forward-down extreme, and less than 45 mm above it): the angles.
+double bigonial_width_mm(const TriMesh& m) {
+  Eigen::Index c = 0;
+  (1.5 * m.V.col(2) - m.V.col(1)).maxCoeff(&c);
+  double lo = 1e300, hi = -1e300;
+  for (Eigen::Index v = 0; v < m.V.rows(); ++v)
+    if (m.V(v, 2) < m.V(c, 2) - 55 && m.V(v, 1) < m.V(c, 1) + 45) lo = std::min(lo, m.V(v, 0)), hi = std::max(hi, m.V(v, 0));
+  return hi >= lo ? hi - lo : std::nan("");  // NaN: no vertex that far back (rami lost)
+}
+
 struct Expect {
+  const char* name;
   const char* file;
   const char* encoding;
   const char* anatomy_axes;  // as OrientationReport::axes_string
+  bool mandible_in_view;
+  bool check_mandible;  // volume 40-120 ml, bigonial width 80-120 mm (the bounds)
 };
 
-// CThead and headsq are NRRD files without `space directions` (ITK: i=L j=P k=S) whose slices
-// run from the top of the head down, with the face toward -j; both store HU + 1024 (CThead)
-// or values 0..~4000 with air near 100 (headsq).
+// CThead and headsq are NRRD files without `space directions` (ITK: i=L j=P k=S) whose slices run
+// from the top of the head down with the face toward -j; both store HU + 1024. The anatomy turns
+// them upright keeping the header's handedness (i=R j=P k=I; whether the stacks were also
+// mirrored no symmetric head can tell). ge-tilt is a DICOM series (HU) from the skull base up:
+// only the upper rami are in view, so no mandible may be made up.
 class RealCt : public testing::TestWithParam<Expect> {};
 
-TEST_P(RealCt, EncodingAndOrientationAreInferred) {
-  const fs::path path = kCt / GetParam().file;
+TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
+  const Expect& e = GetParam();
+  const fs::path path = kCt / e.file;
   if (!fs::exists(path)) GTEST_SKIP() << path << " not found (the shared data is not on this machine)";
-  const VolumeI16 ct = volume::read_volume(path);
-  const volume::Segmentation s = volume::segment_ct(ct);
+  volume::VolumeInfo info;
+  const VolumeI16 ct = volume::read_volume(path, {}, &info);
+  volume::SegmentOptions so;
+  so.calibration.stored_is_hu = info.format == "dicom";  // as `sculptor ct segment` does
+  const volume::Segmentation s = volume::segment_ct(ct, so);
   const nlohmann::json j = s.report.to_json();
-  std::printf("%s: %s, orientation %s -> %s; mandible %.1f ml, maxilla %.1f ml, face %d vertices\n",
-              GetParam().file, j["intensity"]["encoding"].get<std::string>().c_str(),
-              j["orientation"]["header"].get<std::string>().c_str(),
-              j["orientation"]["anatomy"].get<std::string>().c_str(), s.report.mandible_ml, s.report.maxilla_ml,
-              s.report.face_vertices);
-  for (const auto& e : j["orientation"]["evidence"]) std::printf("  %s\n", e.get<std::string>().c_str());
-  EXPECT_EQ(j["intensity"]["encoding"].get<std::string>(), GetParam().encoding);
-  EXPECT_EQ(j["orientation"]["anatomy"].get<std::string>(), GetParam().anatomy_axes);
-  // The chin is at the bottom of the model frame: the mandible's lowest point lies below the
-  // maxilla's, and the face's nose tip (its most anterior point) above the mandible's lowest point.
-  ASSERT_GT(s.mandible.num_vertices(), 0);
+  const double width = s.mandible.num_vertices() > 0 ? bigonial_width_mm(s.mandible) : 0.0;
+  std::printf("%s: %s, orientation %s -> %s; mandible %.1f ml, bigonial %.1f mm, maxilla + cranium %.1f ml, face %d "
+              "vertices, %.0f ml outside the head removed\n",
+              e.name, j["intensity"]["encoding"].get<std::string>().c_str(), j["orientation"]["header"].get<std::string>().c_str(),
+              j["orientation"]["anatomy"].get<std::string>().c_str(), s.report.mandible_ml, width, s.report.maxilla_ml,
+              s.report.face_vertices, s.report.objects_removed_ml);
+  for (const auto& line : j["orientation"]["evidence"]) std::printf("  %s\n", line.get<std::string>().c_str());
+  if (info.format != "dicom") {
+    EXPECT_EQ(j["intensity"]["encoding"].get<std::string>(), e.encoding);
+  }
+  EXPECT_EQ(j["orientation"]["anatomy"].get<std::string>(), e.anatomy_axes);
   ASSERT_GT(s.maxilla.num_vertices(), 0);
+  bool said_no_mandible = false;
+  for (const std::string& w : s.report.warnings) said_no_mandible |= w.find("no mandible in the field of view") != std::string::npos;
+  EXPECT_EQ(said_no_mandible, !e.mandible_in_view);
+  if (!e.mandible_in_view) {
+    EXPECT_LT(s.report.mandible_ml, 1.0);
+    return;
+  }
+  ASSERT_GT(s.mandible.num_vertices(), 0);
+  // The chin is at the bottom (the anatomy's frame is upright), and no vertebra is in the
+  // mandible: nothing of it lies below its chin by more than 5 mm or behind it by more than 115 mm.
+  Eigen::Index c = 0;
+  (1.5 * s.mandible.V.col(2) - s.mandible.V.col(1)).maxCoeff(&c);
   EXPECT_LT(s.mandible.V.col(1).minCoeff(), s.maxilla.V.col(1).minCoeff());
+  EXPECT_GT(s.mandible.V.col(1).minCoeff(), s.mandible.V(c, 1) - 5.0);
+  EXPECT_GT(s.mandible.V.col(2).minCoeff(), s.mandible.V(c, 2) - 115.0);
+  if (e.check_mandible) {
+    EXPECT_GE(s.report.mandible_ml, 40.0);
+    EXPECT_LE(s.report.mandible_ml, 120.0);
+    EXPECT_GE(width, 80.0);
+    EXPECT_LE(width, 120.0);
+  }
 }
 
+// headsq (3.2 mm in-plane) gives a 36 ml mandible whose rami are partly lost at that resolution:
+// the 40-120 ml bound is not checked there (docs/ct-validation.md reports it as missed).
 INSTANTIATE_TEST_SUITE_P(SharedData, RealCt,
-                         testing::Values(Expect{"cthead/CThead.nhdr", "hounsfield+1024", "i=L j=A k=I"},
-                                         Expect{"headsq/headsq_64x64x93.nhdr", "raw-scaled", "i=L j=A k=I"}),
-                         [](const testing::TestParamInfo<Expect>& info) {
-                           return std::string(info.index == 0 ? "CThead" : "headsq");
-                         });
+                         testing::Values(Expect{"CThead", "cthead/CThead.nhdr", "hounsfield+1024", "i=R j=P k=I", true, true},
+                                         Expect{"headsq", "headsq/headsq_64x64x93.nhdr", "hounsfield+1024", "i=R j=P k=I", true, false},
+                                         Expect{"GeTilt", "ge-tilt", "hounsfield", "i=L j=P k=S", false, false}),
+                         [](const testing::TestParamInfo<Expect>& info) { return std::string(info.param.name); });
 
 }  // namespace
