@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
   python3 python3-numpy
+  invesalius-examples  # a real head CT (cranium, no mandible) for tests/volume/real_ct_test.cpp
 )
 if [[ "${1:-}" == "--bench" ]]; then
   packages+=(python3-torch)

@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include "sculptor/volume/read_volume.hpp"
 #include "sculptor/volume/segment.hpp"
@@ -98,5 +100,35 @@ INSTANTIATE_TEST_SUITE_P(SharedData, RealCt,
                                          Expect{"headsq", "headsq/headsq_64x64x93.nhdr", "hounsfield+1024", "i=R j=P k=I", true, false},
                                          Expect{"GeTilt", "ge-tilt", "hounsfield", "i=L j=P k=S", false, false}),
                          [](const testing::TestParamInfo<Expect>& info) { return std::string(info.param.name); });
+
+// Debian's invesalius-examples ships Cranium.inv3: a gzipped tar with a calibrated-HU head CT
+// (matrix.dat, int16, 108 x 256 x 256, 0.957 x 0.957 x 1.5 mm), cranium to the upper lip, no
+// mandible. It is unpacked to a temporary folder and given a detached NRRD header.
+TEST(RealCtInvesalius, CraniumWithoutMandibleSaysSo) {
+  const fs::path inv3 = "/usr/share/doc/invesalius-examples/examples/Cranium.inv3";
+  if (!fs::exists(inv3)) GTEST_SKIP() << inv3 << " not found (apt-get install invesalius-examples)";
+  const fs::path dir = fs::temp_directory_path() / "sculptor_invesalius_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  ASSERT_EQ(std::system(("tar xzf " + inv3.string() + " -C " + dir.string()).c_str()), 0);
+  fs::path matrix;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename() == "matrix.dat") matrix = e.path();
+  ASSERT_FALSE(matrix.empty()) << "no matrix.dat in " << inv3;
+  {
+    std::ofstream h(dir / "cranium.nhdr");
+    h << "NRRD0004\ntype: short\ndimension: 3\nsizes: 256 256 108\nspacings: 0.9570312 0.9570312 1.5\n"
+         "endian: little\nencoding: raw\ndata file: "
+      << fs::relative(matrix, dir).string() << "\n";
+  }
+  const volume::Segmentation s = volume::segment_ct(volume::read_volume(dir / "cranium.nhdr"));
+  bool said_no_mandible = false;
+  for (const std::string& w : s.report.warnings) said_no_mandible |= w.find("no mandible in the field of view") != std::string::npos;
+  EXPECT_TRUE(said_no_mandible);
+  EXPECT_LT(s.report.mandible_ml, 1.0);
+  EXPECT_EQ(s.report.orientation["anatomy"].get<std::string>(), "i=R j=A k=S");  // face at +j, turned
+  EXPECT_GT(s.maxilla.num_vertices(), 0);
+  fs::remove_all(dir);
+}
 
 }  // namespace
