@@ -153,38 +153,54 @@ void morph(const Grid& g, std::vector<std::uint8_t>& m, int r, bool dilate) {
       }
   }
 }
-std::vector<std::uint8_t> head_region(const VolumeI16& ct, double skin_iso, double coarse_mm, double open_mm,
-                                      double keep_ml, double* removed_ml) {
-  Eigen::Vector3i f;
-  Grid g;
+Blocks block_sums(const VolumeI16& ct, double coarse_mm, double threshold) {
+  Blocks b;
   for (int a = 0; a < 3; ++a) {
-    f(a) = std::max(1, static_cast<int>(std::lround(coarse_mm / ct.spacing_mm(a))));
-    g.dims(a) = (ct.dims(a) + f(a) - 1) / f(a);
+    b.factor(a) = std::max(1, static_cast<int>(std::lround(coarse_mm / ct.spacing_mm(a))));
+    b.g.dims(a) = (ct.dims(a) + b.factor(a) - 1) / b.factor(a);
   }
-  const double block_ml = ct.spacing_mm.prod() * f.prod() / 1000.0;
-  std::vector<float> sum(g.n(), 0.0f), count(g.n(), 0.0f);
+  b.sum.assign(b.g.n(), 0.0f);
+  b.count.assign(b.g.n(), 0.0f);
+  b.above.assign(b.g.n(), 0.0f);
   for (int k = 0; k < ct.dims.z(); ++k)
     for (int j = 0; j < ct.dims.y(); ++j) {
-      const std::size_t row = g.idx(0, j / f.y(), k / f.z());
+      const std::size_t row = b.g.idx(0, j / b.factor.y(), k / b.factor.z());
       for (int i = 0; i < ct.dims.x(); ++i) {
-        sum[row + static_cast<std::size_t>(i / f.x())] += ct.at(i, j, k);
-        count[row + static_cast<std::size_t>(i / f.x())] += 1.0f;
+        const std::size_t q = row + static_cast<std::size_t>(i / b.factor.x());
+        const std::int16_t v = ct.at(i, j, k);
+        b.sum[q] += v;
+        b.count[q] += 1.0f;
+        b.above[q] += v >= threshold ? 1.0f : 0.0f;
       }
     }
+  return b;
+}
+
+void keep_largest_component(const Grid& g, std::vector<std::uint8_t>& mask) {
+  std::vector<int> labels;
+  std::vector<std::size_t> sizes;
+  if (label_components(g, mask, 1, labels, sizes) == 0) return;
+  const int largest = static_cast<int>(std::max_element(sizes.begin() + 1, sizes.end()) - sizes.begin());
+  for (std::size_t q = 0; q < g.n(); ++q) mask[q] = labels[q] == largest;
+}
+
+std::vector<std::uint8_t> head_region(const VolumeI16& ct, double skin_iso, double coarse_mm, double open_mm,
+                                      double keep_ml, double* removed_ml) {
+  const Blocks b = block_sums(ct, coarse_mm, skin_iso);
+  const Grid& g = b.g;
+  const Eigen::Vector3i& f = b.factor;
+  const double block_ml = ct.spacing_mm.prod() * f.prod() / 1000.0;
   std::vector<std::uint8_t> tissue(g.n());
-  for (std::size_t q = 0; q < g.n(); ++q) tissue[q] = sum[q] >= skin_iso * count[q];
+  for (std::size_t q = 0; q < g.n(); ++q) tissue[q] = b.mean_at_least(q, skin_iso);
   const int r = std::max(1, static_cast<int>(std::lround(open_mm / (ct.spacing_mm.cwiseProduct(f.cast<double>())).maxCoeff())));
   std::vector<std::uint8_t> core = tissue;
   morph(g, core, r, false);
   morph(g, core, r, true);
   for (std::size_t q = 0; q < g.n(); ++q) core[q] = core[q] && tissue[q];
+  std::vector<std::uint8_t> head = core;
+  keep_largest_component(g, head);
   std::vector<int> labels;
   std::vector<std::size_t> sizes;
-  std::vector<std::uint8_t> head(g.n(), 0);
-  if (label_components(g, core, 1, labels, sizes) > 0) {
-    const int largest = static_cast<int>(std::max_element(sizes.begin() + 1, sizes.end()) - sizes.begin());
-    for (std::size_t q = 0; q < g.n(); ++q) head[q] = labels[q] == largest;
-  }
   // Pieces the opening cut off: small ones touching the head are the head's (ears).
   std::vector<std::uint8_t> rest(g.n());
   for (std::size_t q = 0; q < g.n(); ++q) rest[q] = tissue[q] && !head[q];

@@ -79,6 +79,19 @@ void fill_holes(const Grid& g, std::vector<std::uint8_t>& mask, Accept accept) {
 }
 
 
+// Sums of a CT over blocks of about coarse_mm per side (an integer number of voxels per axis),
+// with the voxel count of each block and how many of its voxels are >= `threshold`.
+struct Blocks {
+  Grid g;
+  Eigen::Vector3i factor;  // voxels per block along i, j, k
+  std::vector<float> sum, count, above;
+  bool mean_at_least(std::size_t q, double level) const { return sum[q] >= level * count[q]; }
+};
+Blocks block_sums(const VolumeI16& ct, double coarse_mm, double threshold);
+
+// Keeps the largest 6-connected piece of a 0/1 mask (nothing when the mask is empty).
+void keep_largest_component(const Grid& g, std::vector<std::uint8_t>& mask);
+
 // The head without what lies against it (head rests, tables, immobilisation masks, cables):
 // tissue (block means >= skin_iso on a grid of about coarse_mm) opened by a box of
 // 2 * open_mm + 1 voxels, its largest piece, and the pieces the opening cut off that are small

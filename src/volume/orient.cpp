@@ -27,36 +27,19 @@ struct Coarse {
 };
 
 Coarse coarse_masks(const VolumeI16& ct, double voxel_mm, double skin_iso, double bone_iso) {
+  const detail::Blocks b = detail::block_sums(ct, voxel_mm, bone_iso);
   Coarse c;
-  for (int a = 0; a < 3; ++a) {
-    c.factor(a) = std::max(1, static_cast<int>(std::lround(voxel_mm / ct.spacing_mm(a))));
-    c.g.dims(a) = (ct.dims(a) + c.factor(a) - 1) / c.factor(a);
-    c.spacing_mm(a) = ct.spacing_mm(a) * c.factor(a);
-  }
-  std::vector<float> sum(c.g.n(), 0.0f), bone(c.g.n(), 0.0f), count(c.g.n(), 0.0f);
-  for (int k = 0; k < ct.dims.z(); ++k)
-    for (int j = 0; j < ct.dims.y(); ++j)
-      for (int i = 0; i < ct.dims.x(); ++i) {
-        const std::size_t q = c.g.idx(i / c.factor.x(), j / c.factor.y(), k / c.factor.z());
-        const double v = ct.at(i, j, k);
-        sum[q] += static_cast<float>(v);
-        bone[q] += v >= bone_iso ? 1.0f : 0.0f;
-        count[q] += 1.0f;
-      }
+  c.g = b.g;
+  c.factor = b.factor;
+  c.spacing_mm = ct.spacing_mm.cwiseProduct(b.factor.cast<double>());
   c.head.assign(c.g.n(), 0);
   c.bone.assign(c.g.n(), 0);
   for (std::size_t q = 0; q < c.g.n(); ++q) {
-    c.head[q] = sum[q] >= skin_iso * count[q];
-    c.bone[q] = bone[q] >= 0.2f * count[q];  // thin plates at 2 mm blocks
+    c.head[q] = b.mean_at_least(q, skin_iso);
+    c.bone[q] = b.above[q] >= 0.2f * b.count[q];  // thin plates at 2 mm blocks
   }
   // The head is the largest piece of tissue; bone outside it (head rests, tables) is not anatomy.
-  std::vector<int> labels;
-  std::vector<std::size_t> sizes;
-  const int n = detail::label_components(c.g, c.head, 1, labels, sizes);
-  if (n > 0) {
-    const int largest = static_cast<int>(std::max_element(sizes.begin() + 1, sizes.end()) - sizes.begin());
-    for (std::size_t q = 0; q < c.g.n(); ++q) c.head[q] = labels[q] == largest;
-  }
+  detail::keep_largest_component(c.g, c.head);
   std::vector<std::uint8_t> solid = c.head;
   detail::fill_holes(c.g, solid, [](int, const std::vector<int>&) { return true; });
   for (std::size_t q = 0; q < c.g.n(); ++q) c.bone[q] = c.bone[q] && solid[q];

@@ -641,14 +641,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   begin("skin mask");
   std::vector<std::uint8_t> skin(full.n());
   for (std::size_t p = 0; p < full.n(); ++p) skin[p] = ct.voxels[p] >= rep.skin_iso_hu && head[p];
-  {
-    std::vector<int> sl;
-    std::vector<std::size_t> ss;
-    const int n = label_components(full, skin, 1, sl, ss);
-    const int largest = static_cast<int>(std::max_element(ss.begin() + 1, ss.end()) - ss.begin());
-    (void)n;
-    for (std::size_t p = 0; p < full.n(); ++p) skin[p] = sl[p] == largest;
-  }
+  detail::keep_largest_component(full, skin);
   std::vector<std::uint8_t> skin_solid = skin;
   fill_holes(full, skin_solid, [](int, const std::vector<int>&) { return true; });
   int axial = 0;
