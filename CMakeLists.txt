@@ -101,7 +101,8 @@ find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore 
 if(NOT TARGET gdcmMSFF)
   find_package(GDCM REQUIRED)
 endif()
-sculptor_add_module(volume DEPS sculptor::anatomy)  # anatomy: inside_depth_mm (exact EDT)
+# anatomy: inside_depth_mm (exact EDT); model: the model's skull guides the cut (model_guide.hpp)
+sculptor_add_module(volume DEPS sculptor::anatomy sculptor::model)
 target_include_directories(sculptor_volume SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} gdcmMSFF VTK::CommonCore VTK::CommonDataModel
                       VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersModeling)

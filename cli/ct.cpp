@@ -3,8 +3,10 @@
 
 #include <chrono>
 #include <filesystem>
+#include <optional>
 
 #include "commands.hpp"
+#include "model_arg.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/landmarks_io.hpp"
@@ -25,10 +27,11 @@ Run add_ct(CLI::App& app) {
   auto* seg = cmd->add_subcommand("segment", "Segment bone and skin; separate mandible and maxilla");
   seg->footer(
       "VOLUME: a DICOM series folder, .nii/.nii.gz, .nrrd/.nhdr, .mhd/.mha, or a folder of\n"
-      "PNG/TIFF slices (with --spacing). Writes DIR/mandible.ply, DIR/maxilla.ply, DIR/face.ply\n"
-      "(mm, model frame: +X left, +Y up, +Z forward), DIR/labels.nii.gz (0 air, 1 soft tissue,\n"
-      "2 maxilla, 3 mandible, 5 removed bone) and DIR/report.json (thresholds, volumes,\n"
-      "vertex counts, per-step timings, warnings).\n\n"
+      "PNG/TIFF slices (with --spacing). Writes DIR/mandible.ply, DIR/maxilla.ply, DIR/cranium.ply,\n"
+      "DIR/face.ply (mm, model frame: +X left, +Y up, +Z forward), DIR/landmarks.mrk.json (29\n"
+      "skeletal landmarks from the fitted model), DIR/labels.nii.gz (0 air, 1 soft tissue,\n"
+      "2 maxilla, 3 mandible, 5 other bone, 6 cranium) and DIR/report.json (thresholds, volumes,\n"
+      "vertex counts, the model fit, per-step timings, warnings).\n\n"
       "Example:\n  sculptor ct segment ../shared/data/ct/cthead/CThead.nhdr -o out/cthead\n"
       "  sculptor ct segment scan/ --landmarks scan.mrk.json --bone-threshold 400 -o out/scan");
   struct Options {
@@ -41,6 +44,8 @@ Run add_ct(CLI::App& app) {
     std::vector<std::string> flip;
     double window_lo = -1000, window_hi = 2000;
     std::string orientation = "auto";
+    std::string model;
+    bool no_model = false;
   };
   auto o = std::make_shared<Options>();
   seg->add_option("volume", o->input, "CT volume (file or folder)")->required();
@@ -78,6 +83,11 @@ Run add_ct(CLI::App& app) {
                   "otherwise decided from the anatomy, see --orientation)")
       ->delimiter(',')
       ->check(CLI::IsMember({"i", "j", "k"}));
+  seg->add_option("--model", o->model,
+                  std::string(kModelHelp) + "; its skull is fitted to the bones: it bounds maxilla and "
+                  "cranium, places the 29 skeletal landmarks and cuts the face where the model's ends");
+  seg->add_flag("--no-model", o->no_model,
+                "No model guide: no cranium label, no landmarks, the face cropped in front of the condyles");
   seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
   seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
   return [o, window_lo, window_hi, series, series_cmd, run_series] {
@@ -123,14 +133,22 @@ Run add_ct(CLI::App& app) {
     // are still detected.
     so.calibration.stored_is_hu = window_lo->count() > 0 || window_hi->count() > 0 || info.format == "dicom";
     if (!o->landmarks.empty()) so.landmarks = io::read_landmarks(o->landmarks);
+    std::optional<SculptorModel> model;
+    if (!o->no_model && !o->no_split) {
+      model = load_model_or_default(o->model);
+      so.model = &*model;
+    }
     int n = 0;
-    so.progress = [&n](const std::string& step) { spdlog::info("ct segment: [{}/9] {}", ++n, step); };
+    const int steps = so.model ? 15 : 9;
+    so.progress = [&n, steps](const std::string& step) { spdlog::info("ct segment: [{}/{}] {}", ++n, steps, step); };
     const volume::Segmentation s = volume::segment_ct(ct, so);
     const fs::path dir = o->out;
     fs::create_directories(dir);
     if (s.mandible.num_faces() > 0) io::write_mesh(dir / "mandible.ply", s.mandible);
     if (s.maxilla.num_faces() > 0) io::write_mesh(dir / "maxilla.ply", s.maxilla);
+    if (s.cranium.num_faces() > 0) io::write_mesh(dir / "cranium.ply", s.cranium);
     if (s.face.num_faces() > 0) io::write_mesh(dir / "face.ply", s.face);
+    if (s.landmarks.points.rows() > 0) io::write_landmarks(dir / "landmarks.mrk.json", s.landmarks);
     io::write_volume(dir / "labels.nii.gz", s.labels);
     nlohmann::json j = s.report.to_json();
     j["input"] = {{"path", o->input}, {"format", info.format}, {"pixel_type", info.pixel_type},
@@ -143,9 +161,9 @@ Run add_ct(CLI::App& app) {
     write_bytes_atomic(dir / "report.json", j.dump(2));
     for (const std::string& w : s.report.warnings) spdlog::warn("ct segment: {}", w);
     spdlog::info("ct segment: mandible {:.1f} ml ({} vertices), maxilla {:.1f} ml ({} vertices), "
-                 "face {} vertices; {:.1f} s -> {}",
+                 "cranium {:.1f} ml, face {} vertices, {} landmarks; {:.1f} s -> {}",
                  s.report.mandible_ml, s.report.mandible_vertices, s.report.maxilla_ml,
-                 s.report.maxilla_vertices, s.report.face_vertices,
+                 s.report.maxilla_vertices, s.report.cranium_ml, s.report.face_vertices, s.landmarks.points.rows(),
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                  dir.string());
     return 0;

@@ -7,6 +7,8 @@
 
 #include "commands.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/primitives.hpp"
+#include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/io/npy.hpp"
 #include "sculptor/render/contact_sheet.hpp"
@@ -21,8 +23,9 @@ struct Subject {
   std::vector<std::pair<std::string, TriMesh>> parts;  // name, mesh
 };
 
-// A mesh file is one subject of one part; a folder is a head: its mandible, maxilla and face
-// meshes (any of .ply/.obj/.stl), or every mesh in it when it has none of those names.
+// A mesh file is one subject of one part; a folder is a head: its mandible, maxilla, cranium and
+// face meshes (any of .ply/.obj/.stl) and its landmarks.mrk.json (drawn as red beads), or every
+// mesh in it when it has none of those names.
 Subject load_subject(const fs::path& input) {
   Subject s;
   // "dir/" has an empty filename(); its label is the folder's name.
@@ -31,12 +34,24 @@ Subject load_subject(const fs::path& input) {
     s.parts.emplace_back(input.stem().string(), io::read_mesh(input));
     return s;
   }
-  for (const char* part : {"mandible", "maxilla", "face"})
+  for (const char* part : {"mandible", "maxilla", "cranium", "face"})
     for (const char* ext : {".ply", ".obj", ".stl"})
       if (fs::exists(input / (std::string(part) + ext))) {
         s.parts.emplace_back(part, io::read_mesh(input / (std::string(part) + ext)));
         break;
       }
+  if (!s.parts.empty() && fs::exists(input / "landmarks.mrk.json")) {
+    const io::LandmarkSet lm = io::read_landmarks(input / "landmarks.mrk.json");
+    TriMesh beads;
+    const TriMesh bead = icosphere_mesh(1, 1.8);
+    beads.V.resize(bead.V.rows() * lm.points.rows(), 3);
+    beads.F.resize(bead.F.rows() * lm.points.rows(), 3);
+    for (Eigen::Index l = 0; l < lm.points.rows(); ++l) {
+      beads.V.middleRows(l * bead.V.rows(), bead.V.rows()) = bead.V.rowwise() + lm.points.row(l);
+      beads.F.middleRows(l * bead.F.rows(), bead.F.rows()) = bead.F.array() + static_cast<int>(l * bead.V.rows());
+    }
+    if (lm.points.rows() > 0) s.parts.emplace_back("landmarks", std::move(beads));
+  }
   if (s.parts.empty()) {
     std::vector<fs::path> files;
     for (const auto& e : fs::directory_iterator(input)) {
@@ -132,6 +147,7 @@ Run add_render(CLI::App& app) {
         const bool is_face = name == "face";
         item.color = is_face                                     ? kSkinColor
                      : (name == "mandible" || name == "maxilla") ? kBoneColor
+                     : name == "landmarks"                       ? Eigen::Vector3d(0.85, 0.15, 0.12)
                                                                  : kDefaultMeshColor;
         if (o->overlay && is_face) item.opacity = o->opacity;
         const std::filesystem::path dir = std::filesystem::is_directory(input)

@@ -26,7 +26,7 @@ sculptor_add_test_suite(render DEPS sculptor::render)
 sculptor_add_test_suite(anatomy DEPS sculptor::anatomy)
 sculptor_add_test_suite(learning DEPS sculptor::learning)
 sculptor_add_test_suite(eval DEPS sculptor::eval sculptor::remesh)
-sculptor_add_test_suite(volume DEPS sculptor::volume sculptor::anatomy sculptor::render stb)
+sculptor_add_test_suite(volume DEPS sculptor::volume sculptor::anatomy sculptor::render sculptor::learning stb)
 # slice_stack_test.cpp tests the resampler behind read_volume directly (src/volume/slice_stack.hpp).
 target_include_directories(test_volume PRIVATE ${PROJECT_SOURCE_DIR}/src)
 sculptor_add_test_suite(registration DEPS sculptor::registration sculptor::anatomy sculptor::remesh)

@@ -178,4 +178,50 @@ TriangleQuality triangle_quality(const Eigen::MatrixX3d& V, const Eigen::MatrixX
   return q;
 }
 
+TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces) {
+  TriMesh out;
+  std::vector<int> remap(static_cast<std::size_t>(mesh.num_vertices()), -1);
+  int nv = 0;
+  out.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (std::size_t t = 0; t < faces.size(); ++t)
+    for (int c = 0; c < 3; ++c) {
+      int& r = remap[static_cast<std::size_t>(mesh.F(faces[t], c))];
+      if (r < 0) r = nv++;
+      out.F(static_cast<Eigen::Index>(t), c) = r;
+    }
+  out.V.resize(nv, 3);
+  for (int v = 0; v < mesh.num_vertices(); ++v)
+    if (remap[static_cast<std::size_t>(v)] >= 0) out.V.row(remap[static_cast<std::size_t>(v)]) = mesh.V.row(v);
+  return out;
+}
+
+std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_vertices) {
+  // Union-find over vertices joined by triangles; a piece is the set of triangles of one root.
+  std::vector<int> parent(static_cast<std::size_t>(num_vertices));
+  for (int v = 0; v < num_vertices; ++v) parent[static_cast<std::size_t>(v)] = v;
+  auto find = [&](int v) {
+    while (parent[static_cast<std::size_t>(v)] != v) {
+      parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+      v = parent[static_cast<std::size_t>(v)];
+    }
+    return v;
+  };
+  for (int f = 0; f < F.rows(); ++f)
+    for (int c = 1; c < 3; ++c) {
+      const int a = find(F(f, 0)), b = find(F(f, c));
+      if (a != b) parent[static_cast<std::size_t>(a)] = b;
+    }
+  std::vector<int> count(static_cast<std::size_t>(num_vertices), 0);
+  int best = -1;
+  for (int f = 0; f < F.rows(); ++f) {
+    const int r = find(F(f, 0));
+    ++count[static_cast<std::size_t>(r)];
+    if (best < 0 || count[static_cast<std::size_t>(r)] > count[static_cast<std::size_t>(best)]) best = r;
+  }
+  std::vector<int> faces;
+  for (int f = 0; f < F.rows(); ++f)
+    if (find(F(f, 0)) == best) faces.push_back(f);
+  return faces;
+}
+
 }  // namespace sculptor

@@ -22,6 +22,7 @@
 
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/volume/surface.hpp"
 #include "volume/masks.hpp"
 
@@ -97,10 +98,10 @@ nlohmann::json SegmentReport::to_json() const {
                     {"cortical_peak_hu", cortical_peak_hu}};
   j["thresholds"] = {{"bone_otsu_hu", bone_threshold_hu}, {"bone_iso_hu", bone_iso_hu},
                      {"skin_iso_hu", skin_iso_hu}};
-  j["volumes_ml"] = {{"mandible", mandible_ml}, {"maxilla", maxilla_ml}, {"head", head_ml},
-                     {"removed_bone", removed_ml}, {"objects_outside_head", objects_removed_ml}};
+  j["volumes_ml"] = {{"mandible", mandible_ml}, {"maxilla", maxilla_ml}, {"cranium", cranium_ml},
+                     {"head", head_ml}, {"removed_bone", removed_ml}, {"objects_outside_head", objects_removed_ml}};
   j["vertices"] = {{"mandible", mandible_vertices}, {"maxilla", maxilla_vertices},
-                   {"face", face_vertices}};
+                   {"cranium", cranium_vertices}, {"face", face_vertices}};
   j["seeds"] = seeds;
   nlohmann::json t = nlohmann::json::array();
   double total = 0;
@@ -113,6 +114,7 @@ nlohmann::json SegmentReport::to_json() const {
   j["warnings"] = warnings;
   if (!intensity.is_null()) j["intensity"] = intensity;
   if (!orientation.is_null()) j["orientation"] = orientation;
+  if (!model_fit.is_null()) j["model_fit"] = model_fit;
   return j;
 }
 
@@ -301,6 +303,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   constexpr std::uint8_t kMax = static_cast<std::uint8_t>(CtLabel::Maxilla);
   constexpr std::uint8_t kMand = static_cast<std::uint8_t>(CtLabel::Mandible);
   constexpr std::uint8_t kRemoved = static_cast<std::uint8_t>(CtLabel::Removed);
+  constexpr std::uint8_t kCranium = static_cast<std::uint8_t>(CtLabel::Cranium);
   constexpr std::uint8_t kSpine = 7;
   std::vector<std::uint8_t> lab(g.n(), 0);
   std::vector<std::size_t> seeds_max, seeds_mand, seeds_spine;
@@ -634,8 +637,36 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
   if (o.separate_jaws) out.mandible = bone_surface(kMand, o.bone_target_vertices);
   begin("maxilla surface");
   out.maxilla = bone_surface(kMax, o.bone_target_vertices);
+  // --- 6. the model's skull: maxilla / cranium cut, landmarks ------------------------------
+  if (o.model != nullptr && o.separate_jaws) {
+    begin("model fit");
+    out.skull = fit_skull(*o.model, out.mandible, out.maxilla, o.guide);
+    rep.model_fit = out.skull.to_json();
+  }
+  if (out.skull.fitted) {
+    begin("cranium cut");
+    const PartRegion region(*o.model, out.skull, "maxilla", o.guide.maxilla_margin_mm);
+    std::size_t n_cran = 0;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4096) reduction(+ : n_cran)
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (lab[p] == kMax && !region.contains(world(p))) {
+        lab[p] = kCranium;
+        ++n_cran;
+      }
+    rep.cranium_ml = static_cast<double>(n_cran) * voxel_ml;
+    rep.maxilla_ml -= rep.cranium_ml;
+    begin("maxilla surface");
+    out.maxilla = bone_surface(kMax, o.bone_target_vertices);
+    begin("cranium surface");
+    out.cranium = bone_surface(kCranium, o.bone_target_vertices);
+    begin("landmarks");
+    out.landmarks = place_landmarks(*o.model, out.skull, {{"mandible", &out.mandible}, {"maxilla", &out.maxilla}});
+  } else if (o.model != nullptr && o.separate_jaws) {
+    rep.warnings.push_back(fmt::format("model guide: {}; no cranium label, no landmarks", out.skull.reason));
+  }
   rep.mandible_vertices = out.mandible.num_vertices();
   rep.maxilla_vertices = out.maxilla.num_vertices();
+  rep.cranium_vertices = out.cranium.num_vertices();
 
   // --- 5. skin ----------------------------------------------------------------------------
   begin("skin mask");
@@ -690,30 +721,21 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     so.largest_component_only = true;
     so.target_vertices = o.face_target_vertices;
     TriMesh skin_mesh = extract_surface(f, so);
-    if (o.crop_face && skin_mesh.num_faces() > 0) {
+    if (o.crop_face && skin_mesh.num_faces() > 0 && out.skull.fitted && o.guide.cut_face) {
+      // Where the fitted model's face ends.
+      skin_mesh = crop_to_model_face(skin_mesh, *o.model, out.skull);
+    } else if (o.crop_face && skin_mesh.num_faces() > 0) {
       // In front of the condyles: the mandible's most posterior point (else the head's centre).
       double zc = 0;
       if (out.mandible.num_vertices() > 0) zc = out.mandible.V.col(2).minCoeff();
       else zc = 0.5 * (skin_mesh.V.col(2).minCoeff() + skin_mesh.V.col(2).maxCoeff());
-      std::vector<int> keep, remap(static_cast<std::size_t>(skin_mesh.num_vertices()), -1);
+      std::vector<int> keep;
       for (int t = 0; t < skin_mesh.num_faces(); ++t) {
         bool in = true;
         for (int c = 0; c < 3; ++c) in = in && skin_mesh.V(skin_mesh.F(t, c), 2) >= zc;
         if (in) keep.push_back(t);
       }
-      TriMesh cropped;
-      int nv = 0;
-      cropped.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
-      for (std::size_t t = 0; t < keep.size(); ++t)
-        for (int c = 0; c < 3; ++c) {
-          int& r = remap[static_cast<std::size_t>(skin_mesh.F(keep[t], c))];
-          if (r < 0) r = nv++;
-          cropped.F(static_cast<Eigen::Index>(t), c) = r;
-        }
-      cropped.V.resize(nv, 3);
-      for (int v = 0; v < skin_mesh.num_vertices(); ++v)
-        if (remap[v] >= 0) cropped.V.row(remap[v]) = skin_mesh.V.row(v);
-      skin_mesh = std::move(cropped);
+      skin_mesh = submesh(skin_mesh, keep);
     }
     out.face = std::move(skin_mesh);
   }

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/read_volume.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
@@ -56,6 +57,8 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
   const VolumeI16 ct = volume::read_volume(path, {}, &info);
   volume::SegmentOptions so;
   so.calibration.stored_is_hu = info.format == "dicom";  // as `sculptor ct segment` does
+  static const SculptorModel model = learning::load_default_model();  // the CLI's default guide
+  so.model = &model;
   const volume::Segmentation s = volume::segment_ct(ct, so);
   const nlohmann::json j = s.report.to_json();
   const double width = s.mandible.num_vertices() > 0 ? bigonial_width_mm(s.mandible) : 0.0;
@@ -90,6 +93,29 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
     EXPECT_LE(s.report.mandible_ml, 120.0);
     EXPECT_GE(width, 80.0);
     EXPECT_LE(width, 120.0);
+  }
+  // The model guide: a cranium apart from the maxilla, and the 29 landmarks in anatomical order
+  // (menton below ANS, gonion below condylion, left at +x).
+  ASSERT_TRUE(s.skull.fitted) << s.skull.reason;
+  ASSERT_EQ(s.landmarks.names.size(), 29u);
+  auto at = [&](const std::string& n) -> Eigen::Vector3d {
+    for (std::size_t i = 0; i < s.landmarks.names.size(); ++i)
+      if (s.landmarks.names[i] == n) return s.landmarks.points.row(static_cast<Eigen::Index>(i)).transpose();
+    ADD_FAILURE() << "no landmark " << n;
+    return Eigen::Vector3d::Zero();
+  };
+  const double gonial = (at("gonion_left") - at("gonion_right")).norm();
+  std::printf("  guided: maxilla %.1f ml, cranium %.1f ml, landmark bigonial %.1f mm, fit %s\n", s.report.maxilla_ml,
+              s.report.cranium_ml, gonial, s.report.model_fit["parts"].dump().c_str());
+  EXPECT_LT(at("menton").y(), at("ANS").y() - 40.0);
+  EXPECT_LT(at("gonion_left").y(), at("condylion_left").y() - 20.0);
+  EXPECT_GT(at("gonion_left").x(), at("gonion_right").x());
+  if (e.check_mandible) {
+    EXPECT_GE(gonial, 80.0);
+    EXPECT_LE(gonial, 120.0);
+    EXPECT_GT(s.report.cranium_ml, 200.0);  // CThead: the whole vault is in view
+    EXPECT_GT(s.report.maxilla_ml, 10.0);
+    EXPECT_LT(s.report.maxilla_ml, 80.0);
   }
 }
 

@@ -27,6 +27,12 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
                                           const Eigen::Vector3d& b, const Eigen::Vector3d& c,
                                           Eigen::Vector3d& bary);
 
+// The triangles `faces` of `mesh` with the vertices they use (renumbered in first-use order);
+// positions only (attributes are dropped).
+TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces);
+// The triangles of the largest edge-connected piece (by triangle count), ascending.
+std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_vertices);
+
 // Vertex adjacency from the triangles: sorted neighbour lists.
 std::vector<std::vector<int>> vertex_neighbours(const Eigen::MatrixX3i& F, int num_vertices);
 

@@ -17,7 +17,10 @@
 //  4. skin: voxels above the skin iso, largest component, cavities filled (3D, then per slice
 //     across the axial direction), cropped in front of the condyles;
 //  5. surfaces: per label a field that equals the CT near that label's boundary and is pushed
-//     outside/inside elsewhere, contoured at the iso by flying edges (surface.hpp).
+//     outside/inside elsewhere, contoured at the iso by flying edges (surface.hpp);
+//  6. with a model (SegmentOptions::model): the model's skull fitted to the jaw surfaces
+//     (model_guide.hpp); the bone above the mandible outside the fitted maxilla becomes cranium,
+//     the 29 skeletal landmarks are placed, and the face is cut where the model's face ends.
 #include <functional>
 #include <optional>
 #include <string>
@@ -29,13 +32,17 @@
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/core/volume.hpp"
 #include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/model/model.hpp"
 #include "sculptor/volume/calibrate.hpp"
+#include "sculptor/volume/model_guide.hpp"
 #include "sculptor/volume/orient.hpp"
 
 namespace sculptor::volume {
 
 // Label volume values (same numbers as anatomy::TissueLabel, so ground truth compares directly).
-enum class CtLabel : std::uint8_t { Air = 0, SoftTissue = 1, Maxilla = 2, Mandible = 3, Removed = 5 };
+// Removed: other bone (spine, hyoid, loose pieces); Cranium: the skull above the mandible outside
+// the model's maxilla (only with a model).
+enum class CtLabel : std::uint8_t { Air = 0, SoftTissue = 1, Maxilla = 2, Mandible = 3, Removed = 5, Cranium = 6 };
 
 struct SegmentOptions {
   double bone_threshold_hu = 0.0;  // 0 = automatic (Otsu above soft tissue)
@@ -64,23 +71,32 @@ struct SegmentOptions {
   // header's orientation as read.
   bool orient_from_anatomy = true;
   OrientOptions orientation;
+  // The model whose skull guides the cut of maxilla and cranium, the landmarks and the face's
+  // extent (step 6); null: no cranium label, no landmarks, the face cropped in front of the
+  // condyles. Not owned; must outlive the call.
+  const SculptorModel* model = nullptr;
+  ModelGuideOptions guide;
   std::function<void(const std::string& step)> progress;  // called at the start of each step
 };
 
 struct SegmentReport {
   double air_peak_hu = 0, soft_peak_hu = 0, cortical_peak_hu = 0;
   double bone_threshold_hu = 0, bone_iso_hu = 0, skin_iso_hu = 0;
-  double mandible_ml = 0, maxilla_ml = 0, head_ml = 0, removed_ml = 0, objects_removed_ml = 0;
-  int mandible_vertices = 0, maxilla_vertices = 0, face_vertices = 0;
+  double mandible_ml = 0, maxilla_ml = 0, cranium_ml = 0, head_ml = 0, removed_ml = 0, objects_removed_ml = 0;
+  int mandible_vertices = 0, maxilla_vertices = 0, cranium_vertices = 0, face_vertices = 0;
   std::string seeds;  // how the jaw seeds were found
   std::vector<std::pair<std::string, double>> timings_s;
   std::vector<std::string> warnings;
   nlohmann::json intensity, orientation;  // what calibration and orientation inferred, and why
+  nlohmann::json model_fit;               // SkullFit::to_json (with a model)
   nlohmann::json to_json() const;
 };
 
 struct Segmentation {
   TriMesh mandible, maxilla, face;  // model frame, mm; bones closed; face open (cropped)
+  TriMesh cranium;                  // with a model: the skull above the mandible outside the maxilla
+  io::LandmarkSet landmarks;        // with a model: the 29 skeletal landmarks on the bones
+  SkullFit skull;                   // with a model: the fit that placed them
   VolumeU8 labels;                  // CtLabel per voxel, on the input grid
   SegmentReport report;
 };

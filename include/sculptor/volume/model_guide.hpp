@@ -1,0 +1,87 @@
+#pragma once
+// The model as a guide for a CT's segmentation (issue #14 §4-6): the model's skull (shape space
+// + rigid placement, fit_to_surfaces) is fitted to the segmented bone surfaces, and the fitted
+// skull then
+//   * bounds the maxilla: the bone within `maxilla_margin_mm` of the fitted model maxilla, or
+//     inside it, is maxilla; the rest of the skull above the mandible is cranium. On the model's
+//     mean template that region spans the midface: up to the frontonasal suture (the maxilla's
+//     top, 28 mm above orbitale), back to the PNS and the pterygoid plates, out to the zygomatic
+//     arches just behind zygion (the model maxilla's extent: |x| <= 63, -53 <= y <= 26,
+//     z >= -58 mm about the condyle midpoint, docs/ct-validation.md);
+//   * places the 29 skeletal landmarks (the model's "skeletal" group at the fit, each moved to
+//     the closest point of its part's segmented surface);
+//   * bounds the face: the skin that projects onto the fitted model face inside its boundary.
+//
+//   SkullFit f = fit_skull(model, seg.mandible, seg.maxilla);
+//   io::LandmarkSet lm = place_landmarks(model, f, {{"mandible", &seg.mandible}, ...});
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sculptor/core/mesh.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
+#include "sculptor/io/landmarks_io.hpp"
+#include "sculptor/model/mesh_fit.hpp"
+#include "sculptor/model/model.hpp"
+
+namespace sculptor::volume {
+
+struct ModelGuideOptions {
+  // Bone farther than this from the fitted model maxilla (and outside it) is cranium. A closed-
+  // point fit slides along the bone: on a held-out LUCY subject the fitted maxilla is up to ~8 mm
+  // off at the zygomatic arches, and 5 mm cut 4.2 ml of its maxilla, 8 mm 0.26 ml, 10 mm none
+  // (tests/volume/model_guide_test.cpp); 10 = 8 + 2 mm.
+  double maxilla_margin_mm = 10.0;
+  double placement_distance_mm = 30.0;  // match radius of the first (placement) stage
+  int placement_rounds = 15;
+  int max_rounds = 30;  // of the second stage (shape, trait and placement)
+  // ... which stops when the RMS changes by less (the CThead fit settles to 0.01 mm in 15 rounds)
+  double tolerance_mm = 0.005;
+  bool cut_face = true;
+  void validate() const;
+};
+
+// The model's skull fitted to a CT's bone surfaces. `head` holds every model vertex of the
+// fitted head in the CT's frame (the segmentation meshes' frame); `fitted` is false when there
+// was nothing to fit (no mandible in the field of view), with `reason`.
+struct SkullFit {
+  bool fitted = false;
+  std::string reason;
+  MeshFitResult fit;
+  Eigen::MatrixX3d head;
+  nlohmann::json to_json() const;  // per-part RMS, rounds, converged
+};
+
+// Two stages: placement (the first 5 shape components, a wide match radius) from the centroid
+// of the mandible, then every shape and trait component (the paper's lambda = 0.08 priors). The
+// maxilla surface may include the cranium: matches beyond the radius or 3 x the median are
+// dropped. Throws what fit_to_surfaces throws for a bad surface.
+SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const TriMesh& maxilla,
+                   const ModelGuideOptions& options = {});
+
+// The model's "skeletal" landmarks at the fit, each on the closest point of its part's surface
+// (parts by name; a landmark whose part has no surface keeps the model's position).
+io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
+                                const std::vector<std::pair<std::string, const TriMesh*>>& surfaces);
+
+// Points in or near one fitted model part (CT frame): inside its closed surface, or within
+// `margin_mm` of it.
+class PartRegion {
+ public:
+  PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm);
+  bool contains(const Eigen::Vector3d& x) const;
+
+ private:
+  TriangleBvh bvh_;
+  Eigen::Vector3d lo_, hi_;
+  double margin_;
+};
+
+// The skin vertices whose closest point on the fitted model face lies on a triangle away from
+// its boundary (and within `max_distance_mm`), as one mesh (largest piece kept).
+TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, const SkullFit& fit,
+                           double max_distance_mm = 25.0);
+
+}  // namespace sculptor::volume

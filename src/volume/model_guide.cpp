@@ -1,0 +1,168 @@
+// The model's skull fitted to a CT's bone surfaces, and what it bounds (model_guide.hpp).
+#include "sculptor/volume/model_guide.hpp"
+
+#include <omp.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
+
+namespace sculptor::volume {
+
+namespace {
+
+const ModelPart& part_of(const SculptorModel& model, const std::string& name) {
+  const int i = model.find_part(name);
+  SCULPTOR_CHECK(i >= 0, InvalidArgument, "model guide: the model has no '{}' part", name);
+  return model.parts[static_cast<std::size_t>(i)];
+}
+
+Eigen::MatrixX3d part_vertices(const SkullFit& fit, const ModelPart& part) {
+  return fit.head.middleRows(part.first_vertex, part.num_vertices);
+}
+
+}  // namespace
+
+void ModelGuideOptions::validate() const {
+  SCULPTOR_CHECK(maxilla_margin_mm >= 0 && placement_distance_mm > 0 && placement_rounds >= 1 && max_rounds >= 1,
+                 InvalidArgument,
+                 "ModelGuideOptions: maxilla_margin_mm {} >= 0, placement_distance_mm {} > 0, placement_rounds {} "
+                 "and max_rounds {} >= 1",
+                 maxilla_margin_mm, placement_distance_mm, placement_rounds, max_rounds);
+}
+
+nlohmann::json SkullFit::to_json() const {
+  nlohmann::json j = {{"fitted", fitted}};
+  if (!fitted) {
+    j["reason"] = reason;
+    return j;
+  }
+  j["rounds"] = fit.rounds.size();
+  nlohmann::json rms = nlohmann::json::array();
+  for (const MeshFitRound& r : fit.rounds) rms.push_back(std::round(r.rms_mm * 1000.0) / 1000.0);
+  j["rms_mm_by_round"] = rms;
+  j["converged"] = fit.converged;
+  j["rotation_deg"] = Eigen::AngleAxisd(fit.rotation).angle() * 180.0 / M_PI;
+  j["translation_mm"] = {fit.translation.x(), fit.translation.y(), fit.translation.z()};
+  for (const MeshFitPart& p : fit.parts)
+    j["parts"][p.name] = {{"model_to_scan_rms_mm", p.model_to_scan_rms_mm},
+                          {"scan_to_model_rms_mm", p.scan_to_model_rms_mm},
+                          {"matched", p.matched},
+                          {"vertices", p.vertices}};
+  return j;
+}
+
+SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const TriMesh& maxilla,
+                   const ModelGuideOptions& o) {
+  o.validate();
+  SkullFit out;
+  if (mandible.num_faces() == 0) {
+    out.reason = "no mandible surface to fit";
+    return out;
+  }
+  const ModelPart& pm = part_of(model, "mandible");
+  part_of(model, "maxilla");
+  std::vector<ScanSurface> scans{{"mandible", mandible.V, mandible.F}};
+  if (maxilla.num_faces() > 0) scans.push_back({"maxilla", maxilla.V, maxilla.F});
+  // Stage 1, placement: the mandible's centroid onto the model's, then a few shape components
+  // with a wide radius. One-sided (model -> scan): the scan's maxilla may carry the cranium and
+  // the spine, which have no model vertex to pull toward.
+  const Eigen::Vector3d model_centre =
+      model.v_template.middleRows(pm.first_vertex, pm.num_vertices).cast<double>().colwise().mean().transpose();
+  FitOptions coarse;
+  coarse.num_shape = std::min(5, model.num_shape());
+  coarse.num_trait = model.num_shape() > 0 ? 0 : std::min(5, model.num_trait());
+  MeshFitOptions place;
+  place.max_distance_mm = o.placement_distance_mm;
+  place.max_rounds = o.placement_rounds;
+  place.scan_to_model_weight = 0.0;
+  place.tolerance_mm = 0.05;
+  place.initial_translation = model_centre - mandible.V.colwise().mean().transpose();
+  const MeshFitResult first = fit_to_surfaces(model, scans, coarse, {}, place);
+  // Stage 2: every component, the paper's priors, the default radius and trimming.
+  MeshFitOptions fine;
+  fine.max_rounds = o.max_rounds;
+  fine.tolerance_mm = o.tolerance_mm;
+  fine.scan_to_model_weight = 0.0;  // one-sided here too: the maxilla's scan carries the cranium
+  fine.initial_rotation = first.rotation;
+  fine.initial_translation = first.translation;
+  out.fit = fit_to_surfaces(model, scans, FitOptions{}, {}, fine);
+  const Eigen::Index nv = model.num_vertices();
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(out.fit.fit.vertices.data(), nv,
+                                                                                       3);
+  // x_model = R x_ct + t  ->  x_ct = R^T (x_model - t), as rows: (x_model - t)^T R.
+  out.head = (v.rowwise() - out.fit.translation.transpose()) * out.fit.rotation;
+  out.fitted = true;
+  return out;
+}
+
+io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
+                                const std::vector<std::pair<std::string, const TriMesh*>>& surfaces) {
+  SCULPTOR_CHECK(fit.fitted, InvalidArgument, "place_landmarks: the skull was not fitted ({})", fit.reason);
+  const LandmarkGroup* group = model.find_landmarks("skeletal");
+  SCULPTOR_CHECK(group != nullptr, InvalidArgument, "place_landmarks: the model has no 'skeletal' landmarks");
+  std::vector<std::unique_ptr<TriangleBvh>> bvh(model.parts.size());
+  for (const auto& [name, mesh] : surfaces) {
+    const int i = model.find_part(name);
+    if (i >= 0 && mesh != nullptr && mesh->num_faces() > 0)
+      bvh[static_cast<std::size_t>(i)] = std::make_unique<TriangleBvh>(mesh->V, mesh->F);
+  }
+  io::LandmarkSet out;
+  out.names = group->names;
+  out.points.resize(static_cast<Eigen::Index>(group->names.size()), 3);
+  for (Eigen::Index l = 0; l < out.points.rows(); ++l) {
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    for (int c = 0; c < 3; ++c) x += group->weights(l, c) * fit.head.row(group->vertices(l, c)).transpose();
+    int part = -1;
+    for (std::size_t i = 0; i < model.parts.size(); ++i) {
+      const ModelPart& p = model.parts[i];
+      if (group->vertices(l, 0) >= p.first_vertex && group->vertices(l, 0) < p.first_vertex + p.num_vertices)
+        part = static_cast<int>(i);
+    }
+    if (part >= 0 && bvh[static_cast<std::size_t>(part)]) x = bvh[static_cast<std::size_t>(part)]->closest_point(x).point;
+    out.points.row(l) = x.transpose();
+  }
+  return out;
+}
+
+PartRegion::PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm)
+    : bvh_(part_vertices(fit, part_of(model, part)), part_of(model, part).faces), margin_(margin_mm) {
+  SCULPTOR_CHECK(fit.fitted, InvalidArgument, "PartRegion: the skull was not fitted ({})", fit.reason);
+  const Eigen::MatrixX3d v = part_vertices(fit, part_of(model, part));
+  lo_ = v.colwise().minCoeff().transpose().array() - margin_mm;
+  hi_ = v.colwise().maxCoeff().transpose().array() + margin_mm;
+}
+
+bool PartRegion::contains(const Eigen::Vector3d& x) const {
+  if ((x.array() < lo_.array()).any() || (x.array() > hi_.array()).any()) return false;
+  return bvh_.closest_point(x, margin_).face >= 0 || bvh_.inside(x);
+}
+
+TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, const SkullFit& fit,
+                           double max_distance_mm) {
+  SCULPTOR_CHECK(fit.fitted, InvalidArgument, "crop_to_model_face: the skull was not fitted ({})", fit.reason);
+  const ModelPart& pf = part_of(model, "face");
+  const TriangleBvh bvh(part_vertices(fit, pf), pf.faces);
+  // A triangle with a boundary vertex is at the face's edge: skin beyond the model's face
+  // projects onto its boundary, i.e. onto such a triangle.
+  const std::vector<bool> on_boundary = boundary_vertex_mask(pf.faces, pf.num_vertices);
+  std::vector<char> keep(static_cast<std::size_t>(skin.num_vertices()), 0);
+#pragma omp parallel for schedule(static)
+  for (int v = 0; v < skin.num_vertices(); ++v) {
+    const TriangleBvh::Closest c = bvh.closest_point(skin.V.row(v).transpose(), max_distance_mm);
+    bool inner = c.face >= 0;
+    for (int k = 0; inner && k < 3; ++k) inner = !on_boundary[static_cast<std::size_t>(pf.faces(c.face, k))];
+    keep[static_cast<std::size_t>(v)] = inner;
+  }
+  std::vector<int> faces;
+  for (int t = 0; t < skin.num_faces(); ++t)
+    if (keep[static_cast<std::size_t>(skin.F(t, 0))] && keep[static_cast<std::size_t>(skin.F(t, 1))] &&
+        keep[static_cast<std::size_t>(skin.F(t, 2))])
+      faces.push_back(t);
+  const TriMesh kept = submesh(skin, faces);
+  return submesh(kept, largest_face_component(kept.F, kept.num_vertices()));
+}
+
+}  // namespace sculptor::volume

@@ -1,0 +1,95 @@
+// The built-in model's skull as the guide of a CT segmentation (model_guide.hpp): fit, cranium
+// cut, 29 landmarks, face extent. On a virtual LUCY subject held out of the built-in model's
+// training (seed 500; the model learns seeds 1-72): against its ground-truth landmarks and meshes.
+// Synthetic data, and a model learned from the same generator: this shows consistency, not
+// realism (CThead is in real_ct_test.cpp).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <map>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/geometry.hpp"
+#include "sculptor/learning/population_model.hpp"
+#include "sculptor/volume/model_guide.hpp"
+#include "sculptor/volume/segment.hpp"
+#include "sculptor/volume/validate.hpp"
+
+namespace {
+
+using namespace sculptor;
+
+struct Case {
+  anatomy::Subject subject;
+  VolumeI16 hu;
+};
+
+const Case& held_out() {
+  static const Case c = [] {
+    anatomy::AnatomyOptions ao;
+    ao.resolution = anatomy::AnatomyResolution::coarse();
+    Case out;
+    out.subject = anatomy::generate_subject(anatomy::sample_params(500), ao);
+    anatomy::CtSynthesisOptions o;
+    o.spacing_mm = {1.0, 1.0, 1.5};
+    o.dims = {190, 190, 0};
+    o.samples = 2;
+    out.hu = anatomy::synthesize_ct(anatomy::subject_ct_structures(out.subject), o).hu;
+    return out;
+  }();
+  return c;
+}
+
+const SculptorModel& model() {
+  static const SculptorModel m = learning::load_default_model();
+  return m;
+}
+
+TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
+  const Case& c = held_out();
+  volume::SegmentOptions plain;
+  const volume::Segmentation a = volume::segment_ct(c.hu, plain);
+  volume::SegmentOptions guided;
+  guided.model = &model();
+  const volume::Segmentation b = volume::segment_ct(c.hu, guided);
+  ASSERT_TRUE(b.skull.fitted) << b.skull.reason;
+  // Landmarks against the subject's own (by name).
+  const io::LandmarkSet truth = anatomy::landmark_set(c.subject);
+  std::map<std::string, Eigen::Vector3d> want;
+  for (std::size_t i = 0; i < truth.names.size(); ++i)
+    want[truth.names[i]] = truth.points.row(static_cast<Eigen::Index>(i)).transpose();
+  ASSERT_EQ(b.landmarks.names.size(), 29u);
+  double sum = 0, worst = 0;
+  std::string worst_name;
+  for (std::size_t i = 0; i < b.landmarks.names.size(); ++i) {
+    ASSERT_TRUE(want.count(b.landmarks.names[i])) << b.landmarks.names[i];
+    const double e = (b.landmarks.points.row(static_cast<Eigen::Index>(i)).transpose() - want[b.landmarks.names[i]]).norm();
+    std::printf("  %-28s %.2f mm\n", b.landmarks.names[i].c_str(), e);
+    sum += e;
+    if (e > worst) worst = e, worst_name = b.landmarks.names[i];
+  }
+  const double mean = sum / 29.0;
+  std::printf("landmarks: mean %.2f mm, worst %.2f mm (%s)\n", mean, worst, worst_name.c_str());
+  // Measured 3.49 mm mean, 8.91 mm worst (prosthion): a closest-point fit slides along the bone
+  // (fitted to the truth meshes themselves: 2.2 / 8.9 mm). Bounds: the measurement + 10 %.
+  EXPECT_LE(mean, 3.9);
+  EXPECT_LE(worst, 9.8);
+
+  // LUCY has no cranium: the cut must keep the maxilla whole.
+  const volume::DistanceStats max_a = volume::surface_distance(a.maxilla, c.subject.maxilla);
+  const volume::DistanceStats max_b = volume::surface_distance(b.maxilla, c.subject.maxilla);
+  std::printf("maxilla: plain %.3f / %.2f mm, guided %.3f / %.2f mm; cranium %.2f ml\n", max_a.mean, max_a.p95,
+              max_b.mean, max_b.p95, b.report.cranium_ml);
+  EXPECT_NEAR(max_b.mean, max_a.mean, 0.02);
+  EXPECT_LE(b.report.cranium_ml, 0.3);  // measured 0.00 ml (10 mm margin)
+
+  // The face: one piece, inside the truth face's extent.
+  const volume::DistanceStats face = volume::surface_distance(b.face, c.subject.face);
+  std::printf("face: %d vertices (plain %d), to the truth %.3f / %.2f mm\n", b.face.num_vertices(),
+              a.face.num_vertices(), face.mean, face.p95);
+  EXPECT_EQ(largest_face_component(b.face.F, b.face.num_vertices()).size(), static_cast<std::size_t>(b.face.num_faces()));
+  EXPECT_LE(face.p95, 0.35);  // measured 0.28 mm
+}
+
+}  // namespace
