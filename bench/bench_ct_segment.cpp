@@ -1,5 +1,7 @@
 // CT to meshes at full size: a 512 x 512 x 300 int16 volume (0.48 x 0.48 x 1 mm, a synthetic
-// LUCY subject with noise and three metal fillings) to mandible, maxilla and face meshes.
+// LUCY subject with noise and three metal fillings) to mandible, maxilla and face meshes; the
+// *WithModel cases add the model guide of `sculptor ct segment` (the built-in model's skull
+// fitted: cranium cut, landmarks, face extent).
 // Target (CT-to-meshes issue): <= 15 s on 2 cores, <= 3 GiB. Per-step times are printed from
 // the report (and kept as counters).
 #include <benchmark/benchmark.h>
@@ -10,6 +12,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/segment.hpp"
 
 namespace {
@@ -42,9 +45,15 @@ const VolumeI16& soft_window_ct() {
   return v;
 }
 
-void segment_bench(benchmark::State& state, const VolumeI16& ct) {
+const SculptorModel& default_model() {
+  static const SculptorModel m = learning::load_default_model();
+  return m;
+}
+
+void segment_bench(benchmark::State& state, const VolumeI16& ct, const SculptorModel* model = nullptr) {
   volume::SegmentOptions o;
   o.threads = static_cast<int>(state.range(0));
+  o.model = model;
   volume::SegmentReport report;
   for (auto _ : state) {
     const volume::Segmentation seg = volume::segment_ct(ct, o);
@@ -55,11 +64,30 @@ void segment_bench(benchmark::State& state, const VolumeI16& ct) {
     state.counters[step] = s;
     std::fprintf(stderr, "  %-18s %7.3f s\n", step.c_str(), s);
   }
+  if (!report.model_fit.is_null())
+    std::fprintf(stderr, "  model fit: placement %s, fit %.2f s in %d rounds\n", report.model_fit["placement"].dump().c_str(),
+                 report.model_fit["seconds"].get<double>(), report.model_fit["rounds"].get<int>());
   state.counters["Mvoxels"] = static_cast<double>(ct.num_voxels()) / 1e6;
 }
 
 void BM_SegmentCt(benchmark::State& state) { segment_bench(state, full_ct().hu); }
 void BM_SegmentCt8BitSoftTissueWindow(benchmark::State& state) { segment_bench(state, soft_window_ct()); }
+void BM_SegmentCtWithModel(benchmark::State& state) { segment_bench(state, full_ct().hu, &default_model()); }
+void BM_SegmentCt8BitSoftTissueWindowWithModel(benchmark::State& state) {
+  segment_bench(state, soft_window_ct(), &default_model());
+}
+BENCHMARK(BM_SegmentCtWithModel)
+    ->ArgNames({"threads"})
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK(BM_SegmentCt8BitSoftTissueWindowWithModel)
+    ->ArgNames({"threads"})
+    ->Arg(2)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 BENCHMARK(BM_SegmentCt8BitSoftTissueWindow)
     ->ArgNames({"threads"})
     ->Arg(2)

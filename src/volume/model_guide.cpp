@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <Eigen/Geometry>
+#include <chrono>
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
@@ -39,6 +40,8 @@ nlohmann::json SkullFit::to_json() const {
     j["reason"] = reason;
     return j;
   }
+  j["placement"] = {{"rounds", placement_rounds}, {"seconds", placement_seconds}};
+  j["seconds"] = fit_seconds;
   j["rounds"] = fit.rounds.size();
   nlohmann::json rms = nlohmann::json::array();
   for (const MeshFitRound& r : fit.rounds) rms.push_back(std::round(r.rms_mm * 1000.0) / 1000.0);
@@ -66,9 +69,9 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   part_of(model, "maxilla");
   std::vector<ScanSurface> scans{{"mandible", mandible.V, mandible.F}};
   if (maxilla.num_faces() > 0) scans.push_back({"maxilla", maxilla.V, maxilla.F});
-  // Stage 1, placement: the mandible's centroid onto the model's, then a few shape components
-  // with a wide radius. One-sided (model -> scan): the scan's maxilla may carry the cranium and
-  // the spine, which have no model vertex to pull toward.
+  // Stage 1, placement: the mandible's centroid onto the model's, then the mandible alone (the
+  // scan's maxilla may carry the cranium and the spine) with a few shape components and a wide
+  // radius, one-sided (model -> scan).
   const Eigen::Vector3d model_centre =
       model.v_template.middleRows(pm.first_vertex, pm.num_vertices).cast<double>().colwise().mean().transpose();
   FitOptions coarse;
@@ -80,7 +83,11 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   place.scan_to_model_weight = 0.0;
   place.tolerance_mm = 0.05;
   place.initial_translation = model_centre - mandible.V.colwise().mean().transpose();
-  const MeshFitResult first = fit_to_surfaces(model, scans, coarse, {}, place);
+  const auto t0 = std::chrono::steady_clock::now();
+  const MeshFitResult first = fit_to_surfaces(model, {scans.front()}, coarse, {}, place);
+  const auto t1 = std::chrono::steady_clock::now();
+  out.placement_rounds = static_cast<int>(first.rounds.size());
+  out.placement_seconds = std::chrono::duration<double>(t1 - t0).count();
   // Stage 2: every component, the paper's priors, the default radius and trimming.
   MeshFitOptions fine;
   fine.max_rounds = o.max_rounds;
@@ -89,6 +96,7 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   fine.initial_rotation = first.rotation;
   fine.initial_translation = first.translation;
   out.fit = fit_to_surfaces(model, scans, FitOptions{}, {}, fine);
+  out.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   const Eigen::Index nv = model.num_vertices();
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(out.fit.fit.vertices.data(), nv,
                                                                                        3);
@@ -127,17 +135,44 @@ io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
   return out;
 }
 
-PartRegion::PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm)
-    : bvh_(part_vertices(fit, part_of(model, part)), part_of(model, part).faces), margin_(margin_mm) {
+PartRegion::PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm,
+                       double step_mm)
+    : step_(step_mm), margin_(margin_mm) {
   SCULPTOR_CHECK(fit.fitted, InvalidArgument, "PartRegion: the skull was not fitted ({})", fit.reason);
-  const Eigen::MatrixX3d v = part_vertices(fit, part_of(model, part));
-  lo_ = v.colwise().minCoeff().transpose().array() - margin_mm;
-  hi_ = v.colwise().maxCoeff().transpose().array() + margin_mm;
+  SCULPTOR_CHECK(step_mm > 0 && margin_mm >= 0, InvalidArgument, "PartRegion: step {} must be > 0, margin {} >= 0",
+                 step_mm, margin_mm);
+  const ModelPart& p = part_of(model, part);
+  const Eigen::MatrixX3d v = part_vertices(fit, p);
+  const TriangleBvh bvh(v, p.faces);
+  const double pad = margin_mm + 2.0 * step_mm;
+  lo_ = v.colwise().minCoeff().transpose().array() - pad;
+  const Eigen::Vector3d hi = v.colwise().maxCoeff().transpose().array() + pad;
+  n_ = ((hi - lo_) / step_mm).array().ceil().cast<int>() + 1;
+  value_.assign(static_cast<std::size_t>(n_.prod()), 0.0f);
+  const double cap = margin_mm + step_mm;
+#pragma omp parallel for collapse(2) schedule(dynamic, 4)
+  for (int k = 0; k < n_.z(); ++k)
+    for (int j = 0; j < n_.y(); ++j)
+      for (int i = 0; i < n_.x(); ++i) {
+        const Eigen::Vector3d x = lo_ + step_mm * Eigen::Vector3d(i, j, k);
+        const TriangleBvh::Closest c = bvh.closest_point(x, cap);
+        const double d = c.face >= 0 ? c.distance : bvh.inside(x) ? 0.0 : cap;
+        value_[(static_cast<std::size_t>(k) * n_.y() + j) * n_.x() + i] = static_cast<float>(d);
+      }
 }
 
 bool PartRegion::contains(const Eigen::Vector3d& x) const {
-  if ((x.array() < lo_.array()).any() || (x.array() > hi_.array()).any()) return false;
-  return bvh_.closest_point(x, margin_).face >= 0 || bvh_.inside(x);
+  const Eigen::Vector3d u = (x - lo_) / step_;
+  if ((u.array() < 0).any() || (u.array() >= (n_.cast<double>().array() - 1)).any()) return false;
+  const Eigen::Vector3i c = u.cast<int>();
+  const Eigen::Vector3d f = u - c.cast<double>();
+  double d = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const int di = corner & 1, dj = (corner >> 1) & 1, dk = corner >> 2;
+    const double w = (di ? f.x() : 1 - f.x()) * (dj ? f.y() : 1 - f.y()) * (dk ? f.z() : 1 - f.z());
+    d += w * value_[(static_cast<std::size_t>(c.z() + dk) * n_.y() + (c.y() + dj)) * n_.x() + (c.x() + di)];
+  }
+  return d <= margin_;
 }
 
 TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, const SkullFit& fit,

@@ -54,6 +54,7 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
   guided.model = &model();
   const volume::Segmentation b = volume::segment_ct(c.hu, guided);
   ASSERT_TRUE(b.skull.fitted) << b.skull.reason;
+  std::printf("fit: %s\n", b.report.model_fit.dump().c_str());
   // Landmarks against the subject's own (by name).
   const io::LandmarkSet truth = anatomy::landmark_set(c.subject);
   std::map<std::string, Eigen::Vector3d> want;
@@ -71,10 +72,10 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
   }
   const double mean = sum / 29.0;
   std::printf("landmarks: mean %.2f mm, worst %.2f mm (%s)\n", mean, worst, worst_name.c_str());
-  // Measured 3.49 mm mean, 8.91 mm worst (prosthion): a closest-point fit slides along the bone
-  // (fitted to the truth meshes themselves: 2.2 / 8.9 mm). Bounds: the measurement + 10 %.
-  EXPECT_LE(mean, 3.9);
-  EXPECT_LE(worst, 9.8);
+  // Measured 2.92 mm mean, 8.67 mm worst (sigmoid notch): a closest-point fit slides along the
+  // bone (fitted to the truth meshes themselves: 2.2 / 8.9 mm). Bounds: the measurement + 10 %.
+  EXPECT_LE(mean, 3.2);
+  EXPECT_LE(worst, 9.5);
 
   // LUCY has no cranium: the cut must keep the maxilla whole.
   const volume::DistanceStats max_a = volume::surface_distance(a.maxilla, c.subject.maxilla);

@@ -49,7 +49,9 @@ struct ModelGuideOptions {
 struct SkullFit {
   bool fitted = false;
   std::string reason;
-  MeshFitResult fit;
+  MeshFitResult fit;  // the second stage
+  int placement_rounds = 0;
+  double placement_seconds = 0, fit_seconds = 0;
   Eigen::MatrixX3d head;
   nlohmann::json to_json() const;  // per-part RMS, rounds, converged
 };
@@ -67,16 +69,21 @@ io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
                                 const std::vector<std::pair<std::string, const TriMesh*>>& surfaces);
 
 // Points in or near one fitted model part (CT frame): inside its closed surface, or within
-// `margin_mm` of it.
+// `margin_mm` of it. Decided on a grid of `step_mm` nodes (the distance to the surface, or
+// "inside", at each node; trilinear in between): a CT has millions of bone voxels, the part's
+// box a few hundred thousand nodes. The decision is exact at the nodes and off by at most about
+// step / 2 at the margin, where the distance field is smooth.
 class PartRegion {
  public:
-  PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm);
+  PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm,
+             double step_mm = 2.0);
   bool contains(const Eigen::Vector3d& x) const;
 
  private:
-  TriangleBvh bvh_;
-  Eigen::Vector3d lo_, hi_;
-  double margin_;
+  Eigen::Vector3d lo_;
+  Eigen::Vector3i n_;
+  double step_, margin_;
+  std::vector<float> value_;  // distance to the surface (0 inside), capped at margin + step
 };
 
 // The skin vertices whose closest point on the fitted model face lies on a triangle away from
