@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 
@@ -27,19 +29,20 @@ Eigen::MatrixX3d part_vertices(const SkullFit& fit, const ModelPart& part) {
 }  // namespace
 
 void ModelGuideOptions::validate() const {
-  SCULPTOR_CHECK(maxilla_margin_mm >= 0 && placement_distance_mm > 0 && placement_rounds >= 1 && max_rounds >= 1,
+  SCULPTOR_CHECK(maxilla_margin_mm >= 0 && placement_distance_mm > 0 && placement_rounds >= 1 && max_rounds >= 1 &&
+                     tolerance_mm >= 0 && resplit_within_mm >= 0 && resplit_closer_mm >= 0 && max_rotation_deg > 0 &&
+                     max_mandible_rms_mm > 0,
                  InvalidArgument,
                  "ModelGuideOptions: maxilla_margin_mm {} >= 0, placement_distance_mm {} > 0, placement_rounds {} "
-                 "and max_rounds {} >= 1",
-                 maxilla_margin_mm, placement_distance_mm, placement_rounds, max_rounds);
+                 "and max_rounds {} >= 1, tolerance_mm {} >= 0, resplit_within_mm {} and resplit_closer_mm {} >= 0, max_rotation_deg {} and max_mandible_rms_mm {} > 0",
+                 maxilla_margin_mm, placement_distance_mm, placement_rounds, max_rounds, tolerance_mm, resplit_within_mm, resplit_closer_mm,
+                 max_rotation_deg, max_mandible_rms_mm);
 }
 
 nlohmann::json SkullFit::to_json() const {
   nlohmann::json j = {{"fitted", fitted}};
-  if (!fitted) {
-    j["reason"] = reason;
-    return j;
-  }
+  if (!reason.empty()) j["reason"] = reason;
+  if (fit.rounds.empty()) return j;
   j["placement"] = {{"rounds", placement_rounds}, {"seconds", placement_seconds}};
   j["seconds"] = fit_seconds;
   j["rounds"] = fit.rounds.size();
@@ -67,8 +70,14 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   }
   const ModelPart& pm = part_of(model, "mandible");
   part_of(model, "maxilla");
-  std::vector<ScanSurface> scans{{"mandible", mandible.V, mandible.F}};
-  if (maxilla.num_faces() > 0) scans.push_back({"maxilla", maxilla.V, maxilla.F});
+  // The union of the bone surfaces (both jaws' targets in stage 2).
+  ScanSurface bone{"mandible", mandible.V, mandible.F};
+  if (maxilla.num_faces() > 0) {
+    bone.V.conservativeResize(mandible.V.rows() + maxilla.V.rows(), 3);
+    bone.V.bottomRows(maxilla.V.rows()) = maxilla.V;
+    bone.F.conservativeResize(mandible.F.rows() + maxilla.F.rows(), 3);
+    bone.F.bottomRows(maxilla.F.rows()) = maxilla.F.array() + static_cast<int>(mandible.V.rows());
+  }
   // Stage 1, placement: the mandible's centroid onto the model's, then the mandible alone (the
   // scan's maxilla may carry the cranium and the spine) with a few shape components and a wide
   // radius, one-sided (model -> scan).
@@ -84,7 +93,7 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   place.tolerance_mm = 0.05;
   place.initial_translation = model_centre - mandible.V.colwise().mean().transpose();
   const auto t0 = std::chrono::steady_clock::now();
-  const MeshFitResult first = fit_to_surfaces(model, {scans.front()}, coarse, {}, place);
+  const MeshFitResult first = fit_to_surfaces(model, {{"mandible", mandible.V, mandible.F}}, coarse, {}, place);
   const auto t1 = std::chrono::steady_clock::now();
   out.placement_rounds = static_cast<int>(first.rounds.size());
   out.placement_seconds = std::chrono::duration<double>(t1 - t0).count();
@@ -95,14 +104,22 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   fine.scan_to_model_weight = 0.0;  // one-sided here too: the maxilla's scan carries the cranium
   fine.initial_rotation = first.rotation;
   fine.initial_translation = first.translation;
-  out.fit = fit_to_surfaces(model, scans, FitOptions{}, {}, fine);
+  ScanSurface bone_for_maxilla = bone;
+  bone_for_maxilla.part = "maxilla";
+  out.fit = fit_to_surfaces(model, {bone, bone_for_maxilla}, FitOptions{}, {}, fine);
   out.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   const Eigen::Index nv = model.num_vertices();
   const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(out.fit.fit.vertices.data(), nv,
                                                                                        3);
   // x_model = R x_ct + t  ->  x_ct = R^T (x_model - t), as rows: (x_model - t)^T R.
   out.head = (v.rowwise() - out.fit.translation.transpose()) * out.fit.rotation;
-  out.fitted = true;
+  const double angle = Eigen::AngleAxisd(out.fit.rotation).angle() * 180.0 / M_PI;
+  const double rms = out.fit.parts.front().model_to_scan_rms_mm;
+  out.fitted = angle <= o.max_rotation_deg && rms <= o.max_mandible_rms_mm;
+  if (!out.fitted)
+    out.reason = fmt::format("the model's skull does not fit the bone (turned {:.0f} degrees, limit {:.0f}; mandible RMS "
+                             "{:.2f} mm, limit {:.2f})",
+                             angle, o.max_rotation_deg, rms, o.max_mandible_rms_mm);
   return out;
 }
 
@@ -135,35 +152,37 @@ io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
   return out;
 }
 
-PartRegion::PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm,
-                       double step_mm)
-    : step_(step_mm), margin_(margin_mm) {
-  SCULPTOR_CHECK(fit.fitted, InvalidArgument, "PartRegion: the skull was not fitted ({})", fit.reason);
-  SCULPTOR_CHECK(step_mm > 0 && margin_mm >= 0, InvalidArgument, "PartRegion: step {} must be > 0, margin {} >= 0",
-                 step_mm, margin_mm);
+PartDistance::PartDistance(const SculptorModel& model, const SkullFit& fit, const std::string& part, double cap_mm,
+                           double step_mm)
+    : step_(step_mm), cap_(cap_mm) {
+  SCULPTOR_CHECK(fit.fitted, InvalidArgument, "PartDistance: the skull was not fitted ({})", fit.reason);
+  SCULPTOR_CHECK(step_mm > 0 && cap_mm > 0, InvalidArgument, "PartDistance: step {} and cap {} must be > 0", step_mm,
+                 cap_mm);
   const ModelPart& p = part_of(model, part);
   const Eigen::MatrixX3d v = part_vertices(fit, p);
   const TriangleBvh bvh(v, p.faces);
-  const double pad = margin_mm + 2.0 * step_mm;
+  const Eigen::MatrixX3d fn = per_face_normals(v, p.faces);
+  const double pad = cap_mm + step_mm;
   lo_ = v.colwise().minCoeff().transpose().array() - pad;
   const Eigen::Vector3d hi = v.colwise().maxCoeff().transpose().array() + pad;
   n_ = ((hi - lo_) / step_mm).array().ceil().cast<int>() + 1;
   value_.assign(static_cast<std::size_t>(n_.prod()), 0.0f);
-  const double cap = margin_mm + step_mm;
 #pragma omp parallel for collapse(2) schedule(dynamic, 4)
   for (int k = 0; k < n_.z(); ++k)
     for (int j = 0; j < n_.y(); ++j)
       for (int i = 0; i < n_.x(); ++i) {
         const Eigen::Vector3d x = lo_ + step_mm * Eigen::Vector3d(i, j, k);
-        const TriangleBvh::Closest c = bvh.closest_point(x, cap);
-        const double d = c.face >= 0 ? c.distance : bvh.inside(x) ? 0.0 : cap;
+        const TriangleBvh::Closest c = bvh.closest_point(x, cap_mm);
+        double d = 0;
+        if (c.face < 0) d = bvh.inside(x) ? -cap_mm : cap_mm;
+        else d = (x - c.point).dot(fn.row(c.face).transpose()) < 0 ? -c.distance : c.distance;
         value_[(static_cast<std::size_t>(k) * n_.y() + j) * n_.x() + i] = static_cast<float>(d);
       }
 }
 
-bool PartRegion::contains(const Eigen::Vector3d& x) const {
+double PartDistance::operator()(const Eigen::Vector3d& x) const {
   const Eigen::Vector3d u = (x - lo_) / step_;
-  if ((u.array() < 0).any() || (u.array() >= (n_.cast<double>().array() - 1)).any()) return false;
+  if ((u.array() < 0).any() || (u.array() >= (n_.cast<double>().array() - 1)).any()) return cap_;
   const Eigen::Vector3i c = u.cast<int>();
   const Eigen::Vector3d f = u - c.cast<double>();
   double d = 0;
@@ -172,7 +191,7 @@ bool PartRegion::contains(const Eigen::Vector3d& x) const {
     const double w = (di ? f.x() : 1 - f.x()) * (dj ? f.y() : 1 - f.y()) * (dk ? f.z() : 1 - f.z());
     d += w * value_[(static_cast<std::size_t>(c.z() + dk) * n_.y() + (c.y() + dj)) * n_.x() + (c.x() + di)];
   }
-  return d <= margin_;
+  return d;
 }
 
 TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, const SkullFit& fit,

@@ -644,12 +644,38 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     rep.model_fit = out.skull.to_json();
   }
   if (out.skull.fitted) {
+    if (o.guide.resplit) {
+      // The fitted jaws as the prior of the split: a voxel near the other fitted jaw and closer to
+      // it than to its own goes to the other.
+      begin("jaw split by the model");
+      const double cap = o.guide.resplit_within_mm + o.guide.resplit_closer_mm + 2.0;
+      const PartDistance d_mand(*o.model, out.skull, "mandible", cap, 1.0);
+      const PartDistance d_max(*o.model, out.skull, "maxilla", cap, 1.0);
+      std::size_t to_max = 0, to_mand = 0;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4096) reduction(+ : to_max, to_mand)
+      for (std::size_t p = 0; p < g.n(); ++p) {
+        if (lab[p] != kMand && lab[p] != kMax) continue;
+        const Eigen::Vector3d x = world(p);
+        const double own = lab[p] == kMand ? d_mand(x) : d_max(x), other = lab[p] == kMand ? d_max(x) : d_mand(x);
+        if (other <= o.guide.resplit_within_mm && own - other >= o.guide.resplit_closer_mm) {
+          (lab[p] == kMand ? to_max : to_mand) += 1;
+          lab[p] = lab[p] == kMand ? kMax : kMand;
+        }
+      }
+      rep.model_fit["resplit_ml"] = {{"mandible_to_maxilla", static_cast<double>(to_max) * voxel_ml},
+                                     {"maxilla_to_mandible", static_cast<double>(to_mand) * voxel_ml}};
+      rep.mandible_ml += static_cast<double>(to_mand) * voxel_ml - static_cast<double>(to_max) * voxel_ml;
+      rep.maxilla_ml += static_cast<double>(to_max) * voxel_ml - static_cast<double>(to_mand) * voxel_ml;
+      begin("mandible surface");
+      out.mandible = bone_surface(kMand, o.bone_target_vertices);
+    }
     begin("cranium cut");
-    const PartRegion region(*o.model, out.skull, "maxilla", o.guide.maxilla_margin_mm);
+    const double margin = o.guide.maxilla_margin_mm;
+    const PartDistance region(*o.model, out.skull, "maxilla", margin + 2.0, 2.0);
     std::size_t n_cran = 0;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 4096) reduction(+ : n_cran)
     for (std::size_t p = 0; p < g.n(); ++p)
-      if (lab[p] == kMax && !region.contains(world(p))) {
+      if (lab[p] == kMax && region(world(p)) > margin) {
         lab[p] = kCranium;
         ++n_cran;
       }

@@ -5,6 +5,9 @@
 // realism (CThead is in real_ct_test.cpp).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <map>
 
@@ -77,12 +80,21 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
   EXPECT_LE(mean, 3.2);
   EXPECT_LE(worst, 9.5);
 
-  // LUCY has no cranium: the cut must keep the maxilla whole.
+  // LUCY has no cranium: the cut must keep the maxilla whole; the model's split must not undo
+  // what the intensities split right.
   const volume::DistanceStats max_a = volume::surface_distance(a.maxilla, c.subject.maxilla);
   const volume::DistanceStats max_b = volume::surface_distance(b.maxilla, c.subject.maxilla);
+  const volume::DistanceStats mand_a = volume::surface_distance(a.mandible, c.subject.mandible);
+  const volume::DistanceStats mand_b = volume::surface_distance(b.mandible, c.subject.mandible);
   std::printf("maxilla: plain %.3f / %.2f mm, guided %.3f / %.2f mm; cranium %.2f ml\n", max_a.mean, max_a.p95,
               max_b.mean, max_b.p95, b.report.cranium_ml);
-  EXPECT_NEAR(max_b.mean, max_a.mean, 0.02);
+  std::printf("mandible: plain %.3f / %.2f mm, guided %.3f / %.2f mm\n", mand_a.mean, mand_a.p95, mand_b.mean,
+              mand_b.p95);
+  EXPECT_LE(max_b.mean, max_a.mean + 0.02);
+  EXPECT_LE(max_b.p95, max_a.p95 + 0.05);
+  // Measured: the model's split moves the mandible's mean by +0.021 mm, its p95 by +0.01 mm.
+  EXPECT_LE(mand_b.mean, mand_a.mean + 0.04);
+  EXPECT_LE(mand_b.p95, mand_a.p95 + 0.05);
   EXPECT_LE(b.report.cranium_ml, 0.3);  // measured 0.00 ml (10 mm margin)
 
   // The face: one piece, inside the truth face's extent.
@@ -91,6 +103,41 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
               a.face.num_vertices(), face.mean, face.p95);
   EXPECT_EQ(largest_face_component(b.face.F, b.face.num_vertices()).size(), static_cast<std::size_t>(b.face.num_faces()));
   EXPECT_LE(face.p95, 0.35);  // measured 0.28 mm
+}
+
+}  // namespace
+
+namespace {
+
+// The held-out subject exported as a clinical 8-bit soft-tissue window (0 = -160 HU, 255 = +240
+// HU): bone and enamel saturate alike, so the occlusal plane is invisible to the intensities.
+TEST(ModelGuide, JawSplitOfAnEightBitSoftTissueWindow) {
+  const Case& c = held_out();
+  VolumeI16 w = c.hu;
+  for (std::int16_t& x : w.voxels)
+    x = static_cast<std::int16_t>(std::lround(std::clamp((x + 160.0) / 400.0 * 255.0, 0.0, 255.0)));
+  auto errors = [&](const volume::Segmentation& s, const char* name) {
+    const volume::DistanceStats mand = volume::surface_distance(s.mandible, c.subject.mandible);
+    const volume::DistanceStats maxi = volume::surface_distance(s.maxilla, c.subject.maxilla);
+    std::printf("%-8s mandible %.3f / %.2f mm, maxilla %.3f / %.2f mm\n", name, mand.mean, mand.p95, maxi.mean, maxi.p95);
+    return std::array<double, 4>{mand.mean, mand.p95, maxi.mean, maxi.p95};
+  };
+  volume::SegmentOptions plain;
+  const std::array<double, 4> hu = errors(volume::segment_ct(c.hu, plain), "hu");
+  const std::array<double, 4> a = errors(volume::segment_ct(w, plain), "8-bit");
+  volume::SegmentOptions guided;
+  guided.model = &model();
+  const volume::Segmentation gs = volume::segment_ct(w, guided);
+  const std::array<double, 4> b = errors(gs, "guided");
+  // Measured: HU 0.469 / 1.57 mm (mandible), 0.556 / 1.55 mm (maxilla); the 8-bit window 0.964 /
+  // 6.97 and 0.431 / 0.63 mm (upper crowns flooded from the mandible); guided 0.267 / 1.15 and
+  // 0.189 / 0.58 mm. The goal is mean <= 0.5, p95 <= 1.5 mm: asserted as such.
+  EXPECT_GT(a[1], 3.0) << "the 8-bit case no longer needs the model: update this test";
+  EXPECT_LE(b[0], 0.5);
+  EXPECT_LE(b[1], 1.5);
+  EXPECT_LE(b[2], 0.5);
+  EXPECT_LE(b[3], 1.5);
+  EXPECT_LE(b[0], hu[0] + 0.05);
 }
 
 }  // namespace

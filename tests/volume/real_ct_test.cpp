@@ -40,6 +40,7 @@ struct Expect {
   const char* anatomy_axes;  // as OrientationReport::axes_string
   bool mandible_in_view;
   bool check_mandible;  // volume 40-120 ml, bigonial width 80-120 mm (the bounds)
+  bool guided;          // the model's skull fits (else it is refused with a warning)
 };
 
 // CThead and headsq are NRRD files without `space directions` (ITK: i=L j=P k=S) whose slices run
@@ -95,7 +96,17 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
     EXPECT_LE(width, 120.0);
   }
   // The model guide: a cranium apart from the maxilla, and the 29 landmarks in anatomical order
-  // (menton below ANS, gonion below condylion, left at +x).
+  // (menton below ANS, gonion below condylion, left at +x); or, where the model's skull does not
+  // fit, a warning and no landmarks.
+  if (!e.guided) {
+    std::printf("  guide refused: %s\n", s.skull.reason.c_str());
+    EXPECT_FALSE(s.skull.fitted);
+    EXPECT_TRUE(s.landmarks.names.empty());
+    bool warned = false;
+    for (const std::string& w : s.report.warnings) warned |= w.find("does not fit") != std::string::npos;
+    EXPECT_TRUE(warned);
+    return;
+  }
   ASSERT_TRUE(s.skull.fitted) << s.skull.reason;
   ASSERT_EQ(s.landmarks.names.size(), 29u);
   auto at = [&](const std::string& n) -> Eigen::Vector3d {
@@ -120,11 +131,12 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
 }
 
 // headsq (3.2 mm in-plane) gives a 36 ml mandible whose rami are partly lost at that resolution:
-// the 40-120 ml bound is not checked there (docs/ct-validation.md reports it as missed).
+// the 40-120 ml bound is not checked there (docs/ct-validation.md reports it as missed), and the
+// model's skull does not fit it (turned 43 degrees, 2.6 mm): the guide is refused.
 INSTANTIATE_TEST_SUITE_P(SharedData, RealCt,
-                         testing::Values(Expect{"CThead", "cthead/CThead.nhdr", "hounsfield+1024", "i=R j=P k=I", true, true},
-                                         Expect{"headsq", "headsq/headsq_64x64x93.nhdr", "hounsfield+1024", "i=R j=P k=I", true, false},
-                                         Expect{"GeTilt", "ge-tilt", "hounsfield", "i=L j=P k=S", false, false}),
+                         testing::Values(Expect{"CThead", "cthead/CThead.nhdr", "hounsfield+1024", "i=R j=P k=I", true, true, true},
+                                         Expect{"headsq", "headsq/headsq_64x64x93.nhdr", "hounsfield+1024", "i=R j=P k=I", true, false, false},
+                                         Expect{"GeTilt", "ge-tilt", "hounsfield", "i=L j=P k=S", false, false, false}),
                          [](const testing::TestParamInfo<Expect>& info) { return std::string(info.param.name); });
 
 // Debian's invesalius-examples ships Cranium.inv3: a gzipped tar with a calibrated-HU head CT

@@ -40,6 +40,21 @@ struct ModelGuideOptions {
   // ... which stops when the RMS changes by less (the CThead fit settles to 0.01 mm in 15 rounds)
   double tolerance_mm = 0.005;
   bool cut_face = true;
+  // A fit is refused (SkullFit::fitted false, with the reason) when it turned the skull by more
+  // than this from the orientation found in the anatomy (heads lie within ~20 degrees of it) or
+  // fits the mandible worse than this RMS: held-out LUCY 0.6-1.0 mm, CThead 1.2 mm, headsq (3.2 mm
+  // voxels, rami lost) 2.6 mm at 43 degrees.
+  double max_rotation_deg = 30.0;
+  double max_mandible_rms_mm = 2.0;
+  // The jaw split after the fit: a voxel of one jaw within `resplit_within_mm` of the other
+  // fitted jaw (or inside it) and closer to it than to its own fitted jaw by `resplit_closer_mm`
+  // goes to the other: crowns flooded from the wrong jaw where enamel and bone look alike (an
+  // 8-bit soft-tissue window), the contact slab of teeth in occlusion. On the held-out LUCY 8-bit
+  // case the mandible's p95 is 1.03-1.17 mm for within 1.5-3 mm and closer by 0.25-0.5 mm
+  // (tests/volume/model_guide_test.cpp); the middle of that plateau is the default.
+  bool resplit = true;
+  double resplit_within_mm = 1.5;
+  double resplit_closer_mm = 0.5;
   void validate() const;
 };
 
@@ -56,10 +71,11 @@ struct SkullFit {
   nlohmann::json to_json() const;  // per-part RMS, rounds, converged
 };
 
-// Two stages: placement (the first 5 shape components, a wide match radius) from the centroid
-// of the mandible, then every shape and trait component (the paper's lambda = 0.08 priors). The
-// maxilla surface may include the cranium: matches beyond the radius or 3 x the median are
-// dropped. Throws what fit_to_surfaces throws for a bad surface.
+// Two stages: placement of the mandible (the first 5 shape components, a wide match radius)
+// from its centroid, then every shape and trait component (the paper's lambda = 0.08 priors)
+// with both model jaws matched to the union of the bone surfaces: a crown on the wrong side of
+// the split still pulls the right jaw. One-sided (model -> scan): the bone may include the
+// cranium and the spine. Throws what fit_to_surfaces throws for a bad surface.
 SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const TriMesh& maxilla,
                    const ModelGuideOptions& options = {});
 
@@ -68,22 +84,22 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
 io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
                                 const std::vector<std::pair<std::string, const TriMesh*>>& surfaces);
 
-// Points in or near one fitted model part (CT frame): inside its closed surface, or within
-// `margin_mm` of it. Decided on a grid of `step_mm` nodes (the distance to the surface, or
-// "inside", at each node; trilinear in between): a CT has millions of bone voxels, the part's
-// box a few hundred thousand nodes. The decision is exact at the nodes and off by at most about
-// step / 2 at the margin, where the distance field is smooth.
-class PartRegion {
+// Signed distance to one fitted model part (CT frame; negative inside), clamped to +-cap_mm,
+// on a grid of `step_mm` nodes (trilinear in between): a CT has millions of bone voxels, the
+// part's box a few hundred thousand nodes. At a node the distance is exact and its sign that of
+// the closest triangle's side (inside / outside by a ray test where no triangle is within the
+// cap); in between it is off by at most about step / 2 where the surface bends.
+class PartDistance {
  public:
-  PartRegion(const SculptorModel& model, const SkullFit& fit, const std::string& part, double margin_mm,
-             double step_mm = 2.0);
-  bool contains(const Eigen::Vector3d& x) const;
+  PartDistance(const SculptorModel& model, const SkullFit& fit, const std::string& part, double cap_mm,
+               double step_mm = 2.0);
+  double operator()(const Eigen::Vector3d& x) const;  // +cap outside the grid
 
  private:
   Eigen::Vector3d lo_;
   Eigen::Vector3i n_;
-  double step_, margin_;
-  std::vector<float> value_;  // distance to the surface (0 inside), capped at margin + step
+  double step_, cap_;
+  std::vector<float> value_;
 };
 
 // The skin vertices whose closest point on the fitted model face lies on a triangle away from
