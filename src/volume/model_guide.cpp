@@ -97,7 +97,32 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   const auto t1 = std::chrono::steady_clock::now();
   out.placement_rounds = static_cast<int>(first.rounds.size());
   out.placement_seconds = std::chrono::duration<double>(t1 - t0).count();
-  // Stage 2: every component, the paper's priors, the default radius and trimming.
+  // Stage 2: every component, the paper's priors, the default radius and trimming; the bone's
+  // surface near the placed skull only (the cranium's vault and the spine have no model vertex).
+  {
+    const Eigen::Index nv = model.num_vertices();
+    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(first.fit.vertices.data(), nv, 3);
+    const Eigen::MatrixX3d placed = (v.rowwise() - first.translation.transpose()) * first.rotation;
+    const ModelPart& px = part_of(model, "maxilla");
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+    for (const ModelPart* p : {&pm, &px}) {
+      lo = lo.cwiseMin(placed.middleRows(p->first_vertex, p->num_vertices).colwise().minCoeff().transpose());
+      hi = hi.cwiseMax(placed.middleRows(p->first_vertex, p->num_vertices).colwise().maxCoeff().transpose());
+    }
+    lo.array() -= 15.0;
+    hi.array() += 15.0;
+    std::vector<int> near;
+    for (int t = 0; t < bone.F.rows(); ++t) {
+      const Eigen::Vector3d x = bone.V.row(bone.F(t, 0)).transpose();
+      if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) near.push_back(t);
+    }
+    TriMesh whole;
+    whole.V = bone.V;
+    whole.F = bone.F;
+    const TriMesh kept = submesh(whole, near);
+    bone.V = kept.V;
+    bone.F = kept.F;
+  }
   MeshFitOptions fine;
   fine.max_rounds = o.max_rounds;
   fine.tolerance_mm = o.tolerance_mm;
@@ -153,7 +178,7 @@ io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
 }
 
 PartDistance::PartDistance(const SculptorModel& model, const SkullFit& fit, const std::string& part, double cap_mm,
-                           double step_mm)
+                           double step_mm, bool deep_inside, const Eigen::AlignedBox3d& clip)
     : step_(step_mm), cap_(cap_mm) {
   SCULPTOR_CHECK(fit.fitted, InvalidArgument, "PartDistance: the skull was not fitted ({})", fit.reason);
   SCULPTOR_CHECK(step_mm > 0 && cap_mm > 0, InvalidArgument, "PartDistance: step {} and cap {} must be > 0", step_mm,
@@ -163,9 +188,9 @@ PartDistance::PartDistance(const SculptorModel& model, const SkullFit& fit, cons
   const TriangleBvh bvh(v, p.faces);
   const Eigen::MatrixX3d fn = per_face_normals(v, p.faces);
   const double pad = cap_mm + step_mm;
-  lo_ = v.colwise().minCoeff().transpose().array() - pad;
-  const Eigen::Vector3d hi = v.colwise().maxCoeff().transpose().array() + pad;
-  n_ = ((hi - lo_) / step_mm).array().ceil().cast<int>() + 1;
+  lo_ = (v.colwise().minCoeff().transpose().array() - pad).max(clip.min().array());
+  const Eigen::Vector3d hi = (v.colwise().maxCoeff().transpose().array() + pad).min(clip.max().array());
+  n_ = (((hi - lo_) / step_mm).array().ceil().cast<int>() + 1).max(1);
   value_.assign(static_cast<std::size_t>(n_.prod()), 0.0f);
 #pragma omp parallel for collapse(2) schedule(dynamic, 4)
   for (int k = 0; k < n_.z(); ++k)
@@ -174,7 +199,7 @@ PartDistance::PartDistance(const SculptorModel& model, const SkullFit& fit, cons
         const Eigen::Vector3d x = lo_ + step_mm * Eigen::Vector3d(i, j, k);
         const TriangleBvh::Closest c = bvh.closest_point(x, cap_mm);
         double d = 0;
-        if (c.face < 0) d = bvh.inside(x) ? -cap_mm : cap_mm;
+        if (c.face < 0) d = deep_inside && bvh.inside(x) ? -cap_mm : cap_mm;
         else d = (x - c.point).dot(fn.row(c.face).transpose()) < 0 ? -c.distance : c.distance;
         value_[(static_cast<std::size_t>(k) * n_.y() + j) * n_.x() + i] = static_cast<float>(d);
       }

@@ -92,7 +92,7 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
               mand_b.p95);
   EXPECT_LE(max_b.mean, max_a.mean + 0.02);
   EXPECT_LE(max_b.p95, max_a.p95 + 0.05);
-  // Measured: the model's split moves the mandible's mean by +0.021 mm, its p95 by +0.01 mm.
+  // Measured: the model's split moves the mandible's mean by +0.022 mm, its p95 by +0.02 mm.
   EXPECT_LE(mand_b.mean, mand_a.mean + 0.04);
   EXPECT_LE(mand_b.p95, mand_a.p95 + 0.05);
   EXPECT_LE(b.report.cranium_ml, 0.3);  // measured 0.00 ml (10 mm margin)
@@ -130,7 +130,7 @@ TEST(ModelGuide, JawSplitOfAnEightBitSoftTissueWindow) {
   const volume::Segmentation gs = volume::segment_ct(w, guided);
   const std::array<double, 4> b = errors(gs, "guided");
   // Measured: HU 0.469 / 1.57 mm (mandible), 0.556 / 1.55 mm (maxilla); the 8-bit window 0.964 /
-  // 6.97 and 0.431 / 0.63 mm (upper crowns flooded from the mandible); guided 0.267 / 1.15 and
+  // 6.97 and 0.431 / 0.63 mm (upper crowns flooded from the mandible); guided 0.272 / 1.20 and
   // 0.189 / 0.58 mm. The goal is mean <= 0.5, p95 <= 1.5 mm: asserted as such.
   EXPECT_GT(a[1], 3.0) << "the 8-bit case no longer needs the model: update this test";
   EXPECT_LE(b[0], 0.5);

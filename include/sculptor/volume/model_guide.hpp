@@ -14,6 +14,7 @@
 //
 //   SkullFit f = fit_skull(model, seg.mandible, seg.maxilla);
 //   io::LandmarkSet lm = place_landmarks(model, f, {{"mandible", &seg.mandible}, ...});
+#include <Eigen/Geometry>
 #include <string>
 #include <utility>
 #include <vector>
@@ -50,7 +51,7 @@ struct ModelGuideOptions {
   // fitted jaw (or inside it) and closer to it than to its own fitted jaw by `resplit_closer_mm`
   // goes to the other: crowns flooded from the wrong jaw where enamel and bone look alike (an
   // 8-bit soft-tissue window), the contact slab of teeth in occlusion. On the held-out LUCY 8-bit
-  // case the mandible's p95 is 1.03-1.17 mm for within 1.5-3 mm and closer by 0.25-0.5 mm
+  // case (1 mm grid) the mandible's p95 is 1.03-1.17 mm for within 1.5-3 mm and closer by 0.25-0.5 mm
   // (tests/volume/model_guide_test.cpp); the middle of that plateau is the default.
   bool resplit = true;
   double resplit_within_mm = 1.5;
@@ -87,13 +88,16 @@ io::LandmarkSet place_landmarks(const SculptorModel& model, const SkullFit& fit,
 // Signed distance to one fitted model part (CT frame; negative inside), clamped to +-cap_mm,
 // on a grid of `step_mm` nodes (trilinear in between): a CT has millions of bone voxels, the
 // part's box a few hundred thousand nodes. At a node the distance is exact and its sign that of
-// the closest triangle's side (inside / outside by a ray test where no triangle is within the
-// cap); in between it is off by at most about step / 2 where the surface bends.
+// the closest triangle's side; where no triangle is within the cap, -cap inside and +cap outside
+// by a ray test (`deep_inside`; false: +cap, for callers that only look near the surface). In
+// between it is off by at most about step / 2 where the surface bends.
 class PartDistance {
  public:
   PartDistance(const SculptorModel& model, const SkullFit& fit, const std::string& part, double cap_mm,
-               double step_mm = 2.0);
-  double operator()(const Eigen::Vector3d& x) const;  // +cap outside the grid
+               double step_mm = 2.0, bool deep_inside = true,
+               const Eigen::AlignedBox3d& clip = Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1e300),
+                                                                     Eigen::Vector3d::Constant(1e300)));
+  double operator()(const Eigen::Vector3d& x) const;  // +cap outside the grid (the part's box + cap, clipped)
 
  private:
   Eigen::Vector3d lo_;
