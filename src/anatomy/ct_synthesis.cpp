@@ -102,6 +102,66 @@ void blur_axis(VolumeF& v, int axis, double sigma, int threads) {
   }
 }
 
+// The root of every vertex's connected component (union-find over the triangles).
+std::vector<int> component_roots(const TriMesh& m) {
+  std::vector<int> parent(static_cast<std::size_t>(m.num_vertices()));
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int c = 1; c < 3; ++c) parent[find(m.F(f, 0))] = find(m.F(f, c));
+  for (int v = 0; v < m.num_vertices(); ++v) parent[v] = find(v);
+  return parent;
+}
+
+// The triangles `keep` accepts, their vertices renumbered in the order of first use.
+template <typename Keep>
+TriMesh submesh(const TriMesh& m, Keep keep) {
+  TriMesh out;
+  std::vector<int> remap(static_cast<std::size_t>(m.num_vertices()), -1);
+  int nv = 0;
+  std::vector<Eigen::Vector3i> tris;
+  for (int f = 0; f < m.num_faces(); ++f) {
+    if (!keep(f)) continue;
+    Eigen::Vector3i t;
+    for (int c = 0; c < 3; ++c) {
+      int& r = remap[static_cast<std::size_t>(m.F(f, c))];
+      if (r < 0) r = nv++;
+      t(c) = r;
+    }
+    tris.push_back(t);
+  }
+  out.V.resize(nv, 3);
+  for (int v = 0; v < m.num_vertices(); ++v)
+    if (remap[v] >= 0) out.V.row(remap[v]) = m.V.row(v);
+  out.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (std::size_t f = 0; f < tris.size(); ++f) out.F.row(static_cast<Eigen::Index>(f)) = tris[f];
+  return out;
+}
+
+// Coverage of the union of the mesh's (possibly overlapping) components: the largest of theirs.
+VolumeF union_coverage(const TriMesh& mesh, const VolumeF& grid, const VoxelizeOptions& options) {
+  const std::vector<int> root = component_roots(mesh);
+  std::vector<int> roots = root;
+  std::sort(roots.begin(), roots.end());
+  roots.erase(std::unique(roots.begin(), roots.end()), roots.end());
+  VolumeF cover;
+  for (int r : roots) {
+    const TriMesh part = submesh(mesh, [&](int f) { return root[mesh.F(f, 0)] == r; });
+    if (part.num_faces() == 0) continue;
+    VolumeF c = voxel_coverage(part, grid, options);
+    if (cover.voxels.empty()) {
+      cover = std::move(c);
+      continue;
+    }
+    for (std::size_t i = 0; i < c.voxels.size(); ++i)
+      cover.voxels[i] = std::max(cover.voxels[i], c.voxels[i]);
+  }
+  return cover.voxels.empty() ? voxel_coverage(mesh, grid, options) : cover;
+}
+
 }  // namespace
 
 void CtSynthesisOptions::validate() const {
@@ -214,10 +274,13 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
     VolumeF sub = grid;
     sub.dims = last - first + Eigen::Vector3i::Ones();
     sub.origin_mm = grid.world(first.x(), first.y(), first.z());
-    const VolumeF cover = voxel_coverage(s->mesh, sub, {.samples = o.samples, .threads = threads});
+    const VoxelizeOptions vo{.samples = o.samples, .threads = threads};
+    const VolumeF cover = s->union_of_components ? union_coverage(s->mesh, sub, vo)
+                                                 : voxel_coverage(s->mesh, sub, vo);
     const std::size_t M = sub.num_voxels();
+    const bool layered = s->kind == TissueKind::Bone || s->kind == TissueKind::Tooth;
     VolumeF depth;
-    if (s->kind != TissueKind::SoftTissue) {
+    if (layered) {
       VolumeU8 mask;
       mask.dims = sub.dims;
       mask.spacing_mm = sub.spacing_mm;
@@ -236,8 +299,8 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSy
           const std::size_t si = sub.index(i, j, k);
           const float f = cover.voxels[si];
           if (f <= 0.0f) continue;
-          double value = o.hu_soft_tissue;
-          if (s->kind != TissueKind::SoftTissue) {
+          double value = s->kind == TissueKind::Uniform ? s->hu : o.hu_soft_tissue;
+          if (layered) {
             // Depth of a voxel centre below the surface; partial voxels at the surface are cortex.
             value = depth.voxels[si] <= shell ? outer : inner;
           }
@@ -371,17 +434,10 @@ namespace {
 
 // Splits a jaw mesh into its largest connected component (the bone) and the rest (crowns).
 std::pair<TriMesh, TriMesh> split_bone_and_crowns(const TriMesh& m, std::vector<Eigen::Vector3d>& crown_centres) {
-  std::vector<int> parent(static_cast<std::size_t>(m.num_vertices()));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int c = 1; c < 3; ++c) parent[find(m.F(f, 0))] = find(m.F(f, c));
+  const std::vector<int> component = component_roots(m);
   std::map<int, std::pair<Eigen::Vector3d, int>> comp;
   for (int v = 0; v < m.num_vertices(); ++v) {
-    auto& [sum, n] = comp.try_emplace(find(v), Eigen::Vector3d::Zero(), 0).first->second;
+    auto& [sum, n] = comp.try_emplace(component[v], Eigen::Vector3d::Zero(), 0).first->second;
     sum += m.V.row(v).transpose();
     ++n;
   }
@@ -391,26 +447,7 @@ std::pair<TriMesh, TriMesh> split_bone_and_crowns(const TriMesh& m, std::vector<
   for (const auto& [root, c] : comp)
     if (root != largest) crown_centres.push_back(c.first / c.second);
   auto extract = [&](bool bone) {
-    TriMesh out;
-    std::vector<int> remap(static_cast<std::size_t>(m.num_vertices()), -1);
-    int nv = 0;
-    std::vector<Eigen::Vector3i> tris;
-    for (int f = 0; f < m.num_faces(); ++f) {
-      if ((find(m.F(f, 0)) == largest) != bone) continue;
-      Eigen::Vector3i t;
-      for (int c = 0; c < 3; ++c) {
-        int& r = remap[static_cast<std::size_t>(m.F(f, c))];
-        if (r < 0) r = nv++;
-        t(c) = r;
-      }
-      tris.push_back(t);
-    }
-    out.V.resize(nv, 3);
-    for (int v = 0; v < m.num_vertices(); ++v)
-      if (remap[v] >= 0) out.V.row(remap[v]) = m.V.row(v);
-    out.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
-    for (std::size_t f = 0; f < tris.size(); ++f) out.F.row(static_cast<Eigen::Index>(f)) = tris[f];
-    return out;
+    return submesh(m, [&](int f) { return (component[m.F(f, 0)] == largest) == bone; });
   };
   return {extract(true), extract(false)};
 }
@@ -420,10 +457,14 @@ std::pair<TriMesh, TriMesh> split_bone_and_crowns(const TriMesh& m, std::vector<
 std::vector<CtStructure> subject_ct_structures(const Subject& subject, const SubjectCtOptions& o,
                                                std::vector<Eigen::Vector3d>* metal_centres) {
   std::vector<CtStructure> s;
-  // The cone's apex 30 mm behind the most posterior bone (the condyles): the scene, and so the
-  // CT's field of view, stays the size of a head.
-  const double back_z =
-      std::min(subject.mandible.V.col(2).minCoeff(), subject.maxilla.V.col(2).minCoeff()) - 30.0;
+  // The dome's apex 30 mm behind the most posterior bone (the condyles; with the spine, its
+  // spinous processes): the scene, and so the CT's field of view, stays the size of a head.
+  CervicalSpine spine;
+  if (o.cervical_spine) spine = cervical_spine(subject);
+  double back_z =
+      std::min(subject.mandible.V.col(2).minCoeff(), subject.maxilla.V.col(2).minCoeff());
+  for (const TriMesh& v : spine.vertebrae) back_z = std::min(back_z, v.V.col(2).minCoeff());
+  back_z -= 30.0;
   s.push_back({closed_head(subject.face, std::max(10.0, subject.face.V.col(2).minCoeff() - back_z)),
                TissueLabel::SoftTissue, TissueKind::SoftTissue});
   // Bone and crowns as separate structures (bone: cortex over cancellous; crowns: enamel over
@@ -439,6 +480,19 @@ std::vector<CtStructure> subject_ct_structures(const Subject& subject, const Sub
       crowns[c].y() += jaw == 0 ? -1.5 : 1.5;
     s.push_back({std::move(bone), label, TissueKind::Bone});
     if (teeth.num_faces() > 0) s.push_back({std::move(teeth), label, TissueKind::Tooth});
+  }
+  if (o.cervical_spine) {
+    s.push_back({std::move(spine.neck), TissueLabel::SoftTissue, TissueKind::SoftTissue});
+    for (TriMesh& v : spine.vertebrae)
+      s.push_back({std::move(v), TissueLabel::OtherBone, TissueKind::Bone, 0.0, true});
+    s.push_back({std::move(spine.hyoid), TissueLabel::OtherBone, TissueKind::Bone});
+  }
+  if (o.head_rest) {
+    HeadRest rest = head_rest(s, o.head_rest_options);
+    s.push_back({std::move(rest.rest), TissueLabel::Object, TissueKind::Uniform,
+                 o.head_rest_options.rest_hu});
+    s.push_back({std::move(rest.table), TissueLabel::Object, TissueKind::Uniform,
+                 o.head_rest_options.table_hu});
   }
   if (metal_centres) metal_centres->clear();
   if (o.metal_teeth <= 0) return s;

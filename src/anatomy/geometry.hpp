@@ -66,6 +66,20 @@ Dentition make_dentition(const AnatomyParams& p, double maxilla_shift_z);
 
 TriMesh to_mesh(const std::vector<Vector3d>& V, const std::vector<Eigen::Vector3i>& F);
 
+// Closed tube: a closed 2-D profile swept along `path`, scaled per path point (scale[i] along
+// u, v). The frame at a point: u = `up` made normal to the path's tangent, v = tangent x u. An
+// open path is closed by a flat fan at each end; a loop joins its last ring to its first.
+// Outward-oriented (checked by the signed volume). Throws InvalidArgument for fewer than 2 path
+// points (3 for a loop) or 3 profile points, mismatched sizes, or `up` along the tangent.
+TriMesh swept_tube(const std::vector<Vector3d>& path, const std::vector<Eigen::Vector2d>& profile,
+                   const std::vector<Eigen::Vector2d>& scale, const Vector3d& up,
+                   bool loop = false);
+// n points of the unit superellipse |u|^e + |v|^e = 1, counter-clockwise (e = 2: a circle; larger
+// e: a rounded rectangle).
+std::vector<Eigen::Vector2d> superellipse(int n, double exponent = 2.0);
+// The meshes' vertices and triangles in one mesh (components kept apart).
+TriMesh concatenate(const std::vector<TriMesh>& parts);
+
 // Parts. Each returns the mesh; the landmark vertex ids are fixed functions of the resolution.
 struct MandibleGrid {
   int nu = 0, nv = 0;

@@ -2,13 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
+#include <map>
+#include <numeric>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/core/primitives.hpp"
-
-#include <Eigen/Geometry>
-#include <map>
 
 namespace sculptor {
 namespace {
@@ -172,6 +173,147 @@ TEST(CtSynthesis, ClosedHeadClosesTheOpenFaceOutward) {
   }
   EXPECT_NEAR(volume, 80.0 * 100 * 40 + dome, 1.0);
   EXPECT_NEAR(head.V.col(2).minCoeff(), -70.0, 1e-9);
+}
+
+// Every edge in exactly two triangles, and every connected component with a positive signed
+// volume (closed and outward, also where components overlap).
+void expect_closed_outward(const TriMesh& m, const char* name) {
+  SCOPED_TRACE(name);
+  std::map<std::pair<int, int>, int> edges;
+  std::vector<int> root(static_cast<std::size_t>(m.num_vertices()));
+  std::iota(root.begin(), root.end(), 0);
+  auto find = [&](int x) {
+    while (root[x] != x) x = root[x] = root[root[x]];
+    return x;
+  };
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int c = 0; c < 3; ++c) {
+      const int a = m.F(f, c), b = m.F(f, (c + 1) % 3);
+      ++edges[{std::min(a, b), std::max(a, b)}];
+      root[find(a)] = find(b);
+    }
+  int open = 0;
+  for (const auto& [e, n] : edges) open += n != 2;
+  EXPECT_EQ(open, 0);
+  std::map<int, double> volume;
+  for (int f = 0; f < m.num_faces(); ++f)
+    volume[find(m.F(f, 0))] +=
+        m.V.row(m.F(f, 0)).dot(m.V.row(m.F(f, 1)).cross(m.V.row(m.F(f, 2)))) / 6;
+  for (const auto& [r, v] : volume) EXPECT_GT(v, 0.0);
+}
+
+// Smallest distance from the vertices of a to the surface of b (brute force).
+double clearance_mm(const TriMesh& a, const TriMesh& b) {
+  double best = 1e300;
+  Eigen::Vector3d bary;
+  for (int v = 0; v < a.num_vertices(); ++v)
+    for (int f = 0; f < b.num_faces(); ++f) {
+      const Eigen::Vector3d p = a.V.row(v).transpose();
+      const Eigen::Vector3d q = closest_point_on_triangle(p, b.V.row(b.F(f, 0)).transpose(),
+                                                          b.V.row(b.F(f, 1)).transpose(),
+                                                          b.V.row(b.F(f, 2)).transpose(), bary);
+      best = std::min(best, (p - q).norm());
+    }
+  return best;
+}
+
+const Subject& coarse_subject() {
+  static const Subject s = generate_subject(sample_params(21), {AnatomyResolution::coarse(), 0});
+  return s;
+}
+
+TEST(CtSynthesis, UnionOfComponentsFillsTheirOverlap) {
+  // Two boxes overlapping over x in [-4, 4] in one mesh: the even-odd rule cancels the overlap,
+  // the union keeps it (at the object's uniform HU).
+  const TriMesh a = box_mesh({-12, -6, -6}, {4, 6, 6}), b = box_mesh({-4, -6, -6}, {12, 6, 6});
+  TriMesh both;
+  both.V.resize(16, 3);
+  both.V << a.V, b.V;
+  both.F.resize(24, 3);
+  both.F << a.F, (b.F.array() + 8).matrix();
+  CtSynthesisOptions o = small_options();
+  o.noise_sigma_hu = 0;
+  o.psf_sigma_mm = 0;
+  const SyntheticCt odd =
+      synthesize_ct({{both, TissueLabel::Object, TissueKind::Uniform, 200.0}}, o);
+  const SyntheticCt uni =
+      synthesize_ct({{both, TissueLabel::Object, TissueKind::Uniform, 200.0, true}}, o);
+  for (const auto& [x, inside_both] :
+       {std::pair{0.0, true}, std::pair{-8.0, false}, std::pair{8.0, false}}) {
+    const Eigen::Vector3d c = uni.hu.voxel_coords({x, 0.25, 0.25});
+    const int i = static_cast<int>(std::lround(c.x())), j = static_cast<int>(std::lround(c.y())),
+              k = static_cast<int>(std::lround(c.z()));
+    EXPECT_EQ(uni.hu.at(i, j, k), 200) << x;
+    EXPECT_EQ(uni.labels.at(i, j, k), static_cast<std::uint8_t>(TissueLabel::Object)) << x;
+    EXPECT_EQ(odd.hu.at(i, j, k), inside_both ? -1000 : 200) << x;
+  }
+}
+
+TEST(CtSynthesis, CervicalSpineIsClosedAdultSizedAndClearOfTheJaws) {
+  const Subject& s = coarse_subject();
+  const CervicalSpine spine = cervical_spine(s);
+  ASSERT_EQ(spine.vertebrae.size(), 5u);
+  const char* names[] = {"C1", "C2", "C3", "C4", "C5"};
+  for (int v = 0; v < 5; ++v) expect_closed_outward(spine.vertebrae[v], names[v]);
+  expect_closed_outward(spine.hyoid, "hyoid");
+  expect_closed_outward(spine.neck, "neck");
+  auto extent = [](const TriMesh& m, int axis) {
+    return m.V.col(axis).maxCoeff() - m.V.col(axis).minCoeff();
+  };
+  // Across the transverse processes: the atlas ~75 mm, C3-C5 ~50-55 mm; C2-C5 descend with 2 mm
+  // facet gaps (the dens rises into the atlas); all behind the maxilla (PNS), below Frankfort
+  // horizontal.
+  EXPECT_NEAR(extent(spine.vertebrae[0], 0), 78.0, 5.0);
+  for (int v = 2; v < 5; ++v) EXPECT_NEAR(extent(spine.vertebrae[v], 0), 53.0, 5.0);
+  for (int v = 2; v < 5; ++v)
+    EXPECT_LT(spine.vertebrae[v].V.col(1).maxCoeff(),
+              spine.vertebrae[v - 1].V.col(1).minCoeff() - 1.5);
+  for (const TriMesh& v : spine.vertebrae) {
+    EXPECT_LT(v.V.col(2).maxCoeff(), s.maxilla.V.col(2).minCoeff() - 20.0);
+    EXPECT_LT(v.V.col(1).maxCoeff(), 0.0);
+  }
+  // Hyoid: 40-50 mm across the greater horns, behind the chin, below the mandible's body.
+  EXPECT_NEAR(extent(spine.hyoid, 0), 46.0, 6.0);
+  EXPECT_LT(spine.hyoid.V.col(2).maxCoeff(), s.mandible.V.col(2).maxCoeff() - 30.0);
+  // Measured clearances: C1 19.8 mm from the mandible (the ramus), the hyoid 21.1 mm.
+  for (const TriMesh* m :
+       {&spine.vertebrae[0], &spine.vertebrae[1], &spine.vertebrae[2], &spine.hyoid}) {
+    EXPECT_GT(clearance_mm(*m, s.mandible), 15.0);
+    EXPECT_GT(clearance_mm(*m, s.maxilla), 15.0);
+  }
+  // The neck holds the column and the hyoid.
+  Eigen::AlignedBox3d neck(spine.neck.V.colwise().minCoeff().transpose(),
+                           spine.neck.V.colwise().maxCoeff().transpose());
+  for (const TriMesh& v : spine.vertebrae)
+    EXPECT_TRUE(neck.contains(Eigen::AlignedBox3d(v.V.colwise().minCoeff().transpose(),
+                                                  v.V.colwise().maxCoeff().transpose())));
+}
+
+TEST(CtSynthesis, HeadRestTouchesTheSkinAndTheTableLiesBehindIt) {
+  const Subject& s = coarse_subject();
+  const std::vector<CtStructure> plain = subject_ct_structures(s);
+  for (const CtStructure& c : plain)
+    EXPECT_TRUE(c.label != TissueLabel::OtherBone && c.label != TissueLabel::Object &&
+                !c.union_of_components);
+  SubjectCtOptions o;
+  o.head_rest = true;
+  const std::vector<CtStructure> scene = subject_ct_structures(s, o);
+  ASSERT_EQ(scene.size(), plain.size() + 2);
+  const CtStructure& rest = scene[scene.size() - 2];
+  const CtStructure& table = scene.back();
+  EXPECT_EQ(rest.label, TissueLabel::Object);
+  EXPECT_EQ(rest.kind, TissueKind::Uniform);
+  EXPECT_EQ(rest.hu, 150.0);
+  EXPECT_EQ(table.hu, 300.0);
+  expect_closed_outward(rest.mesh, "rest");
+  expect_closed_outward(table.mesh, "table");
+  // The head lies on it (its skin 1 mm into the rest's inner surface), the bone well clear of it
+  // (measured 17.0 mm from the mandible); the table 5 mm behind the rest.
+  EXPECT_LT(clearance_mm(scene[0].mesh, rest.mesh), o.head_rest_options.contact_mm + 0.5);
+  EXPECT_GT(clearance_mm(rest.mesh, s.mandible), 10.0);
+  EXPECT_GT(clearance_mm(rest.mesh, s.maxilla), 10.0);
+  EXPECT_NEAR(table.mesh.V.col(2).maxCoeff(), rest.mesh.V.col(2).minCoeff() - 5.0, 1e-6);
+  EXPECT_THROW(head_rest(scene, {.radius_mm = -1}), InvalidArgument);
 }
 
 }  // namespace

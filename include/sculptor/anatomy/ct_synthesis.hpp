@@ -13,25 +13,34 @@
 
 namespace sculptor::anatomy {
 
-// Ground-truth labels, in the order they win where structures overlap (higher wins).
+// Ground-truth labels, in the order they win where structures overlap (higher wins). 5 is
+// left out: it is volume::CtLabel::Removed.
 enum class TissueLabel : std::uint8_t {
   Air = 0,
   SoftTissue = 1,
   Maxilla = 2,
   Mandible = 3,
-  Teeth = 4
+  Teeth = 4,
+  OtherBone = 6,  // bone that is neither jaw: cervical vertebrae, hyoid
+  Object = 7      // not the patient: head rest, table
 };
 
 enum class TissueKind {
   SoftTissue,  // uniform hu_soft_tissue
   Bone,        // cortical shell of cortical_thickness_mm over cancellous bone
   Tooth,       // enamel shell of enamel_thickness_mm over dentine
+  Uniform,     // uniform CtStructure::hu (plastic, carbon fibre)
 };
 
 struct CtStructure {
   TriMesh mesh;  // closed, outward normals, model frame (mm)
   TissueLabel label = TissueLabel::SoftTissue;
   TissueKind kind = TissueKind::SoftTissue;
+  double hu = 0.0;  // TissueKind::Uniform only
+  // The mesh's connected components may overlap (a vertebra built from body, arch and
+  // processes): a voxel is as covered as its most covering component (their union), where the
+  // even-odd rule would cancel the overlaps.
+  bool union_of_components = false;
 };
 
 struct CtSynthesisOptions {
@@ -82,12 +91,58 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures,
 // (validation measures the face region only).
 TriMesh closed_head(const TriMesh& face, double back_mm = 200.0);
 
+// Cervical vertebrae C1-C5 and the hyoid of a subject, placed from its skull and mandible
+// (model frame, mm), and the neck of soft tissue around them. Basion from sella: S-Ba 45 mm at
+// N-S-Ba 130 degrees (Bjork 1955); the dens 4 mm below basion, the atlas' anterior arch in
+// front of it; body sizes of adult C2-C5 (Panjabi et al. 1991: C3-C5 bodies ~17 mm wide,
+// ~15 mm deep, ~14 mm tall; canal ~22 x 14 mm; discs 5 mm), a slight lordosis; the hyoid body
+// 32 mm in front of C3 and 10 mm below the mandibular plane (the line Go-Me) there, its greater
+// horns rising backward. Each vertebra is one mesh of overlapping closed parts (CtStructure::
+// union_of_components); the hyoid and the neck are single closed tubes.
+struct CervicalSpine {
+  std::vector<TriMesh> vertebrae;  // C1 .. C5
+  TriMesh hyoid;
+  TriMesh neck;  // elliptic cylinder with a rounded top, around the column and the hyoid
+};
+CervicalSpine cervical_spine(const Subject& subject);
+
+// A head rest and the table under it, behind (-Z) a supine patient. The rest is a curved shell
+// about an axis along +Y (the body axis) that touches the soft tissue of the scene on its
+// midline, `contact_mm` into it (the head lies on it); the table is a flat slab `table_gap_mm`
+// behind the rest, wider and longer than the head so that the field of view cuts it, and
+// symmetric about the scene's centre in X and Y (a grid centred on the scene keeps its slices).
+struct HeadRestOptions {
+  double radius_mm = 80.0;       // inner radius of the rest's arc
+  double half_angle_deg = 65.0;  // the arc's half-opening about -Z
+  double length_mm = 140.0;      // along +Y, centred on the contact
+  double thickness_mm = 6.0;
+  double contact_mm = 1.0;  // how deep the soft tissue lies in the rest
+  double rest_hu = 150.0;   // PMMA / polycarbonate ~100-150 HU
+  double table_hu = 300.0;  // carbon-fibre couch top
+  double table_thickness_mm = 12.0;
+  double table_gap_mm = 5.0;
+  double table_half_width_mm = 250.0;
+  double table_overhang_mm = 40.0;  // beyond the scene's extent along +Y, each end
+  void validate() const;
+};
+struct HeadRest {
+  TriMesh rest, table;
+};
+// `scene`: its SoftTissue structures are what lies on the rest; all of it sets the table's length.
+HeadRest head_rest(const std::vector<CtStructure>& scene, const HeadRestOptions& options = {});
+
 // A subject's CT scene: the closed head (soft tissue), maxilla and mandible (bone with their
 // crowns; label Maxilla / Mandible, so teeth belong to their jaw). `metal_teeth` crowns get a
 // filling: their centres (1.5 mm toward the occlusal side) are returned in *metal_centres_mm.
+// Optional, off by default: the cervical spine and hyoid (label OtherBone, in a neck of soft
+// tissue; the head's dome then reaches 30 mm behind the spinous processes, as it does behind the
+// condyles without them) and a head rest with its table (label Object, TissueKind::Uniform).
 struct SubjectCtOptions {
   int metal_teeth = 0;      // crowns with a filling, picked by seed among the 28
   std::uint64_t seed = 0;   // which crowns
+  bool cervical_spine = false;
+  bool head_rest = false;
+  HeadRestOptions head_rest_options{};
 };
 std::vector<CtStructure> subject_ct_structures(const Subject& subject,
                                                const SubjectCtOptions& options = {},
