@@ -689,6 +689,47 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       }
     rep.cranium_ml = static_cast<double>(n_cran) * voxel_ml;
     rep.maxilla_ml -= rep.cranium_ml;
+    {
+      // Not skull: mandible pieces wholly farther than the margin from the fitted mandible (the
+      // hyoid, a vertebra seeded from the chin), and cranium pieces that lie wholly below the top
+      // of the fitted mandible (the atlas, the axis: the cervical spine below the skull base; a
+      // cranium reaches far above it) are other bone.
+      const ModelPart& mp = o.model->parts[static_cast<std::size_t>(o.model->find_part("mandible"))];
+      const double top = out.skull.head.middleRows(mp.first_vertex, mp.num_vertices).col(1).maxCoeff();
+      const PartDistance d_mand(*o.model, out.skull, "mandible", margin + 2.0, 2.0);
+      std::vector<int> pieces;
+      std::vector<std::size_t> piece_sizes;
+      // Mandible pieces: the nearest voxel of each to the fitted mandible.
+      const int nm = label_components(g, lab, kMand, pieces, piece_sizes);
+      std::vector<double> piece_near(static_cast<std::size_t>(nm) + 1, 1e300);
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (pieces[p] > 0) {
+          double& near = piece_near[static_cast<std::size_t>(pieces[p])];
+          if (near > margin) near = std::min(near, d_mand(world(p)));
+        }
+      std::size_t n_other = 0;
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (pieces[p] > 0 && piece_near[static_cast<std::size_t>(pieces[p])] > margin) {
+          lab[p] = kRemoved;
+          ++n_other;
+        }
+      const int np = label_components(g, lab, kCranium, pieces, piece_sizes);
+      std::vector<double> piece_top(static_cast<std::size_t>(np) + 1, -1e300);
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (pieces[p] > 0) piece_top[static_cast<std::size_t>(pieces[p])] = std::max(piece_top[static_cast<std::size_t>(pieces[p])], world(p).y());
+      std::size_t n_spine = 0;
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (pieces[p] > 0 && piece_top[static_cast<std::size_t>(pieces[p])] < top - 5.0) {
+          lab[p] = kRemoved;
+          ++n_spine;
+        }
+      rep.mandible_ml -= static_cast<double>(n_other) * voxel_ml;
+      rep.cranium_ml -= static_cast<double>(n_spine) * voxel_ml;
+      rep.removed_ml += static_cast<double>(n_other + n_spine) * voxel_ml;
+      rep.model_fit["other_bone_ml"] = {{"from_mandible", static_cast<double>(n_other) * voxel_ml},
+                                        {"from_cranium", static_cast<double>(n_spine) * voxel_ml}};
+      if (n_other > 0) out.mandible = bone_surface(kMand, o.bone_target_vertices);
+    }
     begin("maxilla surface");
     out.maxilla = bone_surface(kMax, o.bone_target_vertices);
     begin("cranium surface");

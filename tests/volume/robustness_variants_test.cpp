@@ -20,6 +20,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/calibrate.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
@@ -125,7 +126,7 @@ struct Outcome {
   double mandible_share = NAN, maxilla_share = NAN;  // ground-truth area nearest its own jaw
   double jaws_swapped_ml = 0;  // truth mandible labelled maxilla and the reverse
   double other_bone_ml = 0, other_bone_in_jaws_ml = 0,
-         other_bone_in_mandible_ml = 0;           // truth OtherBone
+         other_bone_in_mandible_ml = 0, other_bone_in_cranium_ml = 0;  // truth OtherBone
   double objects_ml = 0, objects_in_jaws_ml = 0;  // truth Object
   std::string spine_parts;                        // which vertebra or the hyoid went to which jaw
   volume::Segmentation seg;
@@ -171,10 +172,12 @@ std::string spine_parts_in_jaws(const VolumeI16& ct, const VolumeU8& truth,
 
 // Segments `ct` and measures it against the truth; `fov` restricts the distances to a cut view.
 Outcome measure(const std::string& name, const VolumeI16& ct, const VolumeU8& truth,
-                const Eigen::AlignedBox3d* fov = nullptr) {
+                const Eigen::AlignedBox3d* fov = nullptr, const SculptorModel* model = nullptr) {
   const auto t0 = std::chrono::steady_clock::now();
   Outcome r;
-  r.seg = volume::segment_ct(ct);
+  volume::SegmentOptions options;
+  options.model = model;
+  r.seg = volume::segment_ct(ct, options);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   r.encoding = r.seg.report.intensity.value("encoding", std::string("-"));
@@ -193,6 +196,7 @@ Outcome measure(const std::string& name, const VolumeI16& ct, const VolumeU8& tr
       r.other_bone_ml += voxel_ml;
       r.other_bone_in_jaws_ml += jaw ? voxel_ml : 0.0;
       r.other_bone_in_mandible_ml += l == CtLabel::Mandible ? voxel_ml : 0.0;
+      r.other_bone_in_cranium_ml += l == CtLabel::Cranium ? voxel_ml : 0.0;
     }
     if (t == TissueLabel::Object) {
       r.objects_ml += voxel_ml;
@@ -352,6 +356,41 @@ TEST(RobustnessVariants, SpineAndHyoidInTheJawsNoWorseThanMeasured) {
   for (const Outcome* r : {&b, &c}) EXPECT_LE(r->objects_in_jaws_ml, 0.05);
 }
 
+// With the model guide (the CLI's default): the fitted skull bounds the jaws, so the hyoid (far
+// from the fitted mandible) and the atlas and axis (cranium pieces below the fitted mandible's
+// top) become other bone.
+TEST(RobustnessVariants, SpineAndHyoidWithTheModelGuide) {
+  static const SculptorModel model = learning::load_default_model();
+  const Outcome ref = measure("HU (reference), model guide", reference_ct().hu, reference_ct().labels, nullptr, &model);
+  const Outcome a = measure("C1-C5 + hyoid in a neck, model guide", spine_cts().spine.hu, spine_cts().spine.labels,
+                            nullptr, &model);
+  const Outcome b = measure("C1-C5 + hyoid + head rest + table, model guide", spine_cts().spine_rest.hu,
+                            spine_cts().spine_rest.labels, nullptr, &model);
+  const Outcome c = measure("C1-C5 + hyoid + head rest, 8-bit, model guide",
+                            windowed(spine_cts().spine_rest.hu, -160, 240), spine_cts().spine_rest.labels, nullptr,
+                            &model);
+  for (const Outcome* r : {&a, &b, &c})
+    std::printf("  spine in jaws %.2f ml, in the cranium label %.2f ml; fit %s\n", r->other_bone_in_jaws_ml,
+                r->other_bone_in_cranium_ml, r->seg.report.model_fit.value("other_bone_ml", nlohmann::json()).dump().c_str());
+  // Measured: 0.00 ml of the 53 ml of spine and hyoid in a jaw or the cranium label in all three
+  // (7.5 / 13.1 / 30.3 ml moved from the cranium label, 0.95 / 1.08 / 0.35 ml from the mandible);
+  // jaws 0.571 / 1.61 and 0.572 / 1.59 mm (the guided reference 0.564 / 1.62 and 0.575 / 1.61),
+  // with the head rest 0.577 / 1.61 and 0.575 / 1.59, in the 8-bit window 0.166 / 0.52 and
+  // 0.182 / 0.54 mm.
+  for (const Outcome* r : {&a, &b, &c}) {
+    EXPECT_TRUE(r->seg.skull.fitted) << r->seg.skull.reason;
+    EXPECT_LE(r->other_bone_in_jaws_ml, 0.05);
+    EXPECT_LE(r->other_bone_in_cranium_ml, 0.05);
+    EXPECT_LE(r->objects_in_jaws_ml, 0.05);
+  }
+  expect_jaws_near(a, ref.mandible, ref.maxilla, 0.03, 0.1);
+  expect_jaws_near(b, ref.mandible, ref.maxilla, 0.03, 0.1);
+  EXPECT_LE(c.mandible.mean, 0.5);
+  EXPECT_LE(c.mandible.p95, 1.5);
+  EXPECT_LE(c.maxilla.mean, 0.5);
+  EXPECT_LE(c.maxilla.p95, 1.5);
+}
+
 // The goal for the spine scenes: no spine or hyoid in a jaw label, the jaws as in the reference.
 TEST(RobustnessVariants, DISABLED_SpineAndHyoidStayOutOfTheJaws) {
   const Outcome& ref = reference();
@@ -461,6 +500,16 @@ TEST(RobustnessVariants, FieldOfViewCutThroughTheCondylesNoWorseThanMeasured) {
   expect_jaws_within(r5, 0.73, 1.83, 2.84, 24.5);
   EXPECT_LE(r0.jaws_swapped_ml, 1.53);
   EXPECT_LE(r5.jaws_swapped_ml, 7.7);
+  // With the model guide (the CLI's default) the fitted jaws re-split the rami. Measured: y = 0
+  // 0.571 / 1.62 and 0.592 / 1.68 mm, 0.56 ml swapped; y = -5 0.629 / 1.66 and 0.779 / 2.54 mm,
+  // 1.83 ml swapped (the maxilla's p95 still 1 mm over the view's reference). Bounded at + 10 %.
+  static const SculptorModel model = learning::load_default_model();
+  const Outcome g0 = measure(v0.name + ", model guide", v0.ct.hu, v0.ct.labels, &v0.fov, &model);
+  const Outcome g5 = measure(v5.name + ", model guide", v5.ct.hu, v5.ct.labels, &v5.fov, &model);
+  expect_jaws_within(g0, 0.63, 1.78, 0.65, 1.85);
+  expect_jaws_within(g5, 0.69, 1.83, 0.86, 2.79);
+  EXPECT_LE(g0.jaws_swapped_ml, 0.62);
+  EXPECT_LE(g5.jaws_swapped_ml, 2.0);
 }
 
 // The goal for views cut at the top: y = -15 mm is a jaws-only view (a dental CBCT's); today the

@@ -39,7 +39,7 @@
 
 namespace sculptor::volume {
 
-// Label volume values (same numbers as anatomy::TissueLabel, so ground truth compares directly).
+// Label volume values (0-3 are anatomy::TissueLabel's numbers, so ground truth compares directly).
 // Removed: other bone (spine, hyoid, loose pieces); Cranium: the skull above the mandible outside
 // the model's maxilla (only with a model).
 enum class CtLabel : std::uint8_t { Air = 0, SoftTissue = 1, Maxilla = 2, Mandible = 3, Removed = 5, Cranium = 6 };
