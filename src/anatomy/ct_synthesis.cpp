@@ -11,6 +11,7 @@
 #include <random>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/core/voxelize.hpp"
 
 namespace sculptor::anatomy {
@@ -116,29 +117,14 @@ std::vector<int> component_roots(const TriMesh& m) {
   return parent;
 }
 
-// The triangles `keep` accepts, their vertices renumbered in the order of first use.
-template <typename Keep>
+// The triangles `keep` accepts, their vertices renumbered in the order of first use
+// (core/geometry.hpp's submesh).
+template <class Keep>
 TriMesh submesh(const TriMesh& m, Keep keep) {
-  TriMesh out;
-  std::vector<int> remap(static_cast<std::size_t>(m.num_vertices()), -1);
-  int nv = 0;
-  std::vector<Eigen::Vector3i> tris;
-  for (int f = 0; f < m.num_faces(); ++f) {
-    if (!keep(f)) continue;
-    Eigen::Vector3i t;
-    for (int c = 0; c < 3; ++c) {
-      int& r = remap[static_cast<std::size_t>(m.F(f, c))];
-      if (r < 0) r = nv++;
-      t(c) = r;
-    }
-    tris.push_back(t);
-  }
-  out.V.resize(nv, 3);
-  for (int v = 0; v < m.num_vertices(); ++v)
-    if (remap[v] >= 0) out.V.row(remap[v]) = m.V.row(v);
-  out.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
-  for (std::size_t f = 0; f < tris.size(); ++f) out.F.row(static_cast<Eigen::Index>(f)) = tris[f];
-  return out;
+  std::vector<int> faces;
+  for (int f = 0; f < m.num_faces(); ++f)
+    if (keep(f)) faces.push_back(f);
+  return sculptor::submesh(m, faces);
 }
 
 // Coverage of the union of the mesh's (possibly overlapping) components: the largest of theirs.

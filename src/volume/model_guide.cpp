@@ -4,8 +4,10 @@
 #include <omp.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 
 #include <fmt/format.h>
 
@@ -24,6 +26,49 @@ const ModelPart& part_of(const SculptorModel& model, const std::string& name) {
 
 Eigen::MatrixX3d part_vertices(const SkullFit& fit, const ModelPart& part) {
   return fit.head.middleRows(part.first_vertex, part.num_vertices);
+}
+
+// The vertices of the longest boundary loop (the outer edge of a face mask; eye and mouth
+// openings are shorter loops).
+std::vector<bool> outer_boundary_mask(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
+  std::map<std::pair<int, int>, int> uses;
+  for (int t = 0; t < F.rows(); ++t)
+    for (int c = 0; c < 3; ++c) {
+      const int a = F(t, c), b = F(t, (c + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  std::vector<std::vector<int>> next(static_cast<std::size_t>(V.rows()));
+  for (const auto& [e, n] : uses)
+    if (n == 1) {
+      next[static_cast<std::size_t>(e.first)].push_back(e.second);
+      next[static_cast<std::size_t>(e.second)].push_back(e.first);
+    }
+  // Loops as connected pieces of the boundary graph; the one with the largest length wins.
+  std::vector<int> loop(static_cast<std::size_t>(V.rows()), -1);
+  std::vector<double> length;
+  for (int v = 0; v < V.rows(); ++v) {
+    if (next[static_cast<std::size_t>(v)].empty() || loop[static_cast<std::size_t>(v)] >= 0) continue;
+    const int id = static_cast<int>(length.size());
+    length.push_back(0.0);
+    std::vector<int> stack{v};
+    loop[static_cast<std::size_t>(v)] = id;
+    while (!stack.empty()) {
+      const int a = stack.back();
+      stack.pop_back();
+      for (int b : next[static_cast<std::size_t>(a)]) {
+        length[static_cast<std::size_t>(id)] += 0.5 * (V.row(a) - V.row(b)).norm();
+        if (loop[static_cast<std::size_t>(b)] < 0) {
+          loop[static_cast<std::size_t>(b)] = id;
+          stack.push_back(b);
+        }
+      }
+    }
+  }
+  std::vector<bool> mask(static_cast<std::size_t>(V.rows()), false);
+  if (length.empty()) return mask;
+  const auto outer = static_cast<int>(std::max_element(length.begin(), length.end()) - length.begin());
+  for (int v = 0; v < V.rows(); ++v) mask[static_cast<std::size_t>(v)] = loop[static_cast<std::size_t>(v)] == outer;
+  return mask;
 }
 
 }  // namespace
@@ -224,9 +269,9 @@ TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, cons
   SCULPTOR_CHECK(fit.fitted, InvalidArgument, "crop_to_model_face: the skull was not fitted ({})", fit.reason);
   const ModelPart& pf = part_of(model, "face");
   const TriangleBvh bvh(part_vertices(fit, pf), pf.faces);
-  // A triangle with a boundary vertex is at the face's edge: skin beyond the model's face
-  // projects onto its boundary, i.e. onto such a triangle.
-  const std::vector<bool> on_boundary = boundary_vertex_mask(pf.faces, pf.num_vertices);
+  // A triangle with a vertex on the face's outer boundary is at its edge: skin beyond the model's
+  // face projects onto that boundary, i.e. onto such a triangle.
+  const std::vector<bool> on_boundary = outer_boundary_mask(part_vertices(fit, pf), pf.faces);
   std::vector<char> keep(static_cast<std::size_t>(skin.num_vertices()), 0);
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < skin.num_vertices(); ++v) {
