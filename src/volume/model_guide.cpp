@@ -268,10 +268,29 @@ TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, cons
                            double max_distance_mm) {
   SCULPTOR_CHECK(fit.fitted, InvalidArgument, "crop_to_model_face: the skull was not fitted ({})", fit.reason);
   const ModelPart& pf = part_of(model, "face");
-  const TriangleBvh bvh(part_vertices(fit, pf), pf.faces);
+  // The face predicted from the bone can sit a centimetre off the skin of a head the model does
+  // not know; the model face is fitted to the skin first (from the skull's placement, the leading
+  // shape components, one-sided: the skin covers the whole head).
+  FitOptions fo;
+  fo.parts = {"face"};
+  fo.num_shape = std::min(10, model.num_shape());
+  fo.num_trait = model.num_shape() > 0 ? 0 : std::min(5, model.num_trait());
+  MeshFitOptions mo;
+  mo.initial_rotation = fit.fit.rotation;
+  mo.initial_translation = fit.fit.translation;
+  mo.max_rounds = 15;
+  mo.tolerance_mm = 0.01;
+  mo.max_distance_mm = 15.0;
+  mo.scan_to_model_weight = 0.0;
+  const MeshFitResult face_fit = fit_to_surfaces(model, {{"face", skin.V, skin.F}}, fo, {}, mo);
+  Eigen::MatrixX3d fv(pf.num_vertices, 3);
+  for (int v = 0; v < pf.num_vertices; ++v)
+    fv.row(v) = (face_fit.fit.vertices.segment<3>(3 * (pf.first_vertex + v)) - face_fit.translation).transpose() *
+                face_fit.rotation;
+  const TriangleBvh bvh(fv, pf.faces);
   // A triangle with a vertex on the face's outer boundary is at its edge: skin beyond the model's
   // face projects onto that boundary, i.e. onto such a triangle.
-  const std::vector<bool> on_boundary = outer_boundary_mask(part_vertices(fit, pf), pf.faces);
+  const std::vector<bool> on_boundary = outer_boundary_mask(fv, pf.faces);
   std::vector<char> keep(static_cast<std::size_t>(skin.num_vertices()), 0);
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < skin.num_vertices(); ++v) {

@@ -102,7 +102,7 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
   std::printf("face: %d vertices (plain %d), to the truth %.3f / %.2f mm\n", b.face.num_vertices(),
               a.face.num_vertices(), face.mean, face.p95);
   EXPECT_EQ(largest_face_component(b.face.F, b.face.num_vertices()).size(), static_cast<std::size_t>(b.face.num_faces()));
-  EXPECT_LE(face.p95, 0.35);  // measured 0.28 mm
+  EXPECT_LE(face.p95, 0.35);  // measured 0.27 mm (+ 0.08)
 }
 
 }  // namespace

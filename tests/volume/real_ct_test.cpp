@@ -127,6 +127,9 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
     EXPECT_GT(s.report.cranium_ml, 200.0);  // CThead: the whole vault is in view
     EXPECT_GT(s.report.maxilla_ml, 10.0);
     EXPECT_LT(s.report.maxilla_ml, 80.0);
+    // The face where the model's ends, tens of thousands of vertices (measured 70 443).
+    EXPECT_GT(s.face.num_vertices(), 20000);
+    EXPECT_LT(s.face.num_vertices(), 150000);
   }
 }
 

@@ -106,8 +106,9 @@ class PartDistance {
   std::vector<float> value_;
 };
 
-// The skin vertices whose closest point on the fitted model face lies on a triangle away from
-// its boundary (and within `max_distance_mm`), as one mesh (largest piece kept).
+// The model face fitted to the skin (from the skull's placement: rigid + 10 shape components),
+// then the skin vertices whose closest point on it lies on a triangle away from its outer
+// boundary (and within `max_distance_mm`), as one mesh (largest piece kept).
 TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, const SkullFit& fit,
                            double max_distance_mm = 25.0);
 
