@@ -103,19 +103,8 @@ void blur_axis(VolumeF& v, int axis, double sigma, int threads) {
   }
 }
 
-// The root of every vertex's connected component (union-find over the triangles).
-std::vector<int> component_roots(const TriMesh& m) {
-  std::vector<int> parent(static_cast<std::size_t>(m.num_vertices()));
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int c = 1; c < 3; ++c) parent[find(m.F(f, 0))] = find(m.F(f, c));
-  for (int v = 0; v < m.num_vertices(); ++v) parent[v] = find(v);
-  return parent;
-}
+// The root of every vertex's connected component (core/geometry.hpp).
+std::vector<int> component_roots(const TriMesh& m) { return vertex_component_roots(m.F, m.num_vertices()); }
 
 // The triangles `keep` accepts, their vertices renumbered in the order of first use
 // (core/geometry.hpp's submesh).

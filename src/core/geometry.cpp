@@ -195,32 +195,32 @@ TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces) {
   return out;
 }
 
-std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_vertices) {
-  // Union-find over vertices joined by triangles; a piece is the set of triangles of one root.
+std::vector<int> vertex_component_roots(const Eigen::MatrixX3i& F, int num_vertices) {
   std::vector<int> parent(static_cast<std::size_t>(num_vertices));
   for (int v = 0; v < num_vertices; ++v) parent[static_cast<std::size_t>(v)] = v;
-  auto find = [&](int v) {
-    while (parent[static_cast<std::size_t>(v)] != v) {
-      parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
-      v = parent[static_cast<std::size_t>(v)];
-    }
-    return v;
+  auto find = [&](int x) {
+    while (parent[static_cast<std::size_t>(x)] != x)
+      x = parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
+    return x;
   };
   for (int f = 0; f < F.rows(); ++f)
-    for (int c = 1; c < 3; ++c) {
-      const int a = find(F(f, 0)), b = find(F(f, c));
-      if (a != b) parent[static_cast<std::size_t>(a)] = b;
-    }
+    for (int c = 1; c < 3; ++c) parent[static_cast<std::size_t>(find(F(f, 0)))] = find(F(f, c));
+  for (int v = 0; v < num_vertices; ++v) parent[static_cast<std::size_t>(v)] = find(v);
+  return parent;
+}
+
+std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_vertices) {
+  const std::vector<int> root = vertex_component_roots(F, num_vertices);
   std::vector<int> count(static_cast<std::size_t>(num_vertices), 0);
   int best = -1;
   for (int f = 0; f < F.rows(); ++f) {
-    const int r = find(F(f, 0));
+    const int r = root[static_cast<std::size_t>(F(f, 0))];
     ++count[static_cast<std::size_t>(r)];
     if (best < 0 || count[static_cast<std::size_t>(r)] > count[static_cast<std::size_t>(best)]) best = r;
   }
   std::vector<int> faces;
   for (int f = 0; f < F.rows(); ++f)
-    if (find(F(f, 0)) == best) faces.push_back(f);
+    if (root[static_cast<std::size_t>(F(f, 0))] == best) faces.push_back(f);
   return faces;
 }
 

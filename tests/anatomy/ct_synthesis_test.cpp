@@ -180,24 +180,18 @@ TEST(CtSynthesis, ClosedHeadClosesTheOpenFaceOutward) {
 void expect_closed_outward(const TriMesh& m, const char* name) {
   SCOPED_TRACE(name);
   std::map<std::pair<int, int>, int> edges;
-  std::vector<int> root(static_cast<std::size_t>(m.num_vertices()));
-  std::iota(root.begin(), root.end(), 0);
-  auto find = [&](int x) {
-    while (root[x] != x) x = root[x] = root[root[x]];
-    return x;
-  };
   for (int f = 0; f < m.num_faces(); ++f)
     for (int c = 0; c < 3; ++c) {
       const int a = m.F(f, c), b = m.F(f, (c + 1) % 3);
       ++edges[{std::min(a, b), std::max(a, b)}];
-      root[find(a)] = find(b);
     }
+  const std::vector<int> root = vertex_component_roots(m.F, m.num_vertices());
   int open = 0;
   for (const auto& [e, n] : edges) open += n != 2;
   EXPECT_EQ(open, 0);
   std::map<int, double> volume;
   for (int f = 0; f < m.num_faces(); ++f)
-    volume[find(m.F(f, 0))] +=
+    volume[root[static_cast<std::size_t>(m.F(f, 0))]] +=
         m.V.row(m.F(f, 0)).dot(m.V.row(m.F(f, 1)).cross(m.V.row(m.F(f, 2)))) / 6;
   for (const auto& [r, v] : volume) EXPECT_GT(v, 0.0);
 }

@@ -20,6 +20,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/calibrate.hpp"
 #include "sculptor/volume/segment.hpp"
@@ -531,18 +532,11 @@ TEST(RobustnessVariants, TheReferenceBiteIsClosedWithCrownsInContact) {
   // resolution. Measured: the 14 lower crowns lie 0.14-0.81 mm from the maxilla mesh (its crowns
   // included), 8 of them within 0.3 mm.
   const TriMesh& m = subject().mandible;
-  std::vector<int> root(static_cast<std::size_t>(m.num_vertices()));
-  std::iota(root.begin(), root.end(), 0);
-  auto find = [&](int x) {
-    while (root[x] != x) x = root[x] = root[root[x]];
-    return x;
-  };
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int c = 1; c < 3; ++c) root[find(m.F(f, 0))] = find(m.F(f, c));
+  const std::vector<int> root = vertex_component_roots(m.F, m.num_vertices());
   std::vector<std::vector<int>> parts;
   std::vector<int> part_of(root.size(), -1);
   for (int v = 0; v < m.num_vertices(); ++v) {
-    int& p = part_of[find(v)];
+    int& p = part_of[static_cast<std::size_t>(root[static_cast<std::size_t>(v)])];
     if (p < 0) {
       p = static_cast<int>(parts.size());
       parts.emplace_back();

@@ -30,7 +30,10 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
 // The triangles `faces` of `mesh` with the vertices they use (renumbered in first-use order);
 // positions only (attributes are dropped).
 TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces);
-// The triangles of the largest edge-connected piece (by triangle count), ascending.
+// The root of every vertex's connected piece (union-find over the triangles; the roots are
+// vertex ids, equal for two vertices exactly when the triangles connect them).
+std::vector<int> vertex_component_roots(const Eigen::MatrixX3i& F, int num_vertices);
+// The triangles of the largest connected piece (by triangle count), ascending.
 std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_vertices);
 
 // Vertex adjacency from the triangles: sorted neighbour lists.
