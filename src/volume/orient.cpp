@@ -236,7 +236,11 @@ OrientationReport orient_from_anatomy(VolumeI16& ct, double skin_iso, double bon
   }
   r.superior_score = r.nose_down_mm / 4.0 + 10.0 * r.cranium_cue + r.neck_cue;
   int superior_sign = 0;
-  if (std::abs(r.superior_score) >= o.min_superior_score) superior_sign = r.superior_score > 0 ? 1 : -1;
+  // Where the grid cuts the head is not anatomy: the neck cue only tips a decision that the nose or
+  // the cranium supports (a jaws-only view cut through the midface has a large cut at its top).
+  const double anatomical = std::abs(r.nose_down_mm / 4.0) + std::abs(10.0 * r.cranium_cue);
+  if (std::abs(r.superior_score) >= o.min_superior_score && anatomical >= o.min_superior_score)
+    superior_sign = r.superior_score > 0 ? 1 : -1;
   r.superior_decided = superior_sign != 0;
   r.evidence.push_back(fmt::format("nose below minus above its tip {:+.1f} mm; superior score {:+.2f} (nose/4 + 10 cranium + neck) -> {}",
                                    r.nose_down_mm, r.superior_score,

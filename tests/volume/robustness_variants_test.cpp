@@ -511,11 +511,23 @@ TEST(RobustnessVariants, FieldOfViewCutThroughTheCondylesNoWorseThanMeasured) {
   expect_jaws_within(g5, 0.69, 1.83, 0.86, 2.79);
   EXPECT_LE(g0.jaws_swapped_ml, 0.62);
   EXPECT_LE(g5.jaws_swapped_ml, 2.0);
+  // The jaws-only view (y = -15 mm, a dental CBCT's): without a nose or a cranium the grid's cut
+  // faces decide nothing, so the header is kept (before: read as upside down, "no mandible").
+  const CutView v15 = top_cut(-15.0);
+  const Outcome r15 = measure(v15.name, v15.ct.hu, v15.ct.labels, &v15.fov);
+  const Outcome g15 = measure(v15.name + ", model guide", v15.ct.hu, v15.ct.labels, &v15.fov, &model);
+  expect_decisions(r15, kHu);
+  std::printf("|   jaws-only view: plain %.3f / %.2f, %.3f / %.2f mm; guided %.3f / %.2f, %.3f / %.2f mm (%s)\n",
+              r15.mandible.mean, r15.mandible.p95, r15.maxilla.mean, r15.maxilla.p95, g15.mandible.mean,
+              g15.mandible.p95, g15.maxilla.mean, g15.maxilla.p95, g15.seg.skull.fitted ? "fitted" : g15.seg.skull.reason.c_str());
+  // Measured: plain 0.809 / 1.73, 2.439 / 17.03 mm; guided 0.633 / 1.65, 0.976 / 3.55 mm. + 10 %.
+  expect_jaws_within(r15, 0.89, 1.91, 2.69, 18.7);
+  expect_jaws_within(g15, 0.70, 1.82, 1.07, 3.91);
 }
 
-// The goal for views cut at the top: y = -15 mm is a jaws-only view (a dental CBCT's); today the
-// nose and the cranium are gone, the cut face at the top reads as a neck, the anatomy overrules
-// the header (i=R j=P k=I: upside down) and no mandible is found.
+// The goal for views cut at the top: y = -15 mm is a jaws-only view (a dental CBCT's). The header
+// is kept now (the neck cue alone decides nothing) and the mandible found, but the rami are
+// seeded as maxilla at the top of the grid: maxilla 2.44 / 17.0 mm without the model.
 TEST(RobustnessVariants, DISABLED_FieldOfViewCutBelowTheCondylesKeepsTheHeaderAndTheJaws) {
   for (const CutView& v : {top_cut(0.0), top_cut(-5.0), top_cut(-15.0)}) {
     SCOPED_TRACE(v.name);
