@@ -3,7 +3,11 @@
 // three metal fillings with streaks; each CT segmented automatically and compared with the
 // meshes it was rendered from. Prints a Markdown table (one row per volume, then a summary).
 //
-//   build/release/bin/ct_validation [subjects=10] [first_seed=100] [dump_dir]   (scripts/ct_validation.sh)
+//   build/release/bin/ct_validation [subjects=10] [first_seed=100] [dump_dir] [plain]   (scripts/ct_validation.sh)
+//
+// As `sculptor ct segment` does, the built-in model's skull guides the segmentation (the seeds
+// 100+ are not among the model's training subjects 1-72); "plain" as the 4th argument turns it
+// off.
 //
 // With dump_dir, each volume's ground-truth and segmented meshes are written there with the
 // per-vertex distance to the other surface ("dist", mm) and, on the ground truth, whether the
@@ -18,6 +22,7 @@
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/io/mesh_io.hpp"
+#include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
 
@@ -27,6 +32,10 @@ int main(int argc, char** argv) {
   const int subjects = argc > 1 ? std::atoi(argv[1]) : 10;
   const std::uint64_t first = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 100;
   const std::filesystem::path dump = argc > 3 ? argv[3] : "";
+  const bool plain = argc > 4 && std::string(argv[4]) == "plain";
+  const SculptorModel model = plain ? SculptorModel{} : learning::load_default_model();
+  volume::SegmentOptions options;
+  options.model = plain ? nullptr : &model;
   std::printf("| volume | mandible mean / p95 (mm) | maxilla mean / p95 (mm) | face mean / p95 (mm) | "
               "mandible labelled | maxilla labelled | swap | segment (s) |\n");
   std::printf("|---|---|---|---|---|---|---|---|\n");
@@ -46,7 +55,7 @@ int main(int argc, char** argv) {
       o.metal_centres_mm = metal;
       const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, o);
       const auto t0 = std::chrono::steady_clock::now();
-      const volume::Segmentation seg = volume::segment_ct(ct.hu);
+      const volume::Segmentation seg = volume::segment_ct(ct.hu, options);
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const auto dm = volume::surface_distance(s.mandible, seg.mandible);
       const auto dx = volume::surface_distance(s.maxilla, seg.maxilla);
