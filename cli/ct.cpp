@@ -139,7 +139,7 @@ Run add_ct(CLI::App& app) {
       so.model = &*model;
     }
     int n = 0;
-    const int steps = so.model ? 15 : 9;
+    const int steps = so.model ? 17 : 9;  // segment.hpp: steps 0-5, and step 6 with a model
     so.progress = [&n, steps](const std::string& step) { spdlog::info("ct segment: [{}/{}] {}", ++n, steps, step); };
     const volume::Segmentation s = volume::segment_ct(ct, so);
     const fs::path dir = o->out;
