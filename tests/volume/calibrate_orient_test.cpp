@@ -15,30 +15,17 @@
 #include "sculptor/volume/orient.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
+#include "volume/coarse_lucy.hpp"
 
 namespace {
 
 using namespace sculptor;
 
-struct Lucy {
-  anatomy::Subject subject;
-  VolumeI16 hu;
-};
+using Lucy = test::CoarseLucy;
 
-// One coarse subject at 1 x 1 x 1.5 mm (the robustness suite's size; ~5 s to make).
+// Seed 21 (the robustness suite's subject).
 const Lucy& lucy() {
-  static const Lucy l = [] {
-    anatomy::AnatomyOptions ao;
-    ao.resolution = anatomy::AnatomyResolution::coarse();
-    Lucy out;
-    out.subject = anatomy::generate_subject(anatomy::sample_params(21), ao);
-    anatomy::CtSynthesisOptions o;
-    o.spacing_mm = {1.0, 1.0, 1.5};
-    o.dims = {190, 190, 0};
-    o.samples = 2;
-    out.hu = anatomy::synthesize_ct(anatomy::subject_ct_structures(out.subject), o).hu;
-    return out;
-  }();
+  static const Lucy l = test::make_coarse_lucy(21);
   return l;
 }
 

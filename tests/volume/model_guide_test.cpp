@@ -18,29 +18,16 @@
 #include "sculptor/volume/model_guide.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
+#include "volume/coarse_lucy.hpp"
 
 namespace {
 
 using namespace sculptor;
 
-struct Case {
-  anatomy::Subject subject;
-  VolumeI16 hu;
-};
+using Case = test::CoarseLucy;
 
 const Case& held_out() {
-  static const Case c = [] {
-    anatomy::AnatomyOptions ao;
-    ao.resolution = anatomy::AnatomyResolution::coarse();
-    Case out;
-    out.subject = anatomy::generate_subject(anatomy::sample_params(500), ao);
-    anatomy::CtSynthesisOptions o;
-    o.spacing_mm = {1.0, 1.0, 1.5};
-    o.dims = {190, 190, 0};
-    o.samples = 2;
-    out.hu = anatomy::synthesize_ct(anatomy::subject_ct_structures(out.subject), o).hu;
-    return out;
-  }();
+  static const Case c = test::make_coarse_lucy(500);
   return c;
 }
 
