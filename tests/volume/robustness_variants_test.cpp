@@ -429,6 +429,13 @@ TEST(RobustnessVariants, MetalFillingsInTheSoftTissueWindow) {
   EXPECT_LE(hu.jaws_swapped_ml, ref.jaws_swapped_ml + 0.5);
   expect_jaws_within(w, 0.86, 7.02, 0.51, 0.94);
   EXPECT_LE(w.jaws_swapped_ml, 1.1 * ref_window.jaws_swapped_ml);
+  // With the model guide (the CLI's default) the fitted jaws re-split the saturated crowns.
+  // Measured 0.151 / 0.44 and 0.197 / 0.70 mm, 0.14 ml swapped (the goal 0.5 / 1.5 met); + 10 %.
+  static const SculptorModel model = learning::load_default_model();
+  const Outcome g = measure("3 metal fillings, 8-bit soft-tissue window, model guide", windowed(ct.hu, -160, 240),
+                            ct.labels, nullptr, &model);
+  expect_jaws_within(g, 0.17, 0.49, 0.22, 0.77);
+  EXPECT_LE(g.jaws_swapped_ml, 0.2);
 }
 
 TEST(RobustnessVariants, TwoMillimetreSlices) {
