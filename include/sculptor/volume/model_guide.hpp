@@ -10,7 +10,11 @@
 //     z >= -58 mm about the condyle midpoint, docs/ct-validation.md);
 //   * places the 29 skeletal landmarks (the model's "skeletal" group at the fit, each moved to
 //     the closest point of its part's segmented surface);
-//   * bounds the face: the skin that projects onto the fitted model face inside its boundary.
+//   * re-splits the jaws (a voxel near the other fitted jaw and closer to it moves) and, in
+//     segment_ct, turns pieces far from the fitted mandible or below it (hyoid, spine) into
+//     other bone;
+//   * bounds the face: the model face fitted to the skin, and the skin that projects onto it
+//     inside its outer boundary.
 //
 //   SkullFit f = fit_skull(model, seg.mandible, seg.maxilla);
 //   io::LandmarkSet lm = place_landmarks(model, f, {{"mandible", &seg.mandible}, ...});
@@ -30,7 +34,7 @@
 namespace sculptor::volume {
 
 struct ModelGuideOptions {
-  // Bone farther than this from the fitted model maxilla (and outside it) is cranium. A closed-
+  // Bone farther than this from the fitted model maxilla (and outside it) is cranium. A closest-
   // point fit slides along the bone: on a held-out LUCY subject the fitted maxilla is up to ~8 mm
   // off at the zygomatic arches, and 5 mm cut 4.2 ml of its maxilla, 8 mm 0.26 ml, 10 mm none
   // (tests/volume/model_guide_test.cpp); 10 = 8 + 2 mm.
@@ -61,7 +65,8 @@ struct ModelGuideOptions {
 
 // The model's skull fitted to a CT's bone surfaces. `head` holds every model vertex of the
 // fitted head in the CT's frame (the segmentation meshes' frame); `fitted` is false when there
-// was nothing to fit (no mandible in the field of view), with `reason`.
+// was nothing to fit (no mandible in the field of view) or the fit was refused (ModelGuideOptions:
+// max_rotation_deg, max_mandible_rms_mm), with `reason`.
 struct SkullFit {
   bool fitted = false;
   std::string reason;
