@@ -28,6 +28,14 @@ Eigen::MatrixX3d part_vertices(const SkullFit& fit, const ModelPart& part) {
   return fit.head.middleRows(part.first_vertex, part.num_vertices);
 }
 
+// Every vertex of a fit's head in the scan's (the CT's) frame: x_model = R x_ct + t, so
+// x_ct = R^T (x_model - t), as rows (x_model - t)^T R.
+Eigen::MatrixX3d in_scan_frame(const MeshFitResult& r) {
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(r.fit.vertices.data(),
+                                                                                       r.fit.vertices.size() / 3, 3);
+  return (v.rowwise() - r.translation.transpose()) * r.rotation;
+}
+
 // The vertices of the longest boundary loop (the outer edge of a face mask; eye and mouth
 // openings are shorter loops).
 std::vector<bool> outer_boundary_mask(const Eigen::MatrixX3d& V, const Eigen::MatrixX3i& F) {
@@ -116,7 +124,9 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   const ModelPart& pm = part_of(model, "mandible");
   part_of(model, "maxilla");
   // The union of the bone surfaces (both jaws' targets in stage 2).
-  ScanSurface bone{"mandible", mandible.V, mandible.F};
+  TriMesh bone;
+  bone.V = mandible.V;
+  bone.F = mandible.F;
   if (maxilla.num_faces() > 0) {
     bone.V.conservativeResize(mandible.V.rows() + maxilla.V.rows(), 3);
     bone.V.bottomRows(maxilla.V.rows()) = maxilla.V;
@@ -145,9 +155,7 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   // Stage 2: every component, the paper's priors, the default radius and trimming; the bone's
   // surface near the placed skull only (the cranium's vault and the spine have no model vertex).
   {
-    const Eigen::Index nv = model.num_vertices();
-    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(first.fit.vertices.data(), nv, 3);
-    const Eigen::MatrixX3d placed = (v.rowwise() - first.translation.transpose()) * first.rotation;
+    const Eigen::MatrixX3d placed = in_scan_frame(first);
     const ModelPart& px = part_of(model, "maxilla");
     Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
     for (const ModelPart* p : {&pm, &px}) {
@@ -161,12 +169,7 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
       const Eigen::Vector3d x = bone.V.row(bone.F(t, 0)).transpose();
       if ((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all()) near.push_back(t);
     }
-    TriMesh whole;
-    whole.V = bone.V;
-    whole.F = bone.F;
-    const TriMesh kept = submesh(whole, near);
-    bone.V = kept.V;
-    bone.F = kept.F;
+    bone = submesh(bone, near);
   }
   MeshFitOptions fine;
   fine.max_rounds = o.max_rounds;
@@ -174,15 +177,9 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   fine.scan_to_model_weight = 0.0;  // one-sided here too: the maxilla's scan carries the cranium
   fine.initial_rotation = first.rotation;
   fine.initial_translation = first.translation;
-  ScanSurface bone_for_maxilla = bone;
-  bone_for_maxilla.part = "maxilla";
-  out.fit = fit_to_surfaces(model, {bone, bone_for_maxilla}, FitOptions{}, {}, fine);
+  out.fit = fit_to_surfaces(model, {{"mandible", bone.V, bone.F}, {"maxilla", bone.V, bone.F}}, FitOptions{}, {}, fine);
   out.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-  const Eigen::Index nv = model.num_vertices();
-  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> v(out.fit.fit.vertices.data(), nv,
-                                                                                       3);
-  // x_model = R x_ct + t  ->  x_ct = R^T (x_model - t), as rows: (x_model - t)^T R.
-  out.head = (v.rowwise() - out.fit.translation.transpose()) * out.fit.rotation;
+  out.head = in_scan_frame(out.fit);
   const double angle = Eigen::AngleAxisd(out.fit.rotation).angle() * 180.0 / M_PI;
   const double rms = out.fit.parts.front().model_to_scan_rms_mm;
   out.fitted = angle <= o.max_rotation_deg && rms <= o.max_mandible_rms_mm;
@@ -283,10 +280,7 @@ TriMesh crop_to_model_face(const TriMesh& skin, const SculptorModel& model, cons
   mo.max_distance_mm = 15.0;
   mo.scan_to_model_weight = 0.0;
   const MeshFitResult face_fit = fit_to_surfaces(model, {{"face", skin.V, skin.F}}, fo, {}, mo);
-  Eigen::MatrixX3d fv(pf.num_vertices, 3);
-  for (int v = 0; v < pf.num_vertices; ++v)
-    fv.row(v) = (face_fit.fit.vertices.segment<3>(3 * (pf.first_vertex + v)) - face_fit.translation).transpose() *
-                face_fit.rotation;
+  const Eigen::MatrixX3d fv = in_scan_frame(face_fit).middleRows(pf.first_vertex, pf.num_vertices);
   const TriangleBvh bvh(fv, pf.faces);
   // A triangle with a vertex on the face's outer boundary is at its edge: skin beyond the model's
   // face projects onto that boundary, i.e. onto such a triangle.

@@ -644,6 +644,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     rep.model_fit = out.skull.to_json();
   }
   if (out.skull.fitted) {
+    bool mandible_changed = false;  // re-contoured once, after the re-split and the other-bone cut
     if (o.guide.resplit) {
       // The fitted jaws as the prior of the split: a voxel near the other fitted jaw and closer to
       // it than to its own goes to the other.
@@ -674,8 +675,7 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
                                      {"maxilla_to_mandible", static_cast<double>(to_mand) * voxel_ml}};
       rep.mandible_ml += static_cast<double>(to_mand) * voxel_ml - static_cast<double>(to_max) * voxel_ml;
       rep.maxilla_ml += static_cast<double>(to_max) * voxel_ml - static_cast<double>(to_mand) * voxel_ml;
-      begin("mandible surface");
-      out.mandible = bone_surface(kMand, o.bone_target_vertices);
+      mandible_changed = to_max + to_mand > 0;
     }
     begin("cranium cut");
     const double margin = o.guide.maxilla_margin_mm;
@@ -728,8 +728,10 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       rep.removed_ml += static_cast<double>(n_other + n_spine) * voxel_ml;
       rep.model_fit["other_bone_ml"] = {{"from_mandible", static_cast<double>(n_other) * voxel_ml},
                                         {"from_cranium", static_cast<double>(n_spine) * voxel_ml}};
-      if (n_other > 0) out.mandible = bone_surface(kMand, o.bone_target_vertices);
+      mandible_changed = mandible_changed || n_other > 0;
     }
+    begin("mandible surface");
+    if (mandible_changed) out.mandible = bone_surface(kMand, o.bone_target_vertices);
     begin("maxilla surface");
     out.maxilla = bone_surface(kMax, o.bone_target_vertices);
     begin("cranium surface");

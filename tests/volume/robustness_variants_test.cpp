@@ -374,9 +374,9 @@ TEST(RobustnessVariants, SpineAndHyoidWithTheModelGuide) {
     std::printf("  spine in jaws %.2f ml, in the cranium label %.2f ml; fit %s\n", r->other_bone_in_jaws_ml,
                 r->other_bone_in_cranium_ml, r->seg.report.model_fit.value("other_bone_ml", nlohmann::json()).dump().c_str());
   // Measured: 0.00 ml of the 53 ml of spine and hyoid in a jaw or the cranium label in all three
-  // (7.5 / 13.1 / 30.3 ml moved from the cranium label, 0.95 / 1.08 / 0.35 ml from the mandible);
+  // (7.5 / 13.1 / 30.3 ml moved from the cranium label, 0.95 / 1.08 / 0.00 ml from the mandible);
   // jaws 0.571 / 1.61 and 0.572 / 1.59 mm (the guided reference 0.564 / 1.62 and 0.575 / 1.61),
-  // with the head rest 0.577 / 1.61 and 0.575 / 1.59, in the 8-bit window 0.166 / 0.52 and
+  // with the head rest 0.577 / 1.61 and 0.575 / 1.59, in the 8-bit window 0.153 / 0.45 and
   // 0.182 / 0.54 mm.
   for (const Outcome* r : {&a, &b, &c}) {
     EXPECT_TRUE(r->seg.skull.fitted) << r->seg.skull.reason;
