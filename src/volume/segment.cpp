@@ -650,16 +650,17 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       // it than to its own goes to the other.
       begin("jaw split by the model");
       const double cap = o.guide.resplit_within_mm + o.guide.resplit_closer_mm + 2.0;
-      // Only where both fitted jaws are within reach: the box common to both (+ the cap).
-      auto box_of = [&](const char* part) {
-        const ModelPart& mp = o.model->parts[static_cast<std::size_t>(o.model->find_part(part))];
-        const Eigen::MatrixX3d v = out.skull.head.middleRows(mp.first_vertex, mp.num_vertices);
-        return Eigen::AlignedBox3d(Eigen::Vector3d(v.colwise().minCoeff().transpose().array() - cap),
-                                   Eigen::Vector3d(v.colwise().maxCoeff().transpose().array() + cap));
-      };
-      const Eigen::AlignedBox3d both = box_of("mandible").intersection(box_of("maxilla"));
-      const PartDistance d_mand(*o.model, out.skull, "mandible", cap, 1.5, false, both);
-      const PartDistance d_max(*o.model, out.skull, "maxilla", cap, 1.5, false, both);
+      // A move needs the other jaw within reach, so both grids are needed only in the fitted
+      // mandible's box (+ the cap): beyond it no voxel is near the mandible, and a mandible voxel
+      // there is other bone (the cut below). Outside a grid the distance reads +cap, a true lower
+      // bound. (Clipping the mandible's grid to the box both jaws share, as before, left the
+      // rami behind the maxilla unsplit: 2.0 ml in a jaws-only view.)
+      const ModelPart& mp = o.model->parts[static_cast<std::size_t>(o.model->find_part("mandible"))];
+      const Eigen::MatrixX3d mv = out.skull.head.middleRows(mp.first_vertex, mp.num_vertices);
+      const Eigen::AlignedBox3d mandible_box(Eigen::Vector3d(mv.colwise().minCoeff().transpose().array() - cap),
+                                             Eigen::Vector3d(mv.colwise().maxCoeff().transpose().array() + cap));
+      const PartDistance d_mand(*o.model, out.skull, "mandible", cap, 1.5, false);
+      const PartDistance d_max(*o.model, out.skull, "maxilla", cap, 1.5, false, mandible_box);
       std::size_t to_max = 0, to_mand = 0;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 4096) reduction(+ : to_max, to_mand)
       for (std::size_t p = 0; p < g.n(); ++p) {

@@ -509,15 +509,16 @@ TEST(RobustnessVariants, FieldOfViewCutThroughTheCondylesNoWorseThanMeasured) {
   EXPECT_LE(r0.jaws_swapped_ml, 1.53);
   EXPECT_LE(r5.jaws_swapped_ml, 7.7);
   // With the model guide (the CLI's default) the fitted jaws re-split the rami. Measured: y = 0
-  // 0.571 / 1.62 and 0.592 / 1.68 mm, 0.56 ml swapped; y = -5 0.629 / 1.66 and 0.779 / 2.54 mm,
-  // 1.83 ml swapped (the maxilla's p95 still 1 mm over the view's reference). Bounded at + 10 %.
+  // 0.570 / 1.62 and 0.592 / 1.68 mm, 0.55 ml swapped; y = -5 0.618 / 1.67 and 0.717 / 2.10 mm,
+  // 1.68 ml swapped (the maxilla's p95 still 0.5 mm over the view's reference: lower crowns the
+  // fitted model's crowns miss by 2-4 mm stay with the maxilla). Bounded at + 10 %.
   static const SculptorModel model = learning::load_default_model();
   const Outcome g0 = measure(v0.name + ", model guide", v0.ct.hu, v0.ct.labels, &v0.fov, &model);
   const Outcome g5 = measure(v5.name + ", model guide", v5.ct.hu, v5.ct.labels, &v5.fov, &model);
   expect_jaws_within(g0, 0.63, 1.78, 0.65, 1.85);
-  expect_jaws_within(g5, 0.69, 1.83, 0.86, 2.79);
+  expect_jaws_within(g5, 0.68, 1.84, 0.79, 2.31);
   EXPECT_LE(g0.jaws_swapped_ml, 0.62);
-  EXPECT_LE(g5.jaws_swapped_ml, 2.0);
+  EXPECT_LE(g5.jaws_swapped_ml, 1.85);
   // The jaws-only view (y = -15 mm, a dental CBCT's): without a nose or a cranium the grid's cut
   // faces decide nothing, so the header is kept (before: read as upside down, "no mandible").
   const CutView v15 = top_cut(-15.0);
@@ -527,9 +528,12 @@ TEST(RobustnessVariants, FieldOfViewCutThroughTheCondylesNoWorseThanMeasured) {
   std::printf("|   jaws-only view: plain %.3f / %.2f, %.3f / %.2f mm; guided %.3f / %.2f, %.3f / %.2f mm (%s)\n",
               r15.mandible.mean, r15.mandible.p95, r15.maxilla.mean, r15.maxilla.p95, g15.mandible.mean,
               g15.mandible.p95, g15.maxilla.mean, g15.maxilla.p95, g15.seg.skull.fitted ? "fitted" : g15.seg.skull.reason.c_str());
-  // Measured: plain 0.809 / 1.73, 2.439 / 17.03 mm; guided 0.633 / 1.65, 0.976 / 3.55 mm. + 10 %.
+  // Measured: plain 0.809 / 1.73, 2.439 / 17.03 mm; guided 0.620 / 1.65, 0.763 / 2.56 mm, 1.55 ml
+  // swapped (was 0.976 / 3.55, 2.01 ml while the mandible's distance grid was clipped to the box
+  // both fitted jaws share, which left the rami behind the maxilla unsplit). + 10 %.
   expect_jaws_within(r15, 0.89, 1.91, 2.69, 18.7);
-  expect_jaws_within(g15, 0.70, 1.82, 1.07, 3.91);
+  expect_jaws_within(g15, 0.68, 1.82, 0.84, 2.82);
+  EXPECT_LE(g15.jaws_swapped_ml, 1.71);
 }
 
 // The goal for views cut at the top: y = -15 mm is a jaws-only view (a dental CBCT's). The header
