@@ -24,6 +24,7 @@
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/nicp.hpp"
+#include "sculptor/registration/recipe.hpp"
 #include "sculptor/registration/shape_prior.hpp"
 
 namespace sculptor::cli {
@@ -205,8 +206,6 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   TriMesh target = io::read_mesh(o.target);
   SCULPTOR_CHECK(o.target_scale > 0, InvalidArgument, "--target-scale must be > 0");
   target.V *= o.target_scale;
-  sr::check_registration_mesh(templ, T.source.c_str());
-  sr::check_registration_mesh(target, o.target.c_str(), o.allow_nonmanifold);
   std::vector<std::string> names;
   sr::LandmarkPairs lm;
   if (target_landmarks) {
@@ -240,113 +239,23 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
     const Eigen::VectorXd w = sr::region_weights(templ.V, centres, o.stiff_radius_mm);
     reg_weights = reg_weights.size() ? Eigen::VectorXd(reg_weights.cwiseMax(w)) : w;
   }
-  // Without landmarks: centroids first, then trimmed rigid ICP, so that the non-rigid stages
-  // start close (the scan must then be roughly in the template's frame and orientation).
-  sr::SimilarityTransform pre_alignment;
-  if (lm.size() == 0) {
-    pre_alignment.t = (target.V.colwise().mean() - templ.V.colwise().mean()).transpose();
-    sr::IcpOptions icp_opts;
-    icp_opts.trim_fraction = 0.7;
-    icp_opts.max_normal_angle_deg = 60.0;
-    icp_opts.threads = o.threads;
-    pre_alignment = sr::icp(templ, target, icp_opts, pre_alignment).transform;
-    templ.V = pre_alignment.apply(templ.V);
-    spdlog::info("register: no landmarks; aligned by centroids and rigid ICP");
-  }
-  sr::RegistrationResult r;
-  const bool face = o.part == "face";
-  SCULPTOR_CHECK(!o.shape_prior || (T.prior.has_value() && o.method == "paper"), InvalidArgument,
-                 "--shape-prior needs a model template (--template builtin or a model .npz; {} is "
-                 "not) and --method paper",
-                 T.source);
-  std::optional<sr::ShapePriorFit> prior_fit;
-  if (o.shape_prior) {
-    // The model's shape space, moved with the template by any centroid/ICP pre-alignment.
-    sr::ShapePrior prior = *T.prior;
-    for (Eigen::Index i = 0; i < prior.mean.size() / 3; ++i) {
-      prior.mean.segment<3>(3 * i) = pre_alignment.apply(Eigen::Vector3d(prior.mean.segment<3>(3 * i)));
-      prior.basis.middleRows<3>(3 * i) = (pre_alignment.s * pre_alignment.R * prior.basis.middleRows<3>(3 * i)).eval();
-    }
-    sr::ShapePriorFitOptions fo;
-    fo.threads = o.threads;
-    fo.repair_folds = false;  // the stages' fold guard repairs against the original template
-    fo.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-    fo.correspondences.match_boundaries = o.match_rims;
-    prior_fit = sr::fit_shape_prior(templ, prior, target, lm, fo);
-    spdlog::info("register: shape prior ({} components) fitted in {} iterations, {:.1f} s, mean {:.3f} mm",
-                 prior.components(), prior_fit->iterations, prior_fit->seconds, prior_fit->mean_distance_mm);
-  }
-  if (o.method == "paper" && prior_fit) {
-    // Non-rigid stages from the fit, in the scan's frame; the fold guard measures against the
-    // original template (shape_prior.hpp).
-    TriMesh start = templ;
-    start.V = prior_fit->alignment.apply(prior_fit->mesh.V);
-    const Eigen::MatrixX3d guard = prior_fit->alignment.apply(templ.V);
-    if (face) {
-      sr::LaplacianRegistrationOptions opts = o.stages == "refined" ? sr::LaplacianRegistrationOptions::after_prior()
-                                                                    : sr::LaplacianRegistrationOptions{};
-      opts.threads = o.threads;
-      opts.align_landmarks = false;
-      opts.fold_reference = guard;
-      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-      opts.correspondences.match_boundaries = o.match_rims;
-      r = sr::register_laplacian(start, target, lm, opts);
-    } else {
-      auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
-                                      : sr::EmbeddedDeformationOptions::mandible();
-      opts.node_spacing_mm = sr::bone_schedule_after_prior(o.part == "maxilla");
-      opts.threads = o.threads;
-      opts.align_landmarks = false;
-      opts.fold_reference = guard;
-      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-      opts.correspondences.match_boundaries = o.match_rims;
-      r = sr::register_embedded_deformation(start, target, lm, opts, reg_weights);
-    }
-    r.initial_alignment = prior_fit->alignment;
-    r.seconds += prior_fit->seconds;
-  } else if (o.method == "paper") {
-    const bool refined = o.stages == "refined";
-    if (face) {
-      sr::LaplacianRegistrationOptions opts =
-          refined ? sr::LaplacianRegistrationOptions::refined() : sr::LaplacianRegistrationOptions{};
-      opts.threads = o.threads;
-      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-      opts.correspondences.match_boundaries = o.match_rims;
-      if (o.face_coarse_ed && opts.embedded_spacing_mm.empty()) opts.embedded_spacing_mm = {50.0, 20.0, 8.0};
-      r = sr::register_laplacian(templ, target, lm, opts);
-    } else {
-      auto opts = o.part == "maxilla" ? sr::EmbeddedDeformationOptions::maxilla()
-                                      : sr::EmbeddedDeformationOptions::mandible();
-      // The maxilla keeps the paper's 4 stages: on the 20-subject table the 8-stage schedule
-      // was worse there (docs/registration.md).
-      if (refined && o.part == "mandible")
-        opts.node_spacing_mm = sr::EmbeddedDeformationOptions::refined_schedule();
-      opts.threads = o.threads;
-      opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-      opts.correspondences.match_boundaries = o.match_rims;
-      r = sr::register_embedded_deformation(templ, target, lm, opts, reg_weights);
-    }
-  } else if (o.method == "nicp") {
-    sr::NicpOptions opts;
-    opts.threads = o.threads;
-    opts.correspondences.allow_nonmanifold_target = o.allow_nonmanifold;
-    r = sr::register_nicp(templ, target, lm, opts);
-  } else {  // rigid: landmark Procrustes + trimmed point-to-plane ICP
-    const auto t0 = std::chrono::steady_clock::now();
-    r.mesh = templ;
-    if (lm.size() >= 3)
-      r.initial_alignment = sr::procrustes(
-          sr::evaluate_locations(templ.V, templ.F, lm.on_template), lm.on_target);
-    const auto icp = sr::icp(templ, target, {.threads = o.threads}, r.initial_alignment);
-    r.mesh.V = icp.transform.apply(templ.V);
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  SCULPTOR_CHECK(r.mesh.V.allFinite(), NumericalError, "register: non-finite result");
-  // Flips are counted against the rigidly aligned template (same frame as the result).
-  const TriangleQuality q =
-      triangle_quality(r.mesh.V, r.initial_alignment.apply(templ.V), templ.F);
-  r.initial_alignment = r.initial_alignment * pre_alignment;
-  const Eigen::VectorXd dist = sr::surface_distances(r.mesh.V, target, o.threads);
+  sr::PartRegistrationOptions po;
+  po.part = o.part;
+  po.method = o.method;
+  po.stages = o.stages;
+  po.shape_prior = o.shape_prior;
+  po.match_rims = o.match_rims;
+  po.allow_nonmanifold = o.allow_nonmanifold;
+  po.face_coarse_ed = o.face_coarse_ed;
+  po.threads = o.threads;
+  SCULPTOR_CHECK(!o.shape_prior || T.prior.has_value(), InvalidArgument,
+                 "--shape-prior needs a model template (--template builtin or a model .npz; {} is not)", T.source);
+  const sr::PartRegistration reg = sr::register_part(templ, target, lm, po, T.prior ? &*T.prior : nullptr,
+                                                     reg_weights, T.source, o.target);
+  const sr::RegistrationResult& r = reg.result;
+  const TriangleQuality& q = reg.quality;
+  const Eigen::VectorXd& dist = reg.distance_mm;
+  const std::optional<sr::ShapePriorFit>& prior_fit = reg.prior_fit;
   TriMesh out = r.mesh;
   out.vertex_scalars.clear();
   out.vertex_scalars["distance_mm"] = dist;
@@ -364,6 +273,9 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   if (prior_fit)
     j["shape_prior"] = {{"components", T.prior->components()}, {"iterations", prior_fit->iterations},
                         {"mean_distance_mm", prior_fit->mean_distance_mm}, {"seconds", prior_fit->seconds}};
+  if (reg.placement)
+    j["placement"] = {{"chosen", reg.placement->chosen}, {"score_mm", reg.placement->score_mm},
+                      {"candidate_scores_mm", reg.placement->candidate_scores_mm}};
   j["match_rims"] = o.match_rims;
   j["target_scale"] = o.target_scale;
   j["template_vertices"] = templ.V.rows();

@@ -1,0 +1,94 @@
+#include "sculptor/registration/placement.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
+#include "sculptor/registration/surface_index.hpp"
+#include "threads.hpp"
+
+namespace sculptor::registration {
+
+void PlacementOptions::validate() const {
+  SCULPTOR_CHECK(score_cap_mm > 0, InvalidArgument, "placement: score_cap_mm must be > 0");
+  SCULPTOR_CHECK(prefer_centroids_within > 0 && prefer_centroids_within <= 1, InvalidArgument,
+                 "placement: prefer_centroids_within {} outside (0, 1]", prefer_centroids_within);
+  icp.validate();
+}
+
+namespace {
+
+double score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const SurfaceIndex& index,
+             double cap, int threads) {
+  double sum = 0;
+#pragma omp parallel for num_threads(detail::thread_count(threads)) schedule(static) reduction(+ : sum)
+  for (Eigen::Index i = 0; i < V.rows(); ++i) {
+    const SurfacePoint sp = index.closest_point(V.row(i).transpose());
+    const bool facing = sp.normal.dot(N.row(i).transpose()) >= 0;
+    sum += facing ? std::min(sp.distance, cap) : cap;
+  }
+  return V.rows() > 0 ? sum / static_cast<double>(V.rows()) : cap;
+}
+
+// Centroid and principal axes (columns, by decreasing variance) of a mesh's vertices.
+std::pair<Eigen::Vector3d, Eigen::Matrix3d> principal_axes(const Eigen::MatrixX3d& V) {
+  const Eigen::Vector3d c = V.colwise().mean().transpose();
+  const Eigen::MatrixX3d X = V.rowwise() - c.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(X.transpose() * X);
+  Eigen::Matrix3d E = es.eigenvectors().rowwise().reverse();
+  if (E.determinant() < 0) E.col(2) *= -1.0;
+  return {c, E};
+}
+
+}  // namespace
+
+double placement_score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const TriMesh& scan,
+                       double cap_mm, int threads) {
+  const SurfaceIndex index(scan);
+  return score(V, N, index, cap_mm, threads);
+}
+
+Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const PlacementOptions& o) {
+  o.validate();
+  SCULPTOR_CHECK(templ.V.rows() >= 3 && scan.V.rows() >= 3, InvalidArgument,
+                 "placement: the template ({} vertices) and the scan ({}) need >= 3 vertices",
+                 templ.V.rows(), scan.V.rows());
+  const auto [ct, Et] = principal_axes(templ.V);
+  const auto [cs, Es] = principal_axes(scan.V);
+  std::vector<std::pair<std::string, SimilarityTransform>> starts;
+  SimilarityTransform centroids;
+  centroids.t = cs - ct;
+  starts.emplace_back("centroids", centroids);
+  if (o.principal_axes) {
+    // The four sign choices of the first two axes (the third follows: a proper rotation).
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d d(k & 1 ? -1.0 : 1.0, k & 2 ? -1.0 : 1.0, (k == 1 || k == 2) ? -1.0 : 1.0);
+      SimilarityTransform T;
+      T.R = Es * d.asDiagonal() * Et.transpose();
+      T.t = cs - T.R * ct;
+      starts.emplace_back(fmt::format("principal axes {}", k + 1), T);
+    }
+  }
+  const SurfaceIndex index(scan);
+  const Eigen::MatrixX3d N0 = per_vertex_normals(templ.V, templ.F);
+  IcpOptions icp_opts = o.icp;
+  icp_opts.threads = o.threads;
+  Placement best;
+  double best_score = 0;
+  for (std::size_t c = 0; c < starts.size(); ++c) {
+    const SimilarityTransform T = icp(templ, scan, icp_opts, starts[c].second).transform;
+    const double s = score(T.apply(templ.V), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
+    best.candidate_scores_mm.push_back(s);
+    const double bar = c == 0 ? 0.0 : (best.chosen == "centroids" ? o.prefer_centroids_within * best_score : best_score);
+    if (c == 0 || s < bar) {
+      best.transform = T;
+      best.chosen = starts[c].first;
+      best.score_mm = s;
+      best_score = s;
+    }
+  }
+  return best;
+}
+
+}  // namespace sculptor::registration
