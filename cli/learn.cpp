@@ -54,8 +54,9 @@ Run add_learn(CLI::App& app) {
   cmd->add_option("dataset", o->data, kDatasetHelp)->required();
   cmd->add_option("-o,--output", o->out, "Model file to write (.npz)")->required();
   cmd->add_option("--variant", o->variant, "sculptor or simple")->check(CLI::IsMember({"sculptor", "simple"}));
-  cmd->add_option("--shape", o->shape, "Shape components (-1 = all the data gives)");
-  cmd->add_option("--trait", o->trait, "Trait components (-1 = all)");
+  auto* shape_opt = cmd->add_option("--shape", o->shape,
+                                    "Shape components (default 50, or all the data gives when fewer; -1 = all)");
+  auto* trait_opt = cmd->add_option("--trait", o->trait, "Trait components (default 10, or fewer as the data gives; -1 = all)");
   cmd->add_option("--ict", o->ict,
                   "ICT-FaceKit folder (e.g. ../shared/data/ict-facekit): its 53 expressions become E")
       ->check(CLI::ExistingDirectory);
@@ -94,6 +95,18 @@ Run add_learn(CLI::App& app) {
     lo.variant = o->variant == "simple" ? learning::ModelVariant::Simple : learning::ModelVariant::Sculptor;
     lo.num_shape = o->shape;
     lo.num_trait = o->trait;
+    // The defaults (the paper's 50 and 10) shrink to what a small dataset gives; a count the user
+    // gave is checked as given.
+    const int n = data.num_subjects();
+    const int max_shape = o->variant == "simple" ? 2 * n - 1 : n - 1;
+    if (shape_opt->count() == 0 && lo.num_shape > max_shape) {
+      spdlog::info("learn: {} subjects give at most {} shape components (default 50)", n, max_shape);
+      lo.num_shape = max_shape;
+    }
+    if (trait_opt->count() == 0 && lo.num_trait > n) {
+      spdlog::info("learn: {} subjects give at most {} trait components (default 10)", n, n);
+      lo.num_trait = n;
+    }
     lo.name = o->variant == "simple" ? "sculptor-simple" : "sculptor-learned";
     lo.ict_facekit = o->ict;
     lo.face_only.count = o->face_only;

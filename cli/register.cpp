@@ -18,6 +18,7 @@
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/io/mesh_io.hpp"
+#include "sculptor/learning/dataset.hpp"
 #include "sculptor/registration/correspondences.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
@@ -474,6 +475,24 @@ int run_batch(const BatchOptions& b) {
                  jobs.size(), job.c->id, job.part, row["status"].get<std::string>(), sec,
                  run_seconds / ran * static_cast<double>(left));
   }
+  // `learn` input: the template's landmark vertex ids beside every registered scan (a model
+  // template's, or a template folder's landmark_ids.json) and each subject's plan.json.
+  std::optional<nlohmann::json> ids;
+  if (is_model_spec(b.templ))
+    ids = learning::landmark_ids_json(load_model_or_default(b.templ == "builtin" ? std::string() : b.templ));
+  else if (fs::is_directory(b.templ) && fs::exists(fs::path(b.templ) / "landmark_ids.json"))
+    ids = nlohmann::json::parse(read_file_bytes(fs::path(b.templ) / "landmark_ids.json"));
+  for (const auto& c : cases) {
+    const fs::path odir = c.id == "." ? out : out / c.id;
+    if (ids && fs::is_directory(odir)) write_bytes_atomic(odir / "landmark_ids.json", ids->dump(2));
+    const fs::path plan = c.dir.parent_path() / "plan.json";
+    if (c.id != "." && fs::exists(plan) && fs::is_directory(odir.parent_path()))
+      write_bytes_atomic(odir.parent_path() / "plan.json", read_file_bytes(plan));
+  }
+  if (!ids)
+    spdlog::warn("register batch: the template {} has no landmark vertex ids (landmark_ids.json): `learn` "
+                 "cannot read this output", b.templ);
+
   // Summary: per part, the mean over the registered scans.
   nlohmann::json summary;
   summary["folder"] = b.dir;

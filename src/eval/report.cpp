@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -416,7 +417,13 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   const SculptorModel& tm = compatible ? model : full;
   const int kt = std::min(tm.num_trait(), 5);
   html.h2("What the trait components mean");
-  if (kt > 0) {
+  const bool planned = std::any_of(data.plans.begin(), data.plans.end(), [](const nlohmann::json& p) { return !p.empty(); });
+  if (kt > 0 && !planned) {
+    html.p("The dataset has no surgery plans (no subject has a plan.json): no correlation of the trait "
+           "components with what was done.");
+    J["trait_correlation"] = "no surgery plans in the dataset";
+  }
+  if (kt > 0 && planned) {
     const Eigen::MatrixXd Dk = tm.traitdirs.leftCols(kt).cast<double>();
     const Eigen::LDLT<Eigen::MatrixXd> proj(Dk.transpose() * Dk);
     std::vector<std::vector<double>> coeff(static_cast<std::size_t>(kt));

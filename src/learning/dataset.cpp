@@ -201,22 +201,46 @@ Eigen::VectorXd flatten(const anatomy::Subject& s) {
   return x;
 }
 
+// A subject folder: pre/ and post/ each with the three parts (a `register batch` output), or a
+// `synth population` subject, complete once its plan.json is written (last).
+bool has_scan(const fs::path& scan) {
+  for (const char* part : kPartNames) {
+    bool any = false;
+    for (const char* ext : {".ply", ".obj", ".stl"}) any = any || fs::exists(scan / (std::string(part) + ext));
+    if (!any) return false;
+  }
+  return true;
+}
+
 RegisteredDataset load_dataset(const fs::path& dir) {
   SCULPTOR_CHECK(fs::is_directory(dir), IoError, "{}: not a folder", dir.string());
   std::vector<fs::path> subjects;
+  int without_plan = 0;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (!e.is_directory()) continue;
-    if (!fs::exists(e.path() / "plan.json")) {
-      spdlog::warn("{}: no plan.json (incomplete subject), skipped", e.path().string());
+    const bool plan = fs::exists(e.path() / "plan.json");
+    const bool scans = has_scan(e.path() / "pre") && has_scan(e.path() / "post");
+    if (!scans) {
+      if (plan || fs::is_directory(e.path() / "pre") || fs::is_directory(e.path() / "post"))
+        spdlog::warn("{}: pre/ and post/ do not both hold mandible, maxilla and face; skipped", e.path().string());
       continue;
     }
+    if (!plan && fs::path(e.path().filename()).string().rfind("subject_", 0) == 0 &&
+        fs::exists(e.path() / "pre" / "params.json")) {
+      spdlog::warn("{}: no plan.json (a `synth population` subject not finished), skipped", e.path().string());
+      continue;
+    }
+    without_plan += !plan;
     subjects.push_back(e.path());
   }
   std::sort(subjects.begin(), subjects.end());
   SCULPTOR_CHECK(!subjects.empty(), IoError,
-                 "{}: no subject folders with plan.json (expected the layout of `sculptor synth "
-                 "population`)",
+                 "{}: no subject folders (each <subject>/pre/ and <subject>/post/ with mandible, maxilla "
+                 "and face meshes: the layout of `sculptor synth population` or `sculptor register batch`)",
                  dir.string());
+  if (without_plan > 0)
+    spdlog::warn("dataset: {} of {} subjects have no plan.json (no surgery plan: no trait correlation for them)",
+                 without_plan, subjects.size());
   RegisteredDataset d;
   const int N = static_cast<int>(subjects.size());
   bool all_truth = true;
@@ -226,7 +250,7 @@ RegisteredDataset load_dataset(const fs::path& dir) {
     d.ids.push_back(sd.filename().string());
     const fs::path plan_path = sd / "plan.json";
     try {
-      d.plans.push_back(nlohmann::json::parse(read_file_bytes(plan_path)));
+      d.plans.push_back(fs::exists(plan_path) ? nlohmann::json::parse(read_file_bytes(plan_path)) : nlohmann::json::object());
     } catch (const nlohmann::json::exception& e) {
       throw FormatError(fmt::format("{}: {}", plan_path.string(), e.what()));
     }
@@ -283,9 +307,47 @@ RegisteredDataset load_dataset(const fs::path& dir) {
   } else {
     d.nonneutral.clear();
   }
-  set_landmarks(d, read_ids(subjects[0] / "pre" / "landmark_ids.json"),
-                (subjects[0] / "pre" / "landmark_ids.json").string());
+  const fs::path ids = subjects[0] / "pre" / "landmark_ids.json";
+  SCULPTOR_CHECK(fs::exists(ids), IoError,
+                 "{}: missing (the landmark vertex ids of the template; `synth population` and `register "
+                 "batch` with a model template write it)", ids.string());
+  set_landmarks(d, read_ids(ids), ids.string());
   return d;
+}
+
+nlohmann::json landmark_ids_json(const SculptorModel& model) {
+  auto local = [&](int v) -> std::pair<int, int> {  // (part index, part-local vertex)
+    for (std::size_t p = 0; p < kPartNames.size(); ++p) {
+      const int pi = model.find_part(kPartNames[p]);
+      if (pi < 0) continue;
+      const ModelPart& mp = model.parts[static_cast<std::size_t>(pi)];
+      if (v >= mp.first_vertex && v < mp.first_vertex + mp.num_vertices) return {static_cast<int>(p), v - mp.first_vertex};
+    }
+    return {-1, -1};
+  };
+  // A landmark's vertex: its largest barycentric weight (learned models store vertices exactly).
+  auto vertex = [](const LandmarkGroup& g, Eigen::Index r) {
+    Eigen::Index k = 0;
+    g.weights.row(r).maxCoeff(&k);
+    return g.vertices(r, k);
+  };
+  nlohmann::json j;
+  j["landmarks"] = nlohmann::json::array();
+  std::vector<int> ibug, left, right;
+  for (const LandmarkGroup& g : model.landmarks)
+    for (Eigen::Index r = 0; r < g.vertices.rows(); ++r) {
+      const auto [part, v] = local(vertex(g, r));
+      if (part < 0) continue;
+      if (g.name == "skeletal" || g.name == "facial")
+        j["landmarks"].push_back({{"name", g.names[static_cast<std::size_t>(r)]}, {"part", kPartNames[static_cast<std::size_t>(part)]}, {"vertex", v}});
+      else if (g.name == "ibug68" && part == 2) ibug.push_back(v);
+      else if (g.name == "condyle_left" && part == 0) left.push_back(v);
+      else if (g.name == "condyle_right" && part == 0) right.push_back(v);
+    }
+  j["ibug68_face_vertices"] = ibug;
+  j["condyle_left_mandible_vertices"] = left;
+  j["condyle_right_mandible_vertices"] = right;
+  return j;
 }
 
 void SyntheticDatasetOptions::validate() const {

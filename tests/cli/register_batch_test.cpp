@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/run_sculptor.hpp"
+#include "sculptor/model/model_io.hpp"
 #include "support/test_support.hpp"
 
 namespace sculptor {
@@ -80,6 +81,41 @@ TEST(RegisterBatch, PopulationIsRegisteredResumablyWithReports) {
                                 (tmp / "empty_out").string());
   EXPECT_EQ(none.exit_code, 1);
   EXPECT_NE(none.output.find("no folder under"), std::string::npos) << none.output;
+}
+
+TEST(RegisterBatch, OutputIsLearnInput) {
+  // synth population -> register batch -> learn, without plan.json: the batch writes the
+  // template's landmark_ids.json beside every scan (and copies plan.json where the source has one).
+  // A consistency check on the virtual LUCY: the template is a coarse LUCY subject, so the
+  // registered meshes share the synthetic meshes' topology and the two learned models compare
+  // vertex by vertex.
+  const test::TempDir tmp("sculptor_reg_learn");
+  const fs::path pop = tmp / "lucy", templ = tmp / "templ", out = tmp / "reg";
+  ASSERT_EQ(sculptor_cmd("synth population --quiet --subjects 1 --seed 1 --resolution coarse "
+                         "--jaw-open-fraction 0 -o " + templ.string()).exit_code, 0);
+  ASSERT_EQ(sculptor_cmd("synth population --quiet --subjects 3 --seed 5 --resolution coarse --jaw-open-fraction 0 "
+                         "--expression-fraction 0 --nonneutral-fraction 0 -o " + pop.string()).exit_code, 0);
+  const Ran reg = sculptor_cmd("register batch " + pop.string() + " -o " + out.string() + " --template " +
+                               (templ / "subject_000" / "pre").string() + " --stages paper --threads 2");
+  ASSERT_EQ(reg.exit_code, 0) << reg.output;
+  for (const char* s : {"subject_000", "subject_001", "subject_002"}) {
+    EXPECT_TRUE(fs::exists(out / s / "pre" / "landmark_ids.json")) << s;
+    EXPECT_TRUE(fs::exists(out / s / "plan.json")) << s;
+    fs::remove(out / s / "plan.json");  // learn must not need it
+  }
+  const Ran from_reg = sculptor_cmd("learn " + out.string() + " -o " + (tmp / "reg.npz").string());
+  ASSERT_EQ(from_reg.exit_code, 0) << from_reg.output;  // the default --shape 50 shrinks to 2
+  EXPECT_NE(from_reg.output.find("no plan.json"), std::string::npos) << from_reg.output;
+  ASSERT_EQ(sculptor_cmd("learn " + pop.string() + " -o " + (tmp / "truth.npz").string()).exit_code, 0);
+  const SculptorModel a = load_model(tmp / "reg.npz"), b = load_model(tmp / "truth.npz");
+  ASSERT_EQ(a.num_vertices(), b.num_vertices());
+  EXPECT_EQ(a.num_shape(), 2);
+  EXPECT_EQ(a.num_trait(), 3);
+  const double mean = (a.v_template - b.v_template).rowwise().norm().mean();
+  std::printf("learned from the registrations vs from the synthetic meshes: mean template vertex distance %.3f mm\n", mean);
+  // Measured 1.77 mm: the registrations' vertex error (the surface stages slide along smooth
+  // regions; same_topology_vertex_error above). Bound: + 25 %.
+  EXPECT_LE(mean, 2.2);
 }
 
 TEST(RegisterBatch, BuiltinModelIsATemplateWithLandmarks) {

@@ -58,8 +58,15 @@ Eigen::VectorXd flatten(const anatomy::Subject& subject);
 // for a non-neutral scan, its neutral meshes in truth/pre or truth/post: the ground truth, read
 // into pre_neutral/post_neutral when every subject has it), subjects in name order, landmarks from the
 // first subject's pre/landmark_ids.json. Every scan must have the first one's vertex counts
-// (the error names the file). Folders without plan.json are incomplete and skipped with a warning.
+// (the error names the file).
+// plan.json is optional (a subject without one has plan {}: no trait correlation for it); a
+// `synth population` subject whose pre/ has params.json but no plan.json yet is unfinished and skipped.
 RegisteredDataset load_dataset(const std::filesystem::path& dir);
+
+// The landmark_ids.json of meshes in a model's topology (skeletal and facial landmarks, the 68
+// iBUG points, the condyles; a barycentric landmark by its largest weight): what `register
+// batch` writes beside meshes registered from a model template, so that `learn` can read them.
+nlohmann::json landmark_ids_json(const SculptorModel& model);
 
 struct SyntheticDatasetOptions {
   int num_subjects = 72;  // LUCY: 72 subjects (paper, "Building LUCY")
