@@ -42,6 +42,7 @@ struct RegisterOptions {
       report, reg_scalar;
   double target_scale = 1.0;
   bool allow_nonmanifold = false;
+  bool strict = false, no_repair = false;
   bool face_coarse_ed = false;
   bool match_rims = false;
   bool shape_prior = false;
@@ -247,6 +248,8 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   po.shape_prior = o.shape_prior;
   po.match_rims = o.match_rims;
   po.allow_nonmanifold = o.allow_nonmanifold;
+  po.strict = o.strict;
+  po.repair_scan = !o.no_repair;
   po.face_coarse_ed = o.face_coarse_ed;
   po.threads = o.threads;
   SCULPTOR_CHECK(!o.shape_prior || T.prior.has_value(), InvalidArgument,
@@ -277,6 +280,14 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   if (reg.placement)
     j["placement"] = {{"chosen", reg.placement->chosen}, {"score_mm", reg.placement->score_mm},
                       {"candidate_scores_mm", reg.placement->candidate_scores_mm}};
+  j["scan_repair"] = {{"summary", reg.scan_repair.summary()},
+                      {"vertices_merged", reg.scan_repair.vertices_merged},
+                      {"nonmanifold_edges", reg.scan_repair.nonmanifold_edges},
+                      {"pieces_removed", reg.scan_repair.pieces_removed},
+                      {"holes_filled", reg.scan_repair.holes_filled},
+                      {"faces_reoriented", reg.scan_repair.faces_reoriented},
+                      {"boundary_loops_left", reg.scan_repair.boundary_loops_left}};
+  j["scan_unit_scale"] = reg.scan_unit_scale;
   j["match_rims"] = o.match_rims;
   j["target_scale"] = o.target_scale;
   j["template_vertices"] = templ.V.rows();
@@ -332,7 +343,7 @@ int run_register(const RegisterOptions& o) {
 struct BatchOptions {
   std::string dir, out, templ = "builtin", method = "paper", parts = "mandible,maxilla,face";
   bool allow_nonmanifold = false, face_coarse_ed = false, force = false, match_rims = false,
-       shape_prior = false;
+       shape_prior = false, strict = false, no_repair = false;
   std::string stages = "refined";
   int threads = 0;
 };
@@ -447,6 +458,8 @@ int run_batch(const BatchOptions& b) {
       o.out = mesh_out.string();
       o.report = report_out.string();
       o.allow_nonmanifold = b.allow_nonmanifold;
+      o.strict = b.strict;
+      o.no_repair = b.no_repair;
       o.face_coarse_ed = b.face_coarse_ed;
       o.stages = b.stages;
       o.match_rims = b.match_rims;
@@ -557,7 +570,11 @@ Run add_register(CLI::App& app) {
       "--template takes a mesh, or a model (.npz, or `builtin`): its mean part mesh and its\n"
       "landmarks. Landmarks are matched by name. The output carries the per-vertex distance to\n"
       "the scan (PLY property distance_mm); --report writes energies per stage, residuals and\n"
-      "times. `sculptor register batch --help`: a whole folder.\n\n"
+      "times. The scan's units (cm, inch, m: from its size) and defects (non-manifold edges,\n"
+      "duplicate vertices, holes under 5 mm, flipped pieces, debris) are repaired with a\n"
+      "warning (--strict refuses instead). Without landmarks the template is placed by\n"
+      "centroids and principal axes, each refined by ICP, the best kept.\n"
+      "`sculptor register batch --help`: a whole folder.\n\n"
       "Example:\n"
       "  sculptor register --template t/mandible.ply --target scan/mandible.ply \\\n"
       "      --landmarks-template t/landmarks.mrk.json --landmarks-target scan/landmarks.mrk.json \\\n"
@@ -586,7 +603,11 @@ Run add_register(CLI::App& app) {
   cmd->add_option("--reg-weights", o->reg_scalar,
                   "Template per-vertex property with E_reg weights (e.g. 50 on orbits and nose)");
   cmd->add_flag("--allow-nonmanifold", o->allow_nonmanifold,
-               "Accept a scan with edges shared by more than two triangles");
+               "With --no-repair: accept a scan with edges shared by more than two triangles");
+  cmd->add_flag("--strict", o->strict,
+                "Refuse a scan with defects (non-manifold edges, duplicate vertices, small holes, "
+                "flipped pieces, debris) or in other units, instead of repairing it with a warning");
+  cmd->add_flag("--no-repair", o->no_repair, "Register the scan as it is (no unit check, no repair)");
   cmd->add_flag("--shape-prior", o->shape_prior,
                 "Model templates: first fit the model's shape space (shape + trait) to the scan, "
                 "then short non-rigid stages from there (docs/registration.md)");
@@ -632,7 +653,9 @@ Run add_register(CLI::App& app) {
       ->check(CLI::IsMember({"paper", "nicp", "rigid"}));
   batch->add_option("--parts", bo->parts, "Comma-separated parts (default mandible,maxilla,face)");
   batch->add_flag("--allow-nonmanifold", bo->allow_nonmanifold,
-                  "Accept scans with non-manifold edges");
+                  "With --no-repair: accept scans with non-manifold edges");
+  batch->add_flag("--strict", bo->strict, "As for one registration");
+  batch->add_flag("--no-repair", bo->no_repair, "As for one registration");
   batch->add_flag("--face-coarse-ed", bo->face_coarse_ed, "As for a single registration");
   batch->add_option("--stages", bo->stages, "refined (default) or paper, as for one registration")
       ->check(CLI::IsMember({"refined", "paper"}));

@@ -50,18 +50,44 @@ EmbeddedDeformationOptions bone_options(const PartRegistrationOptions& o) {
 
 }  // namespace
 
-PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan,
-                               const LandmarkPairs& lm, const PartRegistrationOptions& o,
+PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan_in,
+                               const LandmarkPairs& landmarks, const PartRegistrationOptions& o,
                                const ShapePrior* prior, const Eigen::VectorXd& reg_weights,
                                const std::string& template_name, const std::string& scan_name) {
   o.validate();
   check_registration_mesh(template_mesh, template_name.c_str());
+  PartRegistration out;
+  TriMesh scan = scan_in;
+  LandmarkPairs lm = landmarks;
+  if (o.repair_scan || o.strict) {
+    SCULPTOR_CHECK(scan.V.rows() >= 3 && scan.F.rows() >= 1, InvalidArgument,
+                   "{}: the mesh is empty ({} vertices, {} triangles)", scan_name, scan.V.rows(), scan.F.rows());
+    SCULPTOR_CHECK(scan.V.allFinite(), InvalidArgument, "{}: non-finite vertex coordinates", scan_name);
+    const double template_size = (template_mesh.V.colwise().maxCoeff() - template_mesh.V.colwise().minCoeff()).norm();
+    out.scan_unit_scale = guess_unit_scale(scan, template_size);
+    out.scan_repair = inspect_mesh(scan, o.repair);
+    const bool defects = out.scan_repair.changed();
+    SCULPTOR_CHECK(!o.strict || (!defects && out.scan_unit_scale == 1.0), InvalidArgument,
+                   "{}: {}{} (strict: repair the mesh first, or register without --strict)", scan_name,
+                   defects ? out.scan_repair.summary() : std::string("no defects"),
+                   out.scan_unit_scale != 1.0 ? fmt::format("; its size suggests units {}x smaller than mm", out.scan_unit_scale) : std::string());
+    if (out.scan_unit_scale != 1.0) {
+      scan.V *= out.scan_unit_scale;
+      lm.on_target *= out.scan_unit_scale;
+      spdlog::warn("{}: {:.3g} units across, the template {:.0f} mm: read as {} and scaled by {}",
+                   scan_name, (scan_in.V.colwise().maxCoeff() - scan_in.V.colwise().minCoeff()).norm(), template_size,
+                   out.scan_unit_scale == 10 ? "cm" : out.scan_unit_scale == 1000 ? "m" : "inches", out.scan_unit_scale);
+    }
+    if (defects) {
+      out.scan_repair = repair_mesh(scan, o.repair);
+      spdlog::warn("{}: repaired: {}", scan_name, out.scan_repair.summary());
+    }
+  }
   check_registration_mesh(scan, scan_name.c_str(), o.allow_nonmanifold);
   SCULPTOR_CHECK(!o.shape_prior || prior != nullptr, InvalidArgument,
                  "register: the shape prior needs a model template ({} has no shape space)", template_name);
   SCULPTOR_CHECK(reg_weights.size() == 0 || reg_weights.size() == template_mesh.V.rows(), InvalidArgument,
                  "register: {} E_reg weights for {} template vertices", reg_weights.size(), template_mesh.V.rows());
-  PartRegistration out;
   TriMesh templ = template_mesh;
   // Without landmarks: a rigid placement first, so that the non-rigid stages start close.
   SimilarityTransform pre_alignment;

@@ -3,9 +3,12 @@
 #include <sys/wait.h>
 
 #include <array>
+#include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "sculptor/io/npz.hpp"
@@ -211,16 +214,65 @@ TEST_F(Cli, RegisterRigidWritesMeshAndReport) {
   EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 5.0);
 }
 
-TEST_F(Cli, RegisterRejectsANonManifoldTarget) {
-  // A tetrahedron plus a fin: edge 1-2 is shared by three triangles.
-  write("fin.obj", "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nv 5 5 -10\n"
-                   "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\nf 2 3 5\n");
-  write("tet.obj", "v 0 0 0\nv 10 0 0\nv 0 10 0\nv 0 0 10\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n");
-  const RunResult r = run("register --part mandible --template " + path("tet.obj") + " --target " +
-                          path("fin.obj") + " -o " + path("fin_out.ply"));
+// A closed sphere of radius 40 (in units of `unit` mm) as OBJ text, 12 x 24 quads split into
+// triangles (outward), optionally with a fin: a triangle on an existing edge (non-manifold).
+std::string sphere_obj(double unit, bool fin) {
+  const int nl = 12, na = 24;
+  const double r = 40.0 / unit;
+  std::string s = fmt::format("v 0 0 {}\nv 0 0 {}\n", r, -r);  // poles 1, 2
+  for (int i = 1; i < nl; ++i)
+    for (int j = 0; j < na; ++j) {
+      const double t = std::numbers::pi * i / nl, p = 2 * std::numbers::pi * j / na;
+      s += fmt::format("v {} {} {}\n", r * std::sin(t) * std::cos(p), r * std::sin(t) * std::sin(p), r * std::cos(t));
+    }
+  auto v = [&](int i, int j) { return 3 + (i - 1) * na + (j % na); };
+  for (int j = 0; j < na; ++j) s += fmt::format("f 1 {} {}\n", v(1, j), v(1, j + 1));
+  for (int i = 1; i + 1 < nl; ++i)
+    for (int j = 0; j < na; ++j)
+      s += fmt::format("f {} {} {}\nf {} {} {}\n", v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j), v(i + 1, j + 1), v(i, j + 1));
+  for (int j = 0; j < na; ++j) s += fmt::format("f 2 {} {}\n", v(nl - 1, j + 1), v(nl - 1, j));
+  if (fin) s += fmt::format("v 0 {} {}\nf {} {} {}\n", 1.5 * r, 0, v(6, 5), v(6, 6), 3 + (nl - 1) * na);
+  return s;
+}
+
+TEST_F(Cli, RegisterRepairsANonManifoldTargetOrRefusesWithStrict) {
+  write("sphere.obj", sphere_obj(1.0, false));
+  write("fin.obj", sphere_obj(1.0, true));
+  // --strict refuses the sphere with a fin, naming the defect; by default the fin is dropped
+  // with a warning.
+  const RunResult r = run("register --strict --method rigid --part mandible --template " + path("sphere.obj") +
+                          " --target " + path("fin.obj") + " -o " + path("fin_out.ply"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("non-manifold"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(path("fin_out.ply")));
+  const RunResult fixed = run("register --method rigid --part mandible --template " + path("sphere.obj") +
+                              " --target " + path("fin.obj") + " -o " + path("fin_out.ply") + " --report " +
+                              path("fin_report.json"));
+  ASSERT_EQ(fixed.exit_code, 0) << fixed.output;
+  EXPECT_NE(fixed.output.find("repaired: fixed 1 non-manifold edge"), std::string::npos) << fixed.output;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(path("fin_report.json")));
+  EXPECT_EQ(j["scan_repair"]["nonmanifold_edges"].get<int>(), 1);
+  EXPECT_EQ(j["scan_unit_scale"].get<double>(), 1.0);
+  // The sphere is the scan less the fin: the rigid fit lands on it.
+  EXPECT_LT(j["surface_distance"]["max_mm"].get<double>(), 1e-3);
+}
+
+TEST_F(Cli, RegisterReadsAScanInMetres) {
+  // The same sphere in metres: scaled by 1000 with a warning (the template is in mm); --strict
+  // refuses it.
+  write("sphere.obj", sphere_obj(1.0, false));
+  write("sphere_m.obj", sphere_obj(1000.0, false));
+  const RunResult r = run("register --method rigid --part mandible --template " + path("sphere.obj") + " --target " +
+                          path("sphere_m.obj") + " -o " + path("sphere_m_out.ply") + " --report " + path("sphere_m.json"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("scaled by 1000"), std::string::npos) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(std::ifstream(path("sphere_m.json")));
+  EXPECT_EQ(j["scan_unit_scale"].get<double>(), 1000.0);
+  EXPECT_LT(j["surface_distance"]["max_mm"].get<double>(), 1e-3);
+  const RunResult strict = run("register --strict --method rigid --part mandible --template " + path("sphere.obj") +
+                               " --target " + path("sphere_m.obj") + " -o " + path("sphere_m_strict.ply"));
+  EXPECT_EQ(strict.exit_code, 1);
+  EXPECT_NE(strict.output.find("units 1000x smaller"), std::string::npos) << strict.output;
 }
 
 }  // namespace

@@ -1,6 +1,10 @@
 #pragma once
 // The paper's registration recipe for one part, as one call (what `sculptor register` runs):
 //
+//   0. the scan checked: units (cm, inch, m: its size against the template's, which is in mm)
+//      and defects (non-manifold edges, duplicate vertices,
+//      small holes, flipped pieces, debris) repaired with a warning, or refused with `strict`
+//      (core/mesh_repair.hpp);
 //   1. without landmarks, a rigid placement: centroids, principal-axes candidates refined by
 //      trimmed ICP, the best kept (placement.hpp); with landmarks, their Procrustes inside the
 //      stages;
@@ -19,6 +23,7 @@
 
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/mesh.hpp"
+#include "sculptor/core/mesh_repair.hpp"
 #include "sculptor/registration/placement.hpp"
 #include "sculptor/registration/result.hpp"
 #include "sculptor/registration/shape_prior.hpp"
@@ -31,7 +36,10 @@ struct PartRegistrationOptions {
   std::string stages = "refined";  // refined | paper (see EmbeddedDeformationOptions::refined_schedule)
   bool shape_prior = false;        // fit the given ShapePrior first (method paper only)
   bool match_rims = false;         // also match the template's boundary to the scan's
-  bool allow_nonmanifold = false;  // accept a scan with edges shared by > 2 triangles
+  bool repair_scan = true;         // repair the scan's defects and units (a warning says what was done)
+  bool strict = false;             // refuse a scan with defects or in other units instead
+  MeshRepairOptions repair{};
+  bool allow_nonmanifold = false;  // accept a scan with edges shared by > 2 triangles (without repair)
   bool face_coarse_ed = false;     // face: embedded deformation 50, 20, 8 mm before the Laplacian
   PlacementOptions placement{};    // used when there are no landmarks
   int threads = 0;                 // 0 = all
@@ -44,12 +52,15 @@ struct PartRegistration {
   RegistrationResult result;
   std::optional<ShapePriorFit> prior_fit;
   std::optional<Placement> placement;  // set when there were no landmarks
+  MeshRepairReport scan_repair;        // what was repaired (nothing when repair_scan is off)
+  double scan_unit_scale = 1.0;        // the scan (and its landmarks) were multiplied by this
   TriangleQuality quality;  // flips against the rigidly aligned template
   Eigen::VectorXd distance_mm;  // each registered vertex to the scan's surface
 };
 
 // prior: the template's shape space (needed for o.shape_prior). reg_weights: per-template-vertex
-// E_reg weights for the bone stages (empty: uniform). Throws InvalidArgument for bad meshes
+// E_reg weights for the bone stages (empty: uniform). The landmarks' on_target points are in the
+// scan's units (scaled with it). Throws InvalidArgument for bad meshes
 // (named by template_name / scan_name), options or landmarks.
 PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan,
                                const LandmarkPairs& landmarks, const PartRegistrationOptions& o,
