@@ -114,6 +114,13 @@ if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
   sculptor_add_module(remesh DEPS sculptor::core ${VTK_LIBRARIES})
 endif()
 
+# The front door (include/sculptor/sculptor.hpp): load, evaluate, fit, register, segment in one
+# call each. sculptor::sculptor is what an application links.
+sculptor_add_module(api DEPS sculptor::volume sculptor::registration sculptor::learning)
+add_library(sculptor_sculptor INTERFACE)
+target_link_libraries(sculptor_sculptor INTERFACE sculptor::api)
+add_library(sculptor::sculptor ALIAS sculptor_sculptor)
+
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)
   enable_testing()

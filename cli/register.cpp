@@ -27,6 +27,7 @@
 #include "sculptor/registration/nicp.hpp"
 #include "sculptor/registration/recipe.hpp"
 #include "sculptor/registration/shape_prior.hpp"
+#include "sculptor/sculptor.hpp"
 
 namespace sculptor::cli {
 namespace {
@@ -71,60 +72,17 @@ bool is_model_spec(const std::string& s) {
   return s.empty() || s == "builtin" || ends(".npz") || ends(".npy");
 }
 
-// Names that occur once only (the condyle groups repeat one name for many vertices).
-io::LandmarkSet unique_names(const io::LandmarkSet& in) {
-  std::map<std::string, int> count;
-  for (const auto& n : in.names) ++count[n];
-  io::LandmarkSet out;
-  out.points.resize(0, 3);
-  for (size_t i = 0; i < in.names.size(); ++i) {
-    if (count[in.names[i]] != 1) continue;
-    out.names.push_back(in.names[i]);
-    out.points.conservativeResize(out.points.rows() + 1, 3);
-    out.points.bottomRows(1) = in.points.row(static_cast<Eigen::Index>(i));
-  }
-  return out;
-}
-
 TemplateInput model_template(const std::string& spec, const std::string& part) {
   const std::string path = spec == "builtin" ? std::string() : spec;
   const SculptorModel m = load_model_or_default(path);
   const std::string name = path.empty() ? "the built-in model" : path;
-  const int pi = m.find_part(part);
-  SCULPTOR_CHECK(pi >= 0, InvalidArgument, "--template {}: the model has no part '{}'", name, part);
-  const ModelPart& p = m.parts[static_cast<size_t>(pi)];
+  SCULPTOR_CHECK(m.find_part(part) >= 0, InvalidArgument, "--template {}: the model has no part '{}'", name, part);
+  PartTemplate pt = part_template(m, part);
   TemplateInput t;
   t.source = path.empty() ? "builtin" : path;
-  t.mesh.V = m.v_template.middleRows(p.first_vertex, p.num_vertices).cast<double>();
-  t.mesh.F = p.faces;
-  io::LandmarkSet lm;
-  lm.points.resize(0, 3);
-  for (const LandmarkGroup& g : m.landmarks)
-    for (size_t i = 0; i < g.names.size(); ++i) {
-      const auto r = static_cast<Eigen::Index>(i);
-      bool inside = true;
-      Eigen::RowVector3d x = Eigen::RowVector3d::Zero();
-      for (int k = 0; k < 3; ++k) {
-        const int v = g.vertices(r, k);
-        const double w = g.weights(r, k);
-        if (w == 0) continue;
-        if (v < p.first_vertex || v >= p.first_vertex + p.num_vertices) inside = false;
-        else x += w * m.v_template.row(v).cast<double>();
-      }
-      if (!inside) continue;
-      lm.names.push_back(g.names[i]);
-      lm.points.conservativeResize(lm.points.rows() + 1, 3);
-      lm.points.bottomRows(1) = x;
-    }
-  t.landmarks = unique_names(lm);
-  sr::ShapePrior prior;
-  prior.mean.resize(3 * p.num_vertices);
-  for (int i = 0; i < p.num_vertices; ++i) prior.mean.segment<3>(3 * i) = t.mesh.V.row(i).transpose();
-  const Eigen::Index r0 = 3 * static_cast<Eigen::Index>(p.first_vertex), nr = 3 * static_cast<Eigen::Index>(p.num_vertices);
-  prior.basis.resize(nr, m.num_shape() + m.num_trait());
-  if (m.num_shape() > 0) prior.basis.leftCols(m.num_shape()) = m.shapedirs.middleRows(r0, nr).cast<double>();
-  if (m.num_trait() > 0) prior.basis.rightCols(m.num_trait()) = m.traitdirs.middleRows(r0, nr).cast<double>();
-  if (prior.basis.cols() > 0) t.prior = std::move(prior);
+  t.mesh = std::move(pt.mesh);
+  t.landmarks = std::move(pt.landmarks);
+  t.prior = std::move(pt.prior);
   spdlog::info("register: template = {} part '{}' ({} vertices, {} landmarks)", name, part,
                t.mesh.V.rows(), t.landmarks->names.size());
   return t;
@@ -153,49 +111,6 @@ nlohmann::json stats_json(const sr::DistanceStats& s) {
           {"p95_mm", s.p95_mm},   {"max_mm", s.max_mm}, {"count", s.count}};
 }
 
-// Landmarks present in both sets, matched by name; a landmark set may hold every part's points:
-// those farther than 1 mm from the template surface are dropped.
-sr::LandmarkPairs match_landmarks(const TriMesh& templ, const io::LandmarkSet& a,
-                                  const io::LandmarkSet& b, double target_scale,
-                                  const std::string& what, std::vector<std::string>& names) {
-  sr::LandmarkPairs pairs;
-  std::map<std::string, Eigen::Index> in_b;
-  for (size_t i = 0; i < b.names.size(); ++i) in_b[b.names[i]] = static_cast<Eigen::Index>(i);
-  Eigen::MatrixX3d on_template(0, 3);
-  pairs.on_target.resize(0, 3);
-  for (size_t i = 0; i < a.names.size(); ++i) {
-    const auto it = in_b.find(a.names[i]);
-    if (it == in_b.end()) continue;
-    names.push_back(a.names[i]);
-    on_template.conservativeResize(on_template.rows() + 1, 3);
-    on_template.bottomRows(1) = a.points.row(static_cast<Eigen::Index>(i));
-    pairs.on_target.conservativeResize(pairs.on_target.rows() + 1, 3);
-    pairs.on_target.bottomRows(1) = b.points.row(it->second) * target_scale;
-  }
-  const Eigen::VectorXd off = names.empty() ? Eigen::VectorXd() : sr::surface_distances(on_template, templ);
-  sr::LandmarkPairs kept;
-  std::vector<std::string> kept_names;
-  Eigen::MatrixX3d kept_template(0, 3);
-  kept.on_target.resize(0, 3);
-  for (Eigen::Index i = 0; i < off.size(); ++i) {
-    if (off(i) > kLandmarkOffSurfaceMm) continue;
-    kept_names.push_back(names[static_cast<size_t>(i)]);
-    kept_template.conservativeResize(kept_template.rows() + 1, 3);
-    kept_template.bottomRows(1) = on_template.row(i);
-    kept.on_target.conservativeResize(kept.on_target.rows() + 1, 3);
-    kept.on_target.bottomRows(1) = pairs.on_target.row(i);
-  }
-  spdlog::info("register: {} landmarks matched by name, {} on the template surface", names.size(),
-               kept_names.size());
-  names = kept_names;
-  SCULPTOR_CHECK(names.size() >= 3, InvalidArgument,
-                 "register: {} share {} landmark names within {} mm of the template surface; at "
-                 "least 3 are needed",
-                 what, names.size(), kLandmarkOffSurfaceMm);
-  kept.on_template = sr::locate_on_surface(templ, kept_template);
-  return kept;
-}
-
 // One registration: writes o.out (and o.report); returns the report.
 nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
                             const std::optional<io::LandmarkSet>& target_landmarks) {
@@ -214,7 +129,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
     SCULPTOR_CHECK(T.landmarks.has_value(), InvalidArgument,
                    "register: the scan has landmarks but the template {} has none "
                    "(give --landmarks-template)", T.source);
-    lm = match_landmarks(templ, *T.landmarks, *target_landmarks, o.target_scale,
+    lm = match_landmarks(templ, *T.landmarks, *target_landmarks, o.target_scale, kLandmarkOffSurfaceMm,
                          fmt::format("the template {} and the scan {}", T.source, o.target), names);
   }
   Eigen::VectorXd reg_weights;
@@ -305,7 +220,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
         stats_json(sr::distance_stats(sr::pointwise_distances(r.mesh.V, target.V)));
   if (lm.size() > 0) {
     const Eigen::MatrixX3d moved = sr::evaluate_locations(r.mesh.V, r.mesh.F, lm.on_template);
-    const Eigen::VectorXd e = sr::pointwise_distances(moved, lm.on_target);
+    const Eigen::VectorXd e = sr::pointwise_distances(moved, lm.on_target * reg.scan_unit_scale);
     nlohmann::json per = nlohmann::json::object();
     for (size_t i = 0; i < names.size(); ++i) per[names[i]] = e(static_cast<Eigen::Index>(i));
     j["landmark_error"] = stats_json(sr::distance_stats(e));

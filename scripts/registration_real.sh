@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Real-mesh rows of docs/registration.md: the built-in model's mean mandible, maxilla and face
-# registered to the ArtiSynth jaw.obj / maxilla.obj (mm, Z-up: (x, y, z) -> (x, z, -y)) and to
-# the ICT-FaceKit neutral (cm: --target-scale 10; the 51 inner iBUG landmarks, ICT's
-# idx_to_landmark_verts 17..67, against the model's ibug_17..ibug_67). Writes OUT/*.ply,
+# registered to the ArtiSynth dynjaw jaw.obj / maxilla.obj (mm, Z-up; also the jaw turned Y-up,
+# (x, y, z) -> (x, z, -y)), the Badin and UBC jaws and maxillae (m) and the ICT-FaceKit neutral
+# (cm; with the 51 inner iBUG landmarks, ICT's idx_to_landmark_verts 17..67, against the
+# model's ibug_17..ibug_67, and without landmarks). Writes OUT/*.ply,
 # OUT/*.json reports, OUT/*.png heat maps, and prints the residual table.
 #
 #   scripts/registration_real.sh [BUILD_DIR (build/release)] [OUT (build/release/registration_real)]
@@ -37,14 +38,25 @@ with open(f"{out}/ict_landmarks.csv", "w") as f:
         x, y, z = V[ids[k]]
         f.write(f"ibug_{k:02d},{x},{y},{z}\n")
 PY
-"$bin" register --template builtin --target "$out/jaw_yup.obj" --part mandible --allow-nonmanifold \
-    -o "$out/jaw.ply" --report "$out/jaw.json"
-"$bin" register --template builtin --target "$out/maxilla_yup.obj" --part maxilla --allow-nonmanifold \
-    -o "$out/maxilla.ply" --report "$out/maxilla.json"
-"$bin" register --template builtin --target "$data/ict-facekit/generic_neutral_mesh.obj" --part face \
-    --target-scale 10 --landmarks-target "$out/ict_landmarks.csv" -o "$out/ict_face.ply" \
-    --report "$out/ict_face.json"
-for n in jaw maxilla ict_face; do
+# As a user would: no flags. The scans' defects are repaired and their units (ICT: cm, Badin
+# and UBC: m) read from their size, with a warning; without landmarks the template is placed by
+# centroids / principal axes + ICP (the ArtiSynth bones as they are, Z-up).
+reg() {  # name part target [more options]
+  local name=$1 part=$2 target=$3; shift 3
+  "$bin" register --template builtin --target "$target" --part "$part" -o "$out/$name.ply" \
+      --report "$out/$name.json" "$@"
+}
+art=$data/skull/artisynth
+reg jaw mandible "$art/dynjaw/jaw.obj"
+reg maxilla maxilla "$art/dynjaw/maxilla.obj"
+reg jaw_yup mandible "$out/jaw_yup.obj"
+reg badin_jaw mandible "$art/badin/badinjaw.obj"
+reg badin_maxilla maxilla "$art/badin/badinmaxilla.obj"
+reg ubc_jaw mandible "$art/badin/ubcjaw.obj"
+reg ubc_maxilla maxilla "$art/badin/ubcmaxilla.obj"
+reg ict_face face "$data/ict-facekit/generic_neutral_mesh.obj" --landmarks-target "$out/ict_landmarks.csv"
+reg ict_face_nolm face "$data/ict-facekit/generic_neutral_mesh.obj"
+for n in jaw maxilla badin_jaw ubc_maxilla ict_face; do
   "$bin" render "$out/$n.ply" -o "$out/$n.png" --view side --heatmap distance_mm --range 0,3 \
       --label "distance to scan (mm)"
 done
@@ -53,13 +65,18 @@ done
 python3 - "$out" <<'PY'
 import json, sys
 out = sys.argv[1]
-print("| scan | template / scan vertices | mean mm | median | p95 | max | landmark mm | flipped | degenerate | folds repaired | time s |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
-for n, label in (("jaw", "ArtiSynth jaw.obj"), ("maxilla", "ArtiSynth maxilla.obj"), ("ict_face", "ICT neutral (inner iBUG)")):
+rows = (("jaw", "ArtiSynth jaw.obj (Z-up, as is)"), ("jaw_yup", "ArtiSynth jaw.obj turned Y-up"),
+        ("maxilla", "ArtiSynth maxilla.obj (Z-up)"), ("badin_jaw", "Badin jaw (m)"), ("badin_maxilla", "Badin maxilla (m)"),
+        ("ubc_jaw", "UBC jaw (m)"), ("ubc_maxilla", "UBC maxilla (m)"), ("ict_face", "ICT neutral (cm; inner iBUG)"),
+        ("ict_face_nolm", "ICT neutral (cm; no landmarks)"))
+print("| scan | repaired | units x | placement | template / scan vertices | mean mm | median | p95 | max | landmark mm | flipped | degenerate | time s |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+for n, label in rows:
     j = json.load(open(f"{out}/{n}.json"))
     s = j["surface_distance"]
     lm = f'{j["landmark_error"]["mean_mm"]:.3f}' if "landmark_error" in j else "–"
-    rep = sum(st.get("folds_repaired", 0) for st in j["stages"])
-    print(f'| {label} | {j["template_vertices"]} / {j["target_vertices"]} | {s["mean_mm"]:.3f} | {s["median_mm"]:.3f} | '
-          f'{s["p95_mm"]:.2f} | {s["max_mm"]:.1f} | {lm} | {j["flipped_triangles"]} | {j["degenerate_triangles"]} | {rep} | {j["seconds"]:.0f} |')
+    pl = j["placement"]["chosen"] if "placement" in j else "landmarks"
+    print(f'| {label} | {j["scan_repair"]["summary"]} | {j["scan_unit_scale"]:g} | {pl} | {j["template_vertices"]} / {j["target_vertices"]} | '
+          f'{s["mean_mm"]:.3f} | {s["median_mm"]:.3f} | {s["p95_mm"]:.2f} | {s["max_mm"]:.1f} | {lm} | {j["flipped_triangles"]} | '
+          f'{j["degenerate_triangles"]} | {j["seconds"]:.0f} |')
 PY

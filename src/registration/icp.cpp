@@ -37,15 +37,26 @@ IcpResult icp(const TriMesh& source, const TriMesh& target, const IcpOptions& op
   SCULPTOR_CHECK(source.V.rows() >= 3, InvalidArgument, "icp: source has {} points, need >= 3",
                  source.V.rows());
   SCULPTOR_CHECK(source.V.allFinite(), InvalidArgument, "icp: source has non-finite points");
-  const SurfaceIndex index(target);
   const bool use_normals = options.max_normal_angle_deg < 180.0;
   SCULPTOR_CHECK(!use_normals || source.F.rows() > 0, InvalidArgument,
                  "icp: the normal test needs source triangles");
-  const Eigen::MatrixX3d src_normals =
-      use_normals ? per_vertex_normals(source.V, source.F) : Eigen::MatrixX3d();
+  const SurfaceIndex index(target);
+  return icp(source.V, use_normals ? per_vertex_normals(source.V, source.F) : Eigen::MatrixX3d(), index, options,
+             initial);
+}
+
+IcpResult icp(const Eigen::MatrixX3d& source, const Eigen::MatrixX3d& src_normals, const SurfaceIndex& index,
+              const IcpOptions& options, const SimilarityTransform& initial) {
+  options.validate();
+  SCULPTOR_CHECK(source.rows() >= 3 && source.allFinite(), InvalidArgument,
+                 "icp: source has {} points (need >= 3, finite)", source.rows());
+  const bool use_normals = options.max_normal_angle_deg < 180.0;
+  SCULPTOR_CHECK(!use_normals || src_normals.rows() == source.rows(), InvalidArgument,
+                 "icp: the normal test needs one normal per source point ({} for {})", src_normals.rows(),
+                 source.rows());
   const double cos_max = std::cos(options.max_normal_angle_deg * std::numbers::pi / 180.0);
   const int threads = detail::thread_count(options.threads);
-  const auto n = static_cast<int>(source.V.rows());
+  const auto n = static_cast<int>(source.rows());
 
   IcpResult result;
   result.transform = initial;
@@ -56,7 +67,7 @@ IcpResult icp(const TriMesh& source, const TriMesh& target, const IcpOptions& op
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (int i = 0; i < n; ++i) {
       Match& m = matches[static_cast<size_t>(i)];
-      m.p = T.apply(Eigen::Vector3d(source.V.row(i).transpose()));
+      m.p = T.apply(Eigen::Vector3d(source.row(i).transpose()));
       const SurfacePoint sp = index.closest_point(m.p);
       m.q = sp.point;
       m.n = sp.normal;

@@ -1,6 +1,7 @@
 #include "sculptor/registration/placement.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <fmt/format.h>
 
 #include "sculptor/core/error.hpp"
@@ -12,8 +13,9 @@ namespace sculptor::registration {
 
 void PlacementOptions::validate() const {
   SCULPTOR_CHECK(score_cap_mm > 0, InvalidArgument, "placement: score_cap_mm must be > 0");
-  SCULPTOR_CHECK(prefer_centroids_within > 0 && prefer_centroids_within <= 1, InvalidArgument,
-                 "placement: prefer_centroids_within {} outside (0, 1]", prefer_centroids_within);
+  SCULPTOR_CHECK(prefer_earlier_within > 0 && prefer_earlier_within <= 1, InvalidArgument,
+                 "placement: prefer_earlier_within {} outside (0, 1]", prefer_earlier_within);
+  SCULPTOR_CHECK(max_points >= 10, InvalidArgument, "placement: max_points must be >= 10");
   icp.validate();
 }
 
@@ -57,6 +59,7 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
   const auto [ct, Et] = principal_axes(templ.V);
   const auto [cs, Es] = principal_axes(scan.V);
   std::vector<std::pair<std::string, SimilarityTransform>> starts;
+  starts.emplace_back("as given", SimilarityTransform{});
   SimilarityTransform centroids;
   centroids.t = cs - ct;
   starts.emplace_back("centroids", centroids);
@@ -71,17 +74,24 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
     }
   }
   const SurfaceIndex index(scan);
-  const Eigen::MatrixX3d N0 = per_vertex_normals(templ.V, templ.F);
+  // Candidates are told apart on at most max_points template vertices (an even stride).
+  const Eigen::MatrixX3d N_all = per_vertex_normals(templ.V, templ.F);
+  const Eigen::Index stride = std::max<Eigen::Index>(1, (templ.V.rows() + o.max_points - 1) / o.max_points);
+  const Eigen::Index m = (templ.V.rows() + stride - 1) / stride;
+  Eigen::MatrixX3d P(m, 3), N0(m, 3);
+  for (Eigen::Index i = 0; i < m; ++i) {
+    P.row(i) = templ.V.row(i * stride);
+    N0.row(i) = N_all.row(i * stride);
+  }
   IcpOptions icp_opts = o.icp;
   icp_opts.threads = o.threads;
   Placement best;
   double best_score = 0;
   for (std::size_t c = 0; c < starts.size(); ++c) {
-    const SimilarityTransform T = icp(templ, scan, icp_opts, starts[c].second).transform;
-    const double s = score(T.apply(templ.V), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
+    const SimilarityTransform T = icp(P, N0, index, icp_opts, starts[c].second).transform;
+    const double s = score(T.apply(P), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
     best.candidate_scores_mm.push_back(s);
-    const double bar = c == 0 ? 0.0 : (best.chosen == "centroids" ? o.prefer_centroids_within * best_score : best_score);
-    if (c == 0 || s < bar) {
+    if (c == 0 || s < o.prefer_earlier_within * best_score) {
       best.transform = T;
       best.chosen = starts[c].first;
       best.score_mm = s;

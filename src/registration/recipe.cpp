@@ -65,12 +65,6 @@ PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan
     SCULPTOR_CHECK(scan.V.allFinite(), InvalidArgument, "{}: non-finite vertex coordinates", scan_name);
     const double template_size = (template_mesh.V.colwise().maxCoeff() - template_mesh.V.colwise().minCoeff()).norm();
     out.scan_unit_scale = guess_unit_scale(scan, template_size);
-    out.scan_repair = inspect_mesh(scan, o.repair);
-    const bool defects = out.scan_repair.changed();
-    SCULPTOR_CHECK(!o.strict || (!defects && out.scan_unit_scale == 1.0), InvalidArgument,
-                   "{}: {}{} (strict: repair the mesh first, or register without --strict)", scan_name,
-                   defects ? out.scan_repair.summary() : std::string("no defects"),
-                   out.scan_unit_scale != 1.0 ? fmt::format("; its size suggests units {}x smaller than mm", out.scan_unit_scale) : std::string());
     if (out.scan_unit_scale != 1.0) {
       scan.V *= out.scan_unit_scale;
       lm.on_target *= out.scan_unit_scale;
@@ -78,6 +72,12 @@ PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan
                    scan_name, (scan_in.V.colwise().maxCoeff() - scan_in.V.colwise().minCoeff()).norm(), template_size,
                    out.scan_unit_scale == 10 ? "cm" : out.scan_unit_scale == 1000 ? "m" : "inches", out.scan_unit_scale);
     }
+    out.scan_repair = inspect_mesh(scan, o.repair);
+    const bool defects = out.scan_repair.changed();
+    SCULPTOR_CHECK(!o.strict || (!defects && out.scan_unit_scale == 1.0), InvalidArgument,
+                   "{}: {}{} (strict: repair the mesh first, or register without --strict)", scan_name,
+                   defects ? out.scan_repair.summary() : std::string("no defects"),
+                   out.scan_unit_scale != 1.0 ? fmt::format("; its size suggests units {}x smaller than mm", out.scan_unit_scale) : std::string());
     if (defects) {
       out.scan_repair = repair_mesh(scan, o.repair);
       spdlog::warn("{}: repaired: {}", scan_name, out.scan_repair.summary());

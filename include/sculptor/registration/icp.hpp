@@ -10,6 +10,8 @@
 
 namespace sculptor::registration {
 
+class SurfaceIndex;
+
 struct IcpOptions {
   int max_iterations = 50;
   bool with_scale = false;
@@ -34,5 +36,9 @@ struct IcpResult {
 // when max_normal_angle_deg >= 180) to the target surface, starting from `initial`.
 IcpResult icp(const TriMesh& source, const TriMesh& target, const IcpOptions& options = {},
               const SimilarityTransform& initial = {});
+// The same for source points with their normals (empty when max_normal_angle_deg >= 180) against
+// a target already indexed (several ICP runs on one target build its index once).
+IcpResult icp(const Eigen::MatrixX3d& source, const Eigen::MatrixX3d& source_normals, const SurfaceIndex& target,
+              const IcpOptions& options = {}, const SimilarityTransform& initial = {});
 
 }  // namespace sculptor::registration

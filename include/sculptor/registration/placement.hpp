@@ -1,11 +1,12 @@
 #pragma once
-// Rigid placement of a template on a scan without landmarks, for scans in any frame: the
-// centroids matched (a scan roughly in the template's frame), and the four proper rotations that
-// map the template's principal axes onto the scan's; each candidate refined by trimmed
-// point-to-plane ICP and scored by the template's mean distance to the scan (capped, and counted
-// at the cap where the normals disagree by more than 90 degrees, so that a mirrored or inside-out
-// fit scores badly). The best candidate is kept; the centroids' one wins ties within
-// `prefer_centroids_within`.
+// Rigid placement of a template on a scan without landmarks, for scans in any frame: the scan
+// as given (already in the template's frame, perhaps with more or less around it: a head with
+// its back for a face mask), the centroids matched, and the four proper rotations that map the
+// template's principal axes onto the scan's; each candidate refined by trimmed point-to-plane
+// ICP and scored by the template's mean distance to the scan (capped, and counted at the cap
+// where the normals disagree by more than 90 degrees, so that a mirrored or inside-out fit
+// scores badly). A later candidate replaces the best only when it scores below
+// `prefer_earlier_within` x the best's score: ties go to the earlier (as given, centroids, axes).
 #include <string>
 #include <vector>
 
@@ -18,17 +19,18 @@ namespace sculptor::registration {
 struct PlacementOptions {
   bool principal_axes = true;    // also try the principal-axes candidates
   double score_cap_mm = 10.0;    // a vertex farther than this (or facing away) counts this much
-  double prefer_centroids_within = 0.9;  // a principal-axes candidate must score below this x the centroids' one
-  IcpOptions icp = {.max_iterations = 50, .trim_fraction = 0.7, .max_normal_angle_deg = 60.0};
+  double prefer_earlier_within = 0.9;
+  int max_points = 1000;          // template vertices the candidates are refined and scored on (a stride)
+  IcpOptions icp = {.max_iterations = 40, .trim_fraction = 0.7, .max_normal_angle_deg = 60.0, .convergence_mm = 1e-3};
   int threads = 0;
   void validate() const;
 };
 
 struct Placement {
   SimilarityTransform transform;  // template -> scan
-  std::string chosen;             // "centroids" or "principal axes k" (k = 1..4)
+  std::string chosen;             // "as given", "centroids" or "principal axes k" (k = 1..4)
   double score_mm = 0;            // of the chosen candidate
-  std::vector<double> candidate_scores_mm;  // centroids first
+  std::vector<double> candidate_scores_mm;  // in the order above
 };
 
 Placement place_rigidly(const TriMesh& template_mesh, const TriMesh& scan, const PlacementOptions& o = {});
