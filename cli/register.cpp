@@ -193,8 +193,13 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
     j["shape_prior"] = {{"components", T.prior->components()}, {"iterations", prior_fit->iterations},
                         {"mean_distance_mm", prior_fit->mean_distance_mm}, {"seconds", prior_fit->seconds}};
   if (reg.placement)
+  {
     j["placement"] = {{"chosen", reg.placement->chosen}, {"score_mm", reg.placement->score_mm},
-                      {"candidate_scores_mm", reg.placement->candidate_scores_mm}};
+                      {"candidate_scores_mm", reg.placement->candidate_scores_mm},
+                      {"candidate_names", reg.placement->candidate_names}};
+    for (const sr::SimilarityTransform& T : reg.placement->candidates)
+      j["placement"]["candidate_R"].push_back(std::vector<double>(T.R.data(), T.R.data() + 9));
+  }
   j["scan_repair"] = {{"summary", reg.scan_repair.summary()},
                       {"vertices_merged", reg.scan_repair.vertices_merged},
                       {"nonmanifold_edges", reg.scan_repair.nonmanifold_edges},

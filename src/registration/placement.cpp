@@ -83,14 +83,32 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
     P.row(i) = templ.V.row(i * stride);
     N0.row(i) = N_all.row(i * stride);
   }
+  // The scan's side of the two-sided score, on at most max_points scan vertices.
+  const SurfaceIndex template_index(templ);
+  const Eigen::MatrixX3d NS_all = per_vertex_normals(scan.V, scan.F);
+  const Eigen::Index qs = std::max<Eigen::Index>(1, (scan.V.rows() + o.max_points - 1) / o.max_points);
+  const Eigen::Index mq = (scan.V.rows() + qs - 1) / qs;
+  Eigen::MatrixX3d Q(mq, 3), NQ(mq, 3);
+  for (Eigen::Index i = 0; i < mq; ++i) {
+    Q.row(i) = scan.V.row(i * qs);
+    NQ.row(i) = NS_all.row(i * qs);
+  }
   IcpOptions icp_opts = o.icp;
   icp_opts.threads = o.threads;
   Placement best;
   double best_score = 0;
   for (std::size_t c = 0; c < starts.size(); ++c) {
     const SimilarityTransform T = icp(P, N0, index, icp_opts, starts[c].second).transform;
-    const double s = score(T.apply(P), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
+    double s = score(T.apply(P), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
+    if (o.two_sided) {
+      // The scan's points against the placed template, the same way (capped: a scan with more
+      // around it than the template costs at most the cap there, the same for every candidate).
+      const SimilarityTransform inv = T.inverse();
+      s = 0.5 * (s + score(inv.apply(Q), NQ * inv.R.transpose(), template_index, o.score_cap_mm, o.threads));
+    }
     best.candidate_scores_mm.push_back(s);
+    best.candidate_names.push_back(starts[c].first);
+    best.candidates.push_back(T);
     if (c == 0 || s < o.prefer_earlier_within * best_score) {
       best.transform = T;
       best.chosen = starts[c].first;

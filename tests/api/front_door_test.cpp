@@ -74,6 +74,30 @@ TEST(FrontDoor, ALucyMandibleIsRegisteredWithoutLandmarks) {
   EXPECT_EQ(r.registration.quality.flipped, 0);
 }
 
+TEST(FrontDoor, RealArtiSynthBonesArePlacedInTheirZUpFrame) {
+  // The ArtiSynth dynjaw jaw and maxilla (CT of a real person, mm, Z-up: the model frame is
+  // x_model = (x, z, -y) of theirs) as they are, no landmarks: the rigid placement must find that
+  // frame. Measured 0.3 deg (jaw) and 6.1 deg (maxilla; with the one-sided score or a 0.9 tie
+  // margin the maxilla was placed 107 deg off). Bound: 10 deg.
+  const fs::path dir = "../shared/data/skull/artisynth/dynjaw";
+  if (!fs::exists(dir / "jaw.obj")) GTEST_SKIP() << dir << " not found (shared data absent)";
+  Eigen::Matrix3d truth;  // model -> ArtiSynth
+  truth << 1, 0, 0, 0, 0, -1, 0, 1, 0;
+  for (const char* part : {"mandible", "maxilla"}) {
+    Scan scan;
+    scan.source = (dir / (std::string(part) == "mandible" ? "jaw.obj" : "maxilla.obj")).string();
+    scan.parts.emplace_back(part, io::read_mesh(scan.source));
+    registration::PartRegistrationOptions o;
+    o.method = "rigid";
+    const PartRegistrationResult r = register_part(model(), part, scan, o);
+    ASSERT_TRUE(r.registration.placement.has_value());
+    const double angle =
+        Eigen::AngleAxisd(r.registration.result.initial_alignment.R * truth.transpose()).angle() * 180.0 / std::numbers::pi;
+    std::printf("%s: placed by %s, %.1f deg from the known frame\n", part, r.registration.placement->chosen.c_str(), angle);
+    EXPECT_LE(angle, 10.0) << part;
+  }
+}
+
 struct IctFit {
   HeadFit fit;
   double rms_mm;

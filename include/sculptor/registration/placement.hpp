@@ -19,7 +19,8 @@ namespace sculptor::registration {
 struct PlacementOptions {
   bool principal_axes = true;    // also try the principal-axes candidates
   double score_cap_mm = 10.0;    // a vertex farther than this (or facing away) counts this much
-  double prefer_earlier_within = 0.9;
+  double prefer_earlier_within = 0.95;
+  bool two_sided = true;         // the score averages template -> scan and scan -> template
   int max_points = 1000;          // template vertices the candidates are refined and scored on (a stride)
   IcpOptions icp = {.max_iterations = 40, .trim_fraction = 0.7, .max_normal_angle_deg = 60.0, .convergence_mm = 1e-3};
   int threads = 0;
@@ -31,6 +32,8 @@ struct Placement {
   std::string chosen;             // "as given", "centroids" or "principal axes k" (k = 1..4)
   double score_mm = 0;            // of the chosen candidate
   std::vector<double> candidate_scores_mm;  // in the order above
+  std::vector<std::string> candidate_names;
+  std::vector<SimilarityTransform> candidates;  // each after its ICP
 };
 
 Placement place_rigidly(const TriMesh& template_mesh, const TriMesh& scan, const PlacementOptions& o = {});
