@@ -68,7 +68,7 @@ function(sculptor_add_module name)
   file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
   add_library(sculptor_${name} STATIC ${sources})
   add_library(sculptor::${name} ALIAS sculptor_${name})
-  target_include_directories(sculptor_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include
+  target_include_directories(sculptor_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                              PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(sculptor_${name} PUBLIC ${M_DEPS})
 endfunction()
@@ -77,6 +77,12 @@ sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::Open
 # Our loops own the threads: Eigen must not start its own OpenMP team inside them (with
 # num_threads(1) regions it would, and oversubscribe).
 target_compile_definitions(sculptor_core PUBLIC EIGEN_DONT_PARALLELIZE)
+# Eigen's alignment (and so the layout of every fixed-size member) follows the target ISA: code
+# linking the libraries must be compiled for the same one, or objects passed across are freed
+# with the wrong alignment (an installed build's users get the flag through sculptor::core).
+if(SCULPTOR_NATIVE)
+  target_compile_options(sculptor_core INTERFACE -march=native)
+endif()
 sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP ZLIB::ZLIB
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
@@ -92,10 +98,11 @@ sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
 
 # CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to
 # src/volume/*.cpp: their headers are slow to compile, so no public header includes them.
-find_package(ITK 5.2 REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta
-             ITKIOGDCM ITKIOPNG ITKIOTIFF)
-find_package(VTK 9.1 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersGeneral
-             FiltersModeling)
+set(SCULPTOR_ITK_COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKIOPNG
+    ITKIOTIFF)
+set(SCULPTOR_VTK_COMPONENTS CommonCore CommonDataModel FiltersCore FiltersGeneral FiltersModeling)
+find_package(ITK 5.2 REQUIRED COMPONENTS ${SCULPTOR_ITK_COMPONENTS})
+find_package(VTK 9.1 REQUIRED COMPONENTS ${SCULPTOR_VTK_COMPONENTS})
 # GDCM directly for the DICOM series writer (dicom_write.cpp); ITK's GDCM module may already
 # have imported its targets.
 if(NOT TARGET gdcmMSFF)
@@ -120,6 +127,29 @@ sculptor_add_module(api DEPS sculptor::volume sculptor::registration sculptor::l
 add_library(sculptor_sculptor INTERFACE)
 target_link_libraries(sculptor_sculptor INTERFACE sculptor::api)
 add_library(sculptor::sculptor ALIAS sculptor_sculptor)
+
+# Install: headers, the module libraries and `sculptor`; find_package(sculptor) then gives
+# sculptor::sculptor (README, "From C++").
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning eval volume registration api)
+foreach(m IN LISTS SCULPTOR_INSTALLED_MODULES)
+  set_target_properties(sculptor_${m} PROPERTIES EXPORT_NAME ${m})
+  target_include_directories(sculptor_${m} INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  list(APPEND sculptor_install_targets sculptor_${m})
+endforeach()
+set_target_properties(sculptor_sculptor PROPERTIES EXPORT_NAME sculptor)
+set_target_properties(cholmod_lib PROPERTIES EXPORT_NAME cholmod)
+install(TARGETS ${sculptor_install_targets} sculptor_sculptor cholmod_lib EXPORT sculptorTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/sculptor DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT sculptorTargets NAMESPACE sculptor:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sculptor)
+configure_package_config_file(cmake/sculptorConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sculptor)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sculptorConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sculptor)
 
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)

@@ -12,6 +12,13 @@ awk -v dir="$blocks" '
   /^```/ { inside = 0; next }
   inside { print > file }
 ' README.md
+# The README's C++ example is examples/cpp/main.cpp, verbatim (the bash block below builds that).
+awk '/^```cpp[[:space:]]*$/ { inside = 1; next } /^```/ { inside = 0; next } inside { print }' README.md > "$blocks/cpp.txt"
+if ! diff -u examples/cpp/main.cpp "$blocks/cpp.txt"; then
+  echo "readme: the C++ block differs from examples/cpp/main.cpp" >&2
+  exit 1
+fi
+rm "$blocks/cpp.txt"
 count=0
 for block in "$blocks"/*; do
   if grep -q 'ctest' "$block"; then
