@@ -44,6 +44,7 @@ struct RegisterOptions {
   double target_scale = 1.0;
   bool allow_nonmanifold = false;
   bool strict = false, no_repair = false;
+  bool landmarks_optional = false;  // batch: a scan's landmark file may hold none of this part's
   bool face_coarse_ed = false;
   bool match_rims = false;
   bool shape_prior = false;
@@ -130,7 +131,8 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
                    "register: the scan has landmarks but the template {} has none "
                    "(give --landmarks-template)", T.source);
     lm = match_landmarks(templ, *T.landmarks, *target_landmarks, o.target_scale, kLandmarkOffSurfaceMm,
-                         fmt::format("the template {} and the scan {}", T.source, o.target), names);
+                         fmt::format("the template {} and the scan {}", T.source, o.target), names,
+                         !o.landmarks_optional);
   }
   Eigen::VectorXd reg_weights;
   if (!o.reg_scalar.empty()) {
@@ -380,6 +382,7 @@ int run_batch(const BatchOptions& b) {
       o.allow_nonmanifold = b.allow_nonmanifold;
       o.strict = b.strict;
       o.no_repair = b.no_repair;
+      o.landmarks_optional = true;
       o.face_coarse_ed = b.face_coarse_ed;
       o.stages = b.stages;
       o.match_rims = b.match_rims;

@@ -1,7 +1,9 @@
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <exception>
 #include <mutex>
 
@@ -77,6 +79,7 @@ Run add_synth(CLI::App& app) {
     double nonneutral_fraction = 0.15;
     bool ct = false, ct_dicom = false;
     int ct_metal = 0;
+    double ct_voxel = 0;
   };
   auto po = std::make_shared<PopOptions>();
   pop->add_option("-o,--output", po->out, "Output folder")->required();
@@ -93,6 +96,9 @@ Run add_synth(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   pop->add_flag("--ct", po->ct, "Also write a synthetic CT (ct.nii.gz) and its labels per state");
   pop->add_flag("--ct-dicom", po->ct_dicom, "With --ct: also write the CT as a DICOM series (ct_dicom/)");
+  pop->add_option("--ct-voxel", po->ct_voxel,
+                  "With --ct: in-plane voxel size in mm (default LUCY's 0.48; slices max(1, this)); coarser is faster")
+      ->check(CLI::Range(0.2, 5.0));
   pop->add_option("--ct-metal", po->ct_metal, "Teeth with a metal filling (streak artefacts) per CT")
       ->check(CLI::NonNegativeNumber);
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
@@ -148,6 +154,12 @@ Run add_synth(CLI::App& app) {
               co.seed = 2 * seed + static_cast<std::uint64_t>(state);
               co.metal_centres_mm = metal;
               co.threads = 1;
+              if (po->ct_voxel > 0) {
+                // Coarser voxels over LUCY's field of view (512 x 0.48 mm in-plane), slices >= 1 mm.
+                co.spacing_mm = {po->ct_voxel, po->ct_voxel, std::max(1.0, po->ct_voxel)};
+                const int n = static_cast<int>(std::ceil(512 * 0.48 / po->ct_voxel));
+                co.dims = {n, n, 0};
+              }
               const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, co);
               const fs::path sd = dir / (state == 0 ? "pre" : "post");
               io::write_volume(sd / "ct.nii.gz", ct.hu);

@@ -93,12 +93,13 @@ PartTemplate part_template(const SculptorModel& model, const std::string& part);
 
 // Landmarks present in both sets, matched by name (the scan's multiplied by scan_scale); those
 // farther than max_off_surface_mm from the template's surface are dropped (a landmark set may
-// hold every part's points). `names` gets the names kept. Throws InvalidArgument (naming `what`)
-// when fewer than 3 are left.
+// hold every part's points). `names` gets the names kept. When fewer than 3 are left: throws
+// InvalidArgument (naming `what`) if `required`, else warns and returns no pairs (the
+// registration then places the template itself).
 registration::LandmarkPairs match_landmarks(const TriMesh& template_mesh, const io::LandmarkSet& on_template,
                                             const io::LandmarkSet& on_scan, double scan_scale,
                                             double max_off_surface_mm, const std::string& what,
-                                            std::vector<std::string>& names);
+                                            std::vector<std::string>& names, bool required = true);
 
 struct PartRegistrationResult {
   registration::PartRegistration registration;  // mesh (scan frame), stages, quality, distances

@@ -122,7 +122,7 @@ PartTemplate part_template(const SculptorModel& m, const std::string& part) {
 
 registration::LandmarkPairs match_landmarks(const TriMesh& templ, const io::LandmarkSet& a, const io::LandmarkSet& b,
                                             double target_scale, double max_off_surface_mm, const std::string& what,
-                                            std::vector<std::string>& names) {
+                                            std::vector<std::string>& names, bool required) {
   std::map<std::string, Eigen::Index> in_b;
   for (size_t i = 0; i < b.names.size(); ++i) in_b[b.names[i]] = static_cast<Eigen::Index>(i);
   std::vector<std::string> shared;
@@ -151,6 +151,12 @@ registration::LandmarkPairs match_landmarks(const TriMesh& templ, const io::Land
     kept.on_target.bottomRows(1) = on_target.row(i);
   }
   spdlog::info("register: {} landmarks matched by name, {} on the template surface", shared.size(), names.size());
+  if (names.size() < 3 && !required) {
+    spdlog::warn("register: {} share {} landmark names within {} mm of the template surface (3 needed): "
+                 "registering without landmarks", what, names.size(), max_off_surface_mm);
+    names.clear();
+    return {};
+  }
   SCULPTOR_CHECK(names.size() >= 3, InvalidArgument,
                  "register: {} share {} landmark names within {} mm of the template surface; at least 3 are needed",
                  what, names.size(), max_off_surface_mm);
@@ -167,7 +173,7 @@ PartRegistrationResult register_part(const SculptorModel& model, const std::stri
   registration::LandmarkPairs lm;
   if (scan.landmarks)
     lm = match_landmarks(t.mesh, t.landmarks, *scan.landmarks, 1.0, 1.0,
-                         fmt::format("the model's {} and the scan {}", part, scan.source), out.landmark_names);
+                         fmt::format("the model's {} and the scan {}", part, scan.source), out.landmark_names, false);
   registration::PartRegistrationOptions o = options;
   o.part = part;
   out.registration = registration::register_part(t.mesh, *target, lm, o, t.prior ? &*t.prior : nullptr, {},
