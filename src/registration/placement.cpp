@@ -43,6 +43,19 @@ std::pair<Eigen::Vector3d, Eigen::Matrix3d> principal_axes(const Eigen::MatrixX3
   return {c, E};
 }
 
+// Every k-th vertex of a mesh and its normal, k the smallest stride that keeps <= max_points.
+std::pair<Eigen::MatrixX3d, Eigen::MatrixX3d> strided(const TriMesh& mesh, int max_points) {
+  const Eigen::MatrixX3d N = per_vertex_normals(mesh.V, mesh.F);
+  const Eigen::Index stride = std::max<Eigen::Index>(1, (mesh.V.rows() + max_points - 1) / max_points);
+  const Eigen::Index m = (mesh.V.rows() + stride - 1) / stride;
+  Eigen::MatrixX3d P(m, 3), PN(m, 3);
+  for (Eigen::Index i = 0; i < m; ++i) {
+    P.row(i) = mesh.V.row(i * stride);
+    PN.row(i) = N.row(i * stride);
+  }
+  return {P, PN};
+}
+
 }  // namespace
 
 double placement_score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const TriMesh& scan,
@@ -74,25 +87,10 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
     }
   }
   const SurfaceIndex index(scan);
-  // Candidates are told apart on at most max_points template vertices (an even stride).
-  const Eigen::MatrixX3d N_all = per_vertex_normals(templ.V, templ.F);
-  const Eigen::Index stride = std::max<Eigen::Index>(1, (templ.V.rows() + o.max_points - 1) / o.max_points);
-  const Eigen::Index m = (templ.V.rows() + stride - 1) / stride;
-  Eigen::MatrixX3d P(m, 3), N0(m, 3);
-  for (Eigen::Index i = 0; i < m; ++i) {
-    P.row(i) = templ.V.row(i * stride);
-    N0.row(i) = N_all.row(i * stride);
-  }
-  // The scan's side of the two-sided score, on at most max_points scan vertices.
+  // Candidates are refined and told apart on at most max_points vertices of each (a stride).
+  const auto [P, N0] = strided(templ, o.max_points);
+  const auto [Q, NQ] = strided(scan, o.max_points);  // the scan's side of the two-sided score
   const SurfaceIndex template_index(templ);
-  const Eigen::MatrixX3d NS_all = per_vertex_normals(scan.V, scan.F);
-  const Eigen::Index qs = std::max<Eigen::Index>(1, (scan.V.rows() + o.max_points - 1) / o.max_points);
-  const Eigen::Index mq = (scan.V.rows() + qs - 1) / qs;
-  Eigen::MatrixX3d Q(mq, 3), NQ(mq, 3);
-  for (Eigen::Index i = 0; i < mq; ++i) {
-    Q.row(i) = scan.V.row(i * qs);
-    NQ.row(i) = NS_all.row(i * qs);
-  }
   IcpOptions icp_opts = o.icp;
   icp_opts.threads = o.threads;
   Placement best;

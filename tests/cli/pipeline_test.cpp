@@ -15,10 +15,7 @@ namespace sculptor {
 namespace {
 namespace fs = std::filesystem;
 
-nlohmann::json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
+using test::read_json;
 
 TEST(Pipeline, CtsToAModelAndItsReportByOneCommand) {
   const test::TempDir tmp("sculptor_pipeline");

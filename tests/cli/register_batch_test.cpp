@@ -22,10 +22,7 @@ namespace fs = std::filesystem;
 using Ran = test::RunResult;
 Ran sculptor_cmd(const std::string& args) { return test::run_sculptor(args); }
 
-nlohmann::json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
+using test::read_json;
 
 TEST(RegisterBatch, PopulationIsRegisteredResumablyWithReports) {
   const test::TempDir tmp("sculptor_reg_batch");

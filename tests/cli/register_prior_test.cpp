@@ -19,10 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-nlohmann::json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
+using test::read_json;
 
 TEST(RegisterShapePrior, SmallModelPriorRunsAndBeatsNoPrior) {
   const test::TempDir tmp("sculptor_reg_prior");
