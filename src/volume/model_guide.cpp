@@ -96,7 +96,7 @@ nlohmann::json SkullFit::to_json() const {
   nlohmann::json j = {{"fitted", fitted}};
   if (!reason.empty()) j["reason"] = reason;
   if (fit.rounds.empty()) return j;
-  j["placement"] = {{"rounds", placement_rounds}, {"seconds", placement_seconds}};
+  j["placement"] = {{"rounds", placement_rounds}, {"seconds", placement_seconds}, {"on_all_bone", placed_on_all_bone}};
   j["seconds"] = fit_seconds;
   j["rounds"] = fit.rounds.size();
   nlohmann::json rms = nlohmann::json::array();
@@ -135,7 +135,10 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   }
   // Stage 1, placement: the mandible's centroid onto the model's, then the mandible alone (the
   // scan's maxilla may carry the cranium and the spine) with a few shape components and a wide
-  // radius, one-sided (model -> scan).
+  // radius, one-sided (model -> scan). When the split gave no mandible worth the name (less than a
+  // third of the model mandible's area: the chin seed missed, the jaws stayed one piece) or the
+  // mandible alone cannot be placed, both model jaws are placed on all the bone instead, and the
+  // re-split by the fitted jaws (segment.cpp) recovers the mandible.
   const Eigen::Vector3d model_centre =
       model.v_template.middleRows(pm.first_vertex, pm.num_vertices).cast<double>().colwise().mean().transpose();
   FitOptions coarse;
@@ -148,7 +151,35 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   place.tolerance_mm = 0.05;
   place.initial_translation = model_centre - mandible.V.colwise().mean().transpose();
   const auto t0 = std::chrono::steady_clock::now();
-  const MeshFitResult first = fit_to_surfaces(model, {{"mandible", mandible.V, mandible.F}}, coarse, {}, place);
+  const double model_area =
+      face_areas(model.v_template.middleRows(pm.first_vertex, pm.num_vertices).cast<double>(), pm.faces).sum();
+  const bool small = face_areas(mandible.V, mandible.F).sum() < model_area / 3.0;
+  // A fit that loses the bone (no vertex within reach: a placement gone astray) is a refusal,
+  // not an error of the segmentation.
+  MeshFitResult first;
+  bool placed = false;
+  if (!small) {
+    try {
+      first = fit_to_surfaces(model, {{"mandible", mandible.V, mandible.F}}, coarse, {}, place);
+      placed = true;
+    } catch (const NumericalError&) {
+    }
+  }
+  if (!placed) {
+    const ModelPart& px = part_of(model, "maxilla");
+    Eigen::Vector3d skull_centre = Eigen::Vector3d::Zero();
+    for (const ModelPart* p : {&pm, &px})
+      skull_centre += model.v_template.middleRows(p->first_vertex, p->num_vertices).cast<double>().colwise().sum().transpose();
+    skull_centre /= static_cast<double>(pm.num_vertices + px.num_vertices);
+    place.initial_translation = skull_centre - bone.V.colwise().mean().transpose();
+    out.placed_on_all_bone = true;
+    try {
+      first = fit_to_surfaces(model, {{"mandible", bone.V, bone.F}, {"maxilla", bone.V, bone.F}}, coarse, {}, place);
+    } catch (const NumericalError& e) {
+      out.reason = fmt::format("the model's skull could not be placed on the bone ({})", e.what());
+      return out;
+    }
+  }
   const auto t1 = std::chrono::steady_clock::now();
   out.placement_rounds = static_cast<int>(first.rounds.size());
   out.placement_seconds = std::chrono::duration<double>(t1 - t0).count();
@@ -177,7 +208,13 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   fine.scan_to_model_weight = 0.0;  // one-sided here too: the maxilla's scan carries the cranium
   fine.initial_rotation = first.rotation;
   fine.initial_translation = first.translation;
-  out.fit = fit_to_surfaces(model, {{"mandible", bone.V, bone.F}, {"maxilla", bone.V, bone.F}}, FitOptions{}, {}, fine);
+  try {
+    SCULPTOR_CHECK(bone.num_faces() > 0, NumericalError, "no bone near the placed skull");
+    out.fit = fit_to_surfaces(model, {{"mandible", bone.V, bone.F}, {"maxilla", bone.V, bone.F}}, FitOptions{}, {}, fine);
+  } catch (const NumericalError& e) {
+    out.reason = fmt::format("the model's skull could not be fitted to the bone ({})", e.what());
+    return out;
+  }
   out.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   out.head = in_scan_frame(out.fit);
   const double angle = Eigen::AngleAxisd(out.fit.rotation).angle() * 180.0 / M_PI;

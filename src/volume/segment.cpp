@@ -351,19 +351,34 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     // it is maxilla (palate, nose, cranium). The spine, when present,
     // is the lowest posterior midline bone and reaches the chin's level.
     const Eigen::Vector3d mid = box.center();
-    double chin_y = 1e300, top_y = -1e300, spine_y = 1e300;
+    double chin_y = 1e300, top_y = -1e300, spine_y = 1e300, spine_z = 0;
     Eigen::Vector3d chin = Eigen::Vector3d::Zero();
+    // The chin: the bone farthest forward and down (1.5 z - y), which is the chin rather than
+    // the upper incisors (35 mm higher, a few mm ahead in most bites) or the cervical spine (75 mm
+    // behind it, however far down the neck the scan goes within ~100 mm). In a class II bite the
+    // incisors can win (LUCY seed 104: 8-15 mm ahead of the chin, 18 mm higher): when that point has
+    // enamel within 3 mm (denser than cortex + 600 HU: a tooth, not a chin), the lowest bone within 20 mm
+    // behind it (and 15 mm of its x) replaces it if it lies more than 10 mm lower.
+    Eigen::Vector3d lowest = Eigen::Vector3d::Constant(1e300);
     for (std::size_t p = 0; p < g.n(); ++p) {
       if (!core[p]) continue;
       const Eigen::Vector3d x = world(p);
       top_y = std::max(top_y, x.y());
-      // The chin: the bone farthest forward and down (1.5 z - y), which is the chin rather than
-      // the upper incisors (35 mm higher, a few mm ahead even in a class II bite) or the cervical
-      // spine (75 mm behind it, however far down the neck the scan goes within ~100 mm).
       if (1.5 * x.z() - x.y() > 1.5 * chin.z() - chin_y || chin_y > 1e299) chin_y = x.y(), chin = x;
-      if (x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0) spine_y = std::min(spine_y, x.y());
+      if (x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0 && x.y() < spine_y) spine_y = x.y(), spine_z = x.z();
     }
-    const bool spine = spine_y < chin_y + 25.0;
+    bool chin_is_tooth = false;
+    for (std::size_t p = 0; p < g.n(); ++p) {
+      if (!core[p]) continue;
+      const Eigen::Vector3d x = world(p);
+      if (x.z() > chin.z() - 20.0 && std::abs(x.x() - chin.x()) < 15.0 && x.y() < lowest.y()) lowest = x;
+      chin_is_tooth = chin_is_tooth || (hu[p] >= pk.cortical + 600.0 && (x - chin).squaredNorm() < 9.0);
+    }
+    if (chin_is_tooth && lowest.y() < chin_y - 10.0) chin_y = lowest.y(), chin = lowest;
+    // ... and lies well behind the chin (C1-C3 are 60-80 mm behind it): a jaw's own posterior
+    // midline bone within 25 mm of the chin's height was taken for a spine (LUCY seed 104: the
+    // spine seed flooded both jaws, 1.0 ml of mandible left).
+    const bool spine = spine_y < chin_y + 25.0 && spine_z < chin.z() - 40.0;
     auto in_spine_zone = [&](const Eigen::Vector3d& x) {
       return spine && x.z() < mid.z() && std::abs(x.x() - mid.x()) < 15.0;
     };
@@ -475,10 +490,10 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
       grow(crown_max, 1.0, seeds_max);
     }
     if (!occlusal) rep.warnings.push_back(fmt::format("no occlusal plane found ({} enamel voxels above {:.0f} HU, plane {:.1f} {:.3f}): jaws separated from the chin and top seeds only", n_enamel, enamel, plane(0), plane(1)));
-    rep.seeds += fmt::format("{}automatic: chin (lowest anterior bone) at y {:.1f} mm, top of bone at y {:.1f} mm{}{}; {} mandible and {} maxilla marker voxels",
-                             rep.seeds.empty() ? "" : "; ", chin_y, top_y,
+    rep.seeds += fmt::format("{}automatic: chin (lowest anterior bone) at ({:.1f}, {:.1f}, {:.1f}) mm, top of bone at y {:.1f} mm{}{}; {} mandible and {} maxilla marker voxels",
+                             rep.seeds.empty() ? "" : "; ", chin.x(), chin_y, chin.z(), top_y,
                              occlusal ? fmt::format(", occlusal plane y = {:.1f} + {:.3f} z + {:.3f} x mm from {} enamel voxels", plane(0), plane(1), plane(2), n_enamel) : "",
-                             spine ? fmt::format(", spine (lowest posterior midline bone) at y {:.1f} mm", spine_y) : "",
+                             spine ? fmt::format(", spine (lowest posterior midline bone) at y {:.1f}, z {:.1f} mm", spine_y, spine_z) : "",
                              seeds_mand.size() - before_mand, seeds_max.size() - before_max);
   } else {
     rep.seeds = "jaws not separated (all bone labelled maxilla)";
@@ -799,10 +814,18 @@ Segmentation segment_ct(const VolumeI16& ct_in, const SegmentOptions& o) {
     so.largest_component_only = true;
     so.target_vertices = o.face_target_vertices;
     TriMesh skin_mesh = extract_surface(f, so);
+    bool cut_by_model = false;
     if (o.crop_face && skin_mesh.num_faces() > 0 && out.skull.fitted && o.guide.cut_face) {
       // Where the fitted model's face ends.
-      skin_mesh = crop_to_model_face(skin_mesh, *o.model, out.skull);
-    } else if (o.crop_face && skin_mesh.num_faces() > 0) {
+      try {
+        skin_mesh = crop_to_model_face(skin_mesh, *o.model, out.skull);
+        cut_by_model = true;
+      } catch (const NumericalError& e) {
+        rep.warnings.push_back(fmt::format("model guide: the model's face could not be fitted to the skin ({}); "
+                                           "the face is cut in front of the condyles instead", e.what()));
+      }
+    }
+    if (o.crop_face && skin_mesh.num_faces() > 0 && !cut_by_model) {
       // In front of the condyles: the mandible's most posterior point (else the head's centre).
       double zc = 0;
       if (out.mandible.num_vertices() > 0) zc = out.mandible.V.col(2).minCoeff();

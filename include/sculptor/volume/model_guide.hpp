@@ -72,16 +72,18 @@ struct SkullFit {
   std::string reason;
   MeshFitResult fit;  // the second stage
   int placement_rounds = 0;
+  bool placed_on_all_bone = false;  // the split's mandible was too small to place the model on
   double placement_seconds = 0, fit_seconds = 0;
   Eigen::MatrixX3d head;
   nlohmann::json to_json() const;  // per-part RMS, rounds, converged
 };
 
 // Two stages: placement of the mandible (the first 5 shape components, a wide match radius)
-// from its centroid, then every shape and trait component (the paper's lambda = 0.08 priors)
+// from its centroid (when the split's mandible has under a third of the model mandible's area or
+// cannot be placed: both model jaws on all the bone, from the skull's centroid), then every shape and trait component (the paper's lambda = 0.08 priors)
 // with both model jaws matched to the union of the bone surfaces: a crown on the wrong side of
 // the split still pulls the right jaw. One-sided (model -> scan): the bone may include the
-// cranium and the spine. Throws what fit_to_surfaces throws for a bad surface.
+// cranium and the spine. A fit that finds no bone within reach is a refusal (reason set).
 SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const TriMesh& maxilla,
                    const ModelGuideOptions& options = {});
 
