@@ -265,7 +265,8 @@ Run add_pipeline(CLI::App& app) {
   cmd->add_option("--stages", o->stages, "refined (default) or paper")->check(CLI::IsMember({"refined", "paper"}));
   cmd->add_option("--model", o->model, "Model guiding the CT segmentation (default the built-in one)");
   cmd->add_flag("--no-model-guide", o->no_model_guide, "Segment the CTs without the model guide");
-  cmd->add_option("--test", o->test, "Cases held out for the evaluation (the last ones)")->check(CLI::PositiveNumber);
+  cmd->add_option("--test", o->test, "Cases held out for the evaluation (the last ones; >= 2, and >= 4 left to train)")
+      ->check(CLI::Range(2, 1000000));
   cmd->add_option("--threads", o->threads, "Threads per stage (0 = all)")->check(CLI::NonNegativeNumber);
   cmd->add_flag("--force", o->force, "Redo every stage");
   return [o] { return run_pipeline(*o); };

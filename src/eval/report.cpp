@@ -117,7 +117,7 @@ Image render_head(const SculptorModel& m, const Eigen::VectorXd& x, View view, i
 
 void EvaluationOptions::validate(int num_subjects) const {
   SCULPTOR_CHECK(num_test >= 2 && num_subjects - num_test >= 4, InvalidArgument,
-                 "evaluate-model: {} subjects cannot give {} test subjects and >= 4 training subjects",
+                 "evaluate-model: {} subjects cannot give {} test subjects (>= 2) and >= 4 training subjects",
                  num_subjects, num_test);
   SCULPTOR_CHECK(lambda >= 0, InvalidArgument, "EvaluationOptions.lambda is {}, expected >= 0", lambda);
   SCULPTOR_CHECK(render_size >= 64, InvalidArgument, "EvaluationOptions.render_size is {}, expected >= 64",
