@@ -182,7 +182,26 @@ TEST(Report, SmallReportIsComplete) {
   EXPECT_EQ(r["skull_fitting"]["post"]["simple_components"], 19);
   EXPECT_EQ(r["skull_fitting"]["post"]["sculptor_components"], 19);
   EXPECT_TRUE(r["face_fitting"].contains("total_6"));
-  EXPECT_TRUE(r["completion"]["mandible"]["pre"]["hausdorff_mm"]["mean"].get<double>() > 0);
+  // Completion predicts the missing bone better than the model's mean bone does: the mean
+  // per-vertex error against the same test scans (the last num_test of d), for both bones.
+  for (const char* part : {"mandible", "maxilla"}) {
+    const sculptor::ModelPart& mp = m.parts[static_cast<std::size_t>(m.find_part(part))];
+    double baseline = 0;
+    const int n = d.num_subjects();
+    for (int i = n - eo.num_test; i < n; ++i) {
+      double sum = 0;
+      for (int v = 0; v < mp.num_vertices; ++v)
+        sum += (d.pre.row(i).segment<3>(3 * (mp.first_vertex + v)).transpose() -
+                m.v_template.row(mp.first_vertex + v).cast<double>().transpose())
+                   .norm();
+      baseline += sum / mp.num_vertices / eo.num_test;
+    }
+    const double predicted = r["completion"][part]["pre"]["mean_vertex_error_mm"]["mean"].get<double>();
+    std::printf("completion of the %s (pre): %.3f mm vs the mean bone %.3f mm\n", part, predicted, baseline);
+    // Measured 1.765 vs 5.063 mm (mandible), 2.591 vs 6.097 mm (maxilla): 0.35x and 0.42x.
+    EXPECT_LT(predicted, 0.6 * baseline) << part;
+    EXPECT_GT(r["completion"][part]["pre"]["hausdorff_mm"]["mean"].get<double>(), predicted) << part;
+  }
   // The trait space means something: some leading component follows the BSSO movement.
   double best = 0;
   for (const auto& [k, v] : r["trait_correlation"].items()) best = std::max(best, std::abs(v["bsso_mm"].get<double>()));

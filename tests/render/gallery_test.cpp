@@ -1,12 +1,16 @@
-// Renders the example pictures of docs/rendering.md and checks that they read back. They go
-// to $SCULPTOR_RENDER_GALLERY when it is set (to look at them), else to a temporary folder.
+// Renders the example pictures of docs/rendering.md and checks what they show: that they read
+// back, how much of the picture is drawn (not the white background), how many colours the
+// shading gives, and for the heat maps that the colour map's two ends appear. They go to
+// $SCULPTOR_RENDER_GALLERY when it is set (to look at them), else to a temporary folder.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
 
 #include "render/fixtures.hpp"
 #include "sculptor/render/contact_sheet.hpp"
@@ -33,10 +37,45 @@ TriMesh wavy_grid(int n) {
   });
 }
 
-void save_and_check(const fs::path& path, const Image& im) {
+struct Content {
+  double drawn = 0;  // share of pixels that are not the white background
+  int colours = 0;   // distinct RGB values
+};
+Content content(const Image& im) {
+  Content c;
+  std::set<std::uint32_t> seen;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      const std::uint8_t* p = im.pixel(x, y);
+      c.drawn += !(p[0] == 255 && p[1] == 255 && p[2] == 255);
+      seen.insert(static_cast<std::uint32_t>(p[0]) << 16 | static_cast<std::uint32_t>(p[1]) << 8 | p[2]);
+    }
+  c.drawn /= static_cast<double>(im.width) * im.height;
+  c.colours = static_cast<int>(seen.size());
+  return c;
+}
+// Whether some pixel is within 40 (per channel) of rgb.
+bool has_colour(const Image& im, int r, int g, int b) {
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      const std::uint8_t* p = im.pixel(x, y);
+      if (std::abs(p[0] - r) < 40 && std::abs(p[1] - g) < 40 && std::abs(p[2] - b) < 40) return true;
+    }
+  return false;
+}
+
+// Writes and reads back; the picture must be drawn over at least min_drawn of its area with at
+// least min_colours colours (a shaded surface has hundreds; a blank or flat one a handful).
+// Measured: 39-67 % drawn, 660-68 746 colours; the bounds (10 %, 100) catch an empty, clipped or
+// unshaded picture.
+void save_and_check(const fs::path& path, const Image& im, double min_drawn = 0.1, int min_colours = 100) {
   write_png(path, im);
   const Image back = read_png(path);
   EXPECT_EQ(back.rgba, im.rgba) << path;
+  const Content c = content(im);
+  std::printf("%s: %.1f %% drawn, %d colours\n", path.filename().c_str(), 100 * c.drawn, c.colours);
+  EXPECT_GE(c.drawn, min_drawn) << path;
+  EXPECT_GE(c.colours, min_colours) << path;
 }
 
 TEST(Gallery, ExamplePictures) {
@@ -51,7 +90,10 @@ TEST(Gallery, ExamplePictures) {
   RenderOptions o;
   o.view = View::ThreeQuarter;
   o.title = "icosphere heat map";
-  save_and_check(dir / "heatmap_viridis.png", render({heat}, o));
+  const Image heat_im = render({heat}, o);
+  save_and_check(dir / "heatmap_viridis.png", heat_im);
+  EXPECT_TRUE(has_colour(heat_im, 68, 1, 84));    // viridis' low end (dark purple) ...
+  EXPECT_TRUE(has_colour(heat_im, 253, 231, 37));  // ... and its high end (yellow)
 
   // Signed values on a diverging map.
   RenderItem wave;
@@ -60,7 +102,10 @@ TEST(Gallery, ExamplePictures) {
   wave.colormap = Colormap::BlueWhiteRed;
   wave.scalar_label = "height (mm)";
   o.title = "signed heat map";
-  save_and_check(dir / "heatmap_diverging.png", render({wave}, o));
+  const Image wave_im = render({wave}, o);
+  save_and_check(dir / "heatmap_diverging.png", wave_im);
+  EXPECT_TRUE(has_colour(wave_im, 33, 102, 172));  // RdBu blue ...
+  EXPECT_TRUE(has_colour(wave_im, 178, 24, 43));   // ... and red (the legend has both ends)
 
   // Shaded wavy grid, three-quarter view.
   RenderItem plain;
