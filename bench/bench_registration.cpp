@@ -36,6 +36,7 @@
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/metrics.hpp"
+#include "sculptor/registration/recipe.hpp"
 #include "sculptor/registration/nicp.hpp"
 #include "sculptor/registration/shape_prior.hpp"
 
@@ -122,6 +123,31 @@ void BM_Register(benchmark::State& state, sa::Part part) {
   state.counters["template_vertices"] = static_cast<double>(c.template_mesh.V.rows());
   state.counters["target_vertices"] = static_cast<double>(c.target.V.rows());
 }
+// The same pair through the library's recipe (registration/recipe.hpp, what `sculptor register`
+// runs): the scan's unit check and defect inspection/repair first, then the same stages (refined
+// with --ours, else the paper's). Side by side with BM_Register: the cost of the robustness.
+void BM_RegisterRecipe(benchmark::State& state, sa::Part part) {
+  const auto c = sculptor::test::make_case(full_subject(1), full_subject(2), part, 60000, 0.02);
+  sr::PartRegistrationOptions o;
+  o.part = part == sa::Part::Mandible ? "mandible" : part == sa::Part::Maxilla ? "maxilla" : "face";
+  o.stages = g_ours ? "refined" : "paper";
+  o.match_rims = g_ours && part == sa::Part::Face;
+  for (auto _ : state) {
+    const double cpu0 = process_cpu_seconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    const sr::PartRegistration r = sr::register_part(c.template_mesh, c.target, c.landmarks, o);
+    state.counters["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    state.counters["process_cpu_s"] = process_cpu_seconds() - cpu0;
+    state.counters["total_s"] = r.result.seconds;
+    state.counters["repaired"] = r.scan_repair.changed() ? 1.0 : 0.0;
+    state.counters["mean_corr_mm"] = sr::pointwise_distances(r.result.mesh.V, c.truth.V).mean();
+    state.counters["mean_surface_mm"] = r.distance_mm.mean();
+  }
+}
+BENCHMARK_CAPTURE(BM_RegisterRecipe, mandible, sa::Part::Mandible)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RegisterRecipe, maxilla, sa::Part::Maxilla)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_RegisterRecipe, face, sa::Part::Face)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+
 // The shape-prior pipeline at full resolution: PCA of 30 training subjects x pre/post (seeds
 // 1000..1029, not the timed pair 1 -> 2), the fit, then the stages after it
 // (bone_schedule_after_prior; for the face the refined stages).
