@@ -75,7 +75,9 @@ Run add_fit(CLI::App& app) {
   cmd->add_flag("--no-rigid", o->no_rigid,
                 "Closest points: keep the scan's placement fixed (it is in the model frame)");
   cmd->add_option("--report", o->report, "Also write the fit's report (.json)");
-  cmd->add_option("--meshes", o->meshes, "Also write the fitted part meshes into this folder");
+  cmd->add_option("--meshes", o->meshes,
+                  "Also write the fitted part meshes into this folder (with the model's landmarks on them, "
+                  "landmarks.mrk.json)");
   cmd->add_option("--format", o->format, "Mesh format")
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
   return [o] {
@@ -107,6 +109,7 @@ Run add_fit(CLI::App& app) {
     if (!o->meshes.empty()) {
       const Eigen::VectorXf vf = r.vertices.cast<float>();
       write_part_meshes(o->meshes, model, vf.data(), io::mesh_format_from_name(o->format));
+      if (r.landmarks.points.rows() > 0) io::write_landmarks(fs::path(o->meshes) / "landmarks.mrk.json", r.landmarks);
     }
     spdlog::info("fit: {} parts fitted ({}, {}){}, {:.2f} s -> {}", r.report["fitted_parts"].size(), r.method,
                  r.placement,

@@ -71,6 +71,7 @@ struct HeadFit {
   ModelParams params;
   Eigen::VectorXd vertices;    // the fitted head, 3V, model frame
   std::vector<TriMesh> parts;  // the same as part meshes (the model's part order)
+  io::LandmarkSet landmarks;   // the model's skeletal, facial and iBUG-68 landmarks on the fit
   std::string method;          // "vertex" or "closest_point"
   std::string placement;       // "landmarks", "placement: <candidate>", "as given" or "-"
   double unit_scale = 1.0;     // the scan was multiplied by this (closest points)
@@ -81,6 +82,10 @@ struct HeadFit {
   double seconds = 0;
 };
 HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& options = {});
+
+// The model's landmarks (every group but the condyle vertex sets) at a head's vertices (3V, the
+// model's order), by their barycentric weights.
+io::LandmarkSet model_landmarks(const SculptorModel& model, const Eigen::VectorXd& vertices);
 
 // A model part as a registration template: its mean mesh, the model's landmarks on it and its
 // shape space (shape + trait columns, each scaled by its sd) for the shape prior.

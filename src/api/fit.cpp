@@ -190,6 +190,7 @@ HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& 
   if (o.pose) out.report["jaw_rotation_deg"] = out.params.jaw_rot.cast<double>().norm() * 180.0 / std::numbers::pi;
   const Eigen::VectorXf vf = out.vertices.cast<float>();
   out.parts = part_meshes(model, vf.data());
+  out.landmarks = model_landmarks(model, out.vertices);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.report["seconds"] = out.seconds;
   out.report["placement_method"] = out.placement;

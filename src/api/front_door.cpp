@@ -34,6 +34,24 @@ std::vector<TriMesh> meshes(const SculptorModel& model, const ModelParams& param
   return part_meshes(model, v.data());
 }
 
+io::LandmarkSet model_landmarks(const SculptorModel& model, const Eigen::VectorXd& vertices) {
+  SCULPTOR_CHECK(vertices.size() == 3 * model.num_vertices(), InvalidArgument,
+                 "model_landmarks: {} coordinates for a model of {} vertices", vertices.size(), model.num_vertices());
+  io::LandmarkSet out;
+  out.points.resize(0, 3);
+  for (const LandmarkGroup& g : model.landmarks) {
+    if (g.name.rfind("condyle", 0) == 0) continue;  // vertex sets, not points
+    for (Eigen::Index r = 0; r < g.vertices.rows(); ++r) {
+      Eigen::RowVector3d x = Eigen::RowVector3d::Zero();
+      for (int c = 0; c < 3; ++c) x += g.weights(r, c) * vertices.segment<3>(3 * g.vertices(r, c)).transpose();
+      out.names.push_back(g.names[static_cast<std::size_t>(r)]);
+      out.points.conservativeResize(out.points.rows() + 1, 3);
+      out.points.bottomRows(1) = x;
+    }
+  }
+  return out;
+}
+
 const TriMesh* Scan::find(const std::string& part) const {
   for (const auto& [name, mesh] : parts)
     if (name == part) return &mesh;

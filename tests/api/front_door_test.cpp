@@ -55,6 +55,15 @@ TEST(FrontDoor, AScanInTheModelsTopologyIsFittedVertexToVertex) {
   EXPECT_EQ(f.method, "vertex");
   EXPECT_NEAR(f.params.shape(0), 1.5, 1e-3);
   EXPECT_NEAR(f.params.trait(0), -1.0, 1e-3);
+  // The model's landmarks come with the fit: at the generating head's within 0.01 mm.
+  Eigen::VectorXd truth(3 * model().num_vertices());
+  for (std::size_t i = 0; i < head.size(); ++i)
+    for (int v = 0; v < head[i].num_vertices(); ++v)
+      truth.segment<3>(3 * (model().parts[i].first_vertex + v)) = head[i].V.row(v).transpose();
+  const io::LandmarkSet expected = model_landmarks(model(), truth);
+  ASSERT_EQ(f.landmarks.names, expected.names);
+  EXPECT_GE(f.landmarks.names.size(), 29u + 68u);  // skeletal, facial, iBUG-68
+  EXPECT_LT((f.landmarks.points - expected.points).rowwise().squaredNorm().maxCoeff(), 1e-4);
 }
 
 TEST(FrontDoor, ALucyMandibleIsRegisteredWithoutLandmarks) {
