@@ -181,6 +181,26 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   out.vertex_scalars.clear();
   out.vertex_scalars["distance_mm"] = dist;
   io::write_mesh(o.out, out);
+  // The template's landmarks carried to the registered mesh (those on this part's surface):
+  // OUT's stem + .landmarks.mrk.json.
+  int transferred = 0;
+  if (T.landmarks && !T.landmarks->names.empty()) {
+    const Eigen::VectorXd off = sr::surface_distances(T.landmarks->points, templ);
+    io::LandmarkSet moved;
+    Eigen::MatrixX3d on(0, 3);
+    for (Eigen::Index i = 0; i < off.size(); ++i) {
+      if (off(i) > kLandmarkOffSurfaceMm) continue;
+      moved.names.push_back(T.landmarks->names[static_cast<std::size_t>(i)]);
+      on.conservativeResize(on.rows() + 1, 3);
+      on.bottomRows(1) = T.landmarks->points.row(i);
+    }
+    if (!moved.names.empty()) {
+      moved.points = sr::evaluate_locations(r.mesh.V, r.mesh.F, sr::locate_on_surface(templ, on));
+      const fs::path lm_out = fs::path(o.out).replace_extension(".landmarks.mrk.json");
+      io::write_landmarks(lm_out, moved);
+      transferred = static_cast<int>(moved.names.size());
+    }
+  }
   const sr::DistanceStats ds = sr::distance_stats(dist);
   spdlog::info("register: {} {} -> {}: mean distance {:.3f} mm, max {:.3f} mm, {} flipped, {:.1f} s",
                o.part, o.method, o.out, ds.mean_mm, ds.max_mm, q.flipped, r.seconds);
@@ -212,6 +232,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   j["scan_unit_scale"] = reg.scan_unit_scale;
   j["match_rims"] = o.match_rims;
   j["target_scale"] = o.target_scale;
+  j["landmarks_transferred"] = transferred;
   j["template_vertices"] = templ.V.rows();
   j["target_vertices"] = target.V.rows();
   j["seconds"] = r.seconds;
@@ -492,7 +513,8 @@ Run add_register(CLI::App& app) {
       "--part face (docs/registration.md). --method nicp or rigid runs a baseline instead.\n"
       "--template takes a mesh, or a model (.npz, or `builtin`): its mean part mesh and its\n"
       "landmarks. Landmarks are matched by name. The output carries the per-vertex distance to\n"
-      "the scan (PLY property distance_mm); --report writes energies per stage, residuals and\n"
+      "the scan (PLY property distance_mm) and the template's landmarks beside it (OUT's stem +\n"
+      ".landmarks.mrk.json); --report writes energies per stage, residuals and\n"
       "times. The scan's units (cm, inch, m: from its size) and defects (non-manifold edges,\n"
       "duplicate vertices, holes under 5 mm, flipped pieces, debris) are repaired with a\n"
       "warning (--strict refuses instead). Without landmarks the template is placed by\n"

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -11,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/run_sculptor.hpp"
+#include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "support/test_support.hpp"
 
@@ -130,6 +132,18 @@ TEST(RegisterBatch, BuiltinModelIsATemplateWithLandmarks) {
   EXPECT_GE(j["landmark_error_per_name_mm"].size(), 3u);  // the model's maxilla landmarks, by name
   EXPECT_LT(j["landmark_error"]["mean_mm"].get<double>(), 5.0);
   EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 3.0);
+  // The model's maxilla landmarks are carried to the registered mesh, beside it; those the scan
+  // also has lie where the report's landmark error says (the same evaluation, within 1e-6 mm).
+  const io::LandmarkSet moved = io::read_landmarks(tmp / "m.landmarks.mrk.json");
+  EXPECT_EQ(static_cast<int>(moved.names.size()), j["landmarks_transferred"].get<int>());
+  EXPECT_GE(moved.names.size(), j["landmark_error_per_name_mm"].size());
+  const io::LandmarkSet scan = io::read_landmarks(s / "landmarks.mrk.json");
+  for (std::size_t i = 0; i < moved.names.size(); ++i) {
+    const auto it = std::find(scan.names.begin(), scan.names.end(), moved.names[i]);
+    if (it == scan.names.end() || !j["landmark_error_per_name_mm"].contains(moved.names[i])) continue;
+    const double e = (moved.points.row(static_cast<Eigen::Index>(i)) - scan.points.row(it - scan.names.begin())).norm();
+    EXPECT_NEAR(e, j["landmark_error_per_name_mm"][moved.names[i]].get<double>(), 1e-6) << moved.names[i];
+  }
   const Ran bad = sculptor_cmd("register --template " + (tmp / "missing.npz").string() +
                                " --part maxilla --target " + (s / "maxilla.ply").string() + " -o " +
                                (tmp / "x.ply").string());
