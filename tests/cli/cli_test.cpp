@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -11,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "sculptor/io/mesh_io.hpp"
 #include "sculptor/io/npz.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "sculptor/model/random_model.hpp"
@@ -99,9 +101,21 @@ TEST_F(Cli, ForwardWritesVerticesJointsAndMeshes) {
   const int V = 6 * 7 + 7 * 8 + 8 * 9;
   EXPECT_EQ(out.at("vertices").shape, (std::vector<std::int64_t>{2, V, 3}));
   EXPECT_EQ(out.at("joints").shape, (std::vector<std::int64_t>{2, 2, 3}));
-  for (const char* part : {"mandible", "maxilla", "face"}) {
-    EXPECT_TRUE(fs::exists(dir_ / "meshes" / "000" / (std::string(part) + ".ply"))) << part;
-    EXPECT_TRUE(fs::exists(dir_ / "meshes" / "001" / (std::string(part) + ".ply"))) << part;
+  // The meshes are the same vertices, part by part (mandible 6x7, maxilla 7x8, face 8x9), to the
+  // float precision of the model.
+  const std::vector<float> v = out.at("vertices").to_vector<float>("vertices");
+  int first = 0;
+  for (const auto& [part, n] : {std::pair{"mandible", 42}, std::pair{"maxilla", 56}, std::pair{"face", 72}}) {
+    for (int b = 0; b < 2; ++b) {
+      const TriMesh m = io::read_mesh(dir_ / "meshes" / fmt::format("{:03d}", b) / (std::string(part) + ".ply"));
+      ASSERT_EQ(m.num_vertices(), n) << part;
+      double worst = 0;
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c)
+          worst = std::max(worst, std::abs(m.V(i, c) - v[(static_cast<std::size_t>(b) * V + first + i) * 3 + c]));
+      EXPECT_LT(worst, 1e-4) << part << " " << b;
+    }
+    first += n;
   }
 }
 
@@ -127,7 +141,16 @@ TEST_F(Cli, FitWithPoseRecoversTheJawPoseFromTheFace) {
   // The parameters are forward's input.
   ASSERT_EQ(run("forward --quiet --model " + path("model.npz") + " --params " + path("fit.json") +
                 " -o " + path("refit.npz")).exit_code, 0);
-  EXPECT_TRUE(fs::exists(dir_ / "fitted" / "mandible.obj"));
+  // The fitted meshes are forward's output for the fitted parameters (OBJ: 6 significant digits).
+  {
+    const std::vector<float> refit = io::read_npz(path("refit.npz")).at("vertices").to_vector<float>("vertices");
+    const TriMesh m = io::read_mesh(dir_ / "fitted" / "mandible.obj");
+    ASSERT_EQ(m.num_vertices(), 42);
+    double worst = 0;
+    for (int i = 0; i < 42; ++i)
+      for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(m.V(i, c) - refit[static_cast<std::size_t>(i) * 3 + c]));
+    EXPECT_LT(worst, 1e-3);
+  }
   ASSERT_EQ(run("fit --quiet " + path("posed") + " --model " + path("model.npz") +
                 " --parts face --lambda 0 -o " + path("fit0.json") + " --report " + path("fit0_report.json"))
                 .exit_code,
@@ -207,11 +230,17 @@ TEST_F(Cli, RegisterRigidWritesMeshAndReport) {
                           " --landmarks-target " + (b / "landmarks.mrk.json").string() + " -o " +
                           path("reg_out/m.ply") + " --report " + path("reg_out/m.json"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_TRUE(fs::exists(path("reg_out/m.ply")));
   std::ifstream in(path("reg_out/m.json"));
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_GT(j["surface_distance"]["count"].get<int>(), 1000);
   EXPECT_LT(j["surface_distance"]["mean_mm"].get<double>(), 5.0);
+  // The mesh is the template's topology, moved, with the per-vertex distances the report sums.
+  const TriMesh out = io::read_mesh(path("reg_out/m.ply")), templ = io::read_mesh(a / "mandible.ply");
+  ASSERT_EQ(out.num_vertices(), templ.num_vertices());
+  EXPECT_EQ(out.F, templ.F);
+  ASSERT_TRUE(out.vertex_scalars.count("distance_mm"));
+  EXPECT_NEAR(out.vertex_scalars.at("distance_mm").mean(), j["surface_distance"]["mean_mm"].get<double>(), 1e-9);
+  EXPECT_GT((out.V - templ.V).rowwise().squaredNorm().maxCoeff(), 0.0);  // it moved
 }
 
 // A closed sphere of radius 40 (in units of `unit` mm) as OBJ text, 12 x 24 quads split into
