@@ -64,7 +64,9 @@ struct HeadFitOptions {
   // placement.hpp: as given, centroids, principal axes; each refined by ICP) and read the
   // scan's units from its size (cm, inch, m). Off: the scan must be near the model frame, in mm.
   bool place = true;
-  MeshFitOptions closest_point{};  // rounds, trimming, rigid re-estimation
+  // Rounds, trimming, rigid re-estimation; stops when the RMS changes by under 1 micrometre (the
+  // library default, 0.1 um, took 16 rounds on the ICT face for the same 1.58 mm).
+  MeshFitOptions closest_point = {.tolerance_mm = 1e-3};
 };
 
 struct HeadFit {
