@@ -10,8 +10,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <tuple>
 #include <filesystem>
 #include <fstream>
@@ -60,22 +64,41 @@ bool has_meshes(const fs::path& d) {
   return false;
 }
 
-// Runs this binary with args; output to log. Returns the exit status (-signal when killed).
-int run_self(const std::vector<std::string>& args, const fs::path& log) {
+// Runs this binary with args; its output goes to log, and each line to on_line (progress).
+// Returns the exit status (-signal when killed).
+int run_self(const std::vector<std::string>& args, const fs::path& log,
+             const std::function<void(const std::string&)>& on_line = {}) {
   std::vector<std::string> argv_s{"/proc/self/exe"};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
   fs::create_directories(log.parent_path());
+  int fd[2];
+  SCULPTOR_CHECK(pipe(fd) == 0, IoError, "pipeline: cannot create a pipe ({})", std::strerror(errno));
   posix_spawn_file_actions_t fa;
   posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addclose(&fa, fd[0]);
+  posix_spawn_file_actions_adddup2(&fa, fd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&fa, fd[1], STDERR_FILENO);
+  posix_spawn_file_actions_addclose(&fa, fd[1]);
   pid_t pid = 0;
   const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
+  close(fd[1]);
+  if (rc != 0) close(fd[0]);
   SCULPTOR_CHECK(rc == 0, IoError, "pipeline: cannot start {} ({})", argv_s[1], std::strerror(rc));
+  std::ofstream out(log);
+  FILE* in = fdopen(fd[0], "r");
+  char* line = nullptr;
+  std::size_t cap = 0;
+  for (ssize_t n; (n = getline(&line, &cap, in)) > 0;) {
+    out.write(line, n);
+    out.flush();
+    if (on_line) on_line(std::string(line, static_cast<std::size_t>(n) - (line[n - 1] == '\n')));
+  }
+  std::free(line);
+  std::fclose(in);
   int status = 0;
   waitpid(pid, &status, 0);
   if (WIFEXITED(status)) return WEXITSTATUS(status);
@@ -187,7 +210,11 @@ int run_pipeline(const PipelineOptions& o) {
                                "--stages", o.stages};
   if (o.threads > 0) reg.insert(reg.end(), {"--threads", std::to_string(o.threads)});
   if (o.force) reg.push_back("--force");
-  const int reg_rc = run_self(reg, logs / "register.log");
+  // register batch's own progress lines ([k/N] ... about S s left), passed on.
+  const int reg_rc = run_self(reg, logs / "register.log", [](const std::string& l) {
+    const auto at = l.find("register batch: [");
+    if (at != std::string::npos) spdlog::info("pipeline: [2/4 register] {}", l.substr(at + 16));
+  });
   summary["stages"]["register"] = {{"seconds", since(t2)}, {"exit_code", reg_rc}};
   if (fs::exists(registered / "summary.json")) {
     const nlohmann::json rs = nlohmann::json::parse(read_file_bytes(registered / "summary.json"));
