@@ -15,17 +15,25 @@ namespace {
 
 const std::filesystem::path kIct = "../shared/data/ict-facekit/generic_neutral_mesh.obj";
 
-void BM_FitRealFaceWithoutLandmarks(benchmark::State& state) {
+// The built-in model and the ICT face as a scan; false (the benchmark skipped) where it is absent.
+bool setup(benchmark::State& state, const sculptor::SculptorModel*& model, sculptor::Scan& scan) {
   if (!std::filesystem::exists(kIct)) {
     state.SkipWithError("../shared/data/ict-facekit absent (run from the repository root)");
-    return;
+    return false;
   }
-  static const sculptor::SculptorModel model = sculptor::load();
-  sculptor::Scan scan;
+  static const sculptor::SculptorModel m = sculptor::load();
+  model = &m;
   scan.source = kIct.string();
   scan.parts.emplace_back("face", sculptor::io::read_mesh(kIct));
+  return true;
+}
+
+void BM_FitRealFaceWithoutLandmarks(benchmark::State& state) {
+  const sculptor::SculptorModel* model = nullptr;
+  sculptor::Scan scan;
+  if (!setup(state, model, scan)) return;
   for (auto _ : state) {
-    const sculptor::HeadFit f = sculptor::fit(model, scan);
+    const sculptor::HeadFit f = sculptor::fit(*model, scan);
     benchmark::DoNotOptimize(f.vertices.data());
     state.counters["converged"] = f.converged ? 1.0 : 0.0;
     state.counters["rounds"] = f.report["rounds"].get<double>();
@@ -39,20 +47,15 @@ BENCHMARK(BM_FitRealFaceWithoutLandmarks)->Unit(benchmark::kMillisecond)->Iterat
 // The baseline: what `sculptor fit` did before the placement search (the scan as given, in its
 // units, the library's 1e-4 mm tolerance), side by side.
 void BM_FitRealFaceAsGivenBaseline(benchmark::State& state) {
-  if (!std::filesystem::exists(kIct)) {
-    state.SkipWithError("../shared/data/ict-facekit absent (run from the repository root)");
-    return;
-  }
-  static const sculptor::SculptorModel model = sculptor::load();
+  const sculptor::SculptorModel* model = nullptr;
   sculptor::Scan scan;
-  scan.source = kIct.string();
-  scan.parts.emplace_back("face", sculptor::io::read_mesh(kIct));
+  if (!setup(state, model, scan)) return;
   sculptor::HeadFitOptions o;
   o.place = false;
   o.closest_point = {};
   for (auto _ : state) {
     try {
-      const sculptor::HeadFit f = sculptor::fit(model, scan, o);
+      const sculptor::HeadFit f = sculptor::fit(*model, scan, o);
       state.counters["converged"] = f.converged ? 1.0 : 0.0;
       state.counters["face_rms_mm"] = f.report["parts"]["face"]["model_to_scan_rms_mm"].get<double>();
     } catch (const std::exception& e) {
