@@ -3,7 +3,6 @@
 // evaluate-model). Each stage runs as a child process of this binary, so that one case that
 // fails (or crashes) is reported and the batch goes on; each case's output appears atomically
 // (written to a temporary folder, then renamed), and a rerun skips what is done.
-#include <fcntl.h>
 #include <spawn.h>
 #include <spdlog/spdlog.h>
 #include <sys/wait.h>

@@ -184,20 +184,11 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   // The template's landmarks carried to the registered mesh (those on this part's surface):
   // OUT's stem + .landmarks.mrk.json.
   int transferred = 0;
-  if (T.landmarks && !T.landmarks->names.empty()) {
-    const Eigen::VectorXd off = sr::surface_distances(T.landmarks->points, templ);
-    io::LandmarkSet moved;
-    Eigen::MatrixX3d on(0, 3);
-    for (Eigen::Index i = 0; i < off.size(); ++i) {
-      if (off(i) > kLandmarkOffSurfaceMm) continue;
-      moved.names.push_back(T.landmarks->names[static_cast<std::size_t>(i)]);
-      on.conservativeResize(on.rows() + 1, 3);
-      on.bottomRows(1) = T.landmarks->points.row(i);
-    }
-    if (!moved.names.empty()) {
-      moved.points = sr::evaluate_locations(r.mesh.V, r.mesh.F, sr::locate_on_surface(templ, on));
-      const fs::path lm_out = fs::path(o.out).replace_extension(".landmarks.mrk.json");
-      io::write_landmarks(lm_out, moved);
+  if (T.landmarks) {
+    const SurfaceLandmarks on = landmarks_on_surface(templ, *T.landmarks, kLandmarkOffSurfaceMm);
+    if (!on.names.empty()) {
+      const io::LandmarkSet moved{on.names, sr::evaluate_locations(r.mesh.V, r.mesh.F, on.on_surface)};
+      io::write_landmarks(fs::path(o.out).replace_extension(".landmarks.mrk.json"), moved);
       transferred = static_cast<int>(moved.names.size());
     }
   }
@@ -214,8 +205,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   if (prior_fit)
     j["shape_prior"] = {{"components", T.prior->components()}, {"iterations", prior_fit->iterations},
                         {"mean_distance_mm", prior_fit->mean_distance_mm}, {"seconds", prior_fit->seconds}};
-  if (reg.placement)
-  {
+  if (reg.placement) {
     j["placement"] = {{"chosen", reg.placement->chosen}, {"score_mm", reg.placement->score_mm},
                       {"candidate_scores_mm", reg.placement->candidate_scores_mm},
                       {"candidate_names", reg.placement->candidate_names}};

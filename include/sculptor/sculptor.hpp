@@ -98,6 +98,15 @@ struct PartTemplate {
 };
 PartTemplate part_template(const SculptorModel& model, const std::string& part);
 
+// The landmarks within max_off_surface_mm of a mesh's surface (in their order) and where they lie
+// on it (a set may hold every part's points; this part's are the ones on its surface).
+struct SurfaceLandmarks {
+  std::vector<std::string> names;
+  std::vector<registration::SurfaceLocation> on_surface;
+};
+SurfaceLandmarks landmarks_on_surface(const TriMesh& mesh, const io::LandmarkSet& landmarks,
+                                      double max_off_surface_mm);
+
 // Landmarks present in both sets, matched by name (the scan's multiplied by scan_scale); those
 // farther than max_off_surface_mm from the template's surface are dropped (a landmark set may
 // hold every part's points). `names` gets the names kept. When fewer than 3 are left: throws

@@ -138,37 +138,39 @@ PartTemplate part_template(const SculptorModel& m, const std::string& part) {
   return t;
 }
 
+SurfaceLandmarks landmarks_on_surface(const TriMesh& mesh, const io::LandmarkSet& landmarks,
+                                      double max_off_surface_mm) {
+  SurfaceLandmarks out;
+  if (landmarks.names.empty()) return out;
+  const Eigen::VectorXd off = registration::surface_distances(landmarks.points, mesh);
+  Eigen::MatrixX3d kept(0, 3);
+  for (Eigen::Index i = 0; i < off.size(); ++i) {
+    if (off(i) > max_off_surface_mm) continue;
+    out.names.push_back(landmarks.names[static_cast<size_t>(i)]);
+    kept.conservativeResize(kept.rows() + 1, 3);
+    kept.bottomRows(1) = landmarks.points.row(i);
+  }
+  out.on_surface = registration::locate_on_surface(mesh, kept);
+  return out;
+}
+
 registration::LandmarkPairs match_landmarks(const TriMesh& templ, const io::LandmarkSet& a, const io::LandmarkSet& b,
                                             double target_scale, double max_off_surface_mm, const std::string& what,
                                             std::vector<std::string>& names, bool required) {
   std::map<std::string, Eigen::Index> in_b;
   for (size_t i = 0; i < b.names.size(); ++i) in_b[b.names[i]] = static_cast<Eigen::Index>(i);
-  std::vector<std::string> shared;
-  Eigen::MatrixX3d on_template(0, 3), on_target(0, 3);
+  io::LandmarkSet shared;
+  shared.points.resize(0, 3);
   for (size_t i = 0; i < a.names.size(); ++i) {
-    const auto it = in_b.find(a.names[i]);
-    if (it == in_b.end()) continue;
-    shared.push_back(a.names[i]);
-    on_template.conservativeResize(on_template.rows() + 1, 3);
-    on_template.bottomRows(1) = a.points.row(static_cast<Eigen::Index>(i));
-    on_target.conservativeResize(on_target.rows() + 1, 3);
-    on_target.bottomRows(1) = b.points.row(it->second) * target_scale;
+    if (!in_b.count(a.names[i])) continue;
+    shared.names.push_back(a.names[i]);
+    shared.points.conservativeResize(shared.points.rows() + 1, 3);
+    shared.points.bottomRows(1) = a.points.row(static_cast<Eigen::Index>(i));
   }
   // A landmark set may hold every part's points: those off this template's surface are dropped.
-  const Eigen::VectorXd off = shared.empty() ? Eigen::VectorXd() : registration::surface_distances(on_template, templ);
-  Eigen::MatrixX3d kept_template(0, 3);
-  registration::LandmarkPairs kept;
-  kept.on_target.resize(0, 3);
-  names.clear();
-  for (Eigen::Index i = 0; i < off.size(); ++i) {
-    if (off(i) > max_off_surface_mm) continue;
-    names.push_back(shared[static_cast<size_t>(i)]);
-    kept_template.conservativeResize(kept_template.rows() + 1, 3);
-    kept_template.bottomRows(1) = on_template.row(i);
-    kept.on_target.conservativeResize(kept.on_target.rows() + 1, 3);
-    kept.on_target.bottomRows(1) = on_target.row(i);
-  }
-  spdlog::info("register: {} landmarks matched by name, {} on the template surface", shared.size(), names.size());
+  SurfaceLandmarks on = landmarks_on_surface(templ, shared, max_off_surface_mm);
+  names = on.names;
+  spdlog::info("register: {} landmarks matched by name, {} on the template surface", shared.names.size(), names.size());
   if (names.size() < 3 && !required) {
     spdlog::warn("register: {} share {} landmark names within {} mm of the template surface (3 needed): "
                  "registering without landmarks", what, names.size(), max_off_surface_mm);
@@ -178,7 +180,11 @@ registration::LandmarkPairs match_landmarks(const TriMesh& templ, const io::Land
   SCULPTOR_CHECK(names.size() >= 3, InvalidArgument,
                  "register: {} share {} landmark names within {} mm of the template surface; at least 3 are needed",
                  what, names.size(), max_off_surface_mm);
-  kept.on_template = registration::locate_on_surface(templ, kept_template);
+  registration::LandmarkPairs kept;
+  kept.on_template = std::move(on.on_surface);
+  kept.on_target.resize(static_cast<Eigen::Index>(names.size()), 3);
+  for (std::size_t i = 0; i < names.size(); ++i)
+    kept.on_target.row(static_cast<Eigen::Index>(i)) = b.points.row(in_b.at(names[i])) * target_scale;
   return kept;
 }
 

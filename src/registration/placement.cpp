@@ -58,12 +58,6 @@ std::pair<Eigen::MatrixX3d, Eigen::MatrixX3d> strided(const TriMesh& mesh, int m
 
 }  // namespace
 
-double placement_score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const TriMesh& scan,
-                       double cap_mm, int threads) {
-  const SurfaceIndex index(scan);
-  return score(V, N, index, cap_mm, threads);
-}
-
 Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const PlacementOptions& o) {
   o.validate();
   SCULPTOR_CHECK(templ.V.rows() >= 3 && scan.V.rows() >= 3, InvalidArgument,

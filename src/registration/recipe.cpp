@@ -72,14 +72,16 @@ PartRegistration register_part(const TriMesh& template_mesh, const TriMesh& scan
                    scan_name, (scan_in.V.colwise().maxCoeff() - scan_in.V.colwise().minCoeff()).norm(), template_size,
                    out.scan_unit_scale == 10 ? "cm" : out.scan_unit_scale == 1000 ? "m" : "inches", out.scan_unit_scale);
     }
-    out.scan_repair = inspect_mesh(scan, o.repair);
+    // One repair, on a copy: kept unless strict refuses what it found.
+    TriMesh repaired = scan;
+    out.scan_repair = repair_mesh(repaired, o.repair);
     const bool defects = out.scan_repair.changed();
     SCULPTOR_CHECK(!o.strict || (!defects && out.scan_unit_scale == 1.0), InvalidArgument,
                    "{}: {}{} (strict: repair the mesh first, or register without --strict)", scan_name,
                    defects ? out.scan_repair.summary() : std::string("no defects"),
                    out.scan_unit_scale != 1.0 ? fmt::format("; its size suggests units {}x smaller than mm", out.scan_unit_scale) : std::string());
     if (defects) {
-      out.scan_repair = repair_mesh(scan, o.repair);
+      scan = std::move(repaired);
       spdlog::warn("{}: repaired: {}", scan_name, out.scan_repair.summary());
     }
   }

@@ -38,8 +38,4 @@ struct Placement {
 
 Placement place_rigidly(const TriMesh& template_mesh, const TriMesh& scan, const PlacementOptions& o = {});
 
-// The placement score of template vertices V (already moved) with normals N against the scan.
-double placement_score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const TriMesh& scan,
-                       double cap_mm, int threads = 0);
-
 }  // namespace sculptor::registration
