@@ -95,6 +95,9 @@ sculptor_add_module(learning DEPS sculptor::model sculptor::anatomy sculptor::re
 find_path(LBFGSPP_INCLUDE_DIR LBFGSB.h REQUIRED)
 target_include_directories(sculptor_learning SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DIR})
 sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
+# The built-in default model: built by learning from a synthetic LUCY, cached on first use. Its
+# own module so that model (load, evaluate, fit) never pulls learning, anatomy or render.
+sculptor_add_module(builtin DEPS sculptor::learning)
 
 # CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to
 # src/volume/*.cpp: their headers are slow to compile, so no public header includes them.
@@ -123,7 +126,7 @@ endif()
 
 # The front door (include/sculptor/sculptor.hpp): load, evaluate, fit, register, segment in one
 # call each. sculptor::sculptor is what an application links.
-sculptor_add_module(api DEPS sculptor::volume sculptor::registration sculptor::learning)
+sculptor_add_module(api DEPS sculptor::volume sculptor::registration sculptor::builtin)
 add_library(sculptor_sculptor INTERFACE)
 target_link_libraries(sculptor_sculptor INTERFACE sculptor::api)
 add_library(sculptor::sculptor ALIAS sculptor_sculptor)
@@ -132,7 +135,7 @@ add_library(sculptor::sculptor ALIAS sculptor_sculptor)
 # sculptor::sculptor (README, "From C++").
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning eval volume registration api)
+set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning builtin eval volume registration api)
 foreach(m IN LISTS SCULPTOR_INSTALLED_MODULES)
   set_target_properties(sculptor_${m} PROPERTIES EXPORT_NAME ${m})
   target_include_directories(sculptor_${m} INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -12,7 +12,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 #include "sculptor/volume/segment.hpp"
 
 namespace {
@@ -46,7 +46,7 @@ const VolumeI16& soft_window_ct() {
 }
 
 const SculptorModel& default_model() {
-  static const SculptorModel m = learning::load_default_model();
+  static const SculptorModel m = builtin::load_default_model();
   return m;
 }
 

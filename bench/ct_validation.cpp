@@ -22,7 +22,7 @@
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/io/mesh_io.hpp"
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
 
@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   const std::uint64_t first = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 100;
   const std::filesystem::path dump = argc > 3 ? argv[3] : "";
   const bool plain = argc > 4 && std::string(argv[4]) == "plain";
-  const SculptorModel model = plain ? SculptorModel{} : learning::load_default_model();
+  const SculptorModel model = plain ? SculptorModel{} : builtin::load_default_model();
   volume::SegmentOptions options;
   options.model = plain ? nullptr : &model;
   std::printf("| volume | mandible mean / p95 (mm) | maxilla mean / p95 (mm) | face mean / p95 (mm) | "

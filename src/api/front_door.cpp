@@ -7,7 +7,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/io/mesh_io.hpp"
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "sculptor/registration/metrics.hpp"
@@ -18,7 +18,7 @@ namespace sculptor {
 namespace fs = std::filesystem;
 
 SculptorModel load(const fs::path& path) {
-  return path.empty() ? learning::load_default_model() : load_model(path);
+  return path.empty() ? builtin::load_default_model() : load_model(path);
 }
 
 ModelParams zero_params(const SculptorModel& model) {
@@ -208,10 +208,10 @@ PartRegistrationResult register_part(const SculptorModel& model, const std::stri
 volume::Segmentation segment_ct(const fs::path& ct, const SegmentCtOptions& options) {
   const VolumeI16 v = volume::read_volume(ct);
   volume::SegmentOptions so = options.segment;
-  std::optional<SculptorModel> builtin;
+  std::optional<SculptorModel> guide;
   if (options.model_guide && so.model == nullptr) {
-    builtin = learning::load_default_model();
-    so.model = &*builtin;
+    guide = builtin::load_default_model();
+    so.model = &*guide;
   }
   if (!options.model_guide) so.model = nullptr;
   return volume::segment_ct(v, so);

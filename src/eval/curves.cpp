@@ -1,28 +1,14 @@
 #include "sculptor/eval/curves.hpp"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <random>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/pca.hpp"
 
 namespace sculptor::eval {
 namespace {
-
-// Eigenpairs of a symmetric PSD matrix, descending; negative round-off clamped to zero.
-struct EigenDesc {
-  Eigen::VectorXd values;
-  Eigen::MatrixXd vectors;
-};
-EigenDesc eigen_desc(const Eigen::MatrixXd& K) {
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(K);
-  SCULPTOR_CHECK(eig.info() == Eigen::Success, NumericalError, "space_curves: eigen-decomposition failed");
-  EigenDesc out;
-  out.values = eig.eigenvalues().reverse().cwiseMax(0.0);
-  out.vectors = eig.eigenvectors().rowwise().reverse();
-  return out;
-}
 
 void mean_sd(const std::vector<double>& v, double& mean, double& sd) {
   mean = 0;
@@ -55,7 +41,7 @@ SpaceCurves space_curves(const Eigen::MatrixXd& X, bool centred, const CurveOpti
     const Eigen::VectorXd r = G.rowwise().mean();
     K = G - r.replicate(1, N) - r.transpose().replicate(N, 1) + Eigen::MatrixXd::Constant(N, N, r.mean());
   }
-  const EigenDesc full = eigen_desc(K);
+  const SymmetricEigen full = symmetric_eigen_descending(K);
   const int available = static_cast<int>(centred ? N - 1 : N);
   const int kmax = o.max_components == -1 ? available : std::min(o.max_components, available);
   const double dof = centred ? static_cast<double>(N - 1) : static_cast<double>(N);
@@ -93,7 +79,7 @@ SpaceCurves space_curves(const Eigen::MatrixXd& X, bool centred, const CurveOpti
       proj = gi - r - Eigen::VectorXd::Constant(m, mu_x) + Eigen::VectorXd::Constant(m, mu_mu);
       yy = G(i, i) - 2 * mu_x + mu_mu;
     }
-    const EigenDesc e = eigen_desc(KJ);
+    const SymmetricEigen e = symmetric_eigen_descending(KJ);
     double residual = yy;
     for (int k = 1; k <= kmax; ++k) {
       if (k <= kgen && e.values(k - 1) > 1e-12 * std::max(e.values(0), 1e-300)) {

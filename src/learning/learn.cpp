@@ -3,7 +3,6 @@
 #include <omp.h>
 #include <spdlog/spdlog.h>
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -56,35 +55,6 @@ void skinning_weights_by_rule(SculptorModel& m, int nm, int nx) {
 }
 
 }  // namespace
-
-Pca pca(const Eigen::MatrixXd& X, int k, bool centred) {
-  const Eigen::Index N = X.rows();
-  SCULPTOR_CHECK(N >= 2 && k >= 1 && k <= (centred ? N - 1 : N), InvalidArgument,
-                 "pca: {} samples cannot give {} {} components", N, k,
-                 centred ? "centred" : "uncentred");
-  SCULPTOR_CHECK(X.allFinite(), InvalidArgument, "pca: the samples contain NaN or Inf");
-  Pca out;
-  out.mean =
-      centred ? Eigen::VectorXd(X.colwise().mean().transpose()) : Eigen::VectorXd::Zero(X.cols());
-  const Eigen::MatrixXd Y = X.rowwise() - out.mean.transpose();
-  // Gram matrix trick: N x N eigenproblem instead of D x D (D = 3V is ~10^5).
-  const Eigen::MatrixXd G = Y * Y.transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(G);
-  SCULPTOR_CHECK(eig.info() == Eigen::Success, NumericalError, "pca: eigen-decomposition failed");
-  const double dof = centred ? static_cast<double>(N - 1) : static_cast<double>(N);
-  out.total_variance = std::max(0.0, eig.eigenvalues().sum()) / dof;
-  out.components.resize(X.cols(), k);
-  out.variance.resize(k);
-  for (int c = 0; c < k; ++c) {
-    const Eigen::Index e = N - 1 - c;  // eigenvalues ascend
-    const double lambda = std::max(eig.eigenvalues()(e), 0.0);
-    out.variance(c) = lambda / dof;
-    out.components.col(c) =
-        lambda > 0 ? Eigen::VectorXd(Y.transpose() * eig.eigenvectors().col(e) / std::sqrt(lambda))
-                   : Eigen::VectorXd::Zero(X.cols());
-  }
-  return out;
-}
 
 void NeutralisationOptions::validate() const {
   SCULPTOR_CHECK(iterations >= 1 && fit_shape >= 1 && fit_trait >= 1 && identity_components >= 1,

@@ -1,11 +1,11 @@
 #include "sculptor/registration/shape_prior.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/SVD>
 #include <chrono>
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/pca.hpp"
 #include "sculptor/registration/surface_index.hpp"
 #include "setup.hpp"
 #include "threads.hpp"
@@ -32,31 +32,28 @@ ShapePrior build_shape_prior(const std::vector<Eigen::MatrixX3d>& shapes, int ma
                  "shape prior: variance_kept {} outside (0, 1]", variance_kept);
   const Eigen::Index n = shapes[0].rows();
   const Eigen::Index m = static_cast<Eigen::Index>(shapes.size());
-  Eigen::MatrixXd X(3 * n, m);
+  Eigen::MatrixXd X(m, 3 * n);  // one shape per row, xyz interleaved
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::MatrixX3d& s = shapes[static_cast<size_t>(j)];
     SCULPTOR_CHECK(s.rows() == n && s.allFinite(), InvalidArgument,
                    "shape prior: shape {} has {} vertices (expected {}) or non-finite values", j,
                    s.rows(), n);
-    for (Eigen::Index i = 0; i < n; ++i) X.block<3, 1>(3 * i, j) = s.row(i).transpose();
+    for (Eigen::Index i = 0; i < n; ++i) X.block<1, 3>(j, 3 * i) = s.row(i);
   }
-  ShapePrior p;
-  p.mean = X.rowwise().mean();
-  X.colwise() -= p.mean;
-  // Thin SVD of the centred data (3N x M, M small): X = U S V^T, component std = S / sqrt(M - 1).
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(X, Eigen::ComputeThinU);
-  const Eigen::VectorXd& sv = svd.singularValues();
-  const double total = sv.squaredNorm();
+  const Pca all = pca(X, static_cast<int>(std::min<Eigen::Index>(max_components, m - 1)), true);
+  // Components kept until variance_kept of the total is explained; those below round-off of
+  // the largest (1e-12 of its variance, the Gram matrix's precision) are not variation.
   int k = 0;
   double kept = 0;
-  while (k < std::min<Eigen::Index>(max_components, sv.size()) && sv(k) > 1e-9 * sv(0) &&
-         (total <= 0 || kept / total < variance_kept)) {
-    kept += sv(k) * sv(k);
+  while (k < all.variance.size() && all.variance(k) > 1e-12 * all.variance(0) &&
+         (all.total_variance <= 0 || kept / all.total_variance < variance_kept)) {
+    kept += all.variance(k);
     ++k;
   }
   SCULPTOR_CHECK(k >= 1, InvalidArgument, "shape prior: the shapes do not vary");
-  p.basis =
-      svd.matrixU().leftCols(k) * (sv.head(k) / std::sqrt(static_cast<double>(m - 1))).asDiagonal();
+  ShapePrior p;
+  p.mean = all.mean;
+  p.basis = all.components.leftCols(k) * all.variance.head(k).cwiseSqrt().asDiagonal();
   return p;
 }
 

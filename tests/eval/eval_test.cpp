@@ -101,7 +101,7 @@ TEST(Curves, MatchBruteForce) {
     const se::SpaceCurves c = se::space_curves(X, centred, co);
     const int K = centred ? N - 1 : N;
     ASSERT_EQ(static_cast<int>(c.components.size()), K);
-    const sl::Pca all = sl::pca(X, K, centred);
+    const sculptor::Pca all = sculptor::pca(X, K, centred);
     double cum = 0;
     for (int k = 0; k < K; ++k) {
       cum += all.variance(k);
@@ -114,7 +114,7 @@ TEST(Curves, MatchBruteForce) {
         Eigen::MatrixXd rest(N - 1, D);
         for (int j = 0, r = 0; j < N; ++j)
           if (j != i) rest.row(r++) = X.row(j);
-        const sl::Pca p = sl::pca(rest, k, centred);
+        const sculptor::Pca p = sculptor::pca(rest, k, centred);
         const Eigen::VectorXd y = X.row(i).transpose() - p.mean;
         const Eigen::VectorXd res = y - p.components * (p.components.transpose() * y);
         sum += std::sqrt(res.squaredNorm() / (D / 3.0));

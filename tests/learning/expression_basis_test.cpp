@@ -48,7 +48,7 @@ double mean_distance(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const E
 TEST(Neutralise, RecoversExactExpressionWeightsAndClampsThem) {
   const int D = 300, k = 4, n = 6;
   std::srand(3);
-  sl::Pca id;
+  sculptor::Pca id;
   id.mean = Eigen::VectorXd::Random(D);
   const Eigen::MatrixXd Q = Eigen::MatrixXd::Random(D, k).householderQr().householderQ() * Eigen::MatrixXd::Identity(D, k);
   id.components = Q;
@@ -111,7 +111,7 @@ TEST(ExpressionBasis, NeutralisationBringsExpressionScansCloserToTheirNeutralFac
   const sculptor::ModelPart& face = d.part("face");
   const Eigen::Index f0 = 3 * face.first_vertex, nf = 3 * face.num_vertices;
   const int train = 20;
-  const sl::Pca id = sl::pca(d.post.topRows(train).middleCols(f0, nf), train - 1, true);
+  const sculptor::Pca id = sculptor::pca(d.post.topRows(train).middleCols(f0, nf), train - 1, true);
   sa::Subject mean = sa::generate_subject({}, {sa::AnatomyResolution::coarse(), 0});
   for (int v = 0; v < face.num_vertices; ++v) mean.face.V.row(v) = id.mean.segment<3>(3 * v).transpose();
   const sl::ExpressionBasis b = sl::transfer_expressions(mean.face, mean.ibug68, *ict());

@@ -14,7 +14,7 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/geometry.hpp"
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 #include "sculptor/volume/model_guide.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
@@ -32,7 +32,7 @@ const Case& held_out() {
 }
 
 const SculptorModel& model() {
-  static const SculptorModel m = learning::load_default_model();
+  static const SculptorModel m = builtin::load_default_model();
   return m;
 }
 

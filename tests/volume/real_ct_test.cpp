@@ -10,7 +10,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 #include "sculptor/volume/read_volume.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
@@ -58,7 +58,7 @@ TEST_P(RealCt, EncodingOrientationAndJawsOnRealHeads) {
   const VolumeI16 ct = volume::read_volume(path, {}, &info);
   volume::SegmentOptions so;
   so.calibration.stored_is_hu = info.format == "dicom";  // as `sculptor ct segment` does
-  static const SculptorModel model = learning::load_default_model();  // the CLI's default guide
+  static const SculptorModel model = builtin::load_default_model();  // the CLI's default guide
   so.model = &model;
   const volume::Segmentation s = volume::segment_ct(ct, so);
   const nlohmann::json j = s.report.to_json();

@@ -14,7 +14,7 @@
 #include "sculptor/learning/face_only.hpp"
 #include "sculptor/learning/joint_pose_learning.hpp"
 #include "sculptor/learning/neutralise.hpp"
-#include "sculptor/learning/pca.hpp"
+#include "sculptor/core/pca.hpp"
 #include "sculptor/learning/pose_learning.hpp"
 #include "sculptor/model/model.hpp"
 

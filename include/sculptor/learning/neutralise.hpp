@@ -9,7 +9,7 @@
 // not yet registered and have nothing to do here.
 #include <Eigen/Core>
 
-#include "sculptor/learning/pca.hpp"
+#include "sculptor/core/pca.hpp"
 
 namespace sculptor::learning {
 

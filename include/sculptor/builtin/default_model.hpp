@@ -13,9 +13,9 @@
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/model/model.hpp"
 
-namespace sculptor::learning {
+namespace sculptor::builtin {
 
-struct PopulationModelOptions {
+struct DefaultModelOptions {
   int num_subjects = 72;  // LUCY: 72 subjects, pre- and post-operative (paper, "Building LUCY")
   std::uint64_t seed = 1;
   int num_shape = 50;  // the official release: 50 shape and 10 trait components
@@ -29,7 +29,7 @@ struct PopulationModelOptions {
   void validate() const;
 };
 
-SculptorModel build_population_model(const PopulationModelOptions& options = {});
+SculptorModel build_default_model(const DefaultModelOptions& options = {});
 
 // $SCULPTOR_CACHE_DIR, else $XDG_CACHE_HOME/sculptor, else ~/.cache/sculptor, with the file
 // name carrying the model format and builder version.
@@ -37,4 +37,4 @@ std::filesystem::path default_model_path();
 // Loads the cached default model, building and caching it first when absent (about 15 s).
 SculptorModel load_default_model();
 
-}  // namespace sculptor::learning
+}  // namespace sculptor::builtin

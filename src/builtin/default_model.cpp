@@ -1,4 +1,4 @@
-#include "sculptor/learning/population_model.hpp"
+#include "sculptor/builtin/default_model.hpp"
 
 #include <omp.h>
 #include <spdlog/spdlog.h>
@@ -9,34 +9,34 @@
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/model_io.hpp"
 
-namespace sculptor::learning {
+namespace sculptor::builtin {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
 constexpr int kBuilderVersion = 12;  // 10: fold-free sheets and surgery blends; 11: thin ramus; 12: no symphysis groove
 }  // namespace
 
-void PopulationModelOptions::validate() const {
+void DefaultModelOptions::validate() const {
   SCULPTOR_CHECK(num_subjects >= 3, InvalidArgument,
-                 "PopulationModelOptions.num_subjects is {}, expected >= 3", num_subjects);
+                 "DefaultModelOptions.num_subjects is {}, expected >= 3", num_subjects);
   SCULPTOR_CHECK(num_shape >= 1 && num_shape <= num_subjects - 1, InvalidArgument,
-                 "PopulationModelOptions.num_shape is {}, expected 1..{} (subjects - 1)", num_shape,
+                 "DefaultModelOptions.num_shape is {}, expected 1..{} (subjects - 1)", num_shape,
                  num_subjects - 1);
   SCULPTOR_CHECK(num_trait >= 1 && num_trait <= num_subjects, InvalidArgument,
-                 "PopulationModelOptions.num_trait is {}, expected 1..{} (subjects)", num_trait,
+                 "DefaultModelOptions.num_trait is {}, expected 1..{} (subjects)", num_trait,
                  num_subjects);
   resolution.validate();
   SCULPTOR_CHECK(texture_size >= 16 && texture_size <= 2048, InvalidArgument,
-                 "PopulationModelOptions.texture_size is {}, expected 16..2048", texture_size);
+                 "DefaultModelOptions.texture_size is {}, expected 16..2048", texture_size);
   SCULPTOR_CHECK(appearance_samples >= 2 && appearance_components >= 1, InvalidArgument,
-                 "PopulationModelOptions: appearance_samples {} (>= 2) and appearance_components "
+                 "DefaultModelOptions: appearance_samples {} (>= 2) and appearance_components "
                  "{} (>= 1)",
                  appearance_samples, appearance_components);
 }
 
-SculptorModel build_population_model(const PopulationModelOptions& o) {
+SculptorModel build_default_model(const DefaultModelOptions& o) {
   o.validate();
-  SyntheticDatasetOptions data_options;
+  learning::SyntheticDatasetOptions data_options;
   data_options.num_subjects = o.num_subjects;
   data_options.seed = o.seed;
   data_options.resolution = o.resolution;
@@ -44,21 +44,21 @@ SculptorModel build_population_model(const PopulationModelOptions& o) {
   // non-neutral scans existed: it stays what it was (no kBuilderVersion bump) and needs no
   // neutralisation stage (LearnOptions.neutralise is off by default).
   data_options.nonneutral_fraction = 0;
-  const RegisteredDataset data = synthetic_dataset(data_options);
+  const learning::RegisteredDataset data = learning::synthetic_dataset(data_options);
   spdlog::info("default model: {} synthetic subjects (pre- and post-op) generated", o.num_subjects);
-  LearnOptions learn;
+  learning::LearnOptions learn;
   learn.num_shape = o.num_shape;
   learn.num_trait = o.num_trait;
   learn.name = "sculptor-default";
-  SculptorModel m = learn_model(data, learn);
+  SculptorModel m = learning::learn_model(data, learn);
   m.uv = anatomy::face_uv(o.resolution).cast<float>();
-  AppearanceOptions ao;
+  learning::AppearanceOptions ao;
   ao.width = ao.height = o.texture_size;
   ao.procedural_samples = o.appearance_samples;
   ao.variants_per_texture = 0;
   ao.max_components = o.appearance_components;
   ao.seed = o.seed;
-  build_appearance(m, ao);  // no makehuman_dir: procedural only
+  learning::build_appearance(m, ao);  // no makehuman_dir: procedural only
   m.provenance = fmt::format("built-in default: {} synthetic LUCY subjects (seed {}); {}",
                              o.num_subjects, o.seed, m.provenance);
   return m;
@@ -84,7 +84,7 @@ SculptorModel load_default_model() {
   if (std::filesystem::exists(path)) return load_model(path);
   spdlog::info("default model: not cached yet; building it once into {} (about 15 s)",
                path.string());
-  const SculptorModel m = build_population_model();
+  const SculptorModel m = build_default_model();
   std::error_code ec;
   std::filesystem::create_directories(path.parent_path(), ec);
   SCULPTOR_CHECK(!ec, IoError, "{}: cannot create the cache folder: {}",
@@ -93,4 +93,4 @@ SculptorModel load_default_model() {
   return m;
 }
 
-}  // namespace sculptor::learning
+}  // namespace sculptor::builtin
