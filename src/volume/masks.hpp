@@ -2,7 +2,7 @@
 // Mask operations of the CT pipeline on plain uint8 / int32 arrays over a voxel box: labelling,
 // hole filling, box morphology, breadth-first growth. Written here rather than with ITK filters:
 // each is a few lines of textbook flood fill, and ITK's filter templates would cost minutes of
-// compile time per translation unit on 2 cores (segment.cpp has the longer note).
+// compile time per translation unit on 2 cores, and they run on a crop around the bone.
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
@@ -25,6 +25,13 @@ struct Grid {
     return {i, static_cast<int>(q % dims.y()), static_cast<int>(q / dims.y())};
   }
 };
+
+// World position (model frame, mm) of voxel p of a volume on grid g (g.dims == v.dims).
+template <class T>
+Eigen::Vector3d voxel_world(const Volume<T>& v, const Grid& g, std::size_t p) {
+  const Eigen::Vector3i c = g.ijk(p);
+  return v.world(c.x(), c.y(), c.z());
+}
 
 // Breadth-first growth over the 6 face neighbours for `steps` voxel steps from `front`:
 // `join(p, q)` says whether neighbour q of front voxel p joins the next front (and marks it).

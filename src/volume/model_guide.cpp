@@ -138,7 +138,7 @@ SkullFit fit_skull(const SculptorModel& model, const TriMesh& mandible, const Tr
   // radius, one-sided (model -> scan). When the split gave no mandible worth the name (less than a
   // third of the model mandible's area: the chin seed missed, the jaws stayed one piece) or the
   // mandible alone cannot be placed, both model jaws are placed on all the bone instead, and the
-  // re-split by the fitted jaws (segment.cpp) recovers the mandible.
+  // re-split by the fitted jaws (model_cut.cpp) recovers the mandible.
   const Eigen::Vector3d model_centre =
       model.v_template.middleRows(pm.first_vertex, pm.num_vertices).cast<double>().colwise().mean().transpose();
   FitOptions coarse;

@@ -2,24 +2,30 @@
 // CT to meshes (`sculptor ct segment`): bone and skin segmentation, mandible / maxilla
 // separation and surfaces, with a report of what was done (docs/ct-validation.md).
 //
-// Steps (each timed in the report):
+// segment_ct is a composition of the steps' functions, each callable on its own (the headers
+// named below); steps (each timed in the report):
 //  0. intensity calibration (calibrate.hpp: HU, HU + 1024, raw, 8-bit windows; levels from the
 //     histogram) and orientation from anatomy (orient.hpp: up, forward from the head itself);
-//  1. histogram: air, soft-tissue and cortical-bone peaks; bone threshold by Otsu on the part
-//     above soft tissue; iso-levels halfway between peaks (where a blurred step edge lies);
-//  2. bone mask: hysteresis (voxels >= the bone iso connected to voxels >= the Otsu threshold),
-//     marrow filled (enclosed holes brighter than soft tissue), components below min size
-//     dropped unless they touch a jaw (loose crowns);
-//  3. jaws: seeds (landmark file or automatic: chin = lowest anterior bone, cranium/maxilla =
-//     highest bone, spine = lowest posterior midline bone if it reaches chin level), then a
-//     seeded watershed on the bone's inside depth: labels flood from thick bone toward thin
-//     bone, so fronts meet at the thin contacts (teeth in occlusion, condyle in its fossa);
-//  4. skin: voxels above the skin iso, largest component, cavities filled (3D, then per slice
-//     across the axial direction), cropped in front of the condyles;
+//  1. histogram (intensity_levels.hpp): air, soft-tissue and cortical-bone peaks; bone threshold
+//     by Otsu on the part above soft tissue; iso-levels halfway between peaks (where a blurred
+//     step edge lies);
+//  2. head region (skin.hpp: head rests, tables cut off); bone mask (bone.hpp): hysteresis
+//     (voxels >= the bone iso connected to voxels >= the Otsu threshold), marrow filled
+//     (enclosed holes brighter than soft tissue), components below min size dropped unless they
+//     touch a jaw (loose crowns);
+//  3. jaws (jaw_separation.hpp): seeds (landmark file or automatic: chin = lowest anterior bone,
+//     cranium/maxilla = highest bone, spine = lowest posterior midline bone if it reaches chin
+//     level), then a seeded watershed on the bone's inside depth: labels flood from thick bone
+//     toward thin bone, so fronts meet at the thin contacts (teeth in occlusion, condyle in its
+//     fossa);
+//  4. skin (skin.hpp): voxels above the skin iso, largest component, cavities filled (3D, then
+//     per slice across the axial direction), cropped in front of the condyles;
 //  5. surfaces: per label a field that equals the CT near that label's boundary and is pushed
-//     outside/inside elsewhere, contoured at the iso by flying edges (surface.hpp);
+//     outside/inside elsewhere, contoured at the iso by flying edges (bone.hpp, skin.hpp;
+//     surface.hpp);
 //  6. with a model (SegmentOptions::model): the model's skull fitted to the jaw surfaces
-//     (model_guide.hpp); the bone above the mandible outside the fitted maxilla becomes cranium,
+//     (model_guide.hpp); the jaws re-split by the fitted jaws, the bone above the mandible
+//     outside the fitted maxilla becomes cranium, hyoid and spine are removed (model_cut.hpp),
 //     the 29 skeletal landmarks are placed, and the face is cut where the model's face ends.
 #include <functional>
 #include <optional>
@@ -62,6 +68,7 @@ struct SegmentOptions {
   bool crop_face = true;  // keep the skin in front of the condyles only
   bool remove_objects = true;  // cut head rests, tables, masks off the head (masks.hpp head_region)
   int threads = 0;        // 0 = all (OpenMP)
+  int num_threads() const;  // threads, or all when 0
   // What the stored values mean is inferred from the histogram unless `calibrate` is off (the
   // values are then HU as given); `calibration.stored_is_hu` keeps the values but still detects
   // clipping and saturation (a window given by the user).
