@@ -1,3 +1,5 @@
+// `sculptor evaluate-model`: the experiments (experiments.hpp) run on the split and written as
+// report.json, an HTML page, CSV tables, plots and renders.
 #include "sculptor/eval/report.hpp"
 
 #include <fmt/format.h>
@@ -10,10 +12,8 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
-#include "sculptor/model/fit.hpp"
-#include "sculptor/eval/metrics.hpp"
+#include "sculptor/eval/experiments.hpp"
 #include "sculptor/eval/plot.hpp"
-#include "sculptor/learning/learn.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/render/contact_sheet.hpp"
 #include "sculptor/render/render.hpp"
@@ -23,28 +23,8 @@ namespace fs = std::filesystem;
 using learning::RegisteredDataset;
 namespace {
 
-constexpr std::array<const char*, 4> kPlanFields{"bsso_mm", "lefort_advance_mm",
-                                                 "lefort_impaction_mm", "genioplasty_mm"};
-
-// Coordinates of one part cut out of a flattened joint vertex array.
-Eigen::VectorXd part_coords(const Eigen::VectorXd& x, const ModelPart& p) {
-  return x.segment(3 * p.first_vertex, 3 * p.num_vertices);
-}
-Eigen::VectorXd parts_coords(const Eigen::VectorXd& x, const SculptorModel& m,
-                             const std::vector<std::string>& names) {
-  const std::vector<Eigen::Index> rows = part_rows(m, names);
-  Eigen::VectorXd out(static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t i = 0; i < rows.size(); ++i) out(static_cast<Eigen::Index>(i)) = x(rows[i]);
-  return out;
-}
-Eigen::MatrixX3d as_points(const Eigen::VectorXd& x) {
-  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(x.data(), x.size() / 3, 3);
-}
-
-nlohmann::json ci_json(const MeanCi& c) {
-  return {{"mean", c.mean}, {"ci95", c.half_width}, {"n", c.n}};
-}
 std::string ci_text(const MeanCi& c) { return fmt::format("{:.3f} &plusmn; {:.3f}", c.mean, c.half_width); }
+const char* state(bool pre) { return pre ? "pre" : "post"; }
 
 struct Html {
   std::string body;
@@ -113,6 +93,175 @@ Image render_head(const SculptorModel& m, const Eigen::VectorXd& x, View view, i
   return render(items, ro);
 }
 
+std::vector<double> as_double(const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); }
+
+// The three curve plots (shape and trait spaces in each) and a CSV per space.
+void write_curves(const fs::path& out, const SpaceCurvesResult& r, Html& html) {
+  html.h2("Compactness, generalization, specificity (training split)");
+  struct CurveKind {
+    const char* stem;
+    const char* title;
+    const char* ylabel;
+    std::function<std::vector<double>(const SpaceCurves&)> y, band;
+  };
+  const std::vector<CurveKind> kinds{
+      {"compactness", "Compactness", "explained variance (fraction)",
+       [](const SpaceCurves& c) { return c.compactness; }, nullptr},
+      {"generalization", "Generalization (leave-one-out)", "RMS per-vertex error (mm)",
+       [](const SpaceCurves& c) { return c.generalization_rmse_mm; },
+       [](const SpaceCurves& c) { return c.generalization_sd_mm; }},
+      {"specificity", "Specificity", "RMS distance to nearest training scan (mm)",
+       [](const SpaceCurves& c) { return c.specificity_rmse_mm; },
+       [](const SpaceCurves& c) { return c.specificity_sd_mm; }}};
+  for (const CurveKind& k : kinds) {
+    Plot plot;
+    plot.title = k.title;
+    plot.x_label = "number of components";
+    plot.y_label = k.ylabel;
+    int s = 0;
+    for (const auto& [name, c] : {std::pair{"shape (post-op)", &r.shape}, std::pair{"trait (post - pre)", &r.trait}}) {
+      PlotSeries ser;
+      ser.name = name;
+      ser.x = as_double(c->components);
+      ser.y = k.y(*c);
+      if (k.band) ser.band = k.band(*c);
+      ser.color = series_color(s++);
+      plot.series.push_back(ser);
+    }
+    write_plot(out, k.stem, plot);
+    html.img(std::string(k.stem) + ".png", std::string(k.title) + " (SVG: " + k.stem + ".svg)");
+  }
+  for (const auto& [name, c] : {std::pair{"shape", &r.shape}, std::pair{"trait", &r.trait}})
+    write_csv(out / fmt::format("curves_{}.csv", name),
+              {"components", "compactness", "generalization_rmse_mm", "generalization_sd_mm",
+               "specificity_rmse_mm", "specificity_sd_mm"},
+              {as_double(c->components), c->compactness, c->generalization_rmse_mm,
+               c->generalization_sd_mm, c->specificity_rmse_mm, c->specificity_sd_mm});
+}
+
+void write_appearance(const fs::path& out, const SculptorModel& model, const std::optional<AppearanceCompactness>& r,
+                      Html& html) {
+  if (!r) {
+    html.p("Appearance: the model stores no appearance explained variance (no texture PCA).");
+    return;
+  }
+  Plot plot;
+  plot.title = "Appearance compactness";
+  plot.x_label = "number of components";
+  plot.y_label = "explained variance (fraction)";
+  PlotSeries ser;
+  ser.name = "appearance (texture PCA)";
+  ser.x = r->components;
+  ser.y = r->compactness;
+  ser.color = series_color(2);
+  plot.series.push_back(ser);
+  write_plot(out, "compactness_appearance", plot);
+  write_csv(out / "curves_appearance.csv", {"components", "compactness"}, {r->components, r->compactness});
+  html.p(fmt::format("Appearance: {} components of a {}x{} texture PCA explain {:.1f} % of the "
+                     "training variance ({}).",
+                     model.num_appearance(), model.tex_width, model.tex_height, 100.0 * r->compactness.back(),
+                     r->source));
+  html.img("compactness_appearance.png", "Appearance compactness (SVG: compactness_appearance.svg)");
+}
+
+void write_skull_fitting(const SkullFitting& r, Html& html) {
+  html.h2("Skull fitting (test split)");
+  std::vector<std::vector<std::string>> rows;
+  for (const bool pre : {true, false}) {
+    const SkullFittingRow& row = pre ? r.pre : r.post;
+    rows.push_back({state(pre), fmt::format("{} shape", r.simple_components), ci_text(row.simple_mean_mm),
+                    fmt::format("{} shape + {} trait", r.sculptor_shape, r.sculptor_trait), ci_text(row.sculptor_mean_mm),
+                    ci_text(row.simple_minus_sculptor_mm)});
+  }
+  html.table({"scans", "SIMPLE components", "SIMPLE error (mm)", "SCULPTOR components",
+              "SCULPTOR error (mm)", "SIMPLE - SCULPTOR (mm, paired)"},
+             rows);
+  html.p("Error: mean per-vertex distance over the mandible and maxilla (the paper's tables call it "
+         "MSE, in mm), mean &plusmn; 95 % confidence half-width over the test subjects. The paper "
+         "reports 2.01/2.04 (SIMPLE) vs 1.77/1.77 mm (SCULPTOR), pre/post, on LUCY.");
+}
+
+void write_face_fitting(const FaceFitting& r, Html& html) {
+  html.h2("Face fitting (test split)");
+  std::vector<std::vector<std::string>> rows;
+  for (const FaceFittingRow& row : r.rows)
+    rows.push_back({std::to_string(row.total), state(row.pre), ci_text(row.shape_only_rmse_mm),
+                    fmt::format("{} + {}", row.shape, row.trait), ci_text(row.shape_trait_rmse_mm)});
+  html.table({"components", "scans", "shape only: face RMSE (mm)", "shape + trait", "shape + trait: face RMSE (mm)"},
+             rows);
+}
+
+void write_completion(const Completion& r, Html& html) {
+  html.h2("Completion of a missing bone (test split, SCULPTOR)");
+  std::vector<std::vector<std::string>> rows;
+  for (const CompletionRow& row : r.rows)
+    rows.push_back({row.missing, state(row.pre), ci_text(row.hausdorff_mm), ci_text(row.mean_vertex_error_mm)});
+  html.table({"missing", "scans", "Hausdorff (mm)", "mean per-vertex error (mm)"}, rows);
+  html.p("Paper (SCULPTOR-2, LUCY): missing maxilla 2.149/2.156 mm, missing mandible 2.259/2.193 mm "
+         "Hausdorff, pre/post.");
+}
+
+void write_pose_fitting(const PoseFitting& r, double lambda, Html& html) {
+  html.h2("Fitting with pose (test split, jaw-open scans, SCULPTOR)");
+  html.table({"fit", "face RMSE (mm, fitted)", "mandible mean error (mm, predicted)"},
+             {{"beta, gamma (theta = 0)", ci_text(r.face_rmse_without_pose_mm), ci_text(r.mandible_mean_without_pose_mm)},
+              {"beta, gamma, jaw theta", ci_text(r.face_rmse_with_pose_mm), ci_text(r.mandible_mean_with_pose_mm)}});
+  html.p(fmt::format(
+      "{} jaw-open scans of the test subjects, the face fitted (lambda {}), the skull predicted, "
+      "by SCULPTOR with W and P learned from the training split's jaw-open scans ({}). With "
+      "pose: the jaw rotation about the condyle midpoint and its translation are fitted with "
+      "beta and gamma (model/fit.hpp, PoseFitter).{}",
+      r.scans, lambda, r.pose_space_learned ? "learned" : "none there: rule W, P = 0",
+      r.opening_error_deg
+          ? fmt::format(" Fitted jaw rotation minus the generator's opening: {} deg.", ci_text(*r.opening_error_deg))
+          : std::string()));
+}
+
+void write_trait_correlation(const std::optional<TraitCorrelation>& r, Html& html) {
+  html.h2("What the trait components mean");
+  if (!r) return;
+  if (!r->planned) {
+    html.p("The dataset has no surgery plans (no subject has a plan.json): no correlation of the trait "
+           "components with what was done.");
+    return;
+  }
+  std::vector<std::vector<std::string>> rows;
+  for (std::size_t k = 0; k < r->correlation.size(); ++k) {
+    std::vector<std::string> row{std::to_string(k + 1)};
+    for (const double c : r->correlation[k]) row.push_back(fmt::format("{:+.2f}", c));
+    rows.push_back(row);
+  }
+  std::vector<std::string> head{"trait component"};
+  for (const char* f : kPlanFields) head.emplace_back(f);
+  html.p(fmt::format("Pearson correlation over all {} subjects of each trait coefficient of d = post - pre "
+                     "(least-squares projection on {}'s trait basis) with the surgery plan.",
+                     r->subjects, r->evaluated_model ? "the evaluated model" : "the training-split model"));
+  html.table(head, rows);
+}
+
+// The evaluated model's leading trait components at +-2 sd, one contact sheet each.
+void write_trait_renders(const fs::path& out, const SculptorModel& model, const EvaluationOptions& o, Html& html) {
+  const int nr = std::min(o.num_trait_renders, model.num_trait());
+  if (nr > 0) spdlog::info("evaluate: rendering {} trait components", nr);
+  const Eigen::VectorXd T = Eigen::Map<const Eigen::VectorXf>(model.v_template.data(), 3 * model.num_vertices()).cast<double>();
+  for (int k = 0; k < nr; ++k) {
+    std::vector<Image> cells;
+    std::vector<std::string> labels;
+    for (const double s : {-2.0, 2.0})
+      for (const View v : {View::ThreeQuarter, View::Side}) {
+        cells.push_back(render_head(model, T + s * model.traitdirs.col(k).cast<double>(), v, o.render_size));
+        labels.push_back(fmt::format("trait {} {:+.0f} sd, {}", k + 1, s, to_string(v)));
+      }
+    ContactSheetOptions cs;
+    cs.columns = 4;
+    cs.labels = labels;
+    cs.title = fmt::format("{}: trait component {} at -2 and +2 sd", model.name, k + 1);
+    const std::string file = fmt::format("trait_{}.png", k + 1);
+    write_png(out / file, contact_sheet(cells, cs));
+    html.img(file, fmt::format("trait component {} at -2 sd (left pair) and +2 sd (right pair)", k + 1));
+  }
+}
+
 }  // namespace
 
 void EvaluationOptions::validate(int num_subjects) const {
@@ -136,9 +285,7 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
   SCULPTOR_CHECK(!ec, IoError, "{}: cannot create the report folder: {}", out.string(), ec.message());
 
   const int N = data.num_subjects(), n_test = o.num_test, n_train = N - n_test;
-  std::vector<int> train_rows, test_rows;
-  for (int i = 0; i < N; ++i) (i < n_train ? train_rows : test_rows).push_back(i);
-  const RegisteredDataset train = data.subset(train_rows), test = data.subset(test_rows);
+  const DatasetSplit split = split_dataset(data, n_test);
   nlohmann::json J;
   Html html;
   J["dataset"] = {{"subjects", N}, {"train", n_train}, {"test", n_test}, {"vertices", data.num_vertices()}};
@@ -151,328 +298,31 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
                      "distance + &lambda; (|&beta;|&sup2; + |&gamma;|&sup2;), &lambda; = {} (paper).",
                      N, n_train, n_test, o.lambda));
 
-  // Curves of the spaces learned from the training split.
-  spdlog::info("evaluate: curves (compactness, generalization, specificity)");
-  const SpaceCurves shape = space_curves(train.post, true, o.curves);
-  const SpaceCurves trait = space_curves(train.post - train.pre, false, o.curves);
-  auto as_double = [](const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); };
-  html.h2("Compactness, generalization, specificity (training split)");
-  struct CurveKind {
-    const char* stem;
-    const char* title;
-    const char* ylabel;
-    std::function<std::vector<double>(const SpaceCurves&)> y, band;
-  };
-  const std::vector<CurveKind> kinds{
-      {"compactness", "Compactness", "explained variance (fraction)",
-       [](const SpaceCurves& c) { return c.compactness; }, nullptr},
-      {"generalization", "Generalization (leave-one-out)", "RMS per-vertex error (mm)",
-       [](const SpaceCurves& c) { return c.generalization_rmse_mm; },
-       [](const SpaceCurves& c) { return c.generalization_sd_mm; }},
-      {"specificity", "Specificity", "RMS distance to nearest training scan (mm)",
-       [](const SpaceCurves& c) { return c.specificity_rmse_mm; },
-       [](const SpaceCurves& c) { return c.specificity_sd_mm; }}};
-  for (const CurveKind& k : kinds) {
-    Plot plot;
-    plot.title = k.title;
-    plot.x_label = "number of components";
-    plot.y_label = k.ylabel;
-    int s = 0;
-    for (const auto& [name, c] : {std::pair{"shape (post-op)", &shape}, std::pair{"trait (post - pre)", &trait}}) {
-      PlotSeries ser;
-      ser.name = name;
-      ser.x = as_double(c->components);
-      ser.y = k.y(*c);
-      if (k.band) ser.band = k.band(*c);
-      ser.color = series_color(s++);
-      plot.series.push_back(ser);
-    }
-    write_plot(out, k.stem, plot);
-    html.img(std::string(k.stem) + ".png", std::string(k.title) + " (SVG: " + k.stem + ".svg)");
-  }
-  for (const auto& [name, c] : {std::pair{"shape", &shape}, std::pair{"trait", &trait}}) {
-    write_csv(out / fmt::format("curves_{}.csv", name),
-              {"components", "compactness", "generalization_rmse_mm", "generalization_sd_mm",
-               "specificity_rmse_mm", "specificity_sd_mm"},
-              {as_double(c->components), c->compactness, c->generalization_rmse_mm,
-               c->generalization_sd_mm, c->specificity_rmse_mm, c->specificity_sd_mm});
-    J["curves"][name] = {{"components", c->components}, {"compactness", c->compactness},
-                         {"generalization_rmse_mm", c->generalization_rmse_mm},
-                         {"specificity_rmse_mm", c->specificity_rmse_mm}};
-  }
+  const SpaceCurvesResult curves = space_curves_experiment(split.train, o.curves);
+  J["curves"] = to_json(curves);
+  write_curves(out, curves, html);
+  const std::optional<AppearanceCompactness> appearance = appearance_compactness(model);
+  if (appearance) J["curves"]["appearance"] = to_json(*appearance);
+  write_appearance(out, model, appearance, html);
 
-  // Appearance compactness: the model's own stored explained-variance fractions (the dataset
-  // holds geometry only; the appearance PCA was learned from textures, learning/appearance.hpp).
-  if (!model.appearance_explained_variance.empty()) {
-    std::vector<double> k, cum;
-    double c = 0;
-    for (std::size_t i = 0; i < model.appearance_explained_variance.size(); ++i) {
-      c += model.appearance_explained_variance[i];
-      k.push_back(static_cast<double>(i + 1));
-      cum.push_back(c);
-    }
-    Plot plot;
-    plot.title = "Appearance compactness";
-    plot.x_label = "number of components";
-    plot.y_label = "explained variance (fraction)";
-    PlotSeries ser;
-    ser.name = "appearance (texture PCA)";
-    ser.x = k;
-    ser.y = cum;
-    ser.color = series_color(2);
-    plot.series.push_back(ser);
-    write_plot(out, "compactness_appearance", plot);
-    write_csv(out / "curves_appearance.csv", {"components", "compactness"}, {k, cum});
-    J["curves"]["appearance"] = {{"components", k}, {"compactness", cum},
-                                 {"source", model.appearance_source}};
-    html.p(fmt::format("Appearance: {} components of a {}x{} texture PCA explain {:.1f} % of the "
-                       "training variance ({}).",
-                       model.num_appearance(), model.tex_width, model.tex_height, 100.0 * c,
-                       model.appearance_source));
-    html.img("compactness_appearance.png",
-             "Appearance compactness (SVG: compactness_appearance.svg)");
-  } else {
-    html.p("Appearance: the model stores no appearance explained variance (no texture PCA).");
+  const AblationModels models = learn_ablation_models(split.train);
+  const SkullFitting skull = skull_fitting(models, split.test, o.lambda);
+  J["skull_fitting"] = to_json(skull);
+  write_skull_fitting(skull, html);
+  const FaceFitting face = face_fitting(models.sculptor, split.test, o.lambda, o.face_totals);
+  if (!face.rows.empty()) J["face_fitting"] = to_json(face);
+  write_face_fitting(face, html);
+  const Completion comp = completion(models.sculptor, split.test, o.lambda);
+  J["completion"] = to_json(comp);
+  write_completion(comp, html);
+  if (const std::optional<PoseFitting> pose = pose_fitting(split.train, split.test, o.lambda)) {
+    J["pose_fitting"] = to_json(*pose);
+    write_pose_fitting(*pose, o.lambda, html);
   }
-
-  // Models of the ablations, learned from the training split.
-  spdlog::info("evaluate: learning SCULPTOR and SCULPTOR-SIMPLE from {} training subjects", n_train);
-  learning::LearnOptions lo;
-  lo.num_shape = -1;
-  lo.num_trait = -1;
-  lo.name = "sculptor (training split)";
-  lo.learn_pose = false;  // the protocol fits identity only
-  // As `sculptor learn` does: the training scans may be taken with the jaw slightly open or an
-  // expression (synthetic:N takes 15 % so); unneutralised, the shape and trait spaces absorb it.
-  lo.neutralise.enabled = true;
-  const SculptorModel full = learning::learn_model(train, lo);
-  lo.variant = learning::ModelVariant::Simple;
-  lo.name = "sculptor-simple (training split)";
-  const SculptorModel simple = learning::learn_model(train, lo);
-
-  auto fit_errors = [&](const SculptorModel& m, const FitOptions& fo, const std::vector<std::string>& eval_parts,
-                        bool pre) {
-    const LinearFitter fitter(m, fo);
-    std::vector<double> errs;
-    for (int i = 0; i < n_test; ++i) {
-      const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
-      const FitResult r = fitter.fit(y);
-      errs.push_back(error_stats(vertex_distances(parts_coords(r.vertices, m, eval_parts),
-                                                  parts_coords(y, m, eval_parts))).mean_mm);
-    }
-    return errs;
-  };
-
-  // Skull fitting: SIMPLE vs SCULPTOR at equal component totals.
-  spdlog::info("evaluate: skull fitting on {} test subjects", n_test);
-  const std::vector<std::string> skull{"mandible", "maxilla"};
-  html.h2("Skull fitting (test split)");
-  std::vector<std::vector<std::string>> rows;
-  for (const bool pre : {true, false}) {
-    FitOptions fo;
-    fo.parts = skull;
-    fo.lambda_shape = fo.lambda_trait = o.lambda;
-    const std::vector<double> es = fit_errors(simple, fo, skull, pre), ef = fit_errors(full, fo, skull, pre);
-    std::vector<double> diff;
-    for (std::size_t i = 0; i < es.size(); ++i) diff.push_back(es[i] - ef[i]);
-    const MeanCi cs = mean_ci95(es), cf = mean_ci95(ef), cd = mean_ci95(diff);
-    const char* state = pre ? "pre" : "post";
-    J["skull_fitting"][state] = {{"simple_mean_mm", ci_json(cs)}, {"sculptor_mean_mm", ci_json(cf)},
-                                 {"simple_minus_sculptor_mm", ci_json(cd)},
-                                 {"simple_components", simple.num_shape()},
-                                 {"sculptor_components", full.num_shape() + full.num_trait()}};
-    rows.push_back({state, fmt::format("{} shape", simple.num_shape()), ci_text(cs),
-                    fmt::format("{} shape + {} trait", full.num_shape(), full.num_trait()), ci_text(cf),
-                    ci_text(cd)});
-  }
-  html.table({"scans", "SIMPLE components", "SIMPLE error (mm)", "SCULPTOR components",
-              "SCULPTOR error (mm)", "SIMPLE - SCULPTOR (mm, paired)"},
-             rows);
-  html.p("Error: mean per-vertex distance over the mandible and maxilla (the paper's tables call it "
-         "MSE, in mm), mean &plusmn; 95 % confidence half-width over the test subjects. The paper "
-         "reports 2.01/2.04 (SIMPLE) vs 1.77/1.77 mm (SCULPTOR), pre/post, on LUCY.");
-
-  // Face fitting: shape-only vs shape + trait at equal totals.
-  spdlog::info("evaluate: face fitting");
-  html.h2("Face fitting (test split)");
-  rows.clear();
-  for (int total : o.face_totals) {
-    const int half = total / 2;
-    if (total > full.num_shape() || total - half > full.num_trait() || half < 1) continue;
-    for (const bool pre : {true, false}) {
-      FitOptions so, st;
-      so.parts = st.parts = {"face"};
-      so.lambda_shape = so.lambda_trait = st.lambda_shape = st.lambda_trait = o.lambda;
-      so.num_shape = total;
-      so.num_trait = 0;
-      st.num_shape = half;
-      st.num_trait = total - half;
-      auto rmse = [&](const FitOptions& fo) {
-        const LinearFitter fitter(full, fo);
-        std::vector<double> e;
-        for (int i = 0; i < n_test; ++i) {
-          const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
-          e.push_back(error_stats(vertex_distances(parts_coords(fitter.fit(y).vertices, full, {"face"}),
-                                                   parts_coords(y, full, {"face"}))).rmse_mm);
-        }
-        return mean_ci95(e);
-      };
-      const MeanCi a = rmse(so), b = rmse(st);
-      const char* state = pre ? "pre" : "post";
-      J["face_fitting"][fmt::format("total_{}", total)][state] = {{"shape_only_rmse_mm", ci_json(a)},
-                                                                  {"shape_trait_rmse_mm", ci_json(b)}};
-      rows.push_back({std::to_string(total), state, ci_text(a), fmt::format("{} + {}", half, total - half), ci_text(b)});
-    }
-  }
-  html.table({"components", "scans", "shape only: face RMSE (mm)", "shape + trait", "shape + trait: face RMSE (mm)"},
-             rows);
-
-  // Completion: predict a missing bone from the rest.
-  spdlog::info("evaluate: skull completion");
-  html.h2("Completion of a missing bone (test split, SCULPTOR)");
-  rows.clear();
-  for (const auto& [missing, observed] :
-       {std::pair<std::string, std::vector<std::string>>{"maxilla", {"mandible", "face"}},
-        std::pair<std::string, std::vector<std::string>>{"mandible", {"maxilla", "face"}}}) {
-    FitOptions fo;
-    fo.parts = observed;
-    fo.lambda_shape = fo.lambda_trait = o.lambda;
-    const LinearFitter fitter(full, fo);
-    const ModelPart& part = full.parts[static_cast<std::size_t>(full.find_part(missing))];
-    for (const bool pre : {true, false}) {
-      std::vector<double> haus, mean;
-      for (int i = 0; i < n_test; ++i) {
-        const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
-        const Eigen::VectorXd pred = part_coords(fitter.fit(y).vertices, part), truth = part_coords(y, part);
-        haus.push_back(surface_distance(as_points(pred), as_points(truth)).hausdorff_mm);
-        mean.push_back(error_stats(vertex_distances(pred, truth)).mean_mm);
-      }
-      const char* state = pre ? "pre" : "post";
-      J["completion"][missing][state] = {{"hausdorff_mm", ci_json(mean_ci95(haus))},
-                                         {"mean_vertex_error_mm", ci_json(mean_ci95(mean))}};
-      rows.push_back({missing, state, ci_text(mean_ci95(haus)), ci_text(mean_ci95(mean))});
-    }
-  }
-  html.table({"missing", "scans", "Hausdorff (mm)", "mean per-vertex error (mm)"}, rows);
-  html.p("Paper (SCULPTOR-2, LUCY): missing maxilla 2.149/2.156 mm, missing mandible 2.259/2.193 mm "
-         "Hausdorff, pre/post.");
-
-  // Fitting with pose: the test split's jaw-open scans (face observed, skull predicted).
-  if (!test.posed.empty()) {
-    spdlog::info("evaluate: fitting with pose, {} jaw-open test scans", test.posed.size());
-    html.h2("Fitting with pose (test split, jaw-open scans, SCULPTOR)");
-    // SCULPTOR with W and P learned from the training split's jaw-open scans (the identity
-    // tables above fit neutral scans, where W and P play no part).
-    learning::LearnOptions lp;
-    lp.num_shape = -1;
-    lp.num_trait = -1;
-    lp.name = "sculptor with W, P (training split)";
-    lp.neutralise.enabled = true;
-    const SculptorModel pm = learning::learn_model(train, lp);
-    FitOptions fo;
-    fo.parts = {"face"};
-    fo.lambda_shape = fo.lambda_trait = o.lambda;
-    const LinearFitter closed(pm, fo);
-    const PoseFitter posed(pm, fo);
-    const ModelPart& face = pm.parts[static_cast<std::size_t>(pm.find_part("face"))];
-    const ModelPart& mand = pm.parts[static_cast<std::size_t>(pm.find_part("mandible"))];
-    std::vector<double> face0, face1, mand0, mand1, opening;
-    for (const learning::PosedScan& scan : test.posed) {
-      const Eigen::VectorXd& y = scan.vertices;
-      const Eigen::VectorXd a = closed.fit(y).vertices;
-      const PoseFitResult b = posed.fit(y);
-      face0.push_back(error_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rmse_mm);
-      face1.push_back(error_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rmse_mm);
-      mand0.push_back(error_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
-      mand1.push_back(error_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
-      if (scan.truth.contains("opening_deg"))
-        opening.push_back(b.jaw_rot.norm() * 180.0 / 3.14159265358979323846 -
-                          std::abs(scan.truth["opening_deg"].get<double>()));
-    }
-    J["pose_fitting"] = {{"scans", test.posed.size()},
-                         {"pose_space_learned", pm.posedirs_learned},
-                         {"without_pose", {{"face_rmse_mm", ci_json(mean_ci95(face0))},
-                                           {"mandible_mean_mm", ci_json(mean_ci95(mand0))}}},
-                         {"with_pose", {{"face_rmse_mm", ci_json(mean_ci95(face1))},
-                                        {"mandible_mean_mm", ci_json(mean_ci95(mand1))}}}};
-    if (opening.size() >= 2) J["pose_fitting"]["opening_error_deg"] = ci_json(mean_ci95(opening));
-    html.table({"fit", "face RMSE (mm, fitted)", "mandible mean error (mm, predicted)"},
-               {{"beta, gamma (theta = 0)", ci_text(mean_ci95(face0)), ci_text(mean_ci95(mand0))},
-                {"beta, gamma, jaw theta", ci_text(mean_ci95(face1)), ci_text(mean_ci95(mand1))}});
-    html.p(fmt::format(
-        "{} jaw-open scans of the test subjects, the face fitted (lambda {}), the skull predicted, "
-        "by SCULPTOR with W and P learned from the training split's jaw-open scans ({}). With "
-        "pose: the jaw rotation about the condyle midpoint and its translation are fitted with "
-        "beta and gamma (model/fit.hpp, PoseFitter).{}",
-        test.posed.size(), o.lambda,
-        pm.posedirs_learned ? "learned" : "none there: rule W, P = 0",
-        opening.size() >= 2
-            ? fmt::format(" Fitted jaw rotation minus the generator's opening: {} deg.",
-                          ci_text(mean_ci95(opening)))
-            : std::string()));
-  }
-
-  // Trait meaning: coefficients of the training offsets against the surgery plans.
-  const bool compatible = model.num_vertices() == data.num_vertices() && model.num_trait() > 0;
-  const SculptorModel& tm = compatible ? model : full;
-  const int kt = std::min(tm.num_trait(), 5);
-  html.h2("What the trait components mean");
-  const bool planned = std::any_of(data.plans.begin(), data.plans.end(), [](const nlohmann::json& p) { return !p.empty(); });
-  if (kt > 0 && !planned) {
-    html.p("The dataset has no surgery plans (no subject has a plan.json): no correlation of the trait "
-           "components with what was done.");
-    J["trait_correlation"] = "no surgery plans in the dataset";
-  }
-  if (kt > 0 && planned) {
-    const Eigen::MatrixXd Dk = tm.traitdirs.leftCols(kt).cast<double>();
-    const Eigen::LDLT<Eigen::MatrixXd> proj(Dk.transpose() * Dk);
-    std::vector<std::vector<double>> coeff(static_cast<std::size_t>(kt));
-    std::vector<std::vector<double>> plan(kPlanFields.size());
-    for (int i = 0; i < N; ++i) {
-      const Eigen::VectorXd d = (data.post.row(i) - data.pre.row(i)).transpose();
-      const Eigen::VectorXd g = proj.solve(Dk.transpose() * d);
-      for (int k = 0; k < kt; ++k) coeff[static_cast<std::size_t>(k)].push_back(g(k));
-      for (std::size_t f = 0; f < kPlanFields.size(); ++f)
-        plan[f].push_back(data.plans[static_cast<std::size_t>(i)].value(kPlanFields[f], 0.0));
-    }
-    rows.clear();
-    for (int k = 0; k < kt; ++k) {
-      std::vector<std::string> r{std::to_string(k + 1)};
-      for (std::size_t f = 0; f < kPlanFields.size(); ++f) {
-        const double c = pearson_correlation(coeff[static_cast<std::size_t>(k)], plan[f]);
-        J["trait_correlation"][fmt::format("component_{}", k + 1)][kPlanFields[f]] = c;
-        r.push_back(fmt::format("{:+.2f}", c));
-      }
-      rows.push_back(r);
-    }
-    std::vector<std::string> head{"trait component"};
-    for (const char* f : kPlanFields) head.emplace_back(f);
-    html.p(fmt::format("Pearson correlation over all {} subjects of each trait coefficient of d = post - pre "
-                       "(least-squares projection on {}'s trait basis) with the surgery plan.",
-                       N, compatible ? "the evaluated model" : "the training-split model"));
-    html.table(head, rows);
-  }
-
-  // Renders of the evaluated model's leading trait components at +-2 sd.
-  const int nr = std::min(o.num_trait_renders, model.num_trait());
-  if (nr > 0) spdlog::info("evaluate: rendering {} trait components", nr);
-  const Eigen::VectorXd T = Eigen::Map<const Eigen::VectorXf>(model.v_template.data(), 3 * model.num_vertices()).cast<double>();
-  for (int k = 0; k < nr; ++k) {
-    std::vector<Image> cells;
-    std::vector<std::string> labels;
-    for (const double s : {-2.0, 2.0})
-      for (const View v : {View::ThreeQuarter, View::Side}) {
-        cells.push_back(render_head(model, T + s * model.traitdirs.col(k).cast<double>(), v, o.render_size));
-        labels.push_back(fmt::format("trait {} {:+.0f} sd, {}", k + 1, s, to_string(v)));
-      }
-    ContactSheetOptions cs;
-    cs.columns = 4;
-    cs.labels = labels;
-    cs.title = fmt::format("{}: trait component {} at -2 and +2 sd", model.name, k + 1);
-    const std::string file = fmt::format("trait_{}.png", k + 1);
-    write_png(out / file, contact_sheet(cells, cs));
-    html.img(file, fmt::format("trait component {} at -2 sd (left pair) and +2 sd (right pair)", k + 1));
-  }
+  const std::optional<TraitCorrelation> traits = trait_correlation(model, models.sculptor, data);
+  if (traits) J["trait_correlation"] = to_json(*traits);
+  write_trait_correlation(traits, html);
+  write_trait_renders(out, model, o, html);
 
   J["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   check_finite(J, "report");

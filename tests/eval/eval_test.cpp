@@ -8,6 +8,7 @@
 #include "sculptor/core/file.hpp"
 #include "sculptor/core/primitives.hpp"
 #include "sculptor/eval/curves.hpp"
+#include "sculptor/eval/experiments.hpp"
 #include "sculptor/model/fit.hpp"
 #include "sculptor/eval/metrics.hpp"
 #include "sculptor/eval/plot.hpp"
@@ -220,4 +221,32 @@ TEST(Report, SmallReportIsComplete) {
   // report.json parses and holds no NaN/Inf (nlohmann writes them as null).
   const nlohmann::json back = nlohmann::json::parse(sculptor::read_file_bytes(tmp / "report.json"));
   EXPECT_EQ(back.dump().find("null"), std::string::npos);
+
+  // Each experiment called on its own is its part of the report, to the bit.
+  const se::DatasetSplit split = se::split_dataset(d, eo.num_test);
+  ASSERT_EQ(split.train.num_subjects(), 10);
+  ASSERT_EQ(split.test.num_subjects(), 4);
+  EXPECT_EQ(split.test.ids.front(), d.ids[10]);
+  const se::SpaceCurvesResult curves = se::space_curves_experiment(split.train, eo.curves);
+  EXPECT_EQ(se::to_json(curves)["shape"], r["curves"]["shape"]);
+  EXPECT_EQ(se::to_json(curves)["trait"], r["curves"]["trait"]);
+  const se::AblationModels models = se::learn_ablation_models(split.train);
+  const se::SkullFitting skull = se::skull_fitting(models, split.test, eo.lambda);
+  EXPECT_EQ(se::to_json(skull), r["skull_fitting"]);
+  // Pre and post are different scans, so different errors (a row assigned twice is not).
+  EXPECT_NE(skull.pre.sculptor_mean_mm.mean, skull.post.sculptor_mean_mm.mean);
+  EXPECT_NE(skull.pre.simple_mean_mm.mean, skull.post.simple_mean_mm.mean);
+  const se::FaceFitting face = se::face_fitting(models.sculptor, split.test, eo.lambda, eo.face_totals);
+  ASSERT_EQ(face.rows.size(), 4u);  // totals 4 and 6, pre and post
+  EXPECT_EQ(face.rows[2].total, 6);
+  EXPECT_EQ(face.rows[2].shape + face.rows[2].trait, 6);
+  EXPECT_EQ(se::to_json(face), r["face_fitting"]);
+  EXPECT_EQ(se::to_json(se::completion(models.sculptor, split.test, eo.lambda)), r["completion"]);
+  const std::optional<se::TraitCorrelation> traits = se::trait_correlation(m, models.sculptor, d);
+  ASSERT_TRUE(traits.has_value());
+  EXPECT_TRUE(traits->planned);
+  EXPECT_TRUE(traits->evaluated_model);
+  EXPECT_EQ(traits->correlation.size(), 5u);
+  EXPECT_EQ(se::to_json(*traits), r["trait_correlation"]);
+  EXPECT_EQ(r.contains("pose_fitting"), se::pose_fitting(split.train, split.test, eo.lambda).has_value());
 }
