@@ -12,6 +12,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/rigid.hpp"
 #include "sculptor/core/rotation.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/model/evaluate.hpp"
@@ -110,18 +111,6 @@ void validate_scan(const SculptorModel& m, const ScanSurface& s) {
                  "fit_to_surfaces: scan part '{}' has triangle indices outside [0, {})", s.part,
                  s.V.rows());
 }
-
-// Rigid (R, t) minimising sum |R src_i + t - dst_i|^2 (Umeyama 1991, no scale).
-// Dynamic-size matrices: with 3 x N ones GCC 12 (-O3, AVX-512) warns falsely (-Warray-bounds)
-// inside Eigen's Umeyama.
-void rigid_fit(const Eigen::MatrixXd& src, const Eigen::MatrixXd& dst, Eigen::Matrix3d& R,
-               Eigen::Vector3d& t) {
-  const Eigen::MatrixXd T = Eigen::umeyama(src, dst, false);
-  SCULPTOR_CHECK(T.allFinite(), NumericalError, "fit_to_surfaces: the rigid alignment is not finite");
-  R = T.topLeftCorner<3, 3>();
-  t = T.topRightCorner<3, 1>();
-}
-
 
 // One Gauss-Newton step of the rigid placement, point to plane (Chen & Medioni 1992): the kept
 // matches q = R c + t moved by a small rotation w and translation tau so that
@@ -553,12 +542,14 @@ int landmark_alignment(const SculptorModel& m, const io::LandmarkSet& scan, Eige
                  "landmark_alignment: {} of the scan's {} landmark names are model landmarks; at "
                  "least 3 are needed",
                  n, scan.names.size());
-  Eigen::MatrixXd S(3, n), T(3, n);
+  Eigen::MatrixX3d S(n, 3), T(n, 3);
   for (Eigen::Index i = 0; i < n; ++i) {
-    S.col(i) = src[static_cast<std::size_t>(i)];
-    T.col(i) = dst[static_cast<std::size_t>(i)];
+    S.row(i) = src[static_cast<std::size_t>(i)].transpose();
+    T.row(i) = dst[static_cast<std::size_t>(i)].transpose();
   }
-  rigid_fit(S, T, R, t);
+  const SimilarityTransform X = procrustes(S, T);  // rigid: no scale
+  R = X.R;
+  t = X.t;
   return static_cast<int>(n);
 }
 

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <random>
+#include <type_traits>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
@@ -17,15 +18,10 @@
 namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 
-namespace {
+// Registration's Procrustes names are core's (tested in tests/core/rigid_test.cpp).
+static_assert(std::is_same_v<sr::SimilarityTransform, sculptor::SimilarityTransform>);
 
-Eigen::MatrixX3d random_points(int n, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-50, 50);
-  Eigen::MatrixX3d P(n, 3);
-  for (int i = 0; i < n; ++i) P.row(i) << u(rng), u(rng), u(rng);
-  return P;
-}
+namespace {
 
 sr::SimilarityTransform known_transform(double scale) {
   sr::SimilarityTransform T;
@@ -47,66 +43,6 @@ TriMesh bumpy_sphere() {
 }
 
 }  // namespace
-
-TEST(Procrustes, RecoversSimilarityTransform) {
-  const Eigen::MatrixX3d src = random_points(40, 1);
-  const auto truth = known_transform(1.37);
-  const Eigen::MatrixX3d dst = truth.apply(src);
-  const auto T = sr::procrustes(src, dst, {}, {.with_scale = true});
-  EXPECT_LE((T.R - truth.R).cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_LE((T.t - truth.t).cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_NEAR(T.s, truth.s, 1e-9);
-  EXPECT_LE((T.apply(src) - dst).cwiseAbs().maxCoeff(), 1e-9);
-}
-
-TEST(Procrustes, RigidIgnoresScaleAndNeverReflects) {
-  const Eigen::MatrixX3d src = random_points(30, 2);
-  const auto truth = known_transform(1.0);
-  const auto T = sr::procrustes(src, truth.apply(src));
-  EXPECT_DOUBLE_EQ(T.s, 1.0);
-  EXPECT_LE((T.R - truth.R).cwiseAbs().maxCoeff(), 1e-9);
-  // A mirrored target: the best proper rotation, det +1.
-  Eigen::MatrixX3d mirrored = src;
-  mirrored.col(0) *= -1;
-  EXPECT_NEAR(sr::procrustes(src, mirrored).R.determinant(), 1.0, 1e-12);
-}
-
-TEST(Procrustes, WeightsSelectTheInliers) {
-  Eigen::MatrixX3d src = random_points(30, 3);
-  const auto truth = known_transform(0.8);
-  Eigen::MatrixX3d dst = truth.apply(src);
-  Eigen::VectorXd w = Eigen::VectorXd::Ones(30);
-  for (int i = 0; i < 5; ++i) {  // outliers with zero weight
-    dst.row(i) += Eigen::RowVector3d(40, -30, 25);
-    w(i) = 0.0;
-  }
-  const auto T = sr::procrustes(src, dst, w, {.with_scale = true});
-  EXPECT_LE((T.R - truth.R).cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_NEAR(T.s, 0.8, 1e-9);
-  // Unweighted, the outliers pull it off.
-  EXPECT_GT((sr::procrustes(src, dst, {}, {.with_scale = true}).t - truth.t).norm(), 1.0);
-}
-
-TEST(Procrustes, RejectsBadInput) {
-  const Eigen::MatrixX3d src = random_points(5, 4);
-  EXPECT_THROW(sr::procrustes(src, src.topRows(4)), sculptor::InvalidArgument);
-  EXPECT_THROW(sr::procrustes(src.topRows(2), src.topRows(2)), sculptor::InvalidArgument);
-  Eigen::MatrixX3d line(4, 3);
-  line << 0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3;
-  EXPECT_THROW(sr::procrustes(line, line), sculptor::InvalidArgument);
-  Eigen::MatrixX3d bad = src;
-  bad(1, 1) = std::nan("");
-  EXPECT_THROW(sr::procrustes(bad, src), sculptor::InvalidArgument);
-  EXPECT_THROW(sr::procrustes(src, src, Eigen::VectorXd::Constant(5, -1.0)), sculptor::InvalidArgument);
-}
-
-TEST(SimilarityTransform, InverseAndComposition) {
-  const auto A = known_transform(1.3);
-  const auto I = A.inverse() * A;
-  EXPECT_LE((I.R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_LE(I.t.norm(), 1e-12);
-  EXPECT_NEAR(I.s, 1.0, 1e-12);
-}
 
 TEST(Icp, RecoversSmallRigidMotion) {
   const TriMesh target = bumpy_sphere();

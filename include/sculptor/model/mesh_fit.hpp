@@ -102,8 +102,9 @@ MeshFitResult fit_to_surfaces(const SculptorModel& model, const std::vector<Scan
                               const MeshFitOptions& options = {});
 
 // A rigid start for fit_to_surfaces: the scan's landmarks (scan frame) matched by name to the
-// model's landmarks on its mean template (every group), Umeyama without scale. Returns the
-// number of matched names; throws InvalidArgument with fewer than 3.
+// model's landmarks on its mean template (every group), procrustes (core/rigid.hpp) without
+// scale. Returns the number of matched names; throws InvalidArgument with fewer than 3 or with
+// collinear ones (the rotation about their line is undetermined).
 int landmark_alignment(const SculptorModel& model, const io::LandmarkSet& scan_landmarks,
                        Eigen::Matrix3d& rotation, Eigen::Vector3d& translation);
 

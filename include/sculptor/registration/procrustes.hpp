@@ -1,39 +1,12 @@
 #pragma once
-// Similarity Procrustes (Umeyama 1991): the rotation, translation and optionally the uniform
-// scale that best map one point set onto another in the (weighted) least-squares sense. The
-// paper's first registration step ("Procrustes rigid alignment on landmark correspondences").
-//
-//   auto T = sculptor::registration::procrustes(template_landmarks, scan_landmarks);
-//   Eigen::MatrixX3d aligned = T.apply(template_mesh.V);
-#include <Eigen/Core>
+// Procrustes lives in core (sculptor/core/rigid.hpp), the one rigid fitter of the library; the
+// registration names stay so that sculptor::registration::procrustes keeps working.
+#include "sculptor/core/rigid.hpp"
 
 namespace sculptor::registration {
 
-// x -> s R x + t.
-struct SimilarityTransform {
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  double s = 1.0;
-
-  Eigen::Vector3d apply(const Eigen::Vector3d& x) const { return s * (R * x) + t; }
-  Eigen::MatrixX3d apply(const Eigen::MatrixX3d& points) const;  // one point per row
-  SimilarityTransform inverse() const;
-  // (this * other)(x) = this(other(x)).
-  SimilarityTransform operator*(const SimilarityTransform& other) const;
-  Eigen::Matrix4d matrix() const;
-};
-
-struct ProcrustesOptions {
-  bool with_scale = false;  // the paper aligns rigidly; true estimates a uniform scale too
-  void validate() const {}
-};
-
-// Minimises sum_i w_i |s R source_i + t - target_i|^2 over proper rotations R (det +1).
-// weights: empty = all 1; otherwise one non-negative finite weight per row with a positive sum.
-// Throws InvalidArgument for fewer than 3 points, mismatched rows, non-finite input, or points
-// that do not span a plane (rotation undetermined).
-SimilarityTransform procrustes(const Eigen::MatrixX3d& source, const Eigen::MatrixX3d& target,
-                               const Eigen::VectorXd& weights = {},
-                               const ProcrustesOptions& options = {});
+using sculptor::procrustes;
+using sculptor::ProcrustesOptions;
+using sculptor::SimilarityTransform;
 
 }  // namespace sculptor::registration

@@ -1,4 +1,4 @@
-#include "sculptor/registration/procrustes.hpp"
+#include "sculptor/core/rigid.hpp"
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
@@ -6,7 +6,7 @@
 
 #include "sculptor/core/error.hpp"
 
-namespace sculptor::registration {
+namespace sculptor {
 
 Eigen::MatrixX3d SimilarityTransform::apply(const Eigen::MatrixX3d& points) const {
   Eigen::MatrixX3d out = (s * (points * R.transpose())).rowwise() + t.transpose();
@@ -74,4 +74,4 @@ SimilarityTransform procrustes(const Eigen::MatrixX3d& source, const Eigen::Matr
   return T;
 }
 
-}  // namespace sculptor::registration
+}  // namespace sculptor
