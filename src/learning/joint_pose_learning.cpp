@@ -17,22 +17,14 @@
 #include "sculptor/core/rotation.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/learning/pose_learning.hpp"
-#include "sculptor/registration/procrustes.hpp"
+#include "sculptor/model/lbs.hpp"
 
 namespace sculptor::learning {
 namespace {
 
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
-using Vec9 = Eigen::Matrix<double, 9, 1>;
 using Mat39 = Eigen::Matrix<double, 3, 9, Eigen::RowMajor>;  // P_v: row = coordinate, col = feature
-
-Vec9 pose_feature(const Mat3& A) {
-  Vec9 f;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) f(3 * r + c) = A(r, c);
-  return f;
-}
 
 // The posed skull (mandible + maxilla, closed meshes) of one scan: exact inside test and closest
 // point (core/triangle_bvh.hpp), and the model's ids of its vertices.
@@ -146,33 +138,18 @@ class JointProblem {
       for (int c = 0; c < 3; ++c)
         for (int k = 0; k < 9; ++k) x(nf_ + 27 * v + 9 * c + k) = P_fixed_(3 * (face0_ + v) + c, k);
     if (mandible_observed_) {
-      const ModelPart& mand = *bone_parts_[0];
-      const Vec3 J = joint(mean_);
       for (int s = 0; s < S_; ++s) {
-        Eigen::MatrixX3d src(mand.num_vertices, 3), dst(mand.num_vertices, 3);
-        for (int v = 0; v < mand.num_vertices; ++v) {
-          src.row(v) = mean_.segment<3>(3 * (mand.first_vertex + v)).transpose();
-          dst.row(v) = scans_[static_cast<std::size_t>(s)]
-                           .segment<3>(3 * (mand.first_vertex + v))
-                           .transpose();
-        }
-        const registration::SimilarityTransform T = registration::procrustes(src, dst);
-        x.segment<3>(scan_offset(s) + k_) = axis_angle_from_rotation(T.R);
-        x.segment<3>(scan_offset(s) + k_ + 3) = T.t + T.R * J - J;  // R x + tau = R (x - J) + J + t
+        const JawPose p = mandible_jaw_pose(m_, mean_, scans_[static_cast<std::size_t>(s)]);
+        x.segment<3>(scan_offset(s) + k_) = axis_angle_from_rotation(p.R);
+        x.segment<3>(scan_offset(s) + k_ + 3) = p.t;
       }
     }
     return x;
   }
 
-  Vec3 joint(const Eigen::VectorXd& X) const {
-    Vec3 J = Vec3::Zero();
-    for (const auto& [v, wt] : joint_) J += wt * X.segment<3>(3 * v);
-    return J;
-  }
-
   // Template X_s = T + B c_s and posed vertices y_s at x: every vertex, or (full = false) only
-  // the active ones (the others are left as they are).
-  void pose_scan(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y,
+  // the active ones (the others are left as they are). Returns the scan's jaw pose.
+  JawPose pose_scan(const Eigen::VectorXd& x, int s, Eigen::VectorXd& X, Eigen::VectorXd& y,
                  bool full = true, bool parallel = true) const {
     const int off = scan_offset(s);
     const Eigen::VectorXd c = x.segment(off, k_);
@@ -187,10 +164,8 @@ class JointProblem {
         X.segment<3>(3 * v) = mean_.segment<3>(3 * v) + B_.middleRows<3>(3 * v) * c;
       }
     }
-    const Vec3 r = x.segment<3>(off + k_), t = x.segment<3>(off + k_ + 3);
-    const Mat3 A = rodrigues(r) - Mat3::Identity();
-    const Vec9 f = pose_feature(A);
-    const Vec3 J = joint(X);
+    const JawPose p =
+        jaw_pose(x.segment<3>(off + k_), jaw_joint(m_, X), x.segment<3>(off + k_ + 3));
     y.resize(3 * V_);
     const int n = full ? V_ : static_cast<int>(active_.size());
 #pragma omp parallel for schedule(static) if (parallel)
@@ -198,9 +173,10 @@ class JointProblem {
       const int v = full ? i : active_[static_cast<std::size_t>(i)];
       double wv;
       Vec3 u;
-      vertex_state(x, X, v, f, wv, u);
-      y.segment<3>(3 * v) = u + wv * (A * (u - J) + t);
+      vertex_state(x, X, v, p.f, wv, u);
+      y.segment<3>(3 * v) = skin_vertex(p, u, wv);
     }
+    return p;
   }
 
   // E_vert and E_col of scan s, gradient added into *g.
@@ -209,12 +185,8 @@ class JointProblem {
                    Eigen::VectorXd* g) const {
     const double sv = 1.0 / (S_ * n_obs_);
     const Eigen::VectorXd& z = scans_[static_cast<std::size_t>(s)];
-    pose_scan(x, s, X, y, /*full=*/false, /*parallel=*/false);
+    const JawPose p = pose_scan(x, s, X, y, /*full=*/false, /*parallel=*/false);
     const int off = scan_offset(s);
-    const Vec3 r = x.segment<3>(off + k_), t = x.segment<3>(off + k_ + 3);
-    const Mat3 R = rodrigues(r), A = R - Mat3::Identity();
-    const Vec9 f = pose_feature(A);
-    const Vec3 J = joint(X);
     for (const int v : active_) {
       if (!observed_[static_cast<std::size_t>(v)]) {
         gy.segment<3>(3 * v).setZero();
@@ -240,30 +212,26 @@ class JointProblem {
       }
     }
     if (!g) return;
-    // Back-propagation through u = X + P f, y = u + w (A (u - J) + t).
+    // Back-propagation through u = X + P f, y = u + w (A (u - J) + t) (lbs.hpp).
     Mat3 gA = Mat3::Zero();
     Vec3 gJ = Vec3::Zero(), gt = Vec3::Zero();
     for (const int v : active_) {
       double wv;
       Vec3 u;
-      vertex_state(x, X, v, f, wv, u);
+      vertex_state(x, X, v, p.f, wv, u);
       const Vec3 gyv = gy.segment<3>(3 * v);
-      const Vec3 gu = gyv + wv * (A.transpose() * gyv);
-      gt += wv * gyv;
-      gJ -= wv * (A.transpose() * gyv);
-      gA += wv * gyv * (u - J).transpose();
+      const Vec3 gu = skin_vertex_backward(p, u, wv, gyv, gA, gJ, gt);
       const int fv = v - face0_;
-      Vec9 gf;
+      PoseFeature gf;
       if (fv >= 0 && fv < nf_) {
-        (*g)(fv) += gyv.dot(A * (u - J) + t);
+        (*g)(fv) += gyv.dot(jaw_displacement(p, u));
         Eigen::Map<Mat39> gP(g->data() + nf_ + 27 * fv);
-        gP += gu * f.transpose();
+        gP += gu * p.f.transpose();
         gf = Eigen::Map<const Mat39>(x.data() + nf_ + 27 * fv).transpose() * gu;
       } else {
         gf = P_fixed_.middleRows<3>(3 * v).transpose() * gu;
       }
-      for (int rr = 0; rr < 3; ++rr)
-        for (int cc = 0; cc < 3; ++cc) gA(rr, cc) += gf(3 * rr + cc);
+      add_feature_gradient(gf, gA);
       gX.segment<3>(3 * v) = gu;
     }
     for (const auto& [v, wt] : joint_) gX.segment<3>(3 * v) += wt * gJ;
@@ -271,9 +239,8 @@ class JointProblem {
     for (const int v : active_)
       gc.noalias() += B_.middleRows<3>(3 * v).transpose() * gX.segment<3>(3 * v);
     g->segment(off, k_) += gc;
-    Mat3 dR[3];
-    rotation_derivatives(r, R, dR);
-    for (int i = 0; i < 3; ++i) (*g)(off + k_ + i) += (gA.array() * dR[i].array()).sum();
+    g->segment<3>(off + k_) +=
+        rotation_gradient(jaw_pose_derivatives(x.segment<3>(off + k_), p), gA);
     g->segment<3>(off + k_ + 3) += gt;
   }
 
@@ -374,26 +341,23 @@ class JointProblem {
     const double sv = 1.0 / (S_ * n_obs_);
     Eigen::VectorXd X, y;
     for (int s = 0; s < S_; ++s) {
-      pose_scan(x, s, X, y);
+      const JawPose p = pose_scan(x, s, X, y);
       const int off = scan_offset(s);
-      const Vec3 r = x.segment<3>(off + k_), t = x.segment<3>(off + k_ + 3);
-      const Mat3 A = rodrigues(r) - Mat3::Identity();
-      const Vec9 f = pose_feature(A);
-      const Vec3 J = joint(X);
       Vec3 dr = Vec3::Zero();
       double dt = 0;
       for (int v = 0; v < V_; ++v) {
         if (!observed_[static_cast<std::size_t>(v)]) continue;
         double wv;
         Vec3 u;
-        vertex_state(x, X, v, f, wv, u);
+        vertex_state(x, X, v, p.f, wv, u);
         dt += 2 * sv * wv * wv;
         for (int i = 0; i < 3; ++i)
-          dr(i) += 2 * sv * wv * wv * Vec3::Unit(i).cross(u - J).squaredNorm();
+          dr(i) += 2 * sv * wv * wv * Vec3::Unit(i).cross(u - p.J).squaredNorm();
         const int fv = v - face0_;
         if (fv >= 0 && fv < nf_) {
-          d(fv) += 2 * sv * (A * (u - J) + t).squaredNorm();
-          for (int c = 0; c < 3; ++c) d.segment<9>(nf_ + 27 * fv + 9 * c) += 2 * sv * f.cwiseAbs2();
+          d(fv) += 2 * sv * jaw_displacement(p, u).squaredNorm();
+          for (int c = 0; c < 3; ++c)
+            d.segment<9>(nf_ + 27 * fv + 9 * c) += 2 * sv * p.f.cwiseAbs2();
         }
       }
       for (int j = 0; j < k_; ++j)
@@ -413,7 +377,7 @@ class JointProblem {
     Eigen::Matrix<double, 9, 9> F =
         Eigen::Matrix<double, 9, 9>::Identity() * (2 * o_.lambda_correctives / n_obs_);
     for (int s = 0; s < S_; ++s) {
-      const Vec9 f = pose_feature(rodrigues(x.segment<3>(scan_offset(s) + k_)) - Mat3::Identity());
+      const PoseFeature f = pose_feature(rodrigues(x.segment<3>(scan_offset(s) + k_)));
       F += 2.0 / (S_ * n_obs_) * f * f.transpose();
     }
     return F;
@@ -456,15 +420,16 @@ class JointProblem {
 
  private:
   // Jaw weight and u = X + P f of vertex v.
-  void vertex_state(const Eigen::VectorXd& x, const Eigen::VectorXd& X, int v, const Vec9& f,
+  void vertex_state(const Eigen::VectorXd& x, const Eigen::VectorXd& X, int v, const PoseFeature& f,
                     double& wv, Vec3& u) const {
     const int fv = v - face0_;
     if (fv >= 0 && fv < nf_) {
       wv = x(fv);
-      u = X.segment<3>(3 * v) + Eigen::Map<const Mat39>(x.data() + nf_ + 27 * fv) * f;
+      u = corrected_vertex(X.segment<3>(3 * v), Eigen::Map<const Mat39>(x.data() + nf_ + 27 * fv),
+                           f);
     } else {
       wv = w_(v);
-      u = X.segment<3>(3 * v) + P_fixed_.middleRows<3>(3 * v) * f;
+      u = corrected_vertex(X.segment<3>(3 * v), P_fixed_.middleRows<3>(3 * v), f);
     }
   }
 
@@ -574,8 +539,6 @@ Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y,
   SCULPTOR_CHECK(y.size() == 3 * V && y.allFinite(), InvalidArgument,
                  "unpose_scan: {} values (finite: {}) for a model of {} vertices", y.size(),
                  y.allFinite(), V);
-  const Mat3 A = rodrigues(jaw_rot) - Mat3::Identity();
-  const Vec9 f = pose_feature(A);
   const bool has_p = m.posedirs.rows() == 3 * V;
   // The joint's vertices (the condyles) follow the jaw rigidly and the regressor's weights sum
   // to 1, so their posed mean is J + t.
@@ -588,13 +551,13 @@ Eigen::VectorXd unpose_scan(const SculptorModel& m, const Eigen::VectorXd& y,
   }
   SCULPTOR_CHECK(std::abs(sum - 1.0) < 1e-4, InvalidArgument,
                  "unpose_scan: the jaw joint's weights sum to {}, expected 1", sum);
+  const JawPose p = jaw_pose(jaw_rot, J, jaw_trans);
   Eigen::VectorXd X(3 * V);
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < V; ++v) {
-    const double w = m.lbs_weights(v, kJawJoint);
-    const Mat3 M = Mat3::Identity() + w * A;  // y = M u + w (t - A J)
-    const Vec3 u = M.partialPivLu().solve(y.segment<3>(3 * v) - w * (jaw_trans - A * J));
-    X.segment<3>(3 * v) = has_p ? Vec3(u - m.posedirs.middleRows<3>(3 * v).cast<double>() * f) : u;
+    const Vec3 u = unskin_vertex(p, y.segment<3>(3 * v), m.lbs_weights(v, kJawJoint));
+    X.segment<3>(3 * v) =
+        has_p ? Vec3(u - m.posedirs.middleRows<3>(3 * v).cast<double>() * p.f) : u;
   }
   return X;
 }

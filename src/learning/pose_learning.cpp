@@ -2,12 +2,13 @@
 
 #include <spdlog/spdlog.h>
 
-#include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <Eigen/SVD>
+#include <Eigen/Cholesky>
 #include <algorithm>
+#include <cmath>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/rotation.hpp"
+#include "sculptor/model/lbs.hpp"
 
 namespace sculptor::learning {
 namespace {
@@ -15,35 +16,11 @@ namespace {
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 
-struct ScanPose {
-  Mat3 R;
-  Vec3 J, t;
-  Eigen::Matrix<double, 9, 1> f;  // vec(R - I), row-major
-  Vec3 b;                         // t - (R - I) J: x' = M x + w b with M = I + w (R - I)
-};
-
-// Rigid motion (Kabsch): dst ~ R src + tau, as a 4 x 4 matrix. Eigen::umeyama would do, but
-// GCC 12 reports a false -Warray-bounds inside its inlined AVX-512 loads (the family of GCC bug
-// 105593) that no local pragma silences.
-Eigen::Matrix4d rigid_fit(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst) {
-  const Vec3 cs = src.rowwise().mean(), cd = dst.rowwise().mean();
-  const Mat3 H = (src.colwise() - cs) * (dst.colwise() - cd).transpose();
-  const Eigen::JacobiSVD<Mat3> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Mat3 D = Mat3::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  const Mat3 R = svd.matrixV() * D * svd.matrixU().transpose();
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = R;
-  T.topRightCorner<3, 1>() = cd - R * cs;
-  return T;
-}
-
 Vec3 vertex(const Eigen::VectorXd& x, Eigen::Index v) { return x.segment<3>(3 * v); }
 
-// x'(w, P_v) of one face vertex in one scan.
-Vec3 posed(const Vec3& x, double w, const Eigen::Matrix<double, 3, 9>& P, const ScanPose& s) {
-  const Vec3 y = x + P * s.f;
-  return y + w * ((s.R - Mat3::Identity()) * y + s.b);
+// x'(w, P_v) of one face vertex in one scan (lbs.hpp).
+Vec3 posed(const Vec3& x, double w, const PoseCorrectives& P, const JawPose& s) {
+  return skin_vertex(s, corrected_vertex(x, P, s.f), w);
 }
 
 }  // namespace
@@ -82,43 +59,24 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const std::v
     SCULPTOR_CHECK(scans[s].size() == 3 * m.num_vertices() && templates[s].size() == scans[s].size(), InvalidArgument,
                    "learn_skinning_and_correctives: scan {} has {} values, its template {}, the model {} vertices", s,
                    scans[s].size(), templates[s].size(), m.num_vertices());
-  const ModelPart& mand = m.parts[static_cast<std::size_t>(m.find_part("mandible"))];
   const ModelPart& face = m.parts[static_cast<std::size_t>(m.find_part("face"))];
   const int S = static_cast<int>(scans.size()), V = m.num_vertices();
 
   // Jaw pose of every scan from its mandible (rigid), about the neutral condyle midpoint.
-  std::vector<ScanPose> poses(static_cast<std::size_t>(S));
+  std::vector<JawPose> poses;
   PoseLearningReport rep;
   rep.scans = S;
   for (int s = 0; s < S; ++s) {
-    const Eigen::VectorXd& x = templates[static_cast<std::size_t>(s)];
-    const Eigen::VectorXd& y = scans[static_cast<std::size_t>(s)];
-    Eigen::Matrix3Xd src(3, mand.num_vertices), dst(3, mand.num_vertices);
-    for (int v = 0; v < mand.num_vertices; ++v) {
-      src.col(v) = vertex(x, mand.first_vertex + v);
-      dst.col(v) = vertex(y, mand.first_vertex + v);
-    }
-    const Eigen::Matrix4d T = rigid_fit(src, dst);
-    ScanPose& p = poses[static_cast<std::size_t>(s)];
-    p.R = T.topLeftCorner<3, 3>();
-    Vec3 J = Vec3::Zero();
-    for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, kJawJoint); it; ++it)
-      J += static_cast<double>(it.value()) * vertex(x, it.col());
-    p.J = J;
-    p.t = T.topRightCorner<3, 1>() - J + p.R * J;  // x' = R (x - J) + J + t
-    const Mat3 D = p.R - Mat3::Identity();
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) p.f(3 * r + c) = D(r, c);
-    p.b = p.t - D * J;
-    const Eigen::AngleAxisd aa(p.R);
-    rep.jaw_rot.push_back(aa.angle() * aa.axis());
-    rep.jaw_trans.push_back(p.t);
+    const auto i = static_cast<std::size_t>(s);
+    poses.push_back(mandible_jaw_pose(m, templates[i], scans[i]));
+    rep.jaw_rot.push_back(axis_angle_from_rotation(poses.back().R));
+    rep.jaw_trans.push_back(poses.back().t);
   }
 
   // Per face vertex state: w (jaw weight), P (3 x 9).
   const int nf = face.num_vertices;
   std::vector<double> w(static_cast<std::size_t>(nf)), w0(w.size());
-  std::vector<Eigen::Matrix<double, 3, 9>> P(w.size(), Eigen::Matrix<double, 3, 9>::Zero());
+  std::vector<PoseCorrectives> P(w.size(), PoseCorrectives::Zero());
   for (int v = 0; v < nf; ++v) w[v] = w0[v] = m.lbs_weights(face.first_vertex + v, kJawJoint);
 
   auto energy = [&](double& rms) {
@@ -147,7 +105,7 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const std::v
       const Eigen::Index g = face.first_vertex + v;
       // One Levenberg-Marquardt step on (vec P_v, w_v): x' is bilinear in them, so the joint
       // step converges where alternating w and P zig-zags (they pull along similar directions).
-      auto vertex_energy = [&](double wv, const Eigen::Matrix<double, 3, 9>& Pv) {
+      auto vertex_energy = [&](double wv, const PoseCorrectives& Pv) {
         double e = 0;
         for (int s = 0; s < S; ++s) {
           const Vec3 x = vertex(templates[static_cast<std::size_t>(s)], g);
@@ -158,13 +116,13 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const std::v
       Eigen::Matrix<double, 28, 28> A = Eigen::Matrix<double, 28, 28>::Zero();
       Eigen::Matrix<double, 28, 1> grad = Eigen::Matrix<double, 28, 1>::Zero();  // -dE/dp / 2
       for (int s = 0; s < S; ++s) {
-        const ScanPose& p = poses[s];
+        const JawPose& p = poses[s];
         const Vec3 x = vertex(templates[static_cast<std::size_t>(s)], g);
-        const Mat3 M = Mat3::Identity() + w[v] * (p.R - Mat3::Identity());
-        const Vec3 y = x + P[v] * p.f;
+        const Mat3 M = skin_jacobian(p, w[v]);
+        const Vec3 u = corrected_vertex(x, P[v], p.f);
         Eigen::Matrix<double, 3, 28> Jac;
-        for (int k = 0; k < 9; ++k) Jac.middleCols<3>(3 * k) = p.f(k) * M;  // d x' / d vec(P)
-        Jac.col(27) = (p.R - Mat3::Identity()) * y + p.b;                    // d x' / d w
+        Jac.leftCols<27>() = skin_corrective_jacobian(p, M);  // d x' / d vec(P)
+        Jac.col(27) = jaw_displacement(p, u);                 // d x' / d w
         const Vec3 r = vertex(scans[static_cast<std::size_t>(s)], g) - posed(x, w[v], P[v], p);
         A += Jac.transpose() * Jac / S;
         grad += Jac.transpose() * r / S;
@@ -179,7 +137,7 @@ PoseLearningReport learn_skinning_and_correctives(SculptorModel& m, const std::v
         Eigen::Matrix<double, 28, 28> Ad = A;
         Ad.diagonal().array() += damping;
         const Eigen::Matrix<double, 28, 1> step = Ad.ldlt().solve(grad);
-        Eigen::Matrix<double, 3, 9> Pn = P[v] + Eigen::Map<const Eigen::Matrix<double, 3, 9>>(step.data());
+        PoseCorrectives Pn = P[v] + Eigen::Map<const PoseCorrectives>(step.data());
         const double wn = std::clamp(w[v] + step(27), 0.0, 1.0);
         if (vertex_energy(wn, Pn) <= e0) {
           P[v] = Pn;

@@ -7,6 +7,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rotation.hpp"
+#include "sculptor/model/lbs.hpp"
 
 namespace sculptor {
 namespace {
@@ -121,10 +122,7 @@ void ModelEvaluator::evaluate(const std::vector<ModelParams>& params, ForwardBat
     const Eigen::Vector3d J1 = J.segment<3>(3).cast<double>();
 
     // Pose feature (R_jaw - I), row-major, drives the correctives P.
-    const Eigen::Matrix3d R1 = rodrigues(p.jaw_rot.cast<double>());
-    const Eigen::Matrix3d feature = R1 - Eigen::Matrix3d::Identity();
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) Cp(b, 3 * r + c) = static_cast<float>(feature(r, c));
+    Cp.row(b) = pose_feature(rodrigues(p.jaw_rot.cast<double>())).cast<float>().transpose();
 
     Eigen::Vector3d posed_J0, posed_J1;
     skinning_transforms(p, J0, J1, A0[b], A1[b], posed_J0, posed_J1);

@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
-#include "sculptor/core/rotation.hpp"
+#include "sculptor/model/lbs.hpp"
 
 namespace sculptor {
 
@@ -118,9 +118,9 @@ PoseFitter::PoseFitter(const SculptorModel& m, const FitOptions& o, const PoseFi
     if (r % 3 != 0) continue;
     const int v = static_cast<int>(r / 3);
     const double wj = m.lbs_weights(v, kJawJoint), wr = m.lbs_weights(v, kRootJoint);
-    const Eigen::Matrix<double, 3, 9> P =
-        has_p ? Eigen::Matrix<double, 3, 9>(m.posedirs.middleRows<3>(3 * v).cast<double>())
-              : Eigen::Matrix<double, 3, 9>::Zero();
+    const PoseCorrectives P = has_p
+                                  ? PoseCorrectives(m.posedirs.middleRows<3>(3 * v).cast<double>())
+                                  : PoseCorrectives::Zero();
     if (wj == 0 && wr == 1 && (P.array() == 0).all()) {
       static_.push_back(v);
       static_gram_.noalias() += basis_.middleRows<3>(3 * v).transpose() * basis_.middleRows<3>(3 * v);
@@ -189,16 +189,8 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z, const PoseFitResult* sta
     const Eigen::Vector3d r = x.segment<3>(k);
     const Eigen::Vector3d t =
         pose_.jaw_translation ? Eigen::Vector3d(x.segment<3>(k + 3)) : Eigen::Vector3d::Zero();
-    const Eigen::Matrix3d R = rodrigues(r), A = R - Eigen::Matrix3d::Identity();
-    Eigen::Matrix3d dR[3];
-    rotation_derivatives(r, R, dR);
-    Eigen::Matrix<double, 9, 1> f, df[3];
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b) {
-        f(3 * a + b) = A(a, b);
-        for (int i = 0; i < 3; ++i) df[i](3 * a + b) = dR[i](a, b);
-      }
-    const Eigen::Vector3d J = joint0_ + joint_basis_ * c;
+    const JawPose pose = jaw_pose(r, joint0_ + joint_basis_ * c, t);
+    const JawPoseDerivatives dpose = jaw_pose_derivatives(r, pose);
     const int threads = std::max(1, std::min(omp_get_max_threads(), chunks));
     std::vector<double> sq(static_cast<std::size_t>(threads), 0.0);
     std::vector<Eigen::MatrixXd> Ht(static_cast<std::size_t>(threads));
@@ -224,21 +216,24 @@ PoseFitResult PoseFitter::fit(const Eigen::VectorXd& z, const PoseFitResult* sta
           const int v = dynamic_[i];
           const double w = jaw_w_[i], s = root_w_[i] + w;
           const auto Bv = basis_.middleRows<3>(3 * v);
-          const Eigen::Vector3d u = mean_.segment<3>(3 * v) + Bv * c + correctives_[i] * f;
-          const Eigen::Vector3d y = s * u + w * (A * (u - J) + t);
+          const Eigen::Vector3d u =
+              corrected_vertex(mean_.segment<3>(3 * v) + Bv * c, correctives_[i], pose.f);
+          const Eigen::Vector3d y = skin_vertex(pose, u, w, s);
           const Eigen::Matrix3d* S =
               sqrt_weights ? &(*sqrt_weights)[static_cast<std::size_t>(v)] : nullptr;
           const Eigen::Vector3d d = S ? Eigen::Vector3d(*S * (y - z.segment<3>(3 * v)))
                                       : Eigen::Vector3d(y - z.segment<3>(3 * v));
           sq[me] += d.squaredNorm();
           if (!H) continue;
-          const Eigen::Matrix3d M = s * Eigen::Matrix3d::Identity() + w * A;
-          // Column by column (fixed-size products: GCC 12 misreads the 3x3 x 3xk one's bounds).
+          const Eigen::Matrix3d M = skin_jacobian(pose, w, s);
+          // dy/dc = M B_v + dy/dJ Jreg B = M B_v - w A Jreg B. Column by column (fixed-size
+          // products: GCC 12 misreads the 3x3 x 3xk one's bounds).
           for (int col = 0; col < k; ++col)
-            Jc.block<3, 1>(3 * j, col) =
-                M * Eigen::Vector3d(Bv.col(col)) - w * (A * Eigen::Vector3d(joint_basis_.col(col)));
+            Jc.block<3, 1>(3 * j, col) = M * Eigen::Vector3d(Bv.col(col)) -
+                                         w * (pose.A * Eigen::Vector3d(joint_basis_.col(col)));
           for (int a = 0; a < 3; ++a)
-            Jc.block<3, 1>(3 * j, k + a) = w * dR[a] * (u - J) + M * (correctives_[i] * df[a]);
+            Jc.block<3, 1>(3 * j, k + a) =
+                skin_rotation_derivative(pose, dpose, a, u, w, M, correctives_[i]);
           if (pose_.jaw_translation) Jc.block<3, 3>(3 * j, k + 3) = w * Eigen::Matrix3d::Identity();
           if (S)
             for (int col = 0; col < np; ++col)

@@ -2,8 +2,8 @@
 // Skinning weights W and pose correctives P from jaw-open scans (paper, "Parameter Learning",
 // eq. E_F). Each jaw-open scan y_s has a neutral counterpart x (the same subject's post-op scan:
 // its personal template T_p, known exactly in registered data). Per scan the jaw pose
-// (R_s, t_s) is the rigid motion of the mandible (Kabsch/Umeyama, exact: the mandible is rigid);
-// then, for every face vertex v,
+// (R_s, t_s) is the rigid motion of the mandible (mandible_jaw_pose, model/lbs.hpp: exact, the
+// mandible is rigid); then, for every face vertex v, with the model's LBS (lbs.hpp)
 //   E_v(w_v, P_v) = 1/S sum_s |x'_sv - y_sv|^2 + lambda_W (w_v - w~_v)^2 + lambda_P |P_v|_F^2,
 //   x'_sv = (1 - w_v) (x_v + P_v f_s) + w_v (R_s (x_v + P_v f_s - J_s) + J_s + t_s),
 //   f_s = vec(R_s - I) (row-major, the model's pose feature),

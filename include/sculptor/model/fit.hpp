@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "sculptor/model/evaluate.hpp"
+#include "sculptor/model/lbs.hpp"
 #include "sculptor/model/model.hpp"
 
 namespace sculptor {
@@ -74,9 +75,9 @@ struct PoseFitResult {
 };
 
 // Fits (beta, gamma, jaw pose) to scans in the model's topology. Holds a reference: the model must
-// outlive it. The output vertices come from ModelEvaluator, the fit's own double-precision pose
-// (the same LBS: y = W_root u + W_jaw (R (u - J) + J + t), u = T_p + P (R - I)) is checked
-// against it in tests/model/fit_test.cpp.
+// outlive it. The output vertices come from ModelEvaluator; the fit's own double-precision pose
+// (lbs.hpp: y = W_root u + W_jaw (R (u - J) + J + t), u = T_p + P (R - I)) is checked against
+// it in tests/model/fit_test.cpp.
 class PoseFitter {
  public:
   PoseFitter(const SculptorModel& model, const FitOptions& options = {},
@@ -103,7 +104,7 @@ class PoseFitter {
   std::vector<int> static_, dynamic_;    // observed vertices that the pose does / does not move
   Eigen::MatrixXd static_gram_;          // sum over static vertices of B_v^T B_v
   std::vector<double> jaw_w_, root_w_;   // per dynamic vertex
-  std::vector<Eigen::Matrix<double, 3, 9>> correctives_;  // per dynamic vertex
+  std::vector<PoseCorrectives> correctives_;  // per dynamic vertex
   double n_ = 0;                         // observed vertices
 };
 
