@@ -7,10 +7,10 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/io/npz.hpp"
 #include "sculptor/registration/procrustes.hpp"
-#include "sculptor/registration/surface_index.hpp"
 
 namespace sculptor::learning {
 namespace {
@@ -126,14 +126,14 @@ ExpressionBasis transfer_offsets(const TriMesh& face, const Eigen::VectorXi& fac
   TriMesh skin;
   skin.V = T.apply(Eigen::MatrixX3d(ict.neutral.topRows(kSkinVertices)));
   skin.F = ict.skin_faces;
-  const registration::SurfaceIndex index(skin);
+  const SurfaceIndex index(skin);
   const int V = face.num_vertices(), n = static_cast<int>(offsets.size());
   b.E.setZero(3 * V, n);
   b.weight.setZero(V);
   const Eigen::Matrix3d A = T.s * T.R;
 #pragma omp parallel for schedule(static)
   for (int v = 0; v < V; ++v) {
-    const registration::SurfacePoint p = index.closest_point(face.V.row(v).transpose());
+    const SurfacePoint p = index.closest_point(face.V.row(v).transpose());
     double w = 1.0 - std::clamp((p.distance - o.full_weight_mm) / (o.zero_weight_mm - o.full_weight_mm), 0.0, 1.0);
     if (p.on_boundary) w = 0.0;
     b.weight(v) = w;

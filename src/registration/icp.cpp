@@ -8,7 +8,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "threads.hpp"
 
 namespace sculptor::registration {

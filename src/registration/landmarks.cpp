@@ -1,7 +1,7 @@
 #include "sculptor/registration/landmarks.hpp"
 
 #include "sculptor/core/error.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 
 namespace sculptor::registration {
 

@@ -7,7 +7,7 @@
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "setup.hpp"
 #include "threads.hpp"
 

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "sculptor/core/error.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "threads.hpp"
 
 namespace sculptor::registration {

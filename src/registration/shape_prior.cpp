@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "setup.hpp"
 #include "threads.hpp"
 

@@ -8,12 +8,12 @@
 #include <Eigen/Geometry>
 
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "sculptor/learning/dataset.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "learning/model_posed.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/model/evaluate.hpp"
-#include "sculptor/registration/surface_index.hpp"
 
 namespace sl = sculptor::learning;
 namespace sa = sculptor::anatomy;
@@ -114,11 +114,11 @@ Eigen::VectorXd pushed_into_skull(const sl::RegisteredDataset& d, const Eigen::V
   for (int v = 0; v < bone.V.rows(); ++v) bone.V.row(v) = scan.segment<3>(3 * v).transpose();
   bone.F.resize(mand.faces.rows() + maxi.faces.rows(), 3);
   bone.F << mand.faces, maxi.faces.array() + mand.num_vertices;
-  const sculptor::registration::SurfaceIndex index(bone);
+  const sculptor::SurfaceIndex index(bone);
   Eigen::VectorXd y = scan;
   for (int v = 0; v < face.num_vertices; ++v) {
     const int g = face.first_vertex + v;
-    const sculptor::registration::SurfacePoint sp = index.closest_point(y.segment<3>(3 * g));
+    const sculptor::SurfacePoint sp = index.closest_point(y.segment<3>(3 * g));
     if (sp.distance > 8.0 || sp.on_boundary) continue;
     y.segment<3>(3 * g) = sp.point - depth_mm * sp.normal;
     ++pushed;

@@ -5,9 +5,9 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "sculptor/registration/correspondences.hpp"
 #include "sculptor/registration/flip_guard.hpp"
-#include "sculptor/registration/surface_index.hpp"
 
 namespace sr = sculptor::registration;
 using sculptor::TriMesh;
@@ -66,7 +66,7 @@ TEST(RimMatches, TemplateRimVerticesFindTheScanRim) {
   TriMesh templ = grid(11);
   templ.V.col(0) *= 0.9;  // the template is narrower: its rim lies inside the scan's
   templ.V.col(1) *= 0.9;
-  const sr::SurfaceIndex index(scan);
+  const sculptor::SurfaceIndex index(scan);
   const std::vector<int> none;
   sr::CorrespondenceOptions o;
   o.target_to_template = false;

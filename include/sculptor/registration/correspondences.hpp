@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "sculptor/core/mesh.hpp"
-#include "sculptor/registration/surface_index.hpp"
+#include "sculptor/core/surface_index.hpp"
 
 namespace sculptor::registration {
 

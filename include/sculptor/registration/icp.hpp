@@ -8,9 +8,11 @@
 #include "sculptor/core/mesh.hpp"
 #include "sculptor/registration/procrustes.hpp"
 
-namespace sculptor::registration {
+namespace sculptor {
+class SurfaceIndex;  // core/surface_index.hpp
+}
 
-class SurfaceIndex;
+namespace sculptor::registration {
 
 struct IcpOptions {
   int max_iterations = 50;
