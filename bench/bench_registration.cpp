@@ -32,10 +32,10 @@
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
-#include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/recipe.hpp"
 #include "sculptor/registration/nicp.hpp"
 #include "sculptor/registration/shape_prior.hpp"
@@ -117,8 +117,8 @@ void BM_Register(benchmark::State& state, sa::Part part) {
       state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
       state.counters["stage" + std::to_string(s) + "_solve_s"] = r.stages[s].solve_seconds;
     }
-    state.counters["mean_corr_mm"] = sr::pointwise_distances(r.mesh.V, c.truth.V).mean();
-    state.counters["mean_surface_mm"] = sr::surface_distances(r.mesh.V, c.target).mean();
+    state.counters["mean_corr_mm"] = sculptor::pointwise_distances(r.mesh.V, c.truth.V).mean();
+    state.counters["mean_surface_mm"] = sculptor::surface_distances(r.mesh.V, c.target).mean();
   }
   state.counters["template_vertices"] = static_cast<double>(c.template_mesh.V.rows());
   state.counters["target_vertices"] = static_cast<double>(c.target.V.rows());
@@ -140,7 +140,7 @@ void BM_RegisterRecipe(benchmark::State& state, sa::Part part) {
     state.counters["process_cpu_s"] = process_cpu_seconds() - cpu0;
     state.counters["total_s"] = r.result.seconds;
     state.counters["repaired"] = r.scan_repair.changed() ? 1.0 : 0.0;
-    state.counters["mean_corr_mm"] = sr::pointwise_distances(r.result.mesh.V, c.truth.V).mean();
+    state.counters["mean_corr_mm"] = sculptor::pointwise_distances(r.result.mesh.V, c.truth.V).mean();
     state.counters["mean_surface_mm"] = r.distance_mm.mean();
   }
 }
@@ -203,8 +203,8 @@ void BM_RegisterPrior(benchmark::State& state, sa::Part part) {
     state.counters["total_s"] = total;
     for (size_t s = 0; s < r.stages.size(); ++s) state.counters["stage" + std::to_string(s) + "_s"] = r.stages[s].seconds;
     state.counters["components"] = prior.components();
-    state.counters["mean_corr_mm"] = sr::pointwise_distances(r.mesh.V, c.truth.V).mean();
-    state.counters["mean_surface_mm"] = sr::surface_distances(r.mesh.V, c.target).mean();
+    state.counters["mean_corr_mm"] = sculptor::pointwise_distances(r.mesh.V, c.truth.V).mean();
+    state.counters["mean_surface_mm"] = sculptor::surface_distances(r.mesh.V, c.target).mean();
     state.counters["flipped"] = sculptor::triangle_quality(r.mesh.V, guard, c.template_mesh.F).flipped;
   }
   state.counters["template_vertices"] = static_cast<double>(c.template_mesh.V.rows());
@@ -221,14 +221,14 @@ BENCHMARK_CAPTURE(BM_Register, face, sa::Part::Face)->Unit(benchmark::kSecond)->
 // One line per run: part,method,subject,state,corr_mm,surface_mm,landmark_mm,flipped,degenerate,seconds
 void print_run(std::FILE* out, const char* part, const char* method, int seed, int state,
                const RegistrationCase& c, const sr::RegistrationResult& r) {
-  const double corr = sr::pointwise_distances(r.mesh.V, c.truth.V).mean();
-  const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
+  const double corr = sculptor::pointwise_distances(r.mesh.V, c.truth.V).mean();
+  const double surface = sculptor::surface_distances(r.mesh.V, c.target).mean();
   Eigen::MatrixX3d a(c.landmark_vertices.size(), 3), b(c.landmark_vertices.size(), 3);
   for (Eigen::Index i = 0; i < c.landmark_vertices.size(); ++i) {
     a.row(i) = r.mesh.V.row(c.landmark_vertices(i));
     b.row(i) = c.truth.V.row(c.landmark_vertices(i));
   }
-  const double landmark = sr::pointwise_distances(a, b).mean();
+  const double landmark = sculptor::pointwise_distances(a, b).mean();
   const auto q = sculptor::triangle_quality(r.mesh.V, r.initial_alignment.apply(c.template_mesh.V),
                                             c.template_mesh.F);
   std::fprintf(out, "%s,%s,%d,%s,%.4f,%.4f,%.4f,%d,%d,%.3f\n", part, method, seed,

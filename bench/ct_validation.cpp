@@ -21,6 +21,7 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/anatomy/surgery.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/segment.hpp"
@@ -57,16 +58,16 @@ int main(int argc, char** argv) {
       const auto t0 = std::chrono::steady_clock::now();
       const volume::Segmentation seg = volume::segment_ct(ct.hu, options);
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const auto dm = volume::surface_distance(s.mandible, seg.mandible);
-      const auto dx = volume::surface_distance(s.maxilla, seg.maxilla);
+      const auto dm = symmetric_surface_distance(s.mandible, seg.mandible);
+      const auto dx = symmetric_surface_distance(s.maxilla, seg.maxilla);
       // Face: ground-truth face vertices to the segmented skin (the face region only; the
       // closing cone of the synthetic head is not ground truth).
-      const auto df = volume::distance_stats(volume::point_to_mesh_distances(s.face.V, seg.face));
+      const auto df = distance_stats(surface_distances(s.face.V, seg.face));
       const double fm = volume::labelled_area_fraction(s.mandible, seg.mandible, seg.maxilla);
       const double fx = volume::labelled_area_fraction(s.maxilla, seg.maxilla, seg.mandible);
       const bool swap = fm < 0.5 || fx < 0.5;
       swaps += swap;
-      const double v[8] = {dm.mean, dm.p95, dx.mean, dx.p95, df.mean, df.p95, fm, fx};
+      const double v[8] = {dm.mean_mm, dm.p95_mm, dx.mean_mm, dx.p95_mm, df.mean_mm, df.p95_mm, fm, fx};
       for (int i = 0; i < 8; ++i) {
         sum[i] += v[i];
         worst[i] = i < 6 ? std::max(worst[i], v[i]) : std::min(worst[i], v[i]);
@@ -76,13 +77,11 @@ int main(int argc, char** argv) {
         const std::filesystem::path dir = dump / (std::to_string(seed) + (state == 0 ? "_pre" : "_post"));
         std::filesystem::create_directories(dir);
         auto with = [](TriMesh m, const TriMesh& other, const TriMesh* wrong) {
-          const std::vector<double> d = volume::point_to_mesh_distances(m.V, other);
-          m.vertex_scalars["dist"] = Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size()));
+          const Eigen::VectorXd d = surface_distances(m.V, other);
+          m.vertex_scalars["dist"] = d;
           if (wrong && wrong->num_faces() > 0) {
-            const std::vector<double> w = volume::point_to_mesh_distances(m.V, *wrong);
-            Eigen::VectorXd flag(m.num_vertices());
-            for (int v = 0; v < m.num_vertices(); ++v) flag(v) = w[v] < d[v] ? 1.0 : 0.0;
-            m.vertex_scalars["wrong"] = flag;
+            const Eigen::VectorXd w = surface_distances(m.V, *wrong);
+            m.vertex_scalars["wrong"] = (w.array() < d.array()).cast<double>().matrix();
           }
           return m;
         };
@@ -92,16 +91,16 @@ int main(int argc, char** argv) {
         io::write_mesh(dir / "seg_mandible.ply", with(seg.mandible, s.mandible, nullptr));
         io::write_mesh(dir / "seg_maxilla.ply", with(seg.maxilla, s.maxilla, nullptr));
         // One-sided parts of the symmetric distance, to see which side the error comes from.
-        const auto a = volume::distance_stats(volume::point_to_mesh_distances(s.mandible.V, seg.mandible));
-        const auto b = volume::distance_stats(volume::point_to_mesh_distances(seg.mandible.V, s.mandible));
-        const auto c = volume::distance_stats(volume::point_to_mesh_distances(s.maxilla.V, seg.maxilla));
-        const auto e = volume::distance_stats(volume::point_to_mesh_distances(seg.maxilla.V, s.maxilla));
+        const auto a = distance_stats(surface_distances(s.mandible.V, seg.mandible));
+        const auto b = distance_stats(surface_distances(seg.mandible.V, s.mandible));
+        const auto c = distance_stats(surface_distances(s.maxilla.V, seg.maxilla));
+        const auto e = distance_stats(surface_distances(seg.maxilla.V, s.maxilla));
         std::fprintf(stderr, "%s: mandible gt->seg %.3f/%.2f seg->gt %.3f/%.2f; maxilla gt->seg %.3f/%.2f seg->gt %.3f/%.2f\n",
-                     dir.c_str(), a.mean, a.p95, b.mean, b.p95, c.mean, c.p95, e.mean, e.p95);
+                     dir.c_str(), a.mean_mm, a.p95_mm, b.mean_mm, b.p95_mm, c.mean_mm, c.p95_mm, e.mean_mm, e.p95_mm);
       }
       std::printf("| %03d %s | %.3f / %.2f | %.3f / %.2f | %.3f / %.2f | %.2f %% | %.2f %% | %s | %.1f |\n",
-                  static_cast<int>(seed), state == 0 ? "pre" : "post", dm.mean, dm.p95, dx.mean, dx.p95,
-                  df.mean, df.p95, 100 * fm, 100 * fx, swap ? "yes" : "no", secs);
+                  static_cast<int>(seed), state == 0 ? "pre" : "post", dm.mean_mm, dm.p95_mm, dx.mean_mm, dx.p95_mm,
+                  df.mean_mm, df.p95_mm, 100 * fm, 100 * fx, swap ? "yes" : "no", secs);
       std::fflush(stdout);
     }
   }

@@ -16,6 +16,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/learning/dataset.hpp"
@@ -23,7 +24,6 @@
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
-#include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/nicp.hpp"
 #include "sculptor/registration/recipe.hpp"
 #include "sculptor/registration/shape_prior.hpp"
@@ -107,7 +107,7 @@ TemplateInput load_template(const std::string& spec, const std::string& part,
   return t;
 }
 
-nlohmann::json stats_json(const sr::DistanceStats& s) {
+nlohmann::json stats_json(const DistanceStats& s) {
   return {{"mean_mm", s.mean_mm}, {"rms_mm", s.rms_mm}, {"median_mm", s.median_mm},
           {"p95_mm", s.p95_mm},   {"max_mm", s.max_mm}, {"count", s.count}};
 }
@@ -192,7 +192,7 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
       transferred = static_cast<int>(moved.names.size());
     }
   }
-  const sr::DistanceStats ds = sr::distance_stats(dist);
+  const DistanceStats ds = distance_stats(dist);
   spdlog::info("register: {} {} -> {}: mean distance {:.3f} mm, max {:.3f} mm, {} flipped, {:.1f} s",
                o.part, o.method, o.out, ds.mean_mm, ds.max_mm, q.flipped, r.seconds);
   nlohmann::json j;
@@ -235,13 +235,13 @@ nlohmann::json register_one(const RegisterOptions& o, const TemplateInput& T,
   // such subjects) has a known correspondence: the same vertex index.
   if (target.V.rows() == templ.V.rows() && target.F == templ.F)
     j["same_topology_vertex_error"] =
-        stats_json(sr::distance_stats(sr::pointwise_distances(r.mesh.V, target.V)));
+        stats_json(distance_stats(pointwise_distances(r.mesh.V, target.V)));
   if (lm.size() > 0) {
     const Eigen::MatrixX3d moved = sr::evaluate_locations(r.mesh.V, r.mesh.F, lm.on_template);
-    const Eigen::VectorXd e = sr::pointwise_distances(moved, lm.on_target * reg.scan_unit_scale);
+    const Eigen::VectorXd e = pointwise_distances(moved, lm.on_target * reg.scan_unit_scale);
     nlohmann::json per = nlohmann::json::object();
     for (size_t i = 0; i < names.size(); ++i) per[names[i]] = e(static_cast<Eigen::Index>(i));
-    j["landmark_error"] = stats_json(sr::distance_stats(e));
+    j["landmark_error"] = stats_json(distance_stats(e));
     j["landmark_error_per_name_mm"] = per;
   }
   j["stages"] = nlohmann::json::array();

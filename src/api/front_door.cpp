@@ -6,11 +6,11 @@
 #include <map>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/model_io.hpp"
-#include "sculptor/registration/metrics.hpp"
 #include "sculptor/sculptor.hpp"
 #include "sculptor/volume/read_volume.hpp"
 
@@ -142,7 +142,7 @@ SurfaceLandmarks landmarks_on_surface(const TriMesh& mesh, const io::LandmarkSet
                                       double max_off_surface_mm) {
   SurfaceLandmarks out;
   if (landmarks.names.empty()) return out;
-  const Eigen::VectorXd off = registration::surface_distances(landmarks.points, mesh);
+  const Eigen::VectorXd off = surface_distances(landmarks.points, mesh);
   Eigen::MatrixX3d kept(0, 3);
   for (Eigen::Index i = 0; i < off.size(); ++i) {
     if (off(i) > max_off_surface_mm) continue;

@@ -1,7 +1,5 @@
 #include "sculptor/eval/metrics.hpp"
 
-#include <nanoflann.hpp>
-
 #include <algorithm>
 #include <cmath>
 
@@ -9,24 +7,6 @@
 
 namespace sculptor::eval {
 namespace {
-
-using Tree = nanoflann::KDTreeEigenMatrixAdaptor<Eigen::MatrixX3d, 3>;
-
-// Mean and maximum distance from every row of `from` to its nearest row of `to`.
-std::pair<double, double> directed(const Eigen::MatrixX3d& from, const Tree& to) {
-  double sum = 0, worst = 0;
-#pragma omp parallel for reduction(+ : sum) reduction(max : worst) schedule(static)
-  for (Eigen::Index i = 0; i < from.rows(); ++i) {
-    const Eigen::RowVector3d p = from.row(i);
-    Eigen::Index idx = 0;
-    double d2 = 0;
-    to.query(p.data(), 1, &idx, &d2);
-    const double d = std::sqrt(d2);
-    sum += d;
-    worst = std::max(worst, d);
-  }
-  return {sum / static_cast<double>(from.rows()), worst};
-}
 
 // Two-sided 97.5 % Student t quantiles for 1..30 degrees of freedom; 1.96 beyond.
 double t975(int dof) {
@@ -46,25 +26,6 @@ Eigen::VectorXd vertex_distances(const Eigen::VectorXd& a, const Eigen::VectorXd
   Eigen::VectorXd d(n);
   for (Eigen::Index v = 0; v < n; ++v) d(v) = (a.segment<3>(3 * v) - b.segment<3>(3 * v)).norm();
   return d;
-}
-
-ErrorStats error_stats(const Eigen::VectorXd& d) {
-  SCULPTOR_CHECK(d.size() > 0 && d.allFinite(), InvalidArgument,
-                 "error_stats: {} distances, expected a non-empty finite set", d.size());
-  return {d.mean(), std::sqrt(d.squaredNorm() / static_cast<double>(d.size())), d.maxCoeff()};
-}
-
-SurfaceDistance surface_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
-  SCULPTOR_CHECK(a.rows() > 0 && b.rows() > 0, InvalidArgument,
-                 "surface_distance: empty point set ({} and {} points)", a.rows(), b.rows());
-  SCULPTOR_CHECK(a.allFinite() && b.allFinite(), InvalidArgument,
-                 "surface_distance: non-finite coordinates");
-  const Tree ta(3, std::cref(a)), tb(3, std::cref(b));
-  ta.index->buildIndex();
-  tb.index->buildIndex();
-  const auto [ab_mean, ab_max] = directed(a, tb);
-  const auto [ba_mean, ba_max] = directed(b, ta);
-  return {0.5 * (ab_mean + ba_mean), std::max(ab_max, ba_max)};
 }
 
 MeanCi mean_ci95(const std::vector<double>& v) {

@@ -257,7 +257,7 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
     for (int i = 0; i < n_test; ++i) {
       const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
       const FitResult r = fitter.fit(y);
-      errs.push_back(error_stats(vertex_distances(parts_coords(r.vertices, m, eval_parts),
+      errs.push_back(distance_stats(vertex_distances(parts_coords(r.vertices, m, eval_parts),
                                                   parts_coords(y, m, eval_parts))).mean_mm);
     }
     return errs;
@@ -312,8 +312,8 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
         std::vector<double> e;
         for (int i = 0; i < n_test; ++i) {
           const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
-          e.push_back(error_stats(vertex_distances(parts_coords(fitter.fit(y).vertices, full, {"face"}),
-                                                   parts_coords(y, full, {"face"}))).rmse_mm);
+          e.push_back(distance_stats(vertex_distances(parts_coords(fitter.fit(y).vertices, full, {"face"}),
+                                                   parts_coords(y, full, {"face"}))).rms_mm);
         }
         return mean_ci95(e);
       };
@@ -344,8 +344,8 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
       for (int i = 0; i < n_test; ++i) {
         const Eigen::VectorXd y = (pre ? test.pre : test.post).row(i).transpose();
         const Eigen::VectorXd pred = part_coords(fitter.fit(y).vertices, part), truth = part_coords(y, part);
-        haus.push_back(surface_distance(as_points(pred), as_points(truth)).hausdorff_mm);
-        mean.push_back(error_stats(vertex_distances(pred, truth)).mean_mm);
+        haus.push_back(chamfer_hausdorff(as_points(pred), as_points(truth)).hausdorff_mm);
+        mean.push_back(distance_stats(vertex_distances(pred, truth)).mean_mm);
       }
       const char* state = pre ? "pre" : "post";
       J["completion"][missing][state] = {{"hausdorff_mm", ci_json(mean_ci95(haus))},
@@ -381,10 +381,10 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
       const Eigen::VectorXd& y = scan.vertices;
       const Eigen::VectorXd a = closed.fit(y).vertices;
       const PoseFitResult b = posed.fit(y);
-      face0.push_back(error_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rmse_mm);
-      face1.push_back(error_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rmse_mm);
-      mand0.push_back(error_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
-      mand1.push_back(error_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
+      face0.push_back(distance_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rms_mm);
+      face1.push_back(distance_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rms_mm);
+      mand0.push_back(distance_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
+      mand1.push_back(distance_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
       if (scan.truth.contains("opening_deg"))
         opening.push_back(b.jaw_rot.norm() * 180.0 / 3.14159265358979323846 -
                           std::abs(scan.truth["opening_deg"].get<double>()));

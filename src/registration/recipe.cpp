@@ -7,11 +7,11 @@
 #include <chrono>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/correspondences.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
-#include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/nicp.hpp"
 
 namespace sculptor::registration {

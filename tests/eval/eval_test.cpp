@@ -6,7 +6,6 @@
 #include <regex>
 
 #include "sculptor/core/file.hpp"
-#include "sculptor/core/primitives.hpp"
 #include "sculptor/eval/curves.hpp"
 #include "sculptor/model/fit.hpp"
 #include "sculptor/eval/metrics.hpp"
@@ -39,17 +38,11 @@ TEST(Metrics, DistancesOfKnownConfigurations) {
   const Eigen::VectorXd d = se::vertex_distances(a, b);
   EXPECT_DOUBLE_EQ(d(0), 5.0);
   EXPECT_DOUBLE_EQ(d(1), 1.0);
-  const se::ErrorStats s = se::error_stats(d);
+  const sculptor::DistanceStats s = sculptor::distance_stats(d);
   EXPECT_DOUBLE_EQ(s.mean_mm, 3.0);
-  EXPECT_DOUBLE_EQ(s.rmse_mm, std::sqrt(13.0));
+  EXPECT_DOUBLE_EQ(s.rms_mm, std::sqrt(13.0));
   EXPECT_DOUBLE_EQ(s.max_mm, 5.0);
-  // Concentric spheres of radius 10 and 12 with the same vertex directions: every nearest
-  // neighbour is the corresponding vertex, 2 mm away.
-  const sculptor::TriMesh sphere = sculptor::icosphere_mesh(3, 1.0, Eigen::Vector3d::Zero());
-  const se::SurfaceDistance sd = se::surface_distance(10 * sphere.V, 12 * sphere.V);
-  EXPECT_NEAR(sd.chamfer_mm, 2.0, 1e-9);
-  EXPECT_NEAR(sd.hausdorff_mm, 2.0, 1e-9);
-  EXPECT_THROW(se::surface_distance(Eigen::MatrixX3d(0, 3), sphere.V), sculptor::InvalidArgument);
+  // Chamfer / Hausdorff: tests/core/surface_distance_test.cpp.
 }
 
 TEST(Metrics, ConfidenceIntervalAndCorrelation) {

@@ -49,7 +49,7 @@ double part_rmse(const sculptor::SculptorModel& m, const std::string& name, cons
                  const Eigen::VectorXd& b) {
   const sculptor::ModelPart& p = m.parts[static_cast<std::size_t>(m.find_part(name))];
   const Eigen::Index r0 = 3 * p.first_vertex, n = 3 * p.num_vertices;
-  return se::error_stats(se::vertex_distances(a.segment(r0, n), b.segment(r0, n))).rmse_mm;
+  return sculptor::distance_stats(se::vertex_distances(a.segment(r0, n), b.segment(r0, n))).rms_mm;
 }
 
 struct Lucy {

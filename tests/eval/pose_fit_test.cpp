@@ -44,14 +44,14 @@ TEST(PoseFitLucy, JawOpenScansFitFarBetterWithPose) {
     const Eigen::VectorXd a = closed.fit(s.vertices).vertices;
     const sculptor::PoseFitResult b = posed.fit(s.vertices);
     const double f0 =
-        se::error_stats(se::vertex_distances(part(a, face), part(s.vertices, face))).rmse_mm;
+        sculptor::distance_stats(se::vertex_distances(part(a, face), part(s.vertices, face))).rms_mm;
     const double f1 =
-        se::error_stats(se::vertex_distances(part(b.vertices, face), part(s.vertices, face)))
-            .rmse_mm;
+        sculptor::distance_stats(se::vertex_distances(part(b.vertices, face), part(s.vertices, face)))
+            .rms_mm;
     const double m0 =
-        se::error_stats(se::vertex_distances(part(a, mand), part(s.vertices, mand))).mean_mm;
+        sculptor::distance_stats(se::vertex_distances(part(a, mand), part(s.vertices, mand))).mean_mm;
     const double m1 =
-        se::error_stats(se::vertex_distances(part(b.vertices, mand), part(s.vertices, mand)))
+        sculptor::distance_stats(se::vertex_distances(part(b.vertices, mand), part(s.vertices, mand)))
             .mean_mm;
     const double angle = b.jaw_rot.norm() * 180.0 / 3.14159265358979323846;
     const double truth = s.truth.at("opening_deg").get<double>();

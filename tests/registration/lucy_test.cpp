@@ -11,11 +11,11 @@
 #include "lucy_fixture.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
 #include "sculptor/registration/nicp.hpp"
-#include "sculptor/registration/metrics.hpp"
 
 namespace sa = sculptor::anatomy;
 namespace sr = sculptor::registration;
@@ -33,14 +33,14 @@ struct Scores {
 Scores score(const sculptor::test::RegistrationCase& c, const TriMesh& result,
              const sr::SimilarityTransform& alignment = {}) {
   Scores s{};
-  s.correspondence_mm = sr::pointwise_distances(result.V, c.truth.V).mean();
-  s.surface_mm = sr::surface_distances(result.V, c.target).mean();
+  s.correspondence_mm = sculptor::pointwise_distances(result.V, c.truth.V).mean();
+  s.surface_mm = sculptor::surface_distances(result.V, c.target).mean();
   Eigen::MatrixX3d lm(c.landmark_vertices.size(), 3), truth(c.landmark_vertices.size(), 3);
   for (Eigen::Index i = 0; i < c.landmark_vertices.size(); ++i) {
     lm.row(i) = result.V.row(c.landmark_vertices(i));
     truth.row(i) = c.truth.V.row(c.landmark_vertices(i));
   }
-  s.landmark_mm = sr::pointwise_distances(lm, truth).mean();
+  s.landmark_mm = sculptor::pointwise_distances(lm, truth).mean();
   // Flips against the rigidly aligned template, in the result's frame.
   s.quality = sculptor::triangle_quality(result.V, alignment.apply(c.template_mesh.V), c.template_mesh.F);
   return s;

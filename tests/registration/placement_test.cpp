@@ -7,7 +7,7 @@
 #include <numbers>
 
 #include "sculptor/anatomy/anatomy.hpp"
-#include "sculptor/registration/metrics.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/placement.hpp"
 
 namespace {
@@ -41,9 +41,9 @@ Placed place(sa::Part part, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) 
   // Back into the true frame: x_true = R^T (x - c - t) + c.
   const Eigen::MatrixX3d placed = p.transform.apply(templ.V);
   const Eigen::MatrixX3d back = ((placed.rowwise() - (c + t.transpose())) * R).rowwise() + c;
-  const double mean = sr::surface_distances(back, truth).mean();
+  const double mean = sculptor::surface_distances(back, truth).mean();
   const Eigen::MatrixX3d same = sr::place_rigidly(templ, truth).transform.apply(templ.V);
-  const double in_frame = sr::surface_distances(same, truth).mean();
+  const double in_frame = sculptor::surface_distances(same, truth).mean();
   std::printf("%s: placed by %s, score %.2f mm; mean distance in the true frame %.3f mm (in-frame placement %.3f)\n",
               sa::to_string(part), p.chosen.c_str(), p.score_mm, mean, in_frame);
   return {mean, p.chosen, in_frame};

@@ -6,12 +6,12 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/primitives.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/correspondences.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/icp.hpp"
 #include "sculptor/registration/landmarks.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
-#include "sculptor/registration/metrics.hpp"
 #include "sculptor/registration/procrustes.hpp"
 
 namespace sr = sculptor::registration;
@@ -156,8 +156,8 @@ TEST(Geometry, ClosestPointOnTriangle) {
 
 TEST(Metrics, SurfaceDistanceOfAnOffsetSphere) {
   const TriMesh s = sculptor::icosphere_mesh(4, 30.0);
-  const Eigen::VectorXd d = sr::surface_distances(s.V * (32.0 / 30.0), s);
-  EXPECT_NEAR(sr::distance_stats(d).mean_mm, 2.0, 0.05);
+  const Eigen::VectorXd d = sculptor::surface_distances(s.V * (32.0 / 30.0), s);
+  EXPECT_NEAR(sculptor::distance_stats(d).mean_mm, 2.0, 0.05);
 }
 
 TEST(Robustness, NonManifoldAndEmptyTargetsAreRejected) {

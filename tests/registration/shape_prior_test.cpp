@@ -2,6 +2,7 @@
 // shape space to a re-meshed scan, then the refined non-rigid stages from the fitted template.
 // The prior is learned from generator seeds 1000.. (pre/post), disjoint from the test subject
 // (seed 100), so the test subject is never in the training set.
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/registration/shape_prior.hpp"
 
 #include <gtest/gtest.h>
@@ -15,7 +16,6 @@
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/registration/laplacian_registration.hpp"
-#include "sculptor/registration/metrics.hpp"
 
 namespace sa = sculptor::anatomy;
 namespace sr = sculptor::registration;
@@ -47,7 +47,7 @@ std::vector<Eigen::MatrixX3d> training_shapes(sa::Part part, int first, int coun
 }
 
 double corr(const Eigen::MatrixX3d& V, const sculptor::test::RegistrationCase& c) {
-  return sr::pointwise_distances(V, c.truth.V).mean();
+  return sculptor::pointwise_distances(V, c.truth.V).mean();
 }
 
 }  // namespace
@@ -98,7 +98,7 @@ TEST(ShapePrior, FaceFromPriorMeetsTheGoal) {
   start.V = fit.alignment.apply(fit.mesh.V);
   const auto r = sr::register_laplacian(start, c.target, c.landmarks, o);
   const double final_corr = corr(r.mesh.V, c);
-  const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
+  const double surface = sculptor::surface_distances(r.mesh.V, c.target).mean();
   const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
   std::printf(
       "face prior: %d components, start %.3f mm, fit %.3f mm (%d it, %.2f s), + stages %.3f mm, "
@@ -138,7 +138,7 @@ TEST(ShapePrior, BonesFromPrior) {
     o.fold_reference = fit.alignment.apply(c.template_mesh.V);
     const auto r = sr::register_embedded_deformation(start, c.target, c.landmarks, o);
     const double final_corr = corr(r.mesh.V, c);
-    const double surface = sr::surface_distances(r.mesh.V, c.target).mean();
+    const double surface = sculptor::surface_distances(r.mesh.V, c.target).mean();
     const auto q = sculptor::triangle_quality(r.mesh.V, o.fold_reference, c.template_mesh.F);
     std::printf(
         "%s prior: %d components, fit %.3f mm, + stages %.3f mm, surface %.3f mm, flipped %d, "

@@ -11,10 +11,10 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/volume/calibrate.hpp"
 #include "sculptor/volume/orient.hpp"
 #include "sculptor/volume/segment.hpp"
-#include "sculptor/volume/validate.hpp"
 #include "volume/coarse_lucy.hpp"
 
 namespace {
@@ -137,11 +137,11 @@ TEST(Orientation, SegmentedJawsOfTurnedAndWindowedVariantsMatchTheTruth) {
   const VolumeI16& hu = lucy().hu;
   auto distances = [&](const VolumeI16& v, const char* name) {
     const volume::Segmentation s = volume::segment_ct(v);
-    const volume::DistanceStats mand = volume::surface_distance(s.mandible, lucy().subject.mandible);
-    const volume::DistanceStats maxi = volume::surface_distance(s.maxilla, lucy().subject.maxilla);
-    std::printf("%-28s mandible %.3f / %.2f mm, maxilla %.3f / %.2f mm, %s\n", name, mand.mean, mand.p95, maxi.mean,
-                maxi.p95, s.report.orientation.value("anatomy", std::string("-")).c_str());
-    return std::array<double, 4>{mand.mean, mand.p95, maxi.mean, maxi.p95};
+    const DistanceStats mand = symmetric_surface_distance(s.mandible, lucy().subject.mandible);
+    const DistanceStats maxi = symmetric_surface_distance(s.maxilla, lucy().subject.maxilla);
+    std::printf("%-28s mandible %.3f / %.2f mm, maxilla %.3f / %.2f mm, %s\n", name, mand.mean_mm, mand.p95_mm, maxi.mean_mm,
+                maxi.p95_mm, s.report.orientation.value("anatomy", std::string("-")).c_str());
+    return std::array<double, 4>{mand.mean_mm, mand.p95_mm, maxi.mean_mm, maxi.p95_mm};
   };
   const std::array<double, 4> base = distances(hu, "hu");
   EXPECT_LE(base[0], 0.62);

@@ -14,10 +14,10 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/model_guide.hpp"
 #include "sculptor/volume/segment.hpp"
-#include "sculptor/volume/validate.hpp"
 #include "volume/coarse_lucy.hpp"
 
 namespace {
@@ -69,27 +69,27 @@ TEST(ModelGuide, LandmarksCraniumAndFaceOnAHeldOutLucySubject) {
 
   // LUCY has no cranium: the cut must keep the maxilla whole; the model's split must not undo
   // what the intensities split right.
-  const volume::DistanceStats max_a = volume::surface_distance(a.maxilla, c.subject.maxilla);
-  const volume::DistanceStats max_b = volume::surface_distance(b.maxilla, c.subject.maxilla);
-  const volume::DistanceStats mand_a = volume::surface_distance(a.mandible, c.subject.mandible);
-  const volume::DistanceStats mand_b = volume::surface_distance(b.mandible, c.subject.mandible);
-  std::printf("maxilla: plain %.3f / %.2f mm, guided %.3f / %.2f mm; cranium %.2f ml\n", max_a.mean, max_a.p95,
-              max_b.mean, max_b.p95, b.report.cranium_ml);
-  std::printf("mandible: plain %.3f / %.2f mm, guided %.3f / %.2f mm\n", mand_a.mean, mand_a.p95, mand_b.mean,
-              mand_b.p95);
-  EXPECT_LE(max_b.mean, max_a.mean + 0.02);
-  EXPECT_LE(max_b.p95, max_a.p95 + 0.05);
+  const DistanceStats max_a = symmetric_surface_distance(a.maxilla, c.subject.maxilla);
+  const DistanceStats max_b = symmetric_surface_distance(b.maxilla, c.subject.maxilla);
+  const DistanceStats mand_a = symmetric_surface_distance(a.mandible, c.subject.mandible);
+  const DistanceStats mand_b = symmetric_surface_distance(b.mandible, c.subject.mandible);
+  std::printf("maxilla: plain %.3f / %.2f mm, guided %.3f / %.2f mm; cranium %.2f ml\n", max_a.mean_mm, max_a.p95_mm,
+              max_b.mean_mm, max_b.p95_mm, b.report.cranium_ml);
+  std::printf("mandible: plain %.3f / %.2f mm, guided %.3f / %.2f mm\n", mand_a.mean_mm, mand_a.p95_mm, mand_b.mean_mm,
+              mand_b.p95_mm);
+  EXPECT_LE(max_b.mean_mm, max_a.mean_mm + 0.02);
+  EXPECT_LE(max_b.p95_mm, max_a.p95_mm + 0.05);
   // Measured: the model's split moves the mandible's mean by +0.022 mm, its p95 by +0.02 mm.
-  EXPECT_LE(mand_b.mean, mand_a.mean + 0.04);
-  EXPECT_LE(mand_b.p95, mand_a.p95 + 0.05);
+  EXPECT_LE(mand_b.mean_mm, mand_a.mean_mm + 0.04);
+  EXPECT_LE(mand_b.p95_mm, mand_a.p95_mm + 0.05);
   EXPECT_LE(b.report.cranium_ml, 0.3);  // measured 0.00 ml (10 mm margin)
 
   // The face: one piece, inside the truth face's extent.
-  const volume::DistanceStats face = volume::surface_distance(b.face, c.subject.face);
+  const DistanceStats face = symmetric_surface_distance(b.face, c.subject.face);
   std::printf("face: %d vertices (plain %d), to the truth %.3f / %.2f mm\n", b.face.num_vertices(),
-              a.face.num_vertices(), face.mean, face.p95);
+              a.face.num_vertices(), face.mean_mm, face.p95_mm);
   EXPECT_EQ(largest_face_component(b.face.F, b.face.num_vertices()).size(), static_cast<std::size_t>(b.face.num_faces()));
-  EXPECT_LE(face.p95, 0.35);  // measured 0.27 mm (+ 0.08)
+  EXPECT_LE(face.p95_mm, 0.35);  // measured 0.27 mm (+ 0.08)
 }
 
 }  // namespace
@@ -104,10 +104,10 @@ TEST(ModelGuide, JawSplitOfAnEightBitSoftTissueWindow) {
   for (std::int16_t& x : w.voxels)
     x = static_cast<std::int16_t>(std::lround(std::clamp((x + 160.0) / 400.0 * 255.0, 0.0, 255.0)));
   auto errors = [&](const volume::Segmentation& s, const char* name) {
-    const volume::DistanceStats mand = volume::surface_distance(s.mandible, c.subject.mandible);
-    const volume::DistanceStats maxi = volume::surface_distance(s.maxilla, c.subject.maxilla);
-    std::printf("%-8s mandible %.3f / %.2f mm, maxilla %.3f / %.2f mm\n", name, mand.mean, mand.p95, maxi.mean, maxi.p95);
-    return std::array<double, 4>{mand.mean, mand.p95, maxi.mean, maxi.p95};
+    const DistanceStats mand = symmetric_surface_distance(s.mandible, c.subject.mandible);
+    const DistanceStats maxi = symmetric_surface_distance(s.maxilla, c.subject.maxilla);
+    std::printf("%-8s mandible %.3f / %.2f mm, maxilla %.3f / %.2f mm\n", name, mand.mean_mm, mand.p95_mm, maxi.mean_mm, maxi.p95_mm);
+    return std::array<double, 4>{mand.mean_mm, mand.p95_mm, maxi.mean_mm, maxi.p95_mm};
   };
   volume::SegmentOptions plain;
   const std::array<double, 4> hu = errors(volume::segment_ct(c.hu, plain), "hu");

@@ -13,7 +13,6 @@
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/read_volume.hpp"
 #include "sculptor/volume/segment.hpp"
-#include "sculptor/volume/validate.hpp"
 
 namespace {
 

@@ -5,6 +5,7 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/volume/segment.hpp"
 #include "sculptor/volume/validate.hpp"
 #include "support/test_support.hpp"
@@ -53,8 +54,8 @@ TEST(SegmentRobustness, ProneAndFlippedAxesGiveTheSameMeshes) {
     SCOPED_TRACE(testing::Message() << ri << rj << rk);
     EXPECT_NEAR(b.report.mandible_ml, a.report.mandible_ml, 0.02 * a.report.mandible_ml);
     EXPECT_NEAR(b.report.maxilla_ml, a.report.maxilla_ml, 0.02 * a.report.maxilla_ml);
-    EXPECT_LT(volume::surface_distance(a.mandible, b.mandible).mean, 0.2);
-    EXPECT_LT(volume::surface_distance(a.face, b.face).mean, 0.2);
+    EXPECT_LT(symmetric_surface_distance(a.mandible, b.mandible).mean_mm, 0.2);
+    EXPECT_LT(symmetric_surface_distance(a.face, b.face).mean_mm, 0.2);
     EXPECT_EQ(volume::non_manifold_or_boundary_edges(b.mandible), 0);
   }
 }

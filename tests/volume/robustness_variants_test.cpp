@@ -21,6 +21,7 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/learning/population_model.hpp"
 #include "sculptor/volume/calibrate.hpp"
 #include "sculptor/volume/segment.hpp"
@@ -96,9 +97,9 @@ int slice_above(const VolumeI16& v, double y) {
 
 // Symmetric surface distance restricted to the vertices of either mesh inside `fov` (the field
 // of view less a margin: the segmented surface closes where the grid cuts the bone).
-volume::DistanceStats distance_within(const TriMesh& a, const TriMesh& b,
+DistanceStats distance_within(const TriMesh& a, const TriMesh& b,
                                       const Eigen::AlignedBox3d& fov) {
-  std::vector<double> all;
+  Eigen::VectorXd all(0);
   for (const auto& [from, to] : {std::pair{&a, &b}, std::pair{&b, &a}}) {
     std::vector<Eigen::Index> rows;
     for (Eigen::Index v = 0; v < from->V.rows(); ++v)
@@ -106,10 +107,11 @@ volume::DistanceStats distance_within(const TriMesh& a, const TriMesh& b,
     Eigen::MatrixX3d p(static_cast<Eigen::Index>(rows.size()), 3);
     for (std::size_t r = 0; r < rows.size(); ++r)
       p.row(static_cast<Eigen::Index>(r)) = from->V.row(rows[r]);
-    const std::vector<double> d = volume::point_to_mesh_distances(p, *to);
-    all.insert(all.end(), d.begin(), d.end());
+    const Eigen::VectorXd d = surface_distances(p, *to);
+    all.conservativeResize(all.size() + d.size());
+    all.tail(d.size()) = d;
   }
-  return volume::distance_stats(all);
+  return distance_stats(all);
 }
 Eigen::AlignedBox3d field_of_view(const VolumeI16& v, double margin_mm) {
   Eigen::AlignedBox3d box;
@@ -123,7 +125,7 @@ Eigen::AlignedBox3d field_of_view(const VolumeI16& v, double margin_mm) {
 struct Outcome {
   std::string encoding, orientation;
   bool header_agrees = false;
-  volume::DistanceStats mandible, maxilla;
+  DistanceStats mandible, maxilla;
   double mandible_share = NAN, maxilla_share = NAN;  // ground-truth area nearest its own jaw
   double jaws_swapped_ml = 0;  // truth mandible labelled maxilla and the reverse
   double other_bone_ml = 0, other_bone_in_jaws_ml = 0,
@@ -211,13 +213,13 @@ Outcome measure(const std::string& name, const VolumeI16& ct, const VolumeU8& tr
       r.mandible = distance_within(r.seg.mandible, s.mandible, *fov);
       r.maxilla = distance_within(r.seg.maxilla, s.maxilla, *fov);
     } else {
-      r.mandible = volume::surface_distance(r.seg.mandible, s.mandible);
-      r.maxilla = volume::surface_distance(r.seg.maxilla, s.maxilla);
+      r.mandible = symmetric_surface_distance(r.seg.mandible, s.mandible);
+      r.maxilla = symmetric_surface_distance(r.seg.maxilla, s.maxilla);
       r.mandible_share = volume::labelled_area_fraction(s.mandible, r.seg.mandible, r.seg.maxilla);
       r.maxilla_share = volume::labelled_area_fraction(s.maxilla, r.seg.maxilla, r.seg.mandible);
     }
   } else {
-    r.mandible.mean = r.mandible.p95 = r.maxilla.mean = r.maxilla.p95 = INFINITY;
+    r.mandible.mean_mm = r.mandible.p95_mm = r.maxilla.mean_mm = r.maxilla.p95_mm = INFINITY;
   }
   const std::string share =
       std::isnan(r.mandible_share)
@@ -228,8 +230,8 @@ Outcome measure(const std::string& name, const VolumeI16& ct, const VolumeU8& tr
       "of %.1f ml in jaws "
       "(%s), objects %.2f of %.0f ml | %.1f s\n",
       name.c_str(), r.encoding.c_str(), r.orientation.c_str(),
-      r.header_agrees ? " (header agrees)" : "", r.mandible.mean, r.mandible.p95, r.maxilla.mean,
-      r.maxilla.p95, share.c_str(), r.jaws_swapped_ml, r.other_bone_in_jaws_ml, r.other_bone_ml,
+      r.header_agrees ? " (header agrees)" : "", r.mandible.mean_mm, r.mandible.p95_mm, r.maxilla.mean_mm,
+      r.maxilla.p95_mm, share.c_str(), r.jaws_swapped_ml, r.other_bone_in_jaws_ml, r.other_bone_ml,
       r.spine_parts.empty() ? "-" : r.spine_parts.c_str(), r.objects_in_jaws_ml, r.objects_ml,
       seconds);
   for (const std::string& w : r.seg.report.warnings) std::printf("|   warning: %s\n", w.c_str());
@@ -258,16 +260,16 @@ void expect_decisions(const Outcome& r, const std::string& encoding) {
 
 void expect_jaws_within(const Outcome& r, double mand_mean, double mand_p95, double max_mean,
                         double max_p95) {
-  EXPECT_LE(r.mandible.mean, mand_mean);
-  EXPECT_LE(r.mandible.p95, mand_p95);
-  EXPECT_LE(r.maxilla.mean, max_mean);
-  EXPECT_LE(r.maxilla.p95, max_p95);
+  EXPECT_LE(r.mandible.mean_mm, mand_mean);
+  EXPECT_LE(r.mandible.p95_mm, mand_p95);
+  EXPECT_LE(r.maxilla.mean_mm, max_mean);
+  EXPECT_LE(r.maxilla.p95_mm, max_p95);
 }
 // The same within `mean_mm` (means) and `p95_mm` (p95) of another outcome's.
-void expect_jaws_near(const Outcome& r, const volume::DistanceStats& mand,
-                      const volume::DistanceStats& maxi, double mean_mm, double p95_mm) {
-  expect_jaws_within(r, mand.mean + mean_mm, mand.p95 + p95_mm, maxi.mean + mean_mm,
-                     maxi.p95 + p95_mm);
+void expect_jaws_near(const Outcome& r, const DistanceStats& mand,
+                      const DistanceStats& maxi, double mean_mm, double p95_mm) {
+  expect_jaws_within(r, mand.mean_mm + mean_mm, mand.p95_mm + p95_mm, maxi.mean_mm + mean_mm,
+                     maxi.p95_mm + p95_mm);
 }
 
 }  // namespace
@@ -386,10 +388,10 @@ TEST(RobustnessVariants, SpineAndHyoidWithTheModelGuide) {
   }
   expect_jaws_near(a, ref.mandible, ref.maxilla, 0.03, 0.1);
   expect_jaws_near(b, ref.mandible, ref.maxilla, 0.03, 0.1);
-  EXPECT_LE(c.mandible.mean, 0.5);
-  EXPECT_LE(c.mandible.p95, 1.5);
-  EXPECT_LE(c.maxilla.mean, 0.5);
-  EXPECT_LE(c.maxilla.p95, 1.5);
+  EXPECT_LE(c.mandible.mean_mm, 0.5);
+  EXPECT_LE(c.mandible.p95_mm, 1.5);
+  EXPECT_LE(c.maxilla.mean_mm, 0.5);
+  EXPECT_LE(c.maxilla.p95_mm, 1.5);
 }
 
 // The goal for the spine scenes: no spine or hyoid in a jaw label, the jaws as in the reference.
@@ -453,7 +455,7 @@ struct CutView {
   std::string name;
   anatomy::SyntheticCt ct;
   Eigen::AlignedBox3d fov;  // the cut view less 2 mm: the segmented surface closes at the cut
-  volume::DistanceStats ref_mandible, ref_maxilla;  // the reference's meshes within the same view
+  DistanceStats ref_mandible, ref_maxilla;  // the reference's meshes within the same view
 };
 CutView cut_view(std::string name, const Eigen::Vector3i& lo, const Eigen::Vector3i& hi) {
   CutView v{std::move(name), cropped(reference_ct(), lo, hi), {}, {}, {}};
@@ -461,8 +463,8 @@ CutView cut_view(std::string name, const Eigen::Vector3i& lo, const Eigen::Vecto
   v.ref_mandible = distance_within(reference().seg.mandible, subject().mandible, v.fov);
   v.ref_maxilla = distance_within(reference().seg.maxilla, subject().maxilla, v.fov);
   std::printf("|   the reference within the view of '%s': %.3f / %.2f, %.3f / %.2f\n",
-              v.name.c_str(), v.ref_mandible.mean, v.ref_mandible.p95, v.ref_maxilla.mean,
-              v.ref_maxilla.p95);
+              v.name.c_str(), v.ref_mandible.mean_mm, v.ref_mandible.p95_mm, v.ref_maxilla.mean_mm,
+              v.ref_maxilla.p95_mm);
   return v;
 }
 CutView top_cut(double y) {
@@ -526,8 +528,8 @@ TEST(RobustnessVariants, FieldOfViewCutThroughTheCondylesNoWorseThanMeasured) {
   const Outcome g15 = measure(v15.name + ", model guide", v15.ct.hu, v15.ct.labels, &v15.fov, &model);
   expect_decisions(r15, kHu);
   std::printf("|   jaws-only view: plain %.3f / %.2f, %.3f / %.2f mm; guided %.3f / %.2f, %.3f / %.2f mm (%s)\n",
-              r15.mandible.mean, r15.mandible.p95, r15.maxilla.mean, r15.maxilla.p95, g15.mandible.mean,
-              g15.mandible.p95, g15.maxilla.mean, g15.maxilla.p95, g15.seg.skull.fitted ? "fitted" : g15.seg.skull.reason.c_str());
+              r15.mandible.mean_mm, r15.mandible.p95_mm, r15.maxilla.mean_mm, r15.maxilla.p95_mm, g15.mandible.mean_mm,
+              g15.mandible.p95_mm, g15.maxilla.mean_mm, g15.maxilla.p95_mm, g15.seg.skull.fitted ? "fitted" : g15.seg.skull.reason.c_str());
   // Measured: plain 0.809 / 1.73, 2.439 / 17.03 mm; guided 0.620 / 1.65, 0.763 / 2.56 mm, 1.55 ml
   // swapped (was 0.976 / 3.55, 2.01 ml while the mandible's distance grid was clipped to the box
   // both fitted jaws share, which left the rami behind the maxilla unsplit). + 10 %.
@@ -575,8 +577,7 @@ TEST(RobustnessVariants, TheReferenceBiteIsClosedWithCrownsInContact) {
     Eigen::MatrixX3d p(static_cast<Eigen::Index>(parts[c].size()), 3);
     for (std::size_t i = 0; i < parts[c].size(); ++i)
       p.row(static_cast<Eigen::Index>(i)) = m.V.row(parts[c][i]);
-    const std::vector<double> d = volume::point_to_mesh_distances(p, subject().maxilla);
-    const double gap = *std::min_element(d.begin(), d.end());
+    const double gap = surface_distances(p, subject().maxilla).minCoeff();
     close += gap < 0.3;
     farthest = std::max(farthest, gap);
   }

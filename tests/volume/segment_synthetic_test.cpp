@@ -9,6 +9,7 @@
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/ct_synthesis.hpp"
+#include "sculptor/core/surface_distance.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/io/volume_io.hpp"
 #include "sculptor/volume/segment.hpp"
@@ -63,22 +64,22 @@ TEST(SegmentSynthetic, ReducedLucyCtMeetsTheIssueTolerances) {
   }
   std::cout << "synth " << std::chrono::duration<double>(t1 - t0).count() << " s, segment "
             << std::chrono::duration<double>(t2 - t1).count() << " s\n";
-  const auto dm = volume::surface_distance(c.subject.mandible, seg.mandible);
-  const auto dx = volume::surface_distance(c.subject.maxilla, seg.maxilla);
-  const auto df = volume::distance_stats(volume::point_to_mesh_distances(c.subject.face.V, seg.face));
+  const auto dm = symmetric_surface_distance(c.subject.mandible, seg.mandible);
+  const auto dx = symmetric_surface_distance(c.subject.maxilla, seg.maxilla);
+  const auto df = distance_stats(surface_distances(c.subject.face.V, seg.face));
   if (std::getenv("SCULPTOR_CT_DEBUG")) {
     for (const auto* m : {&c.subject.mandible, &c.subject.maxilla}) {
-      std::vector<double> d = volume::point_to_mesh_distances(m->V, m == &c.subject.mandible ? seg.mandible : seg.maxilla);
+      Eigen::VectorXd d = surface_distances(m->V, m == &c.subject.mandible ? seg.mandible : seg.maxilla);
       std::sort(d.begin(), d.end());
       std::cout << "gt->seg p50 " << d[d.size() / 2] << " p75 " << d[d.size() * 3 / 4] << " p90 " << d[d.size() * 9 / 10] << "\n";
-      std::vector<double> e = volume::point_to_mesh_distances((m == &c.subject.mandible ? seg.mandible : seg.maxilla).V, *m);
+      Eigen::VectorXd e = surface_distances((m == &c.subject.mandible ? seg.mandible : seg.maxilla).V, *m);
       std::sort(e.begin(), e.end());
       std::cout << "seg->gt p50 " << e[e.size() / 2] << " p75 " << e[e.size() * 3 / 4] << " p90 " << e[e.size() * 9 / 10] << "\n";
     }
   }
-  std::cout << "mandible mean " << dm.mean << " p95 " << dm.p95 << " max " << dm.max << "\n";
-  std::cout << "maxilla mean " << dx.mean << " p95 " << dx.p95 << " max " << dx.max << "\n";
-  std::cout << "face(gt->seg) mean " << df.mean << " p95 " << df.p95 << " max " << df.max << "\n";
+  std::cout << "mandible mean " << dm.mean_mm << " p95 " << dm.p95_mm << " max " << dm.max_mm << "\n";
+  std::cout << "maxilla mean " << dx.mean_mm << " p95 " << dx.p95_mm << " max " << dx.max_mm << "\n";
+  std::cout << "face(gt->seg) mean " << df.mean_mm << " p95 " << df.p95_mm << " max " << df.max_mm << "\n";
   const double fm = volume::labelled_area_fraction(c.subject.mandible, seg.mandible, seg.maxilla);
   const double fx = volume::labelled_area_fraction(c.subject.maxilla, seg.maxilla, seg.mandible);
   std::cout << "labelled mandible " << fm << " maxilla " << fx << "\n";
@@ -91,21 +92,21 @@ TEST(SegmentSynthetic, ReducedLucyCtMeetsTheIssueTolerances) {
   // 0.243 / 0.48, 0.258 / 0.36, 98.4 / 99.9 %); the bounds are the issue's targets except the
   // mandible's labelled share, just under 99 % at this coarser in-plane spacing
   // (docs/ct-validation.md has the full-resolution table).
-  EXPECT_LE(df.mean, 0.3);
-  EXPECT_LE(df.p95, 0.8);
-  EXPECT_LE(dm.mean, 0.25);
-  EXPECT_LE(dx.mean, 0.25);
-  EXPECT_LE(dm.p95, 0.8);
-  EXPECT_LE(dx.p95, 0.8);
+  EXPECT_LE(df.mean_mm, 0.3);
+  EXPECT_LE(df.p95_mm, 0.8);
+  EXPECT_LE(dm.mean_mm, 0.25);
+  EXPECT_LE(dx.mean_mm, 0.25);
+  EXPECT_LE(dm.p95_mm, 0.8);
+  EXPECT_LE(dx.p95_mm, 0.8);
   EXPECT_GE(fm, 0.985);  // 0.9896 (goal 0.99)
   EXPECT_GE(fx, 0.99);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.mandible), 0);
   EXPECT_EQ(volume::non_manifold_or_boundary_edges(seg.maxilla), 0);
   // No swap: each segmented jaw is nearer its own ground truth than the other one.
-  EXPECT_LT(volume::distance_stats(volume::point_to_mesh_distances(seg.mandible.V, c.subject.mandible)).mean,
-            volume::distance_stats(volume::point_to_mesh_distances(seg.mandible.V, c.subject.maxilla)).mean);
-  EXPECT_LT(volume::distance_stats(volume::point_to_mesh_distances(seg.maxilla.V, c.subject.maxilla)).mean,
-            volume::distance_stats(volume::point_to_mesh_distances(seg.maxilla.V, c.subject.mandible)).mean);
+  EXPECT_LT(distance_stats(surface_distances(seg.mandible.V, c.subject.mandible)).mean_mm,
+            distance_stats(surface_distances(seg.mandible.V, c.subject.maxilla)).mean_mm);
+  EXPECT_LT(distance_stats(surface_distances(seg.maxilla.V, c.subject.maxilla)).mean_mm,
+            distance_stats(surface_distances(seg.maxilla.V, c.subject.mandible)).mean_mm);
 }
 
 }  // namespace
