@@ -111,7 +111,7 @@ SkullFitting skull_fitting(const AblationModels& models, const RegisteredDataset
     for (int i = 0; i < test.num_subjects(); ++i) {
       const Eigen::VectorXd y = scan(test, pre, i);
       const FitResult r = fitter.fit(y);
-      errs.push_back(error_stats(vertex_distances(parts_coords(r.vertices, m, skull), parts_coords(y, m, skull))).mean_mm);
+      errs.push_back(distance_stats(vertex_distances(parts_coords(r.vertices, m, skull), parts_coords(y, m, skull))).mean_mm);
     }
     return errs;
   };
@@ -160,8 +160,8 @@ FaceFitting face_fitting(const SculptorModel& full, const RegisteredDataset& tes
         std::vector<double> e;
         for (int i = 0; i < test.num_subjects(); ++i) {
           const Eigen::VectorXd y = scan(test, pre, i);
-          e.push_back(error_stats(vertex_distances(parts_coords(fitter.fit(y).vertices, full, {"face"}),
-                                                   parts_coords(y, full, {"face"}))).rmse_mm);
+          e.push_back(distance_stats(vertex_distances(parts_coords(fitter.fit(y).vertices, full, {"face"}),
+                                                   parts_coords(y, full, {"face"}))).rms_mm);
         }
         return mean_ci95(e);
       };
@@ -192,8 +192,8 @@ Completion completion(const SculptorModel& full, const RegisteredDataset& test, 
       for (int i = 0; i < test.num_subjects(); ++i) {
         const Eigen::VectorXd y = scan(test, pre, i);
         const Eigen::VectorXd pred = part_coords(fitter.fit(y).vertices, mp), truth = part_coords(y, mp);
-        haus.push_back(surface_distance(as_points(pred), as_points(truth)).hausdorff_mm);
-        mean.push_back(error_stats(vertex_distances(pred, truth)).mean_mm);
+        haus.push_back(chamfer_hausdorff(as_points(pred), as_points(truth)).hausdorff_mm);
+        mean.push_back(distance_stats(vertex_distances(pred, truth)).mean_mm);
       }
       r.rows.push_back({missing, pre, mean_ci95(haus), mean_ci95(mean)});
     }
@@ -230,10 +230,10 @@ std::optional<PoseFitting> pose_fitting(const RegisteredDataset& train, const Re
     const Eigen::VectorXd& y = s.vertices;
     const Eigen::VectorXd a = closed.fit(y).vertices;
     const PoseFitResult b = posed.fit(y);
-    face0.push_back(error_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rmse_mm);
-    face1.push_back(error_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rmse_mm);
-    mand0.push_back(error_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
-    mand1.push_back(error_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
+    face0.push_back(distance_stats(vertex_distances(part_coords(a, face), part_coords(y, face))).rms_mm);
+    face1.push_back(distance_stats(vertex_distances(part_coords(b.vertices, face), part_coords(y, face))).rms_mm);
+    mand0.push_back(distance_stats(vertex_distances(part_coords(a, mand), part_coords(y, mand))).mean_mm);
+    mand1.push_back(distance_stats(vertex_distances(part_coords(b.vertices, mand), part_coords(y, mand))).mean_mm);
     if (s.truth.contains("opening_deg"))
       opening.push_back(b.jaw_rot.norm() * 180.0 / 3.14159265358979323846 - std::abs(s.truth["opening_deg"].get<double>()));
   }
