@@ -1,7 +1,5 @@
 #include "sculptor/anatomy/ct_synthesis.hpp"
 
-#include <omp.h>
-
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -12,6 +10,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/threads.hpp"
 #include "sculptor/core/voxelize.hpp"
 
 namespace sculptor::anatomy {
@@ -158,7 +157,7 @@ void CtSynthesisOptions::validate() const {
 }
 
 VolumeF inside_depth_mm(const VolumeU8& mask, int threads) {
-  threads = threads > 0 ? threads : omp_get_max_threads();
+  threads = thread_count(threads);
   constexpr double kInf = std::numeric_limits<double>::infinity();
   std::vector<double> sq(mask.num_voxels());
   for (std::size_t i = 0; i < sq.size(); ++i) sq[i] = mask.voxels[i] ? kInf : 0.0;
@@ -198,7 +197,7 @@ VolumeF inside_depth_mm(const VolumeU8& mask, int threads) {
 SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures, const CtSynthesisOptions& o) {
   o.validate();
   SCULPTOR_CHECK(!structures.empty(), InvalidArgument, "synthesize_ct: no structures given");
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  const int threads = thread_count(o.threads);
   // Grid: axial, centred on the scene.
   Eigen::AlignedBox3d box;
   for (const CtStructure& s : structures)

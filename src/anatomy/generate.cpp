@@ -3,10 +3,10 @@
 #include <array>
 #include <map>
 #include <mutex>
-#include <omp.h>
 
 #include "anatomy/geometry.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor::anatomy {
 
@@ -69,7 +69,7 @@ struct Built {
 };
 
 Built build(const AnatomyParams& p, const AnatomyOptions& opt, const Ids* ids) {
-  const int threads = opt.threads > 0 ? opt.threads : omp_get_max_threads();
+  const int threads = thread_count(opt.threads);
   Built b;
   b.lay = make_layout(p);
   const auto sg = detail::maxilla_grid(opt.resolution.maxilla_vertices);

@@ -1,20 +1,15 @@
 #include "sculptor/core/surface_distance.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <vector>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/surface_index.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor {
 namespace {
-
-int thread_count(int requested) {
-  return requested > 0 ? requested : omp_get_max_threads();
-}
 
 // Distance from every row of `from` to its nearest row of `to`.
 Eigen::VectorXd nearest_point_distances(const Eigen::MatrixX3d& from, const PointIndex& to,

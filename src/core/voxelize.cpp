@@ -5,12 +5,11 @@
 // and the synthetic CT needs partial-volume fractions.
 #include "sculptor/core/voxelize.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor {
 
@@ -58,7 +57,7 @@ VolumeF voxel_coverage(const TriMesh& mesh, const VolumeF& grid, const VoxelizeO
   for (int a = 0; a < s; ++a)
     offsets[static_cast<std::size_t>(a)] = (a + 0.5) / s - 0.5 + 1.3e-7 * std::sqrt(2.0);
   const float weight = 1.0f / static_cast<float>(s * s);
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const int threads = thread_count(options.threads);
 
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
   for (int k = 0; k < nz; ++k) {

@@ -1,6 +1,5 @@
 #include "sculptor/learning/dataset.hpp"
 
-#include <omp.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -12,6 +11,7 @@
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/threads.hpp"
 #include "sculptor/io/mesh_io.hpp"
 
 namespace sculptor::learning {
@@ -379,7 +379,7 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   std::vector<nlohmann::json> expression(pre.size());
   std::vector<anatomy::Subject> pre_scan(pre.size()), post_scan(pre.size());  // as taken
   std::vector<nlohmann::json> nonneutral(pre.size(), nlohmann::json::object());
-  const int threads = o.threads > 0 ? o.threads : omp_get_max_threads();
+  const int threads = thread_count(o.threads);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (int i = 0; i < N; ++i) {
     const std::uint64_t seed = o.seed + static_cast<std::uint64_t>(i);

@@ -1,12 +1,11 @@
 #include "sculptor/model/evaluate.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rotation.hpp"
+#include "sculptor/core/threads.hpp"
 #include "sculptor/model/lbs.hpp"
 
 namespace sculptor {
@@ -136,7 +135,7 @@ void ModelEvaluator::evaluate(const std::vector<ModelParams>& params, ForwardBat
   const int face_end =
       (ne > 0 && face_part >= 0) ? face_first + m.parts[face_part].num_vertices : 0;
   const bool has_pose = has_pose_correctives_;
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const int threads = thread_count(options.threads);
   // One subject: a single block per thread, so that each basis column is read as one long
   // contiguous stream (the output segment, 3 x 4 bytes per vertex, stays in L2). Batches: small
   // blocks, so that a block of the bases stays in L2 while the GEMM applies all coefficients.

@@ -6,7 +6,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
-#include "threads.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor::registration {
 
@@ -68,7 +68,7 @@ Correspondences find_correspondences(const Eigen::MatrixX3d& V, const Eigen::Mat
                                      const SurfaceIndex& target,
                                      const std::vector<int>& target_samples,
                                      const CorrespondenceOptions& o) {
-  const int threads = detail::thread_count(o.threads);
+  const int threads = thread_count(o.threads);
   const double cos_max = std::cos(o.max_normal_angle_deg * std::numbers::pi / 180.0);
   const Eigen::MatrixX3d N = per_vertex_normals(V, F);
   const int n = static_cast<int>(V.rows());

@@ -10,8 +10,8 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_index.hpp"
+#include "sculptor/core/threads.hpp"
 #include "setup.hpp"
-#include "threads.hpp"
 
 namespace sculptor::registration {
 
@@ -448,7 +448,7 @@ RegistrationResult register_embedded_deformation(const TriMesh& template_mesh,
                      (regularisation_weights.array().isFinite().all() &&
                       (regularisation_weights.array() > 0).all()),
                  InvalidArgument, "embedded deformation: regularisation weights must be > 0");
-  const int threads = detail::thread_count(options.threads);
+  const int threads = thread_count(options.threads);
 
   RegistrationResult result;
   result.mesh = template_mesh;

@@ -9,7 +9,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_index.hpp"
-#include "threads.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor::registration {
 
@@ -55,7 +55,7 @@ IcpResult icp(const Eigen::MatrixX3d& source, const Eigen::MatrixX3d& src_normal
                  "icp: the normal test needs one normal per source point ({} for {})", src_normals.rows(),
                  source.rows());
   const double cos_max = std::cos(options.max_normal_angle_deg * std::numbers::pi / 180.0);
-  const int threads = detail::thread_count(options.threads);
+  const int threads = thread_count(options.threads);
   const auto n = static_cast<int>(source.rows());
 
   IcpResult result;

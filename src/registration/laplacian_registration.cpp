@@ -4,12 +4,12 @@
 #include <cmath>
 
 #include "block_system.hpp"
-#include "sculptor/registration/embedded_deformation.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_index.hpp"
+#include "sculptor/core/threads.hpp"
+#include "sculptor/registration/embedded_deformation.hpp"
 #include "setup.hpp"
-#include "threads.hpp"
 
 namespace sculptor::registration {
 
@@ -184,7 +184,7 @@ RegistrationResult register_laplacian(const TriMesh& template_mesh, const TriMes
   check_registration_mesh(template_mesh, "template");
   check_registration_mesh(target, "target", options.correspondences.allow_nonmanifold_target);
   landmarks.validate(template_mesh);
-  const int threads = detail::thread_count(options.threads);
+  const int threads = thread_count(options.threads);
 
   RegistrationResult result;
   result.mesh = template_mesh;

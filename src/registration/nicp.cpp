@@ -7,8 +7,8 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_index.hpp"
+#include "sculptor/core/threads.hpp"
 #include "setup.hpp"
-#include "threads.hpp"
 
 namespace sculptor::registration {
 
@@ -32,7 +32,7 @@ RegistrationResult register_nicp(const TriMesh& template_mesh, const TriMesh& ta
   check_registration_mesh(template_mesh, "template");
   check_registration_mesh(target, "target", options.correspondences.allow_nonmanifold_target);
   landmarks.validate(template_mesh);
-  const int threads = detail::thread_count(options.threads);
+  const int threads = thread_count(options.threads);
   RegistrationResult result;
   result.mesh = template_mesh;
   result.initial_alignment =

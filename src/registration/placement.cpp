@@ -7,7 +7,7 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_index.hpp"
-#include "threads.hpp"
+#include "sculptor/core/threads.hpp"
 
 namespace sculptor::registration {
 
@@ -24,7 +24,7 @@ namespace {
 double score(const Eigen::MatrixX3d& V, const Eigen::MatrixX3d& N, const SurfaceIndex& index,
              double cap, int threads) {
   double sum = 0;
-#pragma omp parallel for num_threads(detail::thread_count(threads)) schedule(static) reduction(+ : sum)
+#pragma omp parallel for num_threads(thread_count(threads)) schedule(static) reduction(+ : sum)
   for (Eigen::Index i = 0; i < V.rows(); ++i) {
     const SurfacePoint sp = index.closest_point(V.row(i).transpose());
     const bool facing = sp.normal.dot(N.row(i).transpose()) >= 0;

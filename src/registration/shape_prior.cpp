@@ -7,8 +7,8 @@
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/pca.hpp"
 #include "sculptor/core/surface_index.hpp"
+#include "sculptor/core/threads.hpp"
 #include "setup.hpp"
-#include "threads.hpp"
 
 namespace sculptor::registration {
 
@@ -103,7 +103,7 @@ ShapePriorFit fit_shape_prior(const TriMesh& template_mesh, const ShapePrior& pr
   const std::vector<int> samples = sample_target_vertices(
       static_cast<int>(target.V.rows()), options.correspondences.max_target_samples);
   CorrespondenceOptions copts = options.correspondences;
-  copts.threads = detail::thread_count(options.threads);
+  copts.threads = thread_count(options.threads);
   const double ld = options.lambda_d;
 
   Eigen::MatrixX3d current = fit.alignment.apply(mean_mesh.V);

@@ -1,7 +1,5 @@
 #include "sculptor/render/render.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,6 +9,7 @@
 #include "legend.hpp"
 #include "rasterizer.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/threads.hpp"
 #include "sculptor/render/text.hpp"
 
 namespace sculptor {
@@ -293,7 +292,7 @@ Image render_scene(const std::vector<RenderItem>& items, const RenderOptions& op
                    const Camera& camera, int view_width, int view_height) {
   const int ss = options.supersample;
   const int width = view_width * ss, height = view_height * ss;
-  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  const int threads = thread_count(options.threads);
 
   Scene scene;
   scene.basis = camera_basis(camera);

@@ -6,12 +6,12 @@
 #include "sculptor/volume/segment.hpp"
 
 #include <fmt/format.h>
-#include <omp.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/threads.hpp"
 #include "sculptor/volume/bone.hpp"
 #include "sculptor/volume/intensity_levels.hpp"
 #include "sculptor/volume/jaw_separation.hpp"
@@ -65,7 +65,7 @@ VolumeU8 label_volume(const SkinMask& skin, const BoneMask& bone, const VolumeU8
 
 }  // namespace
 
-int SegmentOptions::num_threads() const { return threads > 0 ? threads : omp_get_max_threads(); }
+int SegmentOptions::num_threads() const { return thread_count(threads); }
 
 nlohmann::json SegmentReport::to_json() const {
   nlohmann::json j;
