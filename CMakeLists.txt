@@ -118,6 +118,9 @@ target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} gdcmMSFF VTK::Com
                       VTK::FiltersCore VTK::FiltersGeneral VTK::FiltersModeling)
 
 sculptor_add_module(registration DEPS sculptor::io cholmod_lib)
+# Real-anatomy templates from ../shared/data (ICT-FaceKit skin, ArtiSynth dynjaw bones): voxel
+# steps (volume), the ICT reader (learning), rigid placement (registration).
+sculptor_add_module(templates DEPS sculptor::volume sculptor::learning sculptor::registration)
 # Re-meshed registration targets for the tests and benchmarks (VTK stays out of the library).
 if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
   find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersModeling)
@@ -135,7 +138,7 @@ add_library(sculptor::sculptor ALIAS sculptor_sculptor)
 # sculptor::sculptor (README, "From C++").
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning builtin eval volume registration api)
+set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning builtin eval volume registration templates api)
 foreach(m IN LISTS SCULPTOR_INSTALLED_MODULES)
   set_target_properties(sculptor_${m} PROPERTIES EXPORT_NAME ${m})
   target_include_directories(sculptor_${m} INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -31,6 +31,7 @@ sculptor_add_test_suite(volume DEPS sculptor::volume sculptor::anatomy sculptor:
 # slice_stack_test.cpp tests the resampler behind read_volume directly (src/volume/slice_stack.hpp).
 target_include_directories(test_volume PRIVATE ${PROJECT_SOURCE_DIR}/src)
 sculptor_add_test_suite(registration DEPS sculptor::registration sculptor::anatomy sculptor::remesh)
+sculptor_add_test_suite(templates DEPS sculptor::templates)
 sculptor_add_test_suite(api DEPS sculptor::api sculptor::anatomy)
 sculptor_add_test_suite(cli DEPS sculptor::model)
 if(TARGET test_cli)

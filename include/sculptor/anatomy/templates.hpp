@@ -1,0 +1,60 @@
+#pragma once
+// Real-anatomy templates (issue #16): plain data that the synthetic generator can stand on
+// instead of its procedural meshes. Built from ../shared/data by the `templates` module
+// (sculptor/templates/real_templates.hpp); anatomy only holds the data.
+//
+// Frame: the model frame of DESIGN.md §2 (mm; +X subject's left, +Y up, +Z out of the face;
+// Frankfort horizontal y = 0, nasion (0, 27, 0)).
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/core/mesh.hpp"
+
+namespace sculptor::anatomy {
+
+enum class TemplateKind { Procedural, Real };
+const char* to_string(TemplateKind kind);
+
+// One source file a template was made from, for the provenance of what is built on it.
+struct TemplateSource {
+  std::string path;     // as read (relative to the data root)
+  std::string sha256;   // of the file's bytes
+  std::string licence;  // the licence's name and the notice it asks to keep
+};
+
+// The ICT-FaceKit skin made into a closed head surface.
+struct FaceTemplate {
+  // Closed 2-manifold: ICT's face, head and neck skin (its first `skin_vertices` vertices, in
+  // ICT's order) followed by the patches that close the eyes, the mouth and the neck.
+  // UV + F_uv: ICT's per-corner layout (tiles repacked into [0,1]^2), patch corners included.
+  TriMesh mesh;
+  int skin_vertices = 0;                   // vertices 0..skin_vertices-1 are ICT's skin
+  Eigen::VectorXi ibug68;                  // 68 vertex ids, iBUG / Multi-PIE order
+  std::vector<VertexLandmark> facial;      // the 15 soft-tissue points of Subject::facial
+  // ICT's identity modes and expressions as per-vertex offsets of `mesh` (patch vertices
+  // follow their loop), model frame, mm.
+  std::vector<Eigen::MatrixX3d> identity;     // 1 sd each, not orthogonal (ICT's own modes)
+  std::vector<Eigen::MatrixX3d> expressions;  // ARKit order
+  std::vector<std::string> expression_names;
+};
+
+// Real bones (ArtiSynth dynjaw, a 35-year-old male's cone-beam CT) made into closed meshes
+// with separate crowns, in the model frame.
+struct BoneTemplate {
+  TriMesh mesh;                           // closed, outward; component 0 = bone, then crowns
+  std::vector<VertexLandmark> skeletal;   // this bone's Subject::skeletal points (same names)
+  Eigen::VectorXi condyle_left;           // mandible only: vertex ids of the condylar heads
+  Eigen::VectorXi condyle_right;
+};
+
+struct RealTemplates {
+  FaceTemplate face;
+  BoneTemplate mandible;
+  BoneTemplate maxilla;
+  std::vector<TemplateSource> sources;
+};
+
+}  // namespace sculptor::anatomy

@@ -1,0 +1,56 @@
+#pragma once
+// Builds the real-anatomy templates (anatomy/templates.hpp) from the public data in
+// ../shared/data (issue #16, docs/plans/real-templates.md):
+//   face      ICT-FaceKit skin, cm -> mm, eyes, mouth and neck closed      (face_template.cpp)
+//   mandible  ArtiSynth dynjaw jaw.obj: repaired, bite closed, crowns split (mandible_template.cpp)
+//   maxilla   ArtiSynth dynjaw maxilla.obj: the SCULPTOR extent, sheets closed by voxels, teeth
+//             kept as closed crowns                                         (maxilla_template.cpp)
+// The Badin subject (face, jaw, maxilla, UBC meshes) is never read here: it is the validation case.
+//
+//   const auto root = sculptor::templates::find_data_root();   // empty when absent
+//   if (!root.empty()) auto t = sculptor::templates::build_real_templates(root);
+#include <filesystem>
+
+#include "sculptor/anatomy/templates.hpp"
+
+namespace sculptor::templates {
+
+// The public data root: $SCULPTOR_DATA_DIR when set, else ../shared/data relative to the
+// working directory when it holds ict-facekit/ and skull/artisynth/dynjaw/; else empty.
+std::filesystem::path find_data_root();
+
+// ---- face (ICT-FaceKit) -------------------------------------------------------------------
+struct FaceTemplateOptions {
+  double mouth_recess_mm = 10.0;  // the mouth patch's centre lies this far behind its loop
+  bool identity = true;           // carry ICT's 100 identity modes
+  bool expressions = true;        // carry ICT's 53 expressions
+};
+// From DIR = <root>/ict-facekit. The mesh is in ICT's own axes (+Y up, +Z forward, already
+// those of the model frame), in mm, not yet placed over the bones (build_real_templates does).
+anatomy::FaceTemplate build_face_template(const std::filesystem::path& ict_dir,
+                                          const FaceTemplateOptions& options = {});
+
+// ---- bones (ArtiSynth dynjaw) -------------------------------------------------------------
+struct BoneTemplateOptions {
+  double voxel_mm = 0.5;  // grid of the voxel steps (crown split, sheet closing)
+  int threads = 0;        // 0 = all (OpenMP)
+};
+// From DIR = <root>/skull/artisynth/dynjaw. Both bones come in dynjaw's coordinates turned to
+// the model's axes, (X, Y, Z) = (x, z, -y), mm, with no other move, so that the two stay where
+// the CT put them relative to each other (build_real_templates places them together).
+anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
+                                              const BoneTemplateOptions& options = {});
+anatomy::BoneTemplate build_maxilla_template(const std::filesystem::path& dynjaw_dir,
+                                             const BoneTemplateOptions& options = {});
+
+// ---- all together -------------------------------------------------------------------------
+struct RealTemplateOptions {
+  FaceTemplateOptions face{};
+  BoneTemplateOptions bones{};
+};
+// Face + bones, the bones placed in the model frame (one rigid move of both onto the
+// procedural mean subject's landmarks), the face fitted over them (soft-tissue norms).
+anatomy::RealTemplates build_real_templates(const std::filesystem::path& data_root,
+                                            const RealTemplateOptions& options = {});
+
+}  // namespace sculptor::templates
