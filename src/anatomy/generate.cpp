@@ -4,6 +4,7 @@
 #include <map>
 #include <mutex>
 
+#include "anatomy/generate_real.hpp"
 #include "anatomy/geometry.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/threads.hpp"
@@ -263,6 +264,7 @@ const Ids& ids_for(const AnatomyOptions& opt) {
 Subject generate_subject(const AnatomyParams& params, const AnatomyOptions& options) {
   params.validate();
   options.validate();
+  if (options.templates) return detail::generate_real_subject(params, options);
   const Ids& ids = ids_for(options);
   Built b = build(params, options, &ids);
   Subject s;

@@ -1,4 +1,5 @@
 #include "sculptor/anatomy/jaw_pose.hpp"
+#include "sculptor/anatomy/templates.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -52,34 +53,17 @@ Eigen::Matrix3d jaw_rotation(const Subject& s, const JawPose& pose) {
   return Eigen::AngleAxisd(pose.opening_deg * detail::kPi / 180.0, axis).toRotationMatrix();
 }
 
-FaceJawField face_jaw_field(const Subject& subject) {
-  // A property of the topology, as the model's W is: computed once per resolution on the
-  // default-parameter subject, so vertex v has the same weight in every subject.
-  static std::mutex mutex;
-  static std::map<std::array<int, 3>, FaceJawField> cache;
-  const AnatomyResolution& r = subject.resolution;
-  const std::array<int, 3> key{r.mandible_vertices, r.maxilla_vertices, r.face_vertices};
-  const std::lock_guard<std::mutex> lock(mutex);
-  if (const auto it = cache.find(key); it != cache.end()) {
-    SCULPTOR_CHECK(it->second.weight.size() == subject.face.V.rows(), InvalidArgument,
-                   "face_jaw_field: the subject's face has {} vertices, its resolution gives {}",
-                   subject.face.V.rows(), it->second.weight.size());
-    return it->second;
-  }
-  AnatomyOptions ao;
-  ao.resolution = r;
-  const Subject s = generate_subject(AnatomyParams{}, ao);
-  SCULPTOR_CHECK(s.face.V.rows() == subject.face.V.rows(), InvalidArgument,
-                 "face_jaw_field: the subject's face has {} vertices, its resolution gives {}",
-                 subject.face.V.rows(), s.face.V.rows());
-  const Eigen::Index n = s.face.V.rows();
+namespace {
+
+FaceJawField jaw_field_of(const TriMesh& face, const TriMesh& mandible, const TriMesh& maxilla) {
+  const Eigen::Index n = face.V.rows();
   FaceJawField f;
   f.weight.resize(n);
   f.kappa_mm.resize(n);
 #pragma omp parallel for schedule(static)
   for (Eigen::Index v = 0; v < n; ++v) {
-    const Eigen::RowVector3d p = s.face.V.row(v);
-    const double dm = nearest(s.mandible.V, p, 3), dx = nearest(s.maxilla.V, p, 5);
+    const Eigen::RowVector3d p = face.V.row(v);
+    const double dm = nearest(mandible.V, p, 3), dx = nearest(maxilla.V, p, 5);
     const double t = dx / (dm + dx + 1e-9);
     // Wider and softer than the learning's initial rule (smoothstep 0.4..0.6), so that learning
     // has to move W.
@@ -89,8 +73,41 @@ FaceJawField face_jaw_field(const Subject& subject) {
     // i.e. ~2.4 mm at 20 degrees of opening (1 - cos 20 deg = 0.06).
     f.kappa_mm(v) = 160.0 * w * (1.0 - w);
   }
-  cache.emplace(key, f);
   return f;
+}
+
+}  // namespace
+
+FaceJawField face_jaw_field(const Subject& subject) {
+  // A property of the topology, as the model's W is: computed once per resolution on the
+  // default-parameter subject (real templates: on the templates), so vertex v has the same
+  // weight in every subject.
+  static std::mutex mutex;
+  static std::map<std::array<int, 3>, FaceJawField> cache;
+  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, FaceJawField>> real_cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto checked = [&](const FaceJawField& f) -> const FaceJawField& {
+    SCULPTOR_CHECK(f.weight.size() == subject.face.V.rows(), InvalidArgument,
+                   "face_jaw_field: the subject's face has {} vertices, its topology gives {}",
+                   subject.face.V.rows(), f.weight.size());
+    return f;
+  };
+  if (const auto& t = subject.templates) {
+    auto it = real_cache.find(t.get());
+    if (it == real_cache.end() || it->second.first.expired())
+      it = real_cache
+               .insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t),
+                                                         jaw_field_of(t->face.mesh, t->mandible.mesh, t->maxilla.mesh)))
+               .first;
+    return checked(it->second.second);
+  }
+  const AnatomyResolution& r = subject.resolution;
+  const std::array<int, 3> key{r.mandible_vertices, r.maxilla_vertices, r.face_vertices};
+  if (const auto it = cache.find(key); it != cache.end()) return checked(it->second);
+  AnatomyOptions ao;
+  ao.resolution = r;
+  const Subject s = generate_subject(AnatomyParams{}, ao);
+  return checked(cache.emplace(key, jaw_field_of(s.face, s.mandible, s.maxilla)).first->second);
 }
 
 Subject pose_jaw(const Subject& neutral, const JawPose& pose) {

@@ -5,6 +5,7 @@
 
 #include "anatomy/geometry.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/io/mesh_io.hpp"
 
 namespace sculptor::anatomy {
@@ -48,10 +49,20 @@ Measurements measure(const Subject& s) {
   // Clinical overjet: upper incisal edge to the labial surface of the lower central incisor
   // (the most anterior point of its crown, whose occlusal pole is the lower_incisor_edge vertex).
   double labial = li.z();
-  for (const auto& l : s.skeletal)
-    if (l.name == "lower_incisor_edge")
+  for (const auto& l : s.skeletal) {
+    if (l.name != "lower_incisor_edge") continue;
+    if (!s.templates) {
       for (int v = l.vertex - detail::kCrownVertices + 1; v <= l.vertex; ++v)
         labial = std::max(labial, s.mandible.V(v, 2));
+    } else {
+      // Real crowns: the incisal part (within 10 mm of the edge) of the crown piece holding it.
+      const std::vector<int> roots = vertex_component_roots(s.mandible.F, s.mandible.num_vertices());
+      for (int v = 0; v < s.mandible.num_vertices(); ++v)
+        if (roots[static_cast<size_t>(v)] == roots[static_cast<size_t>(l.vertex)] &&
+            (s.mandible.V.row(v).transpose() - li).squaredNorm() < 100.0)
+          labial = std::max(labial, s.mandible.V(v, 2));
+    }
+  }
   m.overjet_mm = ui.z() - labial;
   m.overbite_mm = li.y() - ui.y();
   m.chin_deviation_mm = me.x();

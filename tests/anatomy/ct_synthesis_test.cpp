@@ -212,7 +212,7 @@ double clearance_mm(const TriMesh& a, const TriMesh& b) {
 }
 
 const Subject& coarse_subject() {
-  static const Subject s = generate_subject(sample_params(21), {AnatomyResolution::coarse(), 0});
+  static const Subject s = generate_subject(sample_params(21), {AnatomyResolution::coarse(), 0, {}});
   return s;
 }
 

@@ -9,7 +9,7 @@ namespace sa = sculptor::anatomy;
 
 namespace {
 const sa::Subject& neutral() {
-  static const sa::Subject s = sa::generate_subject({}, {sa::AnatomyResolution::coarse(), 0});
+  static const sa::Subject s = sa::generate_subject({}, {sa::AnatomyResolution::coarse(), 0, {}});
   return s;
 }
 Eigen::Vector3d facial(const sa::Subject& s, const std::string& name) {

@@ -21,7 +21,7 @@ using sculptor::TriMesh;
 
 namespace {
 
-sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0, {}}; }
 
 std::map<std::pair<int, int>, int> edge_counts(const TriMesh& m) {
   std::map<std::pair<int, int>, int> e;

@@ -112,7 +112,7 @@ TEST(ExpressionBasis, NeutralisationBringsExpressionScansCloserToTheirNeutralFac
   const Eigen::Index f0 = 3 * face.first_vertex, nf = 3 * face.num_vertices;
   const int train = 20;
   const sculptor::Pca id = sculptor::pca(d.post.topRows(train).middleCols(f0, nf), train - 1, true);
-  sa::Subject mean = sa::generate_subject({}, {sa::AnatomyResolution::coarse(), 0});
+  sa::Subject mean = sa::generate_subject({}, {sa::AnatomyResolution::coarse(), 0, {}});
   for (int v = 0; v < face.num_vertices; ++v) mean.face.V.row(v) = id.mean.segment<3>(3 * v).transpose();
   const sl::ExpressionBasis b = sl::transfer_expressions(mean.face, mean.ibug68, *ict());
   double raw = 0, neutralised = 0;

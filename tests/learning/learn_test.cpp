@@ -109,7 +109,7 @@ TEST(Dataset, ExpressionScansAreReadAndMoveOnlyTheFace) {
   TempDir tmp;
   write_population(tmp.path(), 2, 7);
   const sa::FaceExpression x{.smile = 0.8};
-  const sa::Subject pre = sa::generate_subject(sa::sample_params(8), {sa::AnatomyResolution::coarse(), 0});
+  const sa::Subject pre = sa::generate_subject(sa::sample_params(8), {sa::AnatomyResolution::coarse(), 0, {}});
   const sa::Subject post = sa::apply_surgery(pre, sa::sample_plan(8, sa::measure(pre)));
   sa::write_subject(tmp / "subject_001" / "expression", sa::express_face(post, x));
   sculptor::write_bytes_atomic(tmp / "subject_001" / "expression" / "expression.json", x.to_json().dump());

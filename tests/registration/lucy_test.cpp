@@ -23,7 +23,7 @@ using sculptor::TriMesh;
 
 namespace {
 
-sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0, {}}; }
 
 struct Scores {
   double correspondence_mm, surface_mm, landmark_mm;

@@ -16,7 +16,7 @@ namespace sa = sculptor::anatomy;
 namespace sr = sculptor::registration;
 using sculptor::TriMesh;
 
-sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0}; }
+sa::AnatomyOptions coarse() { return {sa::AnatomyResolution::coarse(), 0, {}}; }
 const TriMesh& part_of(const sa::Subject& s, sa::Part p) {
   return p == sa::Part::Mandible ? s.mandible : p == sa::Part::Maxilla ? s.maxilla : s.face;
 }

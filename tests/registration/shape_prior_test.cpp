@@ -23,7 +23,7 @@ namespace sr = sculptor::registration;
 namespace {
 
 sa::AnatomyOptions coarse() {
-  return {sa::AnatomyResolution::coarse(), 0};
+  return {sa::AnatomyResolution::coarse(), 0, {}};
 }
 
 // Training shapes of one part: seeds first.., pre- and post-op (subjects generated once per

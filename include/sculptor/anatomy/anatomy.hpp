@@ -13,6 +13,7 @@
 // (kSella, kNasion) because the cranium is not part of the meshes.
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,8 @@
 #include "sculptor/io/landmarks_io.hpp"
 
 namespace sculptor::anatomy {
+
+struct RealTemplates;  // anatomy/templates.hpp
 
 // Nasion on the frame's midline, 27 mm above Frankfort horizontal.
 inline const Eigen::Vector3d kNasion{0.0, 27.0, 0.0};
@@ -93,6 +96,10 @@ struct AnatomyResolution {
 struct AnatomyOptions {
   AnatomyResolution resolution{};
   int threads = 0;  // 0 = all available (OpenMP); results do not depend on the count
+  // Set: the subject stands on these real-anatomy meshes (anatomy/templates.hpp), their
+  // topology and landmarks; the procedural generator at coarse resolution drives the skeletal
+  // shape through smooth warps, and `resolution` is not used. Null: procedural meshes.
+  std::shared_ptr<const RealTemplates> templates;
   void validate() const;
 };
 
@@ -106,7 +113,7 @@ struct VertexLandmark {
 struct Subject {
   TriMesh mandible;  // closed, outward normals; components: bone + 14 lower crowns
   TriMesh maxilla;   // closed, outward normals; components: bone + 14 upper crowns
-  TriMesh face;      // open surface, one boundary loop
+  TriMesh face;      // procedural: open surface, one boundary loop; real templates: closed
   std::vector<VertexLandmark> skeletal;  // 29 cephalometric points (docs/anatomy.md)
   std::vector<VertexLandmark> facial;    // 15 soft-tissue points
   Eigen::VectorXi ibug68;                // 68 face vertex ids, iBUG / Multi-PIE order
@@ -116,9 +123,11 @@ struct Subject {
   Eigen::Vector3d nasion = kNasion;
   AnatomyParams params;
   AnatomyResolution resolution;  // the topology's vertex targets (generate_subject's options)
+  std::shared_ptr<const RealTemplates> templates;  // the real templates it stands on; null: procedural
 };
 
-// Builds one subject. Deterministic; the topology depends on the resolution only.
+// Builds one subject. Deterministic; the topology depends on the resolution only (procedural) or
+// on the templates (real; the face is then closed: eyes, mouth and neck capped).
 Subject generate_subject(const AnatomyParams& params, const AnatomyOptions& options = {});
 
 // UV layout of the face part (docs/appearance.md): one (u, v) in [0,1]^2 per face vertex, a

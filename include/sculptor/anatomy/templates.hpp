@@ -57,4 +57,8 @@ struct RealTemplates {
   std::vector<TemplateSource> sources;
 };
 
+// A subject's own meshes and landmarks as templates (the procedural generator's output seen
+// through the real-template path: tests, and the fallback when no real data is found).
+RealTemplates templates_of(const Subject& subject);
+
 }  // namespace sculptor::anatomy

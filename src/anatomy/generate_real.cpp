@@ -1,0 +1,122 @@
+// A subject on real-anatomy templates (issue #16, docs/plans/real-templates.md step C): the
+// procedural generator at coarse resolution gives the skeletal configuration of the parameters;
+// its move away from the mean subject (AnatomyParams{}) is carried onto the real meshes by
+// smooth thin-plate warps, one per part, so the real bones keep their detail and the subject
+// measures as its parameters ask.
+#include <map>
+#include <mutex>
+
+#include "anatomy/generate_real.hpp"
+#include "sculptor/anatomy/templates.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/rbf_warp.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
+
+namespace sculptor::anatomy::detail {
+namespace {
+
+// About this many warp centres per part: the thin-plate solve is dense (O(n^3)), its evaluation
+// O(n) per vertex; 250 centres resolve the coarse parts' moves (their vertex spacing is ~3 mm).
+constexpr int kCentresPerPart = 250;
+// Face vertices of the real head farther than this from the procedural face (the back of the
+// head, the neck, the ears' backs) are held in place: the procedural face does not reach there.
+constexpr double kFaceReachMm = 20.0;
+constexpr int kHeldCentres = 120;
+
+AnatomyOptions driver_options(const AnatomyOptions& o) {
+  AnatomyOptions d;
+  d.resolution = AnatomyResolution::coarse();
+  d.threads = o.threads;
+  return d;
+}
+
+const Subject& mean_driver(const AnatomyOptions& o) {
+  static std::mutex mutex;
+  static std::unique_ptr<Subject> mean;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (!mean) mean = std::make_unique<Subject>(generate_subject(AnatomyParams{}, driver_options(o)));
+  return *mean;
+}
+
+std::vector<Eigen::Index> strided(Eigen::Index n, int target) {
+  const Eigen::Index stride = std::max<Eigen::Index>(1, n / target);
+  std::vector<Eigen::Index> ids;
+  for (Eigen::Index i = 0; i < n; i += stride) ids.push_back(i);
+  return ids;
+}
+
+// The warp that takes `from` (the mean driver part) to `to` (this subject's), same topology,
+// plus centres held fixed.
+RbfWarp part_warp(const TriMesh& from, const TriMesh& to, const Eigen::MatrixX3d& held, int threads) {
+  const std::vector<Eigen::Index> ids = strided(from.V.rows(), kCentresPerPart);
+  const Eigen::Index n = static_cast<Eigen::Index>(ids.size()), h = held.rows();
+  Eigen::MatrixX3d c(n + h, 3), d = Eigen::MatrixX3d::Zero(n + h, 3);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    c.row(k) = from.V.row(ids[static_cast<size_t>(k)]);
+    d.row(k) = to.V.row(ids[static_cast<size_t>(k)]) - from.V.row(ids[static_cast<size_t>(k)]);
+  }
+  if (h > 0) c.bottomRows(h) = held;
+  RbfWarpOptions o;
+  o.threads = threads;
+  o.ridge = 1e-6;  // strided centres of a coarse mesh may nearly coincide across the crowns
+  return fit_rbf_warp(c, d, o);
+}
+
+// Real face vertices the procedural face does not reach, strided: the held centres of the face warp.
+Eigen::MatrixX3d held_face_centres(const RealTemplates& t, const Subject& mean) {
+  const TriangleBvh bvh(mean.face.V, mean.face.F);
+  std::vector<Eigen::Index> far;
+  for (Eigen::Index v = 0; v < t.face.mesh.V.rows(); ++v)
+    if (bvh.closest_point(t.face.mesh.V.row(v).transpose()).distance > kFaceReachMm) far.push_back(v);
+  const std::vector<Eigen::Index> pick = strided(static_cast<Eigen::Index>(far.size()), kHeldCentres);
+  Eigen::MatrixX3d held(static_cast<Eigen::Index>(pick.size()), 3);
+  for (size_t k = 0; k < pick.size(); ++k)
+    held.row(static_cast<Eigen::Index>(k)) = t.face.mesh.V.row(far[static_cast<size_t>(pick[k])]);
+  return held;
+}
+
+const Eigen::MatrixX3d& held_face(const std::shared_ptr<const RealTemplates>& t, const Subject& mean) {
+  static std::mutex mutex;
+  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Eigen::MatrixX3d>> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(t.get());
+  if (it == cache.end() || it->second.first.expired())
+    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t),
+                                                        held_face_centres(*t, mean)))
+             .first;
+  return it->second.second;
+}
+
+}  // namespace
+
+Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions& options) {
+  SCULPTOR_CHECK(options.templates != nullptr, InvalidArgument, "generate_real_subject: no templates");
+  const RealTemplates& t = *options.templates;
+  SCULPTOR_CHECK(t.face.mesh.V.rows() > 0 && t.mandible.mesh.V.rows() > 0 && t.maxilla.mesh.V.rows() > 0,
+                 InvalidArgument, "generate_subject: the real templates have an empty part");
+  const Subject& mean = mean_driver(options);
+  const Subject driver = generate_subject(params, driver_options(options));
+  const int threads = options.threads;
+  Subject s;
+  auto warped = [&](const TriMesh& real, const TriMesh& from, const TriMesh& to, const Eigen::MatrixX3d& held) {
+    TriMesh m = real;
+    m.V += part_warp(from, to, held, threads).displacements(real.V);
+    return m;
+  };
+  s.mandible = warped(t.mandible.mesh, mean.mandible, driver.mandible, {});
+  s.maxilla = warped(t.maxilla.mesh, mean.maxilla, driver.maxilla, {});
+  s.face = warped(t.face.mesh, mean.face, driver.face, held_face(options.templates, mean));
+  s.skeletal = t.mandible.skeletal;
+  s.skeletal.insert(s.skeletal.begin(), t.maxilla.skeletal.begin(), t.maxilla.skeletal.end());
+  s.facial = t.face.facial;
+  s.ibug68 = t.face.ibug68;
+  s.condyle_left = t.mandible.condyle_left;
+  s.condyle_right = t.mandible.condyle_right;
+  s.params = params;
+  s.resolution = {static_cast<int>(s.mandible.V.rows()), static_cast<int>(s.maxilla.V.rows()),
+                  static_cast<int>(s.face.V.rows())};
+  s.templates = options.templates;
+  return s;
+}
+
+}  // namespace sculptor::anatomy::detail
