@@ -5,6 +5,7 @@
 // measures as its parameters ask.
 #include <map>
 #include <mutex>
+#include <random>
 
 #include "anatomy/generate_real.hpp"
 #include "sculptor/anatomy/templates.hpp"
@@ -87,6 +88,54 @@ const Eigen::MatrixX3d& held_face(const std::shared_ptr<const RealTemplates>& t,
   return it->second.second;
 }
 
+// Skin-bone anchor pairs for the identity's bone move: strided face vertices 3-35 mm from the
+// bones, each with its closest bone point; part 0 = mandible, 1 = maxilla.
+struct Anchors {
+  std::array<std::vector<Eigen::Index>, 2> skin;  // face vertex ids
+  std::array<Eigen::MatrixX3d, 2> bone;           // the closest bone points
+};
+
+Anchors anchors_of(const RealTemplates& t) {
+  const TriangleBvh mandible(t.mandible.mesh.V, t.mandible.mesh.F), maxilla(t.maxilla.mesh.V, t.maxilla.mesh.F);
+  std::array<std::vector<Eigen::Vector3d>, 2> pts;
+  Anchors a;
+  const Eigen::MatrixX3d& F = t.face.mesh.V;
+  for (const Eigen::Index v : strided(F.rows(), 1500)) {
+    const Eigen::Vector3d p = F.row(v).transpose();
+    const auto cm = mandible.closest_point(p), cx = maxilla.closest_point(p);
+    const int part = cm.distance <= cx.distance ? 0 : 1;
+    const auto& c = part == 0 ? cm : cx;
+    if (c.distance < 3.0 || c.distance > 35.0) continue;
+    a.skin[static_cast<size_t>(part)].push_back(v);
+    pts[static_cast<size_t>(part)].push_back(c.point);
+  }
+  for (size_t k = 0; k < 2; ++k) {
+    a.bone[k].resize(static_cast<Eigen::Index>(pts[k].size()), 3);
+    for (size_t i = 0; i < pts[k].size(); ++i) a.bone[k].row(static_cast<Eigen::Index>(i)) = pts[k][i].transpose();
+  }
+  return a;
+}
+
+const Anchors& anchors(const std::shared_ptr<const RealTemplates>& t) {
+  static std::mutex mutex;
+  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Anchors>> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto it = cache.find(t.get());
+  if (it == cache.end() || it->second.first.expired())
+    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t), anchors_of(*t))).first;
+  return it->second.second;
+}
+
+// The face offset of the identity weights drawn from the params' seed (empty: none).
+Eigen::MatrixX3d identity_offset(const RealTemplates& t, const AnatomyParams& p) {
+  if (p.face_identity_seed == 0 || t.face.identity.empty() || p.face_identity_sd <= 0) return {};
+  std::mt19937_64 rng(p.face_identity_seed);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  Eigen::MatrixX3d d = Eigen::MatrixX3d::Zero(t.face.mesh.V.rows(), 3);
+  for (const Eigen::MatrixX3d& mode : t.face.identity) d += p.face_identity_sd * std::clamp(nd(rng), -2.5, 2.5) * mode;
+  return d;
+}
+
 }  // namespace
 
 Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions& options) {
@@ -106,6 +155,25 @@ Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions&
   s.mandible = warped(t.mandible.mesh, mean.mandible, driver.mandible, {});
   s.maxilla = warped(t.maxilla.mesh, mean.maxilla, driver.maxilla, {});
   s.face = warped(t.face.mesh, mean.face, driver.face, held_face(options.templates, mean));
+  // The identity: ICT's face modes, the bones under the skin moving as the skin above them does.
+  if (const Eigen::MatrixX3d id = identity_offset(t, params); id.rows() > 0) {
+    SCULPTOR_CHECK(id.rows() == s.face.V.rows(), InvalidArgument,
+                   "generate_subject: the templates' identity modes have {} rows, the face {} vertices",
+                   id.rows(), s.face.V.rows());
+    s.face.V += id;
+    const Anchors& a = anchors(options.templates);
+    TriMesh* bones[2] = {&s.mandible, &s.maxilla};
+    const TriMesh* rest[2] = {&t.mandible.mesh, &t.maxilla.mesh};
+    for (size_t k = 0; k < 2; ++k) {
+      if (a.skin[k].size() < 8) continue;
+      Eigen::MatrixX3d d(a.bone[k].rows(), 3);
+      for (size_t i = 0; i < a.skin[k].size(); ++i) d.row(static_cast<Eigen::Index>(i)) = id.row(a.skin[k][i]);
+      RbfWarpOptions o;
+      o.threads = threads;
+      o.ridge = 1e-3;  // anchors of neighbouring skin vertices may share a bone point
+      bones[k]->V += fit_rbf_warp(a.bone[k], d, o).displacements(rest[k]->V);
+    }
+  }
   s.skeletal = t.mandible.skeletal;
   s.skeletal.insert(s.skeletal.begin(), t.maxilla.skeletal.begin(), t.maxilla.skeletal.end());
   s.facial = t.face.facial;

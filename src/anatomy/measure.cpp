@@ -88,6 +88,8 @@ nlohmann::json to_json(const AnatomyParams& p) {
           {"overbite_mm", p.overbite_mm},
           {"asymmetry_mm", p.asymmetry_mm},
           {"nose_projection_mm", p.nose_projection_mm},
+          {"face_identity_seed", p.face_identity_seed},
+          {"face_identity_sd", p.face_identity_sd},
           {"soft_tissue_mm",
            {{"glabella", t.glabella}, {"nasion", t.nasion}, {"mid_philtrum", t.mid_philtrum},
             {"labrale_superius", t.labrale_superius}, {"labrale_inferius", t.labrale_inferius},

@@ -66,6 +66,7 @@ void AnatomyParams::validate() const {
   check_range("asymmetry_mm", asymmetry_mm, -8, 8);
   check_range("nose_projection_mm", nose_projection_mm, 10, 26);
   soft_tissue.validate();
+  check_range("face_identity_sd", face_identity_sd, 0, 3);
 }
 
 void AnatomyResolution::validate() const {
@@ -130,6 +131,8 @@ AnatomyParams sample_params(std::uint64_t seed, SkeletalClass cls) {
   t.gonion = vary(15.0, 3.0);
   t.zygion = vary(6.0, 1.3);
   t.buccal = vary(18.0, 3.0);
+  // Not drawn from rng: the draws above stay what they were before identities existed.
+  p.face_identity_seed = seed * 0xD1B54A32D192ED03ull + 1;
   p.validate();
   return p;
 }

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <random>
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
@@ -78,6 +79,37 @@ TEST_F(RealPath, JawFieldComesFromTheTemplates) {
   EXPECT_LT(f.weight.minCoeff(), 0.1);
   const Subject open = pose_jaw(s, JawPose{15.0, 0.0, 0.0});
   EXPECT_GT(max_vertex_error(open.mandible, s.mandible), 5.0);
+}
+
+}  // namespace
+}  // namespace sculptor::anatomy
+
+namespace sculptor::anatomy {
+namespace {
+
+TEST_F(RealPath, IdentityMovesFaceAndBonesTogether) {
+  // A template with one synthetic identity mode: the whole head 5 % wider (x). The bones under
+  // the skin must widen with it.
+  auto t = std::make_shared<RealTemplates>(*templates);
+  Eigen::MatrixX3d wider = Eigen::MatrixX3d::Zero(t->face.mesh.V.rows(), 3);
+  wider.col(0) = 0.05 * t->face.mesh.V.col(0);
+  t->face.identity = {wider};
+  AnatomyOptions o;
+  o.templates = t;
+  AnatomyParams p;
+  const Subject plain = generate_subject(p, o);
+  p.face_identity_seed = 7;
+  const Subject s = generate_subject(p, o);
+  std::mt19937_64 rng(7);
+  const double w = std::clamp(std::normal_distribution<double>(0, 1)(rng), -2.5, 2.5);
+  EXPECT_LT(((s.face.V - plain.face.V) - w * wider).cwiseAbs().maxCoeff(), 1e-9);
+  const Measurements m0 = measure(plain), m1 = measure(s);
+  // The bones keep the soft-tissue thickness, so gonion moves outward as the skin over it does:
+  // a bit more than 5 % of the bone's own width (the skin lies ~12 mm further out). Measured:
+  // +4.98 mm against 5 % x w of the bigonial width = 4.19 mm (ratio 1.19); bounds 1.0-1.4.
+  const double expect = 0.05 * w * m0.bigonial_width_mm, got = m1.bigonial_width_mm - m0.bigonial_width_mm;
+  EXPECT_GT(got / expect, 1.0);
+  EXPECT_LT(got / expect, 1.4);
 }
 
 }  // namespace

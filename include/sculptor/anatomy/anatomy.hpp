@@ -80,6 +80,11 @@ struct AnatomyParams {
   double asymmetry_mm = 0.0;           // chin (menton) shift toward +X (subject's left)
   double nose_projection_mm = 17.0;    // pronasale ahead of the soft tissue below it
   SoftTissueThickness soft_tissue{};
+  // Real templates only (AnatomyOptions::templates): the face's identity, ICT's identity modes
+  // with weights w_k ~ N(0, face_identity_sd^2) (truncated at 2.5 sd) drawn from this seed; the
+  // bones under the face move with it (soft-tissue thickness kept). 0: the template's own face.
+  std::uint64_t face_identity_seed = 0;
+  double face_identity_sd = 1.0;
   void validate() const;  // throws InvalidArgument naming the field and the accepted range
 };
 
