@@ -120,7 +120,10 @@ target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} gdcmMSFF VTK::Com
 sculptor_add_module(registration DEPS sculptor::io cholmod_lib)
 # Real-anatomy templates from ../shared/data (ICT-FaceKit skin, ArtiSynth dynjaw bones): voxel
 # steps (volume), the ICT reader (learning), rigid placement (registration).
+# OpenSSL (libssl-dev): SHA-256 of the source files, the provenance of the cache.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 sculptor_add_module(templates DEPS sculptor::volume sculptor::learning sculptor::registration)
+target_link_libraries(sculptor_templates PRIVATE OpenSSL::Crypto)
 # Re-meshed registration targets for the tests and benchmarks (VTK stays out of the library).
 if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
   find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersModeling)

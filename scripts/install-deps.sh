@@ -7,7 +7,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
-  libzip-dev zlib1g-dev libtinygltf-dev libstb-dev libnanoflann-dev libsuitesparse-dev libvtk9-dev
+  libzip-dev zlib1g-dev libssl-dev libtinygltf-dev libstb-dev libnanoflann-dev libsuitesparse-dev libvtk9-dev
   liblbfgspp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev

@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/file.hpp"
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/model_io.hpp"
 
@@ -65,17 +66,7 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
 }
 
 std::filesystem::path default_model_path() {
-  std::filesystem::path dir;
-  if (const char* d = std::getenv("SCULPTOR_CACHE_DIR"); d && *d) {
-    dir = d;
-  } else if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) {
-    dir = std::filesystem::path(x) / "sculptor";
-  } else if (const char* h = std::getenv("HOME"); h && *h) {
-    dir = std::filesystem::path(h) / ".cache" / "sculptor";
-  } else {
-    dir = std::filesystem::temp_directory_path() / "sculptor";
-  }
-  return dir / fmt::format("default_model_v{}.{}_b{}.npz", kModelFormatMajor, kModelFormatMinor,
+  return cache_dir() / fmt::format("default_model_v{}.{}_b{}.npz", kModelFormatMajor, kModelFormatMinor,
                            kBuilderVersion);
 }
 

@@ -23,4 +23,8 @@ std::string read_file_bytes(const std::filesystem::path& path,
 // Lower-case extension without the dot ("obj", "nii.gz" -> "gz").
 std::string lower_extension(const std::filesystem::path& path);
 
+// The folder for derived caches (the built-in model, the real templates): $SCULPTOR_CACHE_DIR,
+// else $XDG_CACHE_HOME/sculptor, else ~/.cache/sculptor, else <tmp>/sculptor. Not created.
+std::filesystem::path cache_dir();
+
 }  // namespace sculptor

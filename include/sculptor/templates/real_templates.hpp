@@ -10,6 +10,7 @@
 //   const auto root = sculptor::templates::find_data_root();   // empty when absent
 //   if (!root.empty()) auto t = sculptor::templates::build_real_templates(root);
 #include <filesystem>
+#include <memory>
 
 #include "sculptor/anatomy/templates.hpp"
 
@@ -52,5 +53,19 @@ struct RealTemplateOptions {
 // procedural mean subject's landmarks), the face fitted over them (soft-tissue norms).
 anatomy::RealTemplates build_real_templates(const std::filesystem::path& data_root,
                                             const RealTemplateOptions& options = {});
+
+// ---- cache ---------------------------------------------------------------------------------
+// One .npz holding everything (meshes, landmarks, ICT's modes as float32, sources as JSON);
+// written atomically. load_real_templates throws FormatError naming the file and the field.
+void save_real_templates(const std::filesystem::path& path, const anatomy::RealTemplates& templates);
+anatomy::RealTemplates load_real_templates(const std::filesystem::path& path);
+// cache_dir() / real_templates_v<version>.npz
+std::filesystem::path real_templates_cache_path();
+// The cached templates when they were built from the same source files (SHA-256), else built
+// from data_root and cached (logged: a build takes seconds).
+std::shared_ptr<const anatomy::RealTemplates> load_or_build_real_templates(const std::filesystem::path& data_root,
+                                                                          const RealTemplateOptions& options = {});
+// SHA-256 of a file's bytes, lower-case hex (OpenSSL).
+std::string sha256_of_file(const std::filesystem::path& path);
 
 }  // namespace sculptor::templates
