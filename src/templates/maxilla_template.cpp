@@ -245,7 +245,8 @@ std::vector<VertexLandmark> maxilla_landmarks(const TriMesh& m, int bone_vertice
                               [](const Vector3d& q) { return -q.z(); }),
                        "PNS");
   // A point: of the anterior midline surface between prosthion and ANS (the front vertex per
-  // 1 mm height band), the one deepest behind the line prosthion-ANS (sagittal projection).
+  // 1 mm height band, within 3 mm of the midline: the decimated mesh has bands with no vertex
+  // on the front within 1.5 mm), the one deepest behind the line prosthion-ANS (sagittal view).
   int a_point = -1;
   {
     const Eigen::Vector2d p2(P.y(), P.z()), a2(A.y(), A.z());
@@ -253,9 +254,12 @@ std::vector<VertexLandmark> maxilla_landmarks(const TriMesh& m, int bone_vertice
     const Eigen::Vector2d nrm(-t.y(), t.x());  // points forward when ANS is above prosthion
     const int bands = static_cast<int>(std::floor(A.y() - P.y()));
     double deepest = -std::numeric_limits<double>::infinity();
-    for (int b = 1; b + 1 < bands; ++b) {
+    // From 6 mm above prosthion: just above it lies the notch between the interdental bone at
+    // prosthion (the palate sheet's tip) and the facial sheet's alveolar crest, behind the
+    // incisor crowns, which is not the subspinale concavity.
+    for (int b = 6; b + 1 < bands; ++b) {
       const double y0 = P.y() + b, y1 = y0 + 1.0;
-      const int front = L.best([&](const Vector3d& q) { return midline(q) && q.y() >= y0 && q.y() < y1; },
+      const int front = L.best([&](const Vector3d& q) { return std::abs(q.x()) < 3.0 && q.y() >= y0 && q.y() < y1; },
                                [](const Vector3d& q) { return q.z(); });
       if (front < 0) continue;
       const Vector3d q = L.at(front);

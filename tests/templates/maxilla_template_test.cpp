@@ -78,7 +78,7 @@ double signed_volume(const TriMesh& m, const std::vector<int>& faces) {
 
 Vector3d at(const TriMesh& m, int v) { return m.V.row(v).transpose(); }
 
-[[maybe_unused]] Vector3d landmark(const sculptor::anatomy::BoneTemplate& t, const std::string& name) {
+Vector3d landmark(const sculptor::anatomy::BoneTemplate& t, const std::string& name) {
   for (const auto& l : t.skeletal)
     if (l.name == name) return at(t.mesh, l.vertex);
   ADD_FAILURE() << "no landmark " << name;
@@ -135,7 +135,100 @@ TEST(MaxillaTemplate, ClosedManifoldOutwardBonePlusFourteenCrowns) {
   }
   std::cout << "maxilla template: " << m.num_vertices() << " v, " << m.num_faces() << " f; bone "
             << bone_ml << " ml, crowns " << teeth_ml << " ml, built in " << B->seconds << " s\n";
-  EXPECT_NEAR(bone_ml, 0.0, 1e9);  // replaced below by the measured band
+  // Measured (voxel 0.5 mm, 2 cores): 17492 v, bone 32.61 ml, crowns 5.26 ml, 5.0 s.
+  EXPECT_NEAR(m.num_vertices(), 17500, 400);  // the official model's maxilla: 17.5k
+  EXPECT_NEAR(bone_ml, 32.6, 2.5);
+  EXPECT_NEAR(teeth_ml, 5.26, 0.3);
+  EXPECT_LT(B->seconds, 20.0);  // 5.0 s measured; margin for a loaded machine
+}
+
+TEST(MaxillaTemplate, ExtentIsTheSculptorMaxilla) {
+  NEED_DATA();
+  const auto pieces = face_pieces(B->t.mesh);
+  const TriMesh bone = sculptor::submesh(B->t.mesh, pieces[0]);
+  const Vector3d lo = bone.V.colwise().minCoeff(), hi = bone.V.colwise().maxCoeff();
+  // Measured: (-67.50, 48.96, -22.11) .. (67.52, 97.19, 53.26). The sheets reach Y 97.94
+  // (vomer, dropped) / 96.3 (orbital rims), Z -62.2 (temporal region, cut 10 mm behind zygion
+  // at Z -11.7) and X +-67.2; the band adds 0.9 mm.
+  EXPECT_NEAR(lo.x(), -67.5, 1.0);
+  EXPECT_NEAR(hi.x(), 67.5, 1.0);
+  EXPECT_NEAR(hi.y(), 97.2, 1.0);   // orbital rims kept
+  EXPECT_NEAR(lo.z(), -22.1, 1.0);  // the cut
+  EXPECT_NEAR(hi.z(), 53.3, 1.0);
+  EXPECT_GT(lo.y(), 47.0);  // the bone ends at the alveolar crest, above the crowns' edges (43.1)
+  // Frontal processes (|X| 6-12 mm): sheets up to Y 89.97, measured 91.13 on the bone.
+  double fp = -1e9;
+  for (int v = 0; v < bone.num_vertices(); ++v)
+    if (std::abs(bone.V(v, 0)) >= 6 && std::abs(bone.V(v, 0)) < 12) fp = std::max(fp, bone.V(v, 1));
+  EXPECT_NEAR(fp, 91.1, 1.0);
+}
+
+TEST(MaxillaTemplate, FaithfulToTheSheets) {
+  NEED_DATA();
+  const auto pieces = face_pieces(B->t.mesh);
+  const TriMesh bone = sculptor::submesh(B->t.mesh, pieces[0]);
+  const auto d = sculptor::distance_stats(sculptor::surface_distances(bone.V, dynjaw_in_model_axes(B->dynjaw)));
+  // Measured: mean 0.888, p95 1.047, max 1.648 mm (the band is 0.9 mm: the surface is offset
+  // from the sheets by it; nothing spans a gap, which would show as a far vertex).
+  EXPECT_NEAR(d.mean_mm, 0.89, 0.15);
+  EXPECT_LT(d.p95_mm, 1.3);
+  EXPECT_LT(d.max_mm, 2.2);
+}
+
+TEST(MaxillaTemplate, CrownsSitOnTheBone) {
+  NEED_DATA();
+  const TriMesh& m = B->t.mesh;
+  const auto pieces = face_pieces(m);
+  const TriMesh bone = sculptor::submesh(m, pieces[0]);
+  sculptor::TriangleBvh bvh(bone.V, bone.F);
+  for (std::size_t p = 1; p < pieces.size(); ++p) {
+    std::set<int> vs;
+    for (int f : pieces[p])
+      for (int k = 0; k < 3; ++k) vs.insert(m.F(f, k));
+    int inside = 0;
+    double deepest = 0;
+    for (int v : vs)
+      if (bvh.inside(at(m, v))) ++inside, deepest = std::max(deepest, bvh.closest_point(at(m, v)).distance);
+    // Measured: 11-22 % of each crown's vertices (the cervical ring) inside, at most 0.95 mm deep.
+    EXPECT_GT(inside, 0) << "crown " << p << " does not touch the bone";
+    EXPECT_LT(inside, 0.35 * static_cast<double>(vs.size())) << "crown " << p;
+    EXPECT_LT(deepest, 1.5) << "crown " << p;
+  }
+}
+
+TEST(MaxillaTemplate, LandmarksAreSane) {
+  NEED_DATA();
+  const auto& t = B->t;
+  ASSERT_EQ(t.skeletal.size(), 15u);
+  for (const auto& l : t.skeletal) {
+    EXPECT_EQ(l.part, sculptor::anatomy::Part::Maxilla) << l.name;
+    EXPECT_GE(l.vertex, 0) << l.name;
+    EXPECT_LT(l.vertex, t.mesh.num_vertices()) << l.name;
+  }
+  const Vector3d ans = landmark(t, "ANS"), pns = landmark(t, "PNS"), a = landmark(t, "A_point"),
+                 pr = landmark(t, "prosthion"), ie = landmark(t, "upper_incisor_edge");
+  // Measured: ANS (-0.4, 65.7, 53.3), PNS (-0.1, 69.2, -2.1): 55.4 mm apart.
+  EXPECT_NEAR((ans - pns).norm(), 55.4, 2.0);
+  EXPECT_GT(ans.z(), pns.z() + 45.0);
+  EXPECT_GT(ans.y(), a.y());
+  EXPECT_GT(a.y(), pr.y());
+  EXPECT_GT(pr.y(), ie.y());
+  EXPECT_LT(a.z(), std::max(ans.z(), pr.z()));
+  for (const Vector3d& q : {ans, pns, a, pr}) EXPECT_LT(std::abs(q.x()), 3.0);
+  const char* pairs[] = {"orbitale", "infraorbital_foramen", "zygomatic_buttress", "upper_first_molar_cusp", "zygion"};
+  for (const char* n : pairs) {
+    const Vector3d l = landmark(t, std::string(n) + "_left"), r = landmark(t, std::string(n) + "_right");
+    EXPECT_GT(l.x(), 5.0) << n;
+    EXPECT_LT(r.x(), -5.0) << n;
+    // The data is near-symmetric: measured mirror error <= 1.3 mm (orbitale).
+    EXPECT_LT((l - Vector3d(-r.x(), r.y(), r.z())).norm(), 3.0) << n;
+  }
+  EXPECT_GT(landmark(t, "orbitale_left").y(), pr.y() + 30.0);
+  EXPECT_GT(landmark(t, "orbitale_left").y(), landmark(t, "infraorbital_foramen_left").y());
+  EXPECT_GT(landmark(t, "zygion_left").x(), landmark(t, "zygomatic_buttress_left").x());
+  // Intermolar width (first-molar crown centres): measured 46.7 mm.
+  const double molars = (landmark(t, "upper_first_molar_cusp_left") - landmark(t, "upper_first_molar_cusp_right")).norm();
+  EXPECT_NEAR(molars, 41.0, 3.0);  // the cusps: measured 40.96 mm
 }
 
 TEST(MaxillaTemplate, Report) {
