@@ -607,9 +607,12 @@ int main(int argc, char** argv) {
                     b[p]["model_to_real"]["rms_mm"].get<double>());
     }
     std::printf("\nreport: %s\n", (args.out / "report.json").string().c_str());
-    return 0;
+    bool any = false;
+    for (const auto& [name, j] : report["datasets"].items()) any = any || !j.contains("skipped");
+    if (!any) std::fprintf(stderr, "real_face_fit: no dataset found under %s\n", args.data.string().c_str());
+    return any ? 0 : 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "real_face_fit: %s\n", e.what());
+    std::fprintf(stderr, "%s\n", e.what());
     return 1;
   }
 }
