@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <limits>
 #include <fmt/format.h>
 
 #include "sculptor/core/error.hpp"
@@ -89,8 +90,20 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
   icp_opts.threads = o.threads;
   Placement best;
   double best_score = 0;
+  std::string first_error;
   for (std::size_t c = 0; c < starts.size(); ++c) {
-    const SimilarityTransform T = icp(P, N0, index, icp_opts, starts[c].second).transform;
+    // A start far from the scan (e.g. a scan 1.6 m from the origin, "as given") can leave ICP
+    // without a single match: that candidate drops out, the others still run.
+    SimilarityTransform T;
+    try {
+      T = icp(P, N0, index, icp_opts, starts[c].second).transform;
+    } catch (const Error& e) {
+      if (first_error.empty()) first_error = fmt::format("{}: {}", starts[c].first, e.what());
+      best.candidate_scores_mm.push_back(std::numeric_limits<double>::infinity());
+      best.candidate_names.push_back(starts[c].first);
+      best.candidates.push_back(starts[c].second);
+      continue;
+    }
     double s = score(T.apply(P), N0 * T.R.transpose(), index, o.score_cap_mm, o.threads);
     if (o.two_sided) {
       // The scan's points against the placed template, the same way (capped: a scan with more
@@ -101,13 +114,14 @@ Placement place_rigidly(const TriMesh& templ, const TriMesh& scan, const Placeme
     best.candidate_scores_mm.push_back(s);
     best.candidate_names.push_back(starts[c].first);
     best.candidates.push_back(T);
-    if (c == 0 || s < o.prefer_earlier_within * best_score) {
+    if (best.chosen.empty() || s < o.prefer_earlier_within * best_score) {
       best.transform = T;
       best.chosen = starts[c].first;
       best.score_mm = s;
       best_score = s;
     }
   }
+  SCULPTOR_CHECK(!best.chosen.empty(), InvalidArgument, "placement: every start failed (first: {})", first_error);
   return best;
 }
 

@@ -59,6 +59,14 @@ TEST(Placement, InFrameScanKeepsAnEarlyCandidate) {
   EXPECT_LE(p.mean_mm, p.in_frame_mm + 0.05);  // measured: equal (0.725 mm)
 }
 
+TEST(Placement, ScanFarFromTheOriginIsPlaced) {
+  // A scan 1.6 m from the template (a full-body export). Here ICP from "as given" still finds
+  // matches; on the MakeHuman head (bench/real_face_fit) it found none and threw, which ended the
+  // whole placement: a failing start now drops out and the others run (placement.cpp).
+  const Placed p = place(sa::Part::Mandible, Eigen::Matrix3d::Identity(), {0, 1600, 40});
+  EXPECT_LE(p.mean_mm, p.in_frame_mm + 0.05);
+}
+
 TEST(Placement, ScansTurnedFarFromTheTemplateFrameArePlaced) {
   // A z-up export (90 degrees about x), a scan lying on its side and one turned face-back:
   // beyond what centroids + ICP reach. Two different subjects, so the placement of the template
