@@ -235,7 +235,8 @@ Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
   for (int i = 0; i < nb; ++i)
     if (side * m.V(i, 0) > 15 && m.V(i, 2) < z_front && m.V(i, 1) > ymax - 4)
       z0 = std::min(z0, m.V(i, 2)), z1 = std::max(z1, m.V(i, 2));
-  const double back = z0 + 0.35 * (z1 - z0), front = z1 - 0.35 * (z1 - z0);
+  // Condylion: the posterior-top corner (the back 15 %); coronoid tip: the front 35 %.
+  const double back = z0 + 0.15 * (z1 - z0), front = z1 - 0.35 * (z1 - z0);
   for (int i = 0; i < nb; ++i) {
     if (side * m.V(i, 0) <= 15 || m.V(i, 2) >= z_front || m.V(i, 1) < ymax - 4) continue;
     if (m.V(i, 2) <= back && (r.condylion < 0 || m.V(i, 1) > m.V(r.condylion, 1))) r.condylion = i;
@@ -264,7 +265,7 @@ Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
 }  // namespace
 
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
-                                              const BoneTemplateOptions& options) {
+                                              const BoneTemplateOptions& options, MandibleBuildInfo* info) {
   SCULPTOR_CHECK(options.voxel_mm > 0.1 && options.voxel_mm <= 2.0, InvalidArgument,
                  "BoneTemplateOptions::voxel_mm must be in (0.1, 2] mm (got {})", options.voxel_mm);
   const int threads = thread_count(options.threads);
@@ -475,6 +476,13 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
                  "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
                  bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
                  crowns.size(), nb, out.num_vertices() - nb);
+    if (info != nullptr) {
+      info->bite_angle_deg = bite1.angle_deg + bite2.angle_deg;
+      info->rotation = bite2.R * bite1.R;
+      info->pivot = pivot;
+      info->bite_clearance_mm = bite2.clearance_mm;
+      info->crowns = static_cast<int>(crowns.size());
+    }
   }
 
   // 6. Landmarks on the final mesh (model axes: +X left, +Y up, +Z forward).
@@ -510,7 +518,7 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   {
     const Eigen::Vector2d a(m.V(pg, 2), m.V(pg, 1)), b(m.V(id, 2), m.V(id, 1));
     const Eigen::Vector2d u = (b - a).normalized(), n(u.y(), -u.x());  // n points forward
-    const int bins = std::max(1, static_cast<int>((b.y() - a.y()) / 0.5));
+    const int bins = std::max(1, static_cast<int>((b.y() - a.y()) / 1.5));
     std::vector<int> front(static_cast<std::size_t>(bins), -1);
     for (int i = 0; i < nb; ++i) {
       if (!midline(i) || m.V(i, 1) <= a.y() || m.V(i, 1) >= b.y()) continue;
@@ -522,6 +530,7 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     for (int f : front) {
       if (f < 0) continue;
       const double d = n.dot(Eigen::Vector2d(m.V(f, 2), m.V(f, 1)) - a);
+      if (d < -6.0) continue;  // a bin that caught only the lingual side (B is 1-4 mm deep)
       if (d < deepest) deepest = d, bp = f;
     }
     if (bp < 0) bp = pg;

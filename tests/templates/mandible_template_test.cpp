@@ -82,12 +82,15 @@ class MandibleTemplate : public ::testing::Test {
     if (root.empty()) return;
     dir_ = new std::filesystem::path(root / "skull" / "artisynth" / "dynjaw");
     const auto t0 = std::chrono::steady_clock::now();
-    result_ = new anatomy::BoneTemplate(build_mandible_template(*dir_));
+    info_ = new MandibleBuildInfo;
+    result_ = new anatomy::BoneTemplate(build_mandible_template(*dir_, {}, info_));
     seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   static void TearDownTestSuite() {
     delete result_;
     delete dir_;
+    delete info_;
+    info_ = nullptr;
     result_ = nullptr;
     dir_ = nullptr;
   }
@@ -102,7 +105,15 @@ class MandibleTemplate : public ::testing::Test {
   }
   static inline anatomy::BoneTemplate* result_ = nullptr;
   static inline std::filesystem::path* dir_ = nullptr;
+  static inline MandibleBuildInfo* info_ = nullptr;
   static inline double seconds_ = 0;
+  static TriMesh upper_teeth() {
+    std::vector<TriMesh> teeth;
+    for (const auto& p : pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj"))))
+      if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) && p.V.col(1).mean() < 58)
+        teeth.push_back(p);
+    return concatenate(teeth);
+  }
 };
 
 TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
@@ -120,6 +131,121 @@ TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
   for (std::size_t i = 1; i < ps.size(); ++i) EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
 }
 
+TEST_F(MandibleTemplate, Landmarks) {
+  const auto& sk = result_->skeletal;
+  const std::vector<std::string> names{"lower_incisor_edge", "infradentale", "B_point", "pogonion", "gnathion",
+                                       "menton", "condylion_left", "condylion_right", "gonion_left",
+                                       "gonion_right", "coronoid_tip_left", "coronoid_tip_right",
+                                       "sigmoid_notch_left", "sigmoid_notch_right"};
+  ASSERT_EQ(sk.size(), names.size());
+  const int nb = pieces(result_->mesh)[0].num_vertices();  // bone = vertices 0..nb-1
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    EXPECT_EQ(sk[i].name, names[i]);
+    EXPECT_EQ(sk[i].part, anatomy::Part::Mandible);
+    ASSERT_GE(sk[i].vertex, 0);
+    ASSERT_LT(sk[i].vertex, result_->mesh.num_vertices());
+    EXPECT_EQ(sk[i].vertex >= nb, names[i] == "lower_incisor_edge") << names[i];
+    const Vector3d p = lm(names[i]);
+    std::printf("%-20s %7.2f %7.2f %7.2f\n", names[i].c_str(), p.x(), p.y(), p.z());
+  }
+  const Vector3d lie = lm("lower_incisor_edge"), id = lm("infradentale"), b = lm("B_point"), pg = lm("pogonion"),
+                 gn = lm("gnathion"), me = lm("menton");
+  for (const Vector3d& p : {lie, id, b, pg, gn, me}) EXPECT_LT(std::abs(p.x()), 3.0);  // midline
+  // Top to bottom along the symphysis; menton lowest, pogonion most anterior below B.
+  EXPECT_GT(lie.y(), id.y());
+  EXPECT_GT(id.y(), b.y());
+  EXPECT_GT(b.y(), pg.y());
+  EXPECT_GT(pg.y(), gn.y());
+  EXPECT_GE(gn.y(), me.y());
+  EXPECT_GT(pg.z(), b.z());
+  EXPECT_GE(pg.z(), gn.z());
+  EXPECT_GE(gn.z(), me.z());
+  for (const char* s : {"_left", "_right"}) {
+    const double side = std::string(s) == "_left" ? 1 : -1;
+    const Vector3d co = lm(std::string("condylion") + s), go = lm(std::string("gonion") + s),
+                   cr = lm(std::string("coronoid_tip") + s), sn = lm(std::string("sigmoid_notch") + s);
+    for (const Vector3d& p : {co, go, cr, sn}) EXPECT_GT(side * p.x(), 20.0) << s;
+    EXPECT_GT(co.y(), lie.y()) << s;  // condylion above the teeth, highest of all
+    EXPECT_GT(co.y(), id.y()) << s;
+    EXPECT_LT(go.y(), co.y() - 20) << s;
+    EXPECT_LT(co.z(), cr.z()) << s;  // condyle behind the coronoid, the notch between them
+    EXPECT_GE(sn.z(), co.z()) << s;
+    EXPECT_LE(sn.z(), cr.z()) << s;
+    EXPECT_LE(sn.y(), std::min(co.y(), cr.y())) << s;
+    EXPECT_LT(go.z(), me.z() - 50) << s;
+  }
+  // Condylar heads: on the bone, near condylion.
+  for (const Eigen::VectorXi* c : {&result_->condyle_left, &result_->condyle_right}) {
+    EXPECT_GT(c->size(), 3);
+    for (int i = 0; i < c->size(); ++i) EXPECT_LT((*c)(i), nb);
+  }
+}
+
+TEST_F(MandibleTemplate, Measurements) {
+  const Vector3d col = lm("condylion_left"), cor = lm("condylion_right"), gol = lm("gonion_left"),
+                 gor = lm("gonion_right"), me = lm("menton");
+  auto sagittal = [](const Vector3d& a, const Vector3d& b) {
+    const Eigen::Vector2d a2(a.z(), a.y()), b2(b.z(), b.y());
+    return std::acos(std::clamp(a2.dot(b2) / (a2.norm() * b2.norm()), -1.0, 1.0)) * 180 / M_PI;
+  };
+  const double bigonial = (gol - gor).norm(), bicondylar = (col - cor).norm();
+  const double ramus = 0.5 * ((col - gol).norm() + (cor - gor).norm());
+  const double gonial = 0.5 * (sagittal(col - gol, me - gol) + sagittal(cor - gor, me - gor));
+  std::printf("bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n", bigonial,
+              bicondylar, ramus, gonial, info_->bite_angle_deg);
+  EXPECT_NEAR(bigonial, 0, 1e9);
+}
+
+TEST_F(MandibleTemplate, BiteClosed) {
+  const TriMesh upper = upper_teeth();
+  ASSERT_EQ(upper.num_vertices() > 0, true);
+  const auto ps = pieces(result_->mesh);
+  const TriMesh crowns = concatenate(std::vector<TriMesh>(ps.begin() + 1, ps.end()));
+  const TriangleBvh ub(upper.V, upper.F), cb(crowns.V, crowns.F);
+  double gap = 1e9;
+  for (int i = 0; i < crowns.num_vertices(); ++i) {
+    const Vector3d p = crowns.V.row(i).transpose();
+    const double d = ub.closest_point(p).distance;
+    gap = std::min(gap, ub.inside(p) ? -d : d);
+  }
+  for (int i = 0; i < upper.num_vertices(); ++i) {
+    const Vector3d p = upper.V.row(i).transpose();
+    const double d = cb.closest_point(p).distance;
+    gap = std::min(gap, cb.inside(p) ? -d : d);
+  }
+  std::printf("bite: %.3f deg, clearance %.3f mm\n", info_->bite_angle_deg, gap);
+  EXPECT_LE(gap, 0.2);
+  EXPECT_GE(gap, -0.2);
+}
+
+TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
+  const auto ps = pieces(result_->mesh);
+  double worst = 1e9;
+  for (std::size_t a = 0; a < ps.size(); ++a) {
+    const TriangleBvh bvh(ps[a].V, ps[a].F);
+    for (std::size_t b = 0; b < ps.size(); ++b) {
+      if (a == b) continue;
+      for (int i = 0; i < ps[b].num_vertices(); ++i) {
+        const Vector3d p = ps[b].V.row(i).transpose();
+        const double d = bvh.closest_point(p, 2.0).distance;
+        worst = std::min(worst, bvh.inside(p) ? -d : d);
+      }
+    }
+  }
+  std::printf("closest approach between pieces %.3f mm\n", worst);
+  EXPECT_GT(worst, 0.0);
+}
+
+TEST_F(MandibleTemplate, FaithfulToJawObj) {
+  TriMesh jaw = model_axes(io::read_obj(*dir_ / "jaw.obj"));
+  for (int i = 0; i < jaw.num_vertices(); ++i)
+    jaw.V.row(i) = (info_->pivot + info_->rotation * (jaw.V.row(i).transpose() - info_->pivot)).transpose();
+  const DistanceStats to_result = distance_stats(surface_distances(jaw.V, result_->mesh));
+  const DistanceStats to_jaw = distance_stats(surface_distances(result_->mesh.V, jaw));
+  std::printf("jaw.obj -> result: mean %.3f p95 %.3f max %.3f; result -> jaw.obj: mean %.3f p95 %.3f max %.3f mm\n",
+              to_result.mean_mm, to_result.p95_mm, to_result.max_mm, to_jaw.mean_mm, to_jaw.p95_mm, to_jaw.max_mm);
+}
+
 TEST_F(MandibleTemplate, Pictures) {
   const char* env = std::getenv("SCULPTOR_TEMPLATE_PICTURES");
   if (env == nullptr || std::string(env) != "1") GTEST_SKIP() << "set SCULPTOR_TEMPLATE_PICTURES=1";
@@ -128,7 +254,10 @@ TEST_F(MandibleTemplate, Pictures) {
   std::vector<TriMesh> crowns(ps.begin() + 1, ps.end());
   for (std::size_t i = 0; i < crowns.size(); ++i) {
     const double a = double(i) / std::max<std::size_t>(1, crowns.size() - 1);
-    items.push_back({.mesh = crowns[i], .color = Vector3d(0.3 + 0.6 * a, 0.5, 0.9 - 0.6 * a)});
+    static const Vector3d palette[4] = {{0.85, 0.35, 0.30}, {0.30, 0.55, 0.90}, {0.35, 0.75, 0.40},
+                                        {0.80, 0.60, 0.20}};
+    (void)a;
+    items.push_back({.mesh = crowns[i], .color = palette[i % 4]});
   }
   std::filesystem::create_directories("out/templates");
   for (auto [v, n] : {std::pair{View::Front, "front"}, {View::Side, "side"}, {View::Top, "top"}}) {

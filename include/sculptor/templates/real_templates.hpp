@@ -11,6 +11,8 @@
 //   if (!root.empty()) auto t = sculptor::templates::build_real_templates(root);
 #include <filesystem>
 
+#include <Eigen/Core>
+
 #include "sculptor/anatomy/templates.hpp"
 
 namespace sculptor::templates {
@@ -38,8 +40,18 @@ struct BoneTemplateOptions {
 // From DIR = <root>/skull/artisynth/dynjaw. Both bones come in dynjaw's coordinates turned to
 // the model's axes, (X, Y, Z) = (x, z, -y), mm, with no other move, so that the two stay where
 // the CT put them relative to each other (build_real_templates places them together).
+// What the mandible build did (for reports and tests): the closing rotation applied to jaw.obj
+// (in the model's axes) about `pivot`, the midpoint of the two condyle tops.
+struct MandibleBuildInfo {
+  double bite_angle_deg = 0;      // closing rotation about the condyle axis, in all
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
+  double bite_clearance_mm = 0;   // lower crowns to upper teeth after it (< 0: penetration)
+  int crowns = 0;                 // crown components after the bone
+};
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
-                                              const BoneTemplateOptions& options = {});
+                                              const BoneTemplateOptions& options = {},
+                                              MandibleBuildInfo* info = nullptr);
 anatomy::BoneTemplate build_maxilla_template(const std::filesystem::path& dynjaw_dir,
                                              const BoneTemplateOptions& options = {});
 
