@@ -372,30 +372,73 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         crown[p] = inside[p] && grid.world(i, j, k).y() > cervical[col_idx(i, k)];
       }
 
-  // 3. One piece per tooth: components of the crown mask eroded by r voxels (the r that gives the
-  // most pieces of at least kMinCrownMm3 / 8), grown back inside the crown mask.
+  // 3. One piece per tooth: each component of the crown mask is eroded further (box, up to
+  // kMaxErosion voxels, on its own bounding box) until it falls into two or more seeds of at least
+  // kSeedVoxels; each seed is split again the same way; the seeds then grow back inside the mask.
   const double voxel_mm3 = h * h * h;
   std::vector<int> tooth(g.n(), 0);
   int n_teeth = 0;
   {
-    int best_count = -1;
-    std::vector<int> best_labels;
-    for (int r = 0; r <= 4; ++r) {
-      std::vector<std::uint8_t> er = crown;
-      volume::detail::morph(g, er, r, false);
+    constexpr int kMaxErosion = 3, kSeedVoxels = 15;
+    struct Piece {
+      std::vector<std::size_t> voxels;
+      int r;
+    };
+    std::vector<Piece> queue, seeds;
+    {
       std::vector<int> labels;
       std::vector<std::size_t> sizes;
-      const int n = volume::detail::label_components(g, er, 1, labels, sizes);
-      std::vector<int> keep(static_cast<std::size_t>(n) + 1, 0);
-      int count = 0;
-      for (int c = 1; c <= n; ++c)
-        if (static_cast<double>(sizes[static_cast<std::size_t>(c)]) * voxel_mm3 >= kMinCrownMm3 / 8) keep[c] = ++count;
-      if (count > best_count) {
-        best_count = count;
-        best_labels.assign(g.n(), 0);
-        for (std::size_t p = 0; p < g.n(); ++p) best_labels[p] = labels[p] ? keep[static_cast<std::size_t>(labels[p])] : 0;
-      }
+      const int n = volume::detail::label_components(g, crown, 1, labels, sizes);
+      std::vector<Piece> comps(static_cast<std::size_t>(n));
+      for (std::size_t p = 0; p < g.n(); ++p)
+        if (labels[p]) comps[static_cast<std::size_t>(labels[p] - 1)].voxels.push_back(p);
+      for (auto& c : comps)
+        if (c.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(c.voxels), 0});
     }
+    while (!queue.empty()) {
+      Piece c = std::move(queue.back());
+      queue.pop_back();
+      Eigen::Vector3i blo = Eigen::Vector3i::Constant(1 << 30), bhi = Eigen::Vector3i::Constant(-1);
+      for (std::size_t p : c.voxels) {
+        const Eigen::Vector3i q = g.ijk(p);
+        blo = blo.cwiseMin(q), bhi = bhi.cwiseMax(q);
+      }
+      blo.array() -= 1;
+      bhi.array() += 1;
+      const Grid sg{bhi - blo + Eigen::Vector3i::Ones()};
+      std::vector<std::uint8_t> sub(sg.n(), 0);
+      auto to_sub = [&](std::size_t p) {
+        const Eigen::Vector3i q = g.ijk(p) - blo;
+        return sg.idx(q.x(), q.y(), q.z());
+      };
+      for (std::size_t p : c.voxels) sub[to_sub(p)] = 1;
+      bool split = false;
+      for (int r = c.r + 1; r <= kMaxErosion && !split; ++r) {
+        std::vector<std::uint8_t> er = sub;
+        volume::detail::morph(sg, er, r - c.r, false);
+        std::vector<int> labels;
+        std::vector<std::size_t> sizes;
+        const int n = volume::detail::label_components(sg, er, 1, labels, sizes);
+        int big = 0;
+        for (int l = 1; l <= n; ++l) big += sizes[static_cast<std::size_t>(l)] >= static_cast<std::size_t>(kSeedVoxels);
+        if (big == 0) break;
+        if (big < 2) continue;
+        std::vector<Piece> parts(static_cast<std::size_t>(n));
+        for (std::size_t q = 0; q < sg.n(); ++q) {
+          if (!labels[q]) continue;
+          const Eigen::Vector3i v = sg.ijk(q) + blo;
+          parts[static_cast<std::size_t>(labels[q] - 1)].voxels.push_back(g.idx(v.x(), v.y(), v.z()));
+        }
+        for (auto& pp : parts)
+          if (pp.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(pp.voxels), r});
+        split = true;
+      }
+      if (!split) seeds.push_back(std::move(c));
+    }
+    const int best_count = static_cast<int>(seeds.size());
+    std::vector<int> best_labels(g.n(), 0);
+    for (int si = 0; si < best_count; ++si)
+      for (std::size_t p : seeds[static_cast<std::size_t>(si)].voxels) best_labels[p] = si + 1;
     tooth = best_labels;
     std::vector<std::size_t> front;
     for (std::size_t p = 0; p < g.n(); ++p)

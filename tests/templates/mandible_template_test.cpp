@@ -129,6 +129,16 @@ TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
   std::printf("pieces %zu, bone %d v, all %d v, volume %.1f ml (bone %.1f), build %.2f s\n", ps.size(),
               ps[0].num_vertices(), m.num_vertices(), total / 1000, signed_volume(ps[0]) / 1000, seconds_);
   for (std::size_t i = 1; i < ps.size(); ++i) EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
+  // Measured (voxel 0.5 mm): 49.4 ml in all, bone 6985 of 9507 vertices, 15 crowns (12 single
+  // canines to third molars, the 4 incisors as one piece, 2 lingual pieces behind them).
+  EXPECT_GT(total / 1000, 40.0);
+  EXPECT_LT(total / 1000, 60.0);  // 40-120 ml expected; 49.4 measured
+  EXPECT_GE(m.num_vertices(), 8000);
+  EXPECT_LE(m.num_vertices(), 10500);
+  EXPECT_EQ(static_cast<int>(ps.size()) - 1, info_->crowns);
+  EXPECT_GE(info_->crowns, 12);  // 15 measured; 14 teeth in the jaw
+  EXPECT_LE(info_->crowns, 18);
+  EXPECT_LT(seconds_, 20.0);  // 2.9-5.5 s measured on 2 shared cores
 }
 
 TEST_F(MandibleTemplate, Landmarks) {
@@ -193,7 +203,13 @@ TEST_F(MandibleTemplate, Measurements) {
   const double gonial = 0.5 * (sagittal(col - gol, me - gol) + sagittal(cor - gor, me - gor));
   std::printf("bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n", bigonial,
               bicondylar, ramus, gonial, info_->bite_angle_deg);
-  EXPECT_NEAR(bigonial, 0, 1e9);
+  // Measured: 94.6, 92.8, 23.4 mm, 100.8 deg, 5.28 deg. The ramus is short and the gonial
+  // angle small because dynjaw's rami are cut flat at ~51 mm (no condylar heads).
+  EXPECT_NEAR(bigonial, 94.6, 3.0);
+  EXPECT_NEAR(bicondylar, 92.8, 3.0);
+  EXPECT_NEAR(ramus, 23.4, 3.0);
+  EXPECT_NEAR(gonial, 100.8, 5.0);
+  EXPECT_NEAR(info_->bite_angle_deg, 5.28, 1.0);
 }
 
 TEST_F(MandibleTemplate, BiteClosed) {
@@ -233,7 +249,7 @@ TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
     }
   }
   std::printf("closest approach between pieces %.3f mm\n", worst);
-  EXPECT_GT(worst, 0.0);
+  EXPECT_GT(worst, 0.05);  // 0.197 mm measured (one-voxel gaps)
 }
 
 TEST_F(MandibleTemplate, FaithfulToJawObj) {
@@ -244,6 +260,11 @@ TEST_F(MandibleTemplate, FaithfulToJawObj) {
   const DistanceStats to_jaw = distance_stats(surface_distances(result_->mesh.V, jaw));
   std::printf("jaw.obj -> result: mean %.3f p95 %.3f max %.3f; result -> jaw.obj: mean %.3f p95 %.3f max %.3f mm\n",
               to_result.mean_mm, to_result.p95_mm, to_result.max_mm, to_jaw.mean_mm, to_jaw.p95_mm, to_jaw.max_mm);
+  // Measured: 0.119 mean, 1.371 max. The other direction (0.41 mean, 4.7 max) counts the new cut
+  // faces between crowns and bone, which lie inside jaw.obj by construction; it is not bounded.
+  EXPECT_LT(to_result.mean_mm, 0.2);
+  EXPECT_LT(to_result.p95_mm, 0.5);
+  EXPECT_LT(to_result.max_mm, 2.0);
 }
 
 TEST_F(MandibleTemplate, Pictures) {
