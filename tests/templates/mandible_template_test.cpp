@@ -1,0 +1,305 @@
+// build_mandible_template on ArtiSynth dynjaw (../shared/data; skipped when absent).
+// SCULPTOR_TEMPLATE_PICTURES=1 also renders out/templates/mandible_{front,side,top}.png.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include "sculptor/core/geometry.hpp"
+#include "sculptor/core/surface_distance.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
+#include "sculptor/io/mesh_io.hpp"
+#include "sculptor/render/contact_sheet.hpp"
+#include "sculptor/render/image.hpp"
+#include "sculptor/render/render.hpp"
+#include "sculptor/templates/real_templates.hpp"
+
+namespace sculptor::templates {
+namespace {
+
+using Eigen::Vector3d;
+
+TriMesh model_axes(const TriMesh& in) {  // dynjaw (x, y, z) -> (x, z, -y)
+  TriMesh m;
+  m.V.resize(in.V.rows(), 3);
+  m.V.col(0) = in.V.col(0);
+  m.V.col(1) = in.V.col(2);
+  m.V.col(2) = -in.V.col(1);
+  m.F = in.F;
+  return m;
+}
+
+double signed_volume(const TriMesh& m) {
+  double v = 0;
+  for (int f = 0; f < m.num_faces(); ++f)
+    v += m.V.row(m.F(f, 0)).dot(m.V.row(m.F(f, 1)).cross(m.V.row(m.F(f, 2))));
+  return v / 6.0;
+}
+
+// Pieces (faces of each vertex component), in the order of their first vertex.
+std::vector<TriMesh> pieces(const TriMesh& m) {
+  const auto root = vertex_component_roots(m.F, m.num_vertices());
+  std::map<int, std::vector<int>> faces;
+  std::map<int, int> first;
+  for (int v = m.num_vertices() - 1; v >= 0; --v) first[root[v]] = v;
+  for (int f = 0; f < m.num_faces(); ++f) faces[root[m.F(f, 0)]].push_back(f);
+  std::vector<std::pair<int, TriMesh>> out;
+  for (auto& [r, fs] : faces) out.push_back({first[r], submesh(m, fs)});
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<TriMesh> res;
+  for (auto& p : out) res.push_back(p.second);
+  return res;
+}
+
+TriMesh concatenate(const std::vector<TriMesh>& parts) {
+  TriMesh out;
+  int nv = 0, nf = 0;
+  for (const auto& p : parts) nv += p.num_vertices(), nf += p.num_faces();
+  out.V.resize(nv, 3);
+  out.F.resize(nf, 3);
+  int ov = 0, of = 0;
+  for (const auto& p : parts) {
+    out.V.middleRows(ov, p.num_vertices()) = p.V;
+    out.F.middleRows(of, p.num_faces()) = p.F.array() + ov;
+    ov += p.num_vertices(), of += p.num_faces();
+  }
+  return out;
+}
+
+bool closed_manifold(const TriMesh& m) {
+  if (count_nonmanifold_edges(m.F) != 0) return false;
+  const auto b = boundary_vertex_mask(m.F, m.num_vertices());
+  return std::none_of(b.begin(), b.end(), [](bool x) { return x; });
+}
+
+class MandibleTemplate : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const auto root = find_data_root();
+    if (root.empty()) return;
+    dir_ = new std::filesystem::path(root / "skull" / "artisynth" / "dynjaw");
+    const auto t0 = std::chrono::steady_clock::now();
+    info_ = new MandibleBuildInfo;
+    result_ = new anatomy::BoneTemplate(build_mandible_template(*dir_, {}, info_));
+    seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete dir_;
+    delete info_;
+    info_ = nullptr;
+    result_ = nullptr;
+    dir_ = nullptr;
+  }
+  void SetUp() override {
+    if (result_ == nullptr) GTEST_SKIP() << "../shared/data (ArtiSynth dynjaw) is absent";
+  }
+  static Vector3d lm(const std::string& name) {
+    for (const auto& l : result_->skeletal)
+      if (l.name == name) return result_->mesh.V.row(l.vertex).transpose();
+    ADD_FAILURE() << "no landmark " << name;
+    return Vector3d::Zero();
+  }
+  static inline anatomy::BoneTemplate* result_ = nullptr;
+  static inline std::filesystem::path* dir_ = nullptr;
+  static inline MandibleBuildInfo* info_ = nullptr;
+  static inline double seconds_ = 0;
+  static TriMesh upper_teeth() {
+    std::vector<TriMesh> teeth;
+    for (const auto& p : pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj"))))
+      if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) && p.V.col(1).mean() < 58)
+        teeth.push_back(p);
+    return concatenate(teeth);
+  }
+};
+
+TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
+  const TriMesh& m = result_->mesh;
+  EXPECT_TRUE(closed_manifold(m));
+  const auto ps = pieces(m);
+  ASSERT_GE(ps.size(), 2u);
+  double total = 0;
+  for (const auto& p : ps) {
+    EXPECT_GT(signed_volume(p), 0.0);  // every piece outward
+    total += signed_volume(p);
+  }
+  std::printf("pieces %zu, bone %d v, all %d v, volume %.1f ml (bone %.1f), build %.2f s\n", ps.size(),
+              ps[0].num_vertices(), m.num_vertices(), total / 1000, signed_volume(ps[0]) / 1000, seconds_);
+  for (std::size_t i = 1; i < ps.size(); ++i) EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
+  // Measured (voxel 0.5 mm): 49.4 ml in all, bone 6985 of 9507 vertices, 15 crowns (12 single
+  // canines to third molars, the 4 incisors as one piece, 2 lingual pieces behind them).
+  EXPECT_GT(total / 1000, 40.0);
+  EXPECT_LT(total / 1000, 60.0);  // 40-120 ml expected; 49.4 measured
+  EXPECT_GE(m.num_vertices(), 8000);
+  EXPECT_LE(m.num_vertices(), 10500);
+  EXPECT_EQ(static_cast<int>(ps.size()) - 1, info_->crowns);
+  EXPECT_GE(info_->crowns, 12);  // 15 measured; 14 teeth in the jaw
+  EXPECT_LE(info_->crowns, 18);
+  EXPECT_LT(seconds_, 20.0);  // 2.9-5.5 s measured on 2 shared cores
+}
+
+TEST_F(MandibleTemplate, Landmarks) {
+  const auto& sk = result_->skeletal;
+  const std::vector<std::string> names{"lower_incisor_edge", "infradentale", "B_point", "pogonion", "gnathion",
+                                       "menton", "condylion_left", "condylion_right", "gonion_left",
+                                       "gonion_right", "coronoid_tip_left", "coronoid_tip_right",
+                                       "sigmoid_notch_left", "sigmoid_notch_right"};
+  ASSERT_EQ(sk.size(), names.size());
+  const int nb = pieces(result_->mesh)[0].num_vertices();  // bone = vertices 0..nb-1
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    EXPECT_EQ(sk[i].name, names[i]);
+    EXPECT_EQ(sk[i].part, anatomy::Part::Mandible);
+    ASSERT_GE(sk[i].vertex, 0);
+    ASSERT_LT(sk[i].vertex, result_->mesh.num_vertices());
+    EXPECT_EQ(sk[i].vertex >= nb, names[i] == "lower_incisor_edge") << names[i];
+    const Vector3d p = lm(names[i]);
+    std::printf("%-20s %7.2f %7.2f %7.2f\n", names[i].c_str(), p.x(), p.y(), p.z());
+  }
+  const Vector3d lie = lm("lower_incisor_edge"), id = lm("infradentale"), b = lm("B_point"), pg = lm("pogonion"),
+                 gn = lm("gnathion"), me = lm("menton");
+  for (const Vector3d& p : {lie, id, b, pg, gn, me}) EXPECT_LT(std::abs(p.x()), 3.0);  // midline
+  // Top to bottom along the symphysis; menton lowest, pogonion most anterior below B.
+  EXPECT_GT(lie.y(), id.y());
+  EXPECT_GT(id.y(), b.y());
+  EXPECT_GT(b.y(), pg.y());
+  EXPECT_GT(pg.y(), gn.y());
+  EXPECT_GE(gn.y(), me.y());
+  EXPECT_GT(pg.z(), b.z());
+  EXPECT_GE(pg.z(), gn.z());
+  EXPECT_GE(gn.z(), me.z());
+  for (const char* s : {"_left", "_right"}) {
+    const double side = std::string(s) == "_left" ? 1 : -1;
+    const Vector3d co = lm(std::string("condylion") + s), go = lm(std::string("gonion") + s),
+                   cr = lm(std::string("coronoid_tip") + s), sn = lm(std::string("sigmoid_notch") + s);
+    for (const Vector3d& p : {co, go, cr, sn}) EXPECT_GT(side * p.x(), 20.0) << s;
+    EXPECT_GT(co.y(), lie.y()) << s;  // condylion above the teeth, highest of all
+    EXPECT_GT(co.y(), id.y()) << s;
+    EXPECT_LT(go.y(), co.y() - 20) << s;
+    EXPECT_LT(co.z(), cr.z()) << s;  // condyle behind the coronoid, the notch between them
+    EXPECT_GE(sn.z(), co.z()) << s;
+    EXPECT_LE(sn.z(), cr.z()) << s;
+    EXPECT_LE(sn.y(), std::min(co.y(), cr.y())) << s;
+    EXPECT_LT(go.z(), me.z() - 50) << s;
+  }
+  // Condylar heads: on the bone, near condylion.
+  for (const Eigen::VectorXi* c : {&result_->condyle_left, &result_->condyle_right}) {
+    EXPECT_GT(c->size(), 3);
+    for (int i = 0; i < c->size(); ++i) EXPECT_LT((*c)(i), nb);
+  }
+}
+
+TEST_F(MandibleTemplate, Measurements) {
+  const Vector3d col = lm("condylion_left"), cor = lm("condylion_right"), gol = lm("gonion_left"),
+                 gor = lm("gonion_right"), me = lm("menton");
+  auto sagittal = [](const Vector3d& a, const Vector3d& b) {
+    const Eigen::Vector2d a2(a.z(), a.y()), b2(b.z(), b.y());
+    return std::acos(std::clamp(a2.dot(b2) / (a2.norm() * b2.norm()), -1.0, 1.0)) * 180 / M_PI;
+  };
+  const double bigonial = (gol - gor).norm(), bicondylar = (col - cor).norm();
+  const double ramus = 0.5 * ((col - gol).norm() + (cor - gor).norm());
+  const double gonial = 0.5 * (sagittal(col - gol, me - gol) + sagittal(cor - gor, me - gor));
+  std::printf("bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n", bigonial,
+              bicondylar, ramus, gonial, info_->bite_angle_deg);
+  // Measured: 94.6, 92.8, 23.4 mm, 100.8 deg, 5.28 deg. The ramus is short and the gonial
+  // angle small because dynjaw's rami are cut flat at ~51 mm (no condylar heads).
+  EXPECT_NEAR(bigonial, 94.6, 3.0);
+  EXPECT_NEAR(bicondylar, 92.8, 3.0);
+  EXPECT_NEAR(ramus, 23.4, 3.0);
+  EXPECT_NEAR(gonial, 100.8, 5.0);
+  EXPECT_NEAR(info_->bite_angle_deg, 5.28, 1.0);
+}
+
+TEST_F(MandibleTemplate, BiteClosed) {
+  const TriMesh upper = upper_teeth();
+  ASSERT_EQ(upper.num_vertices() > 0, true);
+  const auto ps = pieces(result_->mesh);
+  const TriMesh crowns = concatenate(std::vector<TriMesh>(ps.begin() + 1, ps.end()));
+  const TriangleBvh ub(upper.V, upper.F), cb(crowns.V, crowns.F);
+  double gap = 1e9;
+  for (int i = 0; i < crowns.num_vertices(); ++i) {
+    const Vector3d p = crowns.V.row(i).transpose();
+    const double d = ub.closest_point(p).distance;
+    gap = std::min(gap, ub.inside(p) ? -d : d);
+  }
+  for (int i = 0; i < upper.num_vertices(); ++i) {
+    const Vector3d p = upper.V.row(i).transpose();
+    const double d = cb.closest_point(p).distance;
+    gap = std::min(gap, cb.inside(p) ? -d : d);
+  }
+  std::printf("bite: %.3f deg, clearance %.3f mm\n", info_->bite_angle_deg, gap);
+  EXPECT_LE(gap, 0.2);
+  EXPECT_GE(gap, -0.2);
+}
+
+TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
+  const auto ps = pieces(result_->mesh);
+  double worst = 1e9;
+  for (std::size_t a = 0; a < ps.size(); ++a) {
+    const TriangleBvh bvh(ps[a].V, ps[a].F);
+    for (std::size_t b = 0; b < ps.size(); ++b) {
+      if (a == b) continue;
+      for (int i = 0; i < ps[b].num_vertices(); ++i) {
+        const Vector3d p = ps[b].V.row(i).transpose();
+        const double d = bvh.closest_point(p, 2.0).distance;
+        worst = std::min(worst, bvh.inside(p) ? -d : d);
+      }
+    }
+  }
+  std::printf("closest approach between pieces %.3f mm\n", worst);
+  EXPECT_GT(worst, 0.05);  // 0.197 mm measured (one-voxel gaps)
+}
+
+TEST_F(MandibleTemplate, FaithfulToJawObj) {
+  TriMesh jaw = model_axes(io::read_obj(*dir_ / "jaw.obj"));
+  for (int i = 0; i < jaw.num_vertices(); ++i)
+    jaw.V.row(i) = (info_->pivot + info_->rotation * (jaw.V.row(i).transpose() - info_->pivot)).transpose();
+  const DistanceStats to_result = distance_stats(surface_distances(jaw.V, result_->mesh));
+  const DistanceStats to_jaw = distance_stats(surface_distances(result_->mesh.V, jaw));
+  std::printf("jaw.obj -> result: mean %.3f p95 %.3f max %.3f; result -> jaw.obj: mean %.3f p95 %.3f max %.3f mm\n",
+              to_result.mean_mm, to_result.p95_mm, to_result.max_mm, to_jaw.mean_mm, to_jaw.p95_mm, to_jaw.max_mm);
+  // Measured: 0.119 mean, 1.371 max. The other direction (0.41 mean, 4.7 max) counts the new cut
+  // faces between crowns and bone, which lie inside jaw.obj by construction; it is not bounded.
+  EXPECT_LT(to_result.mean_mm, 0.2);
+  EXPECT_LT(to_result.p95_mm, 0.5);
+  EXPECT_LT(to_result.max_mm, 2.0);
+}
+
+TEST_F(MandibleTemplate, Pictures) {
+  const char* env = std::getenv("SCULPTOR_TEMPLATE_PICTURES");
+  if (env == nullptr || std::string(env) != "1") GTEST_SKIP() << "set SCULPTOR_TEMPLATE_PICTURES=1";
+  const auto ps = pieces(result_->mesh);
+  std::vector<RenderItem> items{{.mesh = ps[0], .color = kBoneColor}};
+  std::vector<TriMesh> crowns(ps.begin() + 1, ps.end());
+  for (std::size_t i = 0; i < crowns.size(); ++i) {
+    const double a = double(i) / std::max<std::size_t>(1, crowns.size() - 1);
+    static const Vector3d palette[4] = {{0.85, 0.35, 0.30}, {0.30, 0.55, 0.90}, {0.35, 0.75, 0.40},
+                                        {0.80, 0.60, 0.20}};
+    (void)a;
+    items.push_back({.mesh = crowns[i], .color = palette[i % 4]});
+  }
+  std::filesystem::create_directories("out/templates");
+  for (auto [v, n] : {std::pair{View::Front, "front"}, {View::Side, "side"}, {View::Top, "top"}}) {
+    RenderOptions o;
+    o.view = v;
+    o.title = std::string("mandible template, ") + n;
+    write_png(std::string("out/templates/mandible_") + n + ".png", render(items, o));
+  }
+  // With the upper teeth of maxilla.obj, side view.
+  const auto up = pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj")));
+  std::vector<TriMesh> teeth;
+  for (const auto& p : up)
+    if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) && p.V.col(1).mean() < 58)
+      teeth.push_back(p);
+  items.push_back({.mesh = concatenate(teeth), .color = Vector3d(0.9, 0.9, 0.95)});
+  RenderOptions o;
+  o.view = View::Side;
+  o.title = "mandible + upper teeth (bite)";
+  write_png("out/templates/mandible_bite.png", render(items, o));
+  SUCCEED();
+}
+
+}  // namespace
+}  // namespace sculptor::templates
