@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
   fmt::print("\nwithin 1 SD: {} of {} measured ({} in the table)\n\n", within_mean, measured, order.size());
 
   std::map<std::string, std::vector<double>> values;
+  std::map<std::string, int> misses;  // points whose line meets no skin (closest distance used)
   const auto t0 = std::chrono::steady_clock::now();
   for (int seed = 1; seed <= heads; ++seed) {
     const an::Subject s = an::generate_subject(an::sample_params(static_cast<std::uint64_t>(seed)), opt);
@@ -97,12 +98,13 @@ int main(int argc, char** argv) {
           fmt::print("seed {} {:10s} pos ({:6.1f} {:6.1f} {:6.1f}) dir ({:5.2f} {:5.2f} {:5.2f}) along {:6.2f}{} closest {:6.2f}\n", seed,
                      m.point.label(), m.point.position.x(), m.point.position.y(), m.point.position.z(),
                      m.point.direction.x(), m.point.direction.y(), m.point.direction.z(), m.along_normal_mm, m.hit ? "" : "*", m.closest_mm);
+    for (const auto& m : ms) misses[m.point.code] += m.hit ? 0 : 1;
     for (const auto& [code, v] : per_code(ms)) values[code].push_back(v.first);
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   fmt::print("(b) {} heads sample_params(1..{}), {} resolution ({:.1f} s): per code mean and SD of the depth along the bone normal\n\n",
              heads, heads, coarse ? "coarse" : "full", secs);
-  fmt::print("| code | mean mm | SD mm | median mm | min..max mm | T23 mean ± SD | mean within 1 SD | SD / T23 SD |\n|---|---|---|---|---|---|---|---|\n");
+  fmt::print("| code | mean mm | SD mm | median mm | min..max mm | T23 mean ± SD | mean within 1 SD | SD / T23 SD | no crossing |\n|---|---|---|---|---|---|---|---|---|\n");
   int within = 0;
   for (const auto& code : order) {
     const auto& n = t23[code];
@@ -123,8 +125,8 @@ int main(int argc, char** argv) {
     const double median = sorted[sorted.size() / 2];
     const bool in = std::abs(mean - n.mean_mm) <= n.sd_mm;
     within += in;
-    fmt::print("| {} | {:.1f} | {:.1f} | {:.1f} | {:.1f}..{:.1f} | {:.1f} ± {:.1f} | {} | {:.2f} |\n", code, mean,
-               sd, median, lo, hi, n.mean_mm, n.sd_mm, in ? "yes" : "no", sd / n.sd_mm);
+    fmt::print("| {} | {:.1f} | {:.1f} | {:.1f} | {:.1f}..{:.1f} | {:.1f} ± {:.1f} | {} | {:.2f} | {} |\n", code, mean,
+               sd, median, lo, hi, n.mean_mm, n.sd_mm, in ? "yes" : "no", sd / n.sd_mm, misses[code]);
   }
   fmt::print("\nmean within 1 SD: {} of {} measured\n", within, measured);
   return 0;

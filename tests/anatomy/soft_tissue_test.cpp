@@ -114,7 +114,7 @@ TEST(SoftTissueBonePoints, NineteenCodesOnTheBoneWithOutwardDirections) {
       continue;
     }
     const TriangleBvh& bone = p.part == Part::Maxilla ? maxilla : mandible;
-    // On the surface (the brief's 0.5 mm; measured <= 1e-14 mm: projections are exact).
+    // On the surface within 0.5 mm (measured <= 1e-14 mm: the points are projections).
     EXPECT_LT(bone.closest_point(p.position).distance, 0.5) << p.label();
     // Outward: 1 mm along the direction is outside the bone (crowns count as bone here).
     EXPECT_FALSE(bone.inside(p.position + 1.0 * p.direction)) << p.label();
