@@ -360,7 +360,7 @@ TriMesh closed_head(const TriMesh& face, double back_mm) {
       const int a = face.F(f, c), b = face.F(f, (c + 1) % 3);
       if (count[{std::min(a, b), std::max(a, b)}] == 1) boundary.emplace_back(a, b);
     }
-  SCULPTOR_CHECK(!boundary.empty(), InvalidArgument, "closed_head: the face surface has no boundary");
+  if (boundary.empty()) return face;  // already closed (a face on the real templates)
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
   for (const auto& [a, b] : boundary) centroid += face.V.row(a).transpose();
   centroid /= static_cast<double>(boundary.size());

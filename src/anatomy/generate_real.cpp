@@ -3,6 +3,8 @@
 // its move away from the mean subject (AnatomyParams{}) is carried onto the real meshes by
 // smooth thin-plate warps, one per part, so the real bones keep their detail and the subject
 // measures as its parameters ask.
+#include <Eigen/Cholesky>
+#include <algorithm>
 #include <map>
 #include <mutex>
 #include <random>
@@ -88,51 +90,59 @@ const Eigen::MatrixX3d& held_face(const std::shared_ptr<const RealTemplates>& t,
   return it->second.second;
 }
 
-// Skin-bone anchor pairs for the identity's bone move: strided face vertices 3-35 mm from the
-// bones, each with its closest bone point; part 0 = mandible, 1 = maxilla.
-struct Anchors {
-  std::array<std::vector<Eigen::Index>, 2> skin;  // face vertex ids
-  std::array<Eigen::MatrixX3d, 2> bone;           // the closest bone points
-};
+// The identity is kept off the bones: a face mode may reshape the nose, the lips, the eyes and
+// the forehead freely, but where bone lies under the skin it must not change the soft-tissue
+// thickness (that comes from the parameters through the driver). So the drawn weights w0 are
+// replaced by w = argmin |w - w0|^2 + mu sum_k c_k (n_k . I(w)(f_k))^2 over skin vertices f_k
+// with bone within 30 mm (n_k the skin-from-bone direction, c_k falling from 1 at 12 mm to 0
+// at 30 mm): w = (I + mu A^T A)^-1 w0, the matrix once per templates.
+constexpr double kIdentityStiffness = 100.0;
 
-Anchors anchors_of(const RealTemplates& t) {
+Eigen::MatrixXd identity_projector(const RealTemplates& t) {
   const TriangleBvh mandible(t.mandible.mesh.V, t.mandible.mesh.F), maxilla(t.maxilla.mesh.V, t.maxilla.mesh.F);
-  std::array<std::vector<Eigen::Vector3d>, 2> pts;
-  Anchors a;
   const Eigen::MatrixX3d& F = t.face.mesh.V;
-  for (const Eigen::Index v : strided(F.rows(), 1500)) {
+  const Eigen::Index M = static_cast<Eigen::Index>(t.face.identity.size());
+  std::vector<Eigen::RowVectorXd> rows;
+  for (const Eigen::Index v : strided(F.rows(), 3000)) {
     const Eigen::Vector3d p = F.row(v).transpose();
     const auto cm = mandible.closest_point(p), cx = maxilla.closest_point(p);
-    const int part = cm.distance <= cx.distance ? 0 : 1;
-    const auto& c = part == 0 ? cm : cx;
-    if (c.distance < 3.0 || c.distance > 35.0) continue;
-    a.skin[static_cast<size_t>(part)].push_back(v);
-    pts[static_cast<size_t>(part)].push_back(c.point);
+    const auto& c = cm.distance <= cx.distance ? cm : cx;
+    const double weight = std::clamp((30.0 - c.distance) / 18.0, 0.0, 1.0);
+    if (weight <= 0 || c.distance < 1e-6) continue;
+    const Eigen::Vector3d n = (p - c.point) / c.distance;
+    Eigen::RowVectorXd r(M);
+    for (Eigen::Index m = 0; m < M; ++m) r(m) = std::sqrt(weight) * n.dot(t.face.identity[static_cast<size_t>(m)].row(v).transpose());
+    rows.push_back(std::move(r));
   }
-  for (size_t k = 0; k < 2; ++k) {
-    a.bone[k].resize(static_cast<Eigen::Index>(pts[k].size()), 3);
-    for (size_t i = 0; i < pts[k].size(); ++i) a.bone[k].row(static_cast<Eigen::Index>(i)) = pts[k][i].transpose();
-  }
-  return a;
+  Eigen::MatrixXd A(static_cast<Eigen::Index>(rows.size()), M);
+  for (size_t k = 0; k < rows.size(); ++k) A.row(static_cast<Eigen::Index>(k)) = rows[k];
+  // Normalised by the anchor count so that the stiffness does not depend on the stride.
+  const Eigen::MatrixXd H = Eigen::MatrixXd::Identity(M, M) +
+                            (kIdentityStiffness / std::max<double>(1.0, static_cast<double>(rows.size()))) * A.transpose() * A;
+  return H.ldlt().solve(Eigen::MatrixXd::Identity(M, M));
 }
 
-const Anchors& anchors(const std::shared_ptr<const RealTemplates>& t) {
+const Eigen::MatrixXd& projector(const std::shared_ptr<const RealTemplates>& t) {
   static std::mutex mutex;
-  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Anchors>> cache;
+  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Eigen::MatrixXd>> cache;
   const std::lock_guard<std::mutex> lock(mutex);
   auto it = cache.find(t.get());
   if (it == cache.end() || it->second.first.expired())
-    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t), anchors_of(*t))).first;
+    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t), identity_projector(*t))).first;
   return it->second.second;
 }
 
 // The face offset of the identity weights drawn from the params' seed (empty: none).
-Eigen::MatrixX3d identity_offset(const RealTemplates& t, const AnatomyParams& p) {
+Eigen::MatrixX3d identity_offset(const std::shared_ptr<const RealTemplates>& tp, const AnatomyParams& p) {
+  const RealTemplates& t = *tp;
   if (p.face_identity_seed == 0 || t.face.identity.empty() || p.face_identity_sd <= 0) return {};
   std::mt19937_64 rng(p.face_identity_seed);
   std::normal_distribution<double> nd(0.0, 1.0);
+  Eigen::VectorXd w0(static_cast<Eigen::Index>(t.face.identity.size()));
+  for (Eigen::Index m = 0; m < w0.size(); ++m) w0(m) = p.face_identity_sd * std::clamp(nd(rng), -2.5, 2.5);
+  const Eigen::VectorXd w = projector(tp) * w0;
   Eigen::MatrixX3d d = Eigen::MatrixX3d::Zero(t.face.mesh.V.rows(), 3);
-  for (const Eigen::MatrixX3d& mode : t.face.identity) d += p.face_identity_sd * std::clamp(nd(rng), -2.5, 2.5) * mode;
+  for (Eigen::Index m = 0; m < w.size(); ++m) d += w(m) * t.face.identity[static_cast<size_t>(m)];
   return d;
 }
 
@@ -155,24 +165,12 @@ Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions&
   s.mandible = warped(t.mandible.mesh, mean.mandible, driver.mandible, {});
   s.maxilla = warped(t.maxilla.mesh, mean.maxilla, driver.maxilla, {});
   s.face = warped(t.face.mesh, mean.face, driver.face, held_face(options.templates, mean));
-  // The identity: ICT's face modes, the bones under the skin moving as the skin above them does.
-  if (const Eigen::MatrixX3d id = identity_offset(t, params); id.rows() > 0) {
+  // The identity: ICT's face modes, kept off the soft-tissue thickness where bone is near.
+  if (const Eigen::MatrixX3d id = identity_offset(options.templates, params); id.rows() > 0) {
     SCULPTOR_CHECK(id.rows() == s.face.V.rows(), InvalidArgument,
                    "generate_subject: the templates' identity modes have {} rows, the face {} vertices",
                    id.rows(), s.face.V.rows());
     s.face.V += id;
-    const Anchors& a = anchors(options.templates);
-    TriMesh* bones[2] = {&s.mandible, &s.maxilla};
-    const TriMesh* rest[2] = {&t.mandible.mesh, &t.maxilla.mesh};
-    for (size_t k = 0; k < 2; ++k) {
-      if (a.skin[k].size() < 8) continue;
-      Eigen::MatrixX3d d(a.bone[k].rows(), 3);
-      for (size_t i = 0; i < a.skin[k].size(); ++i) d.row(static_cast<Eigen::Index>(i)) = id.row(a.skin[k][i]);
-      RbfWarpOptions o;
-      o.threads = threads;
-      o.ridge = 1e-3;  // anchors of neighbouring skin vertices may share a bone point
-      bones[k]->V += fit_rbf_warp(a.bone[k], d, o).displacements(rest[k]->V);
-    }
   }
   s.skeletal = t.mandible.skeletal;
   s.skeletal.insert(s.skeletal.begin(), t.maxilla.skeletal.begin(), t.maxilla.skeletal.end());

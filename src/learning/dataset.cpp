@@ -370,6 +370,7 @@ RegisteredDataset synthetic_dataset(const SyntheticDatasetOptions& o) {
   const int N = o.num_subjects;
   anatomy::AnatomyOptions aopt;
   aopt.resolution = o.resolution;
+  aopt.templates = o.templates;
   aopt.threads = 1;  // subjects run in parallel
   std::vector<anatomy::Subject> pre(static_cast<std::size_t>(N)), post(pre.size());
   std::vector<nlohmann::json> plans(pre.size());

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/rbf_warp.hpp"
 #include "sculptor/core/rigid.hpp"
 #include "sculptor/templates/real_templates.hpp"
 
@@ -59,15 +60,42 @@ void apply(const SimilarityTransform& T, TriMesh& m) { m.V = T.apply(m.V); }
 
 void place_bones(anatomy::RealTemplates& t) {
   const anatomy::Subject& mean = procedural_mean();
-  auto from = positions(t.mandible.mesh, t.mandible.skeletal);
-  from.merge(positions(t.maxilla.mesh, t.maxilla.skeletal));
-  auto to = positions(mean.mandible, mean.skeletal);
-  to.merge(positions(mean.maxilla, mean.skeletal));
+  // The maxilla carries the frame (FH through orbitale, the midline, the incisors); the mandible
+  // comes along as the CT put it (the bite closed). The infraorbital foramina are approximate.
+  auto from = positions(t.maxilla.mesh, t.maxilla.skeletal);
+  for (const char* n : {"infraorbital_foramen_left", "infraorbital_foramen_right"}) from.erase(n);
+  const auto to = positions(mean.maxilla, mean.skeletal);
   double rms = 0;
   const SimilarityTransform T = fit_names(from, to, false, &rms);
   apply(T, t.mandible.mesh);
   apply(T, t.maxilla.mesh);
-  spdlog::info("real templates: bones placed on the procedural mean's {} landmarks, RMS {:.2f} mm", from.size(), rms);
+  spdlog::info("real templates: bones placed on the procedural mean's {} maxilla landmarks, RMS {:.2f} mm", from.size(),
+               rms);
+}
+
+void conform_bones(anatomy::RealTemplates& t) {
+  const anatomy::Subject& mean = procedural_mean();
+  const auto to = positions(mean.mandible, mean.skeletal);
+  const auto to_maxilla = positions(mean.maxilla, mean.skeletal);
+  for (anatomy::BoneTemplate* b : {&t.mandible, &t.maxilla}) {
+    const auto& target = b == &t.mandible ? to : to_maxilla;
+    const auto from = positions(b->mesh, b->skeletal);
+    Eigen::MatrixX3d c(static_cast<Eigen::Index>(from.size()), 3), d(c.rows(), 3);
+    Eigen::Index k = 0;
+    for (const auto& [name, p] : from) {
+      const auto it = target.find(name);
+      SCULPTOR_CHECK(it != target.end(), InvalidArgument, "real templates: landmark '{}' has no procedural twin", name);
+      c.row(k) = p.transpose();
+      d.row(k++) = (it->second - p).transpose();
+    }
+    RbfWarpOptions o;
+    o.ridge = 1e-3;
+    const RbfWarp w = fit_rbf_warp(c, d, o);
+    const double moved = std::sqrt(d.rowwise().squaredNorm().mean());
+    b->mesh.V += w.displacements(b->mesh.V);
+    spdlog::info("real templates: {} conformed to the procedural mean's {} landmarks (they moved {:.2f} mm RMS)",
+                 b == &t.mandible ? "mandible" : "maxilla", from.size(), moved);
+  }
 }
 
 void place_face(anatomy::RealTemplates& t) {
@@ -90,6 +118,7 @@ anatomy::RealTemplates build_real_templates(const std::filesystem::path& root, c
   t.mandible = build_mandible_template(dynjaw, options.bones);
   t.maxilla = build_maxilla_template(dynjaw, options.bones);
   place_bones(t);
+  conform_bones(t);
   place_face(t);
   const std::string ict_licence = "MIT (ICT-FaceKit, ict-facekit/LICENSE: keep its copyright notice)";
   const std::string artisynth_licence =

@@ -7,10 +7,13 @@
 #include <chrono>
 #include <random>
 
+#include <Eigen/QR>
+
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/templates.hpp"
 #include "sculptor/core/surface_distance.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
 
 namespace sculptor::anatomy {
 namespace {
@@ -87,13 +90,25 @@ TEST_F(RealPath, JawFieldComesFromTheTemplates) {
 namespace sculptor::anatomy {
 namespace {
 
-TEST_F(RealPath, IdentityMovesFaceAndBonesTogether) {
-  // A template with one synthetic identity mode: the whole head 5 % wider (x). The bones under
-  // the skin must widen with it.
+TEST_F(RealPath, IdentityKeepsOffTheBonesAndTheThickness) {
+  // Two synthetic identity modes: the whole head 5 % wider (it changes the soft tissue over the
+  // bones), and a 3 mm bulge of the skin farther than 35 mm from any bone (it does not). The first
+  // must be damped, the second kept as drawn; the bones never move with the identity.
   auto t = std::make_shared<RealTemplates>(*templates);
-  Eigen::MatrixX3d wider = Eigen::MatrixX3d::Zero(t->face.mesh.V.rows(), 3);
+  const Eigen::Index n = t->face.mesh.V.rows();
+  Eigen::MatrixX3d wider = Eigen::MatrixX3d::Zero(n, 3), bulge = Eigen::MatrixX3d::Zero(n, 3);
   wider.col(0) = 0.05 * t->face.mesh.V.col(0);
-  t->face.identity = {wider};
+  const TriangleBvh mandible(t->mandible.mesh.V, t->mandible.mesh.F), maxilla(t->maxilla.mesh.V, t->maxilla.mesh.F);
+  int far = 0;
+  for (Eigen::Index v = 0; v < n; ++v) {
+    const Eigen::Vector3d p = t->face.mesh.V.row(v).transpose();
+    if (std::min(mandible.closest_point(p).distance, maxilla.closest_point(p).distance) > 35.0) {
+      bulge(v, 2) = 3.0;
+      ++far;
+    }
+  }
+  ASSERT_GT(far, 20);
+  t->face.identity = {wider, bulge};
   AnatomyOptions o;
   o.templates = t;
   AnatomyParams p;
@@ -101,15 +116,19 @@ TEST_F(RealPath, IdentityMovesFaceAndBonesTogether) {
   p.face_identity_seed = 7;
   const Subject s = generate_subject(p, o);
   std::mt19937_64 rng(7);
-  const double w = std::clamp(std::normal_distribution<double>(0, 1)(rng), -2.5, 2.5);
-  EXPECT_LT(((s.face.V - plain.face.V) - w * wider).cwiseAbs().maxCoeff(), 1e-9);
-  const Measurements m0 = measure(plain), m1 = measure(s);
-  // The bones keep the soft-tissue thickness, so gonion moves outward as the skin over it does:
-  // a bit more than 5 % of the bone's own width (the skin lies ~12 mm further out). Measured:
-  // +4.98 mm against 5 % x w of the bigonial width = 4.19 mm (ratio 1.19); bounds 1.0-1.4.
-  const double expect = 0.05 * w * m0.bigonial_width_mm, got = m1.bigonial_width_mm - m0.bigonial_width_mm;
-  EXPECT_GT(got / expect, 1.0);
-  EXPECT_LT(got / expect, 1.4);
+  std::normal_distribution<double> nd(0, 1);
+  const double w0a = std::clamp(nd(rng), -2.5, 2.5), w0b = std::clamp(nd(rng), -2.5, 2.5);
+  // Least squares for the weights the generator used.
+  Eigen::MatrixXd B(3 * n, 2);
+  B.col(0) = wider.reshaped<Eigen::RowMajor>();
+  B.col(1) = bulge.reshaped<Eigen::RowMajor>();
+  const Eigen::VectorXd d = (s.face.V - plain.face.V).reshaped<Eigen::RowMajor>();
+  const Eigen::Vector2d w = B.colPivHouseholderQr().solve(d);
+  EXPECT_LT((B * w - d).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_NEAR(w(1), w0b, 1e-9);                  // the bulge touches no anchor: kept as drawn
+  EXPECT_LT(std::abs(w(0)), 0.05 * std::abs(w0a));  // damped: measured 0.0036 of 0.8727 drawn (0.4 %)
+  EXPECT_EQ((s.mandible.V - plain.mandible.V).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ((s.maxilla.V - plain.maxilla.V).cwiseAbs().maxCoeff(), 0.0);
 }
 
 }  // namespace

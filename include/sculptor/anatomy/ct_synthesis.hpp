@@ -88,7 +88,8 @@ SyntheticCt synthesize_ct(const std::vector<CtStructure>& structures,
 // posterior point (an ellipsoidal cap: p = c + (b - c) cos t + d sin t), which makes a closed,
 // outward-oriented shell whose round back part stands in for the rest of the head. Soft tissue
 // then fills the space between the face and the bones; the dome is not part of the face ground truth
-// (validation measures the face region only).
+// (validation measures the face region only). A face with no boundary (the real templates' closed
+// head) comes back unchanged.
 TriMesh closed_head(const TriMesh& face, double back_mm = 200.0);
 
 // Cervical vertebrae C1-C5 and the hyoid of a subject, placed from its skull and mandible

@@ -78,6 +78,9 @@ struct SyntheticDatasetOptions {
   // mild expression (anatomy/nonneutral.hpp); the neutral scans go to pre_neutral/post_neutral.
   double nonneutral_fraction = 0.15;
   int threads = 0;  // 0 = all (OpenMP); the data does not depend on the count
+  // Set: every subject stands on these real-anatomy templates (AnatomyOptions::templates) and
+  // `resolution` is not used; null: procedural meshes.
+  std::shared_ptr<const anatomy::RealTemplates> templates;
   void validate() const;
 };
 

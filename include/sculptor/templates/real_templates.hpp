@@ -62,10 +62,13 @@ struct RealTemplateOptions {
   BoneTemplateOptions bones{};
 };
 // The steps of build_real_templates, exposed for tests: both bones moved by one rigid map onto
-// the procedural mean subject's 29 skeletal landmarks (its frame: FH y = 0, nasion (0, 27, 0));
+// the procedural mean subject's maxilla landmarks (its frame: FH y = 0, nasion (0, 27, 0));
 // the face by a similarity onto its 15 facial landmarks (identity and expression offsets turned
 // and scaled with it).
 void place_bones(anatomy::RealTemplates& templates);
+// Each bone warped (thin plate) so that its landmarks sit where the procedural mean subject's
+// are: the template then measures as AnatomyParams{} asks, with the real bone's detail between.
+void conform_bones(anatomy::RealTemplates& templates);
 void place_face(anatomy::RealTemplates& templates);
 // Face + bones, the bones placed in the model frame (one rigid move of both onto the
 // procedural mean subject's landmarks), the face fitted over them (soft-tissue norms).
