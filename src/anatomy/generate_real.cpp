@@ -13,6 +13,7 @@
 #include "sculptor/anatomy/templates.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rbf_warp.hpp"
+#include "sculptor/core/self_intersection.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 
 namespace sculptor::anatomy::detail {
@@ -172,6 +173,11 @@ Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions&
                    id.rows(), s.face.V.rows());
     s.face.V += id;
   }
+  // The driver's face and bones move a little differently (and the template's thinnest tissue
+  // is 1 mm): bone that comes out through the skin is covered again; an identity can bring the
+  // closed lips through each other by a fraction of a millimetre: pulled apart.
+  push_skin_over_bones(s.face, {&s.mandible, &s.maxilla});
+  separate_self_intersections(s.face, 0.1, 15);
   s.skeletal = t.mandible.skeletal;
   s.skeletal.insert(s.skeletal.begin(), t.maxilla.skeletal.begin(), t.maxilla.skeletal.end());
   s.facial = t.face.facial;

@@ -1,8 +1,56 @@
 #include "sculptor/anatomy/templates.hpp"
 
+#include <array>
+#include <cmath>
+#include <map>
+
+#include "sculptor/core/geometry.hpp"
+#include "sculptor/core/rbf_warp.hpp"
+#include "sculptor/core/triangle_bvh.hpp"
+
 namespace sculptor::anatomy {
 
 const char* to_string(TemplateKind kind) { return kind == TemplateKind::Real ? "real" : "procedural"; }
+
+int push_skin_over_bones(TriMesh& skin, const std::vector<const TriMesh*>& bones, const SkinPushOptions& o) {
+  int total = 0;
+  for (int round = 0; round < o.rounds; ++round) {
+    const TriangleBvh face(skin.V, skin.F);
+    std::map<std::array<long, 3>, std::pair<Eigen::Vector3d, double>> cells;  // skin point, need
+    int bad = 0;
+    for (const TriMesh* bone : bones)
+      for (Eigen::Index i = 0; i < bone->V.rows(); ++i) {
+        const Eigen::Vector3d p = bone->V.row(i).transpose();
+        if (face.closest_point(p, o.probe_mm).face < 0) continue;  // farther than probe_mm from the skin
+        if (face.inside(p)) continue;
+        const auto cp = face.closest_point(p);
+        ++bad;
+        const std::array<long, 3> key{std::lround(cp.point.x() / 2), std::lround(cp.point.y() / 2),
+                                      std::lround(cp.point.z() / 2)};
+        const double need = o.clearance_mm + cp.distance;
+        auto [it, fresh] = cells.try_emplace(key, cp.point, need);
+        if (!fresh && need > it->second.second) it->second = {cp.point, need};
+      }
+    total += bad;
+    if (bad == 0) break;
+    const Eigen::MatrixX3d N = per_vertex_normals(skin.V, skin.F);
+    Eigen::MatrixX3d c(static_cast<Eigen::Index>(cells.size()), 3), d(c.rows(), 3);
+    Eigen::Index k = 0;
+    for (const auto& [key, v] : cells) {
+      Eigen::Index near = 0;
+      (skin.V.rowwise() - v.first.transpose()).rowwise().squaredNorm().minCoeff(&near);
+      c.row(k) = v.first.transpose();
+      d.row(k++) = v.second * N.row(near);
+    }
+    RbfWarpOptions ro;
+    ro.kernel = RbfKernel::Gaussian;
+    ro.affine = false;
+    ro.sigma_mm = o.sigma_mm;
+    ro.ridge = 0.05;
+    skin.V += fit_rbf_warp(c, d, ro).displacements(skin.V);
+  }
+  return total;
+}
 
 RealTemplates templates_of(const Subject& s) {
   RealTemplates t;

@@ -1,5 +1,7 @@
 #include "sculptor/core/self_intersection.hpp"
 
+#include "sculptor/core/geometry.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -204,6 +206,25 @@ std::vector<std::pair<int, int>> self_intersecting_pairs(const TriMesh& mesh, in
 
 int count_self_intersections(const TriMesh& mesh) {
   return static_cast<int>(self_intersecting_pairs(mesh).size());
+}
+
+SeparationReport separate_self_intersections(TriMesh& mesh, double step_mm, int max_steps) {
+  SeparationReport r;
+  const Eigen::MatrixX3d start = mesh.V;
+  for (;; ++r.steps) {
+    const auto pairs = self_intersecting_pairs(mesh);
+    if (r.steps == 0) r.pairs_first = static_cast<int>(pairs.size());
+    r.pairs_left = static_cast<int>(pairs.size());
+    if (pairs.empty() || r.steps >= max_steps) break;
+    const Eigen::MatrixX3d n = per_vertex_normals(mesh.V, mesh.F);
+    std::vector<char> move(static_cast<size_t>(mesh.V.rows()), 0);
+    for (const auto& [a, b] : pairs)
+      for (int k = 0; k < 3; ++k) move[static_cast<size_t>(mesh.F(a, k))] = move[static_cast<size_t>(mesh.F(b, k))] = 1;
+    for (Eigen::Index v = 0; v < mesh.V.rows(); ++v)
+      if (move[static_cast<size_t>(v)]) mesh.V.row(v) -= step_mm * n.row(v);
+  }
+  r.max_move_mm = std::sqrt((mesh.V - start).rowwise().squaredNorm().maxCoeff());
+  return r;
 }
 
 }  // namespace sculptor

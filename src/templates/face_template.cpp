@@ -315,28 +315,12 @@ anatomy::FaceTemplate build_face_template(const std::filesystem::path& ict_dir, 
     TriMesh skin;
     skin.V = N.topRows(kSkinVertices);
     skin.F = SF;
-    double moved = 0.0;
-    int steps = 0, first_pairs = -1;
-    for (; steps <= kLipMaxSteps; ++steps) {
-      const auto pairs = self_intersecting_pairs(skin);
-      if (first_pairs < 0) first_pairs = static_cast<int>(pairs.size());
-      if (pairs.empty()) break;
-      SCULPTOR_CHECK(steps < kLipMaxSteps, NumericalError,
-                     "{}: {} crossing skin triangle pairs left after {} separation steps", ict_dir.string(),
-                     pairs.size(), steps);
-      const Eigen::MatrixX3d n = per_vertex_normals(skin.V, skin.F);
-      std::set<int> vs;
-      for (const auto& [a, b] : pairs)
-        for (int k = 0; k < 3; ++k) {
-          vs.insert(skin.F(a, k));
-          vs.insert(skin.F(b, k));
-        }
-      for (int v : vs) skin.V.row(v) -= kLipStepMm * n.row(v);
-    }
-    for (int v = 0; v < kSkinVertices; ++v) moved = std::max(moved, (skin.V.row(v) - N.row(v)).norm());
+    const SeparationReport sep = separate_self_intersections(skin, kLipStepMm, kLipMaxSteps);
+    SCULPTOR_CHECK(sep.pairs_left == 0, NumericalError, "{}: {} crossing skin triangle pairs left after {} separation steps",
+                   ict_dir.string(), sep.pairs_left, sep.steps);
     N.topRows(kSkinVertices) = skin.V;
     spdlog::debug("build_face_template: {} crossing skin pairs separated in {} steps, vertices moved <= {:.2f} mm",
-                  first_pairs, steps, moved);
+                  sep.pairs_first, sep.steps, sep.max_move_mm);
   }
 
   // Loops.

@@ -120,6 +120,11 @@ anatomy::RealTemplates build_real_templates(const std::filesystem::path& root, c
   place_bones(t);
   conform_bones(t);
   place_face(t);
+  const std::filesystem::path norms = root / "anatomy" / "soft_tissue_thickness.csv";
+  if (std::filesystem::exists(norms))
+    fit_face_over_bones(t, anatomy::read_thickness_norms(norms), options.soft_tissue);
+  else
+    spdlog::warn("real templates: {} not found: the face is placed by its landmarks only", norms.string());
   const std::string ict_licence = "MIT (ICT-FaceKit, ict-facekit/LICENSE: keep its copyright notice)";
   const std::string artisynth_licence =
       "BSD-3 with citation clause (ArtiSynth, skull/artisynth/LICENSE: keep its copyright notice)";
@@ -128,6 +133,9 @@ anatomy::RealTemplates build_real_templates(const std::filesystem::path& root, c
     t.sources.push_back({f, sha256_of_file(root / f), ict_licence});
   for (const char* f : {"skull/artisynth/dynjaw/jaw.obj", "skull/artisynth/dynjaw/maxilla.obj"})
     t.sources.push_back({f, sha256_of_file(root / f), artisynth_licence});
+  if (std::filesystem::exists(norms))
+    t.sources.push_back({"anatomy/soft_tissue_thickness.csv", sha256_of_file(norms),
+                         "CC BY 4.0 (2023 T-Table, Hona & Stephan 2024; anatomy/SOURCES.md)"});
   return t;
 }
 

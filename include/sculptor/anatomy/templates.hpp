@@ -57,6 +57,19 @@ struct RealTemplates {
   std::vector<TemplateSource> sources;
 };
 
+// Skin pushed out wherever bone lies outside the closed skin surface: a smooth Gaussian field
+// (sigma_mm) through the needed moves (the bone's distance outside plus clearance_mm, along the
+// skin normal, the largest per 2 mm cell of skin), a few rounds. Returns the bone vertices that
+// were outside, summed over the rounds (0: nothing to do). Bone vertices farther than probe_mm
+// from the skin (in or out) are not tested: fast where the skin is known to be near right.
+struct SkinPushOptions {
+  double clearance_mm = 1.0;
+  double sigma_mm = 10.0;
+  double probe_mm = 3.0;
+  int rounds = 6;
+};
+int push_skin_over_bones(TriMesh& skin, const std::vector<const TriMesh*>& bones, const SkinPushOptions& options = {});
+
 // A subject's own meshes and landmarks as templates (the procedural generator's output seen
 // through the real-template path: tests, and the fallback when no real data is found).
 RealTemplates templates_of(const Subject& subject);

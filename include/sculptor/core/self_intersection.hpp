@@ -19,4 +19,17 @@ std::vector<std::pair<int, int>> self_intersecting_pairs(const TriMesh& mesh, in
 // Their number (0 for an embedded surface).
 int count_self_intersections(const TriMesh& mesh);
 
+// Pulls crossing surfaces apart: the vertices of every intersecting triangle pair move step_mm
+// against their vertex normals (into their own side), repeated until no pair is left or
+// max_steps is reached. For surfaces that touch themselves by a little (closed lips, a lid on
+// the eyeball): a fold is not undone this way. Returns the pairs left (0 = embedded) and
+// reports the steps taken and the largest vertex move.
+struct SeparationReport {
+  int pairs_first = 0;
+  int pairs_left = 0;
+  int steps = 0;
+  double max_move_mm = 0.0;
+};
+SeparationReport separate_self_intersections(TriMesh& mesh, double step_mm = 0.05, int max_steps = 60);
+
 }  // namespace sculptor

@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 
+#include "sculptor/anatomy/soft_tissue.hpp"
 #include "sculptor/anatomy/templates.hpp"
 
 namespace sculptor::templates {
@@ -24,7 +25,7 @@ std::filesystem::path find_data_root();
 
 // ---- face (ICT-FaceKit) -------------------------------------------------------------------
 struct FaceTemplateOptions {
-  double mouth_recess_mm = 10.0;  // the mouth patch's centre lies this far behind its loop
+  double mouth_recess_mm = 3.0;   // the mouth patch's centre lies this far behind its loop: in front of the incisors
   bool identity = true;           // carry ICT's 100 identity modes
   bool expressions = true;        // carry ICT's 53 expressions
 };
@@ -57,10 +58,6 @@ anatomy::BoneTemplate build_maxilla_template(const std::filesystem::path& dynjaw
                                              const BoneTemplateOptions& options = {});
 
 // ---- all together -------------------------------------------------------------------------
-struct RealTemplateOptions {
-  FaceTemplateOptions face{};
-  BoneTemplateOptions bones{};
-};
 // The steps of build_real_templates, exposed for tests: both bones moved by one rigid map onto
 // the procedural mean subject's maxilla landmarks (its frame: FH y = 0, nasion (0, 27, 0));
 // the face by a similarity onto its 15 facial landmarks (identity and expression offsets turned
@@ -70,6 +67,43 @@ void place_bones(anatomy::RealTemplates& templates);
 // are: the template then measures as AnatomyParams{} asks, with the real bone's detail between.
 void conform_bones(anatomy::RealTemplates& templates);
 void place_face(anatomy::RealTemplates& templates);
+
+// Step B: the face over the placed bones. A similarity (7) and ICT's identity weights (ridge
+// towards 0, in sd units) fitted in a few linearised rounds so that the depth along the bone
+// normal at the T-Table points (anatomy/soft_tissue.hpp) is the T23 pooled mean (weighted by
+// 1 / SD); then the skin pushed out wherever bone is nearer than clearance_mm or outside.
+struct SoftTissueFitOptions {
+  int rounds = 4;
+  double identity_ridge = 1.0;
+  double max_depth_mm = 60.0;  // longer lines ran through a cavity: not a depth
+  double pose_ridge = 1.0;  // scales the pose priors (1 deg of rotation, 2 % of scale, 10 mm)
+  double clearance_mm = 1.0;  // bone outside the skin is pushed this far inside it
+  double push_radius_mm = 10.0;  // Gaussian width of the push-out
+};
+struct SoftTissueFitReport {
+  struct Point {
+    std::string label;
+    double measured_mm = 0, table_mean_mm = 0, table_sd_mm = 0;
+    bool hit = false;
+  };
+  std::vector<Point> points;
+  int within_one_sd = 0;
+  double scale = 1.0;
+  Eigen::VectorXd identity_weights;
+  int bone_vertices_pushed = 0;
+  int crossings_separated = 0;  // self-intersecting skin triangle pairs pulled apart at the end
+  int crossings_left = 0;
+};
+SoftTissueFitReport fit_face_over_bones(anatomy::RealTemplates& templates,
+                                        const std::vector<anatomy::ThicknessNorm>& norms,
+                                        const SoftTissueFitOptions& options = {});
+
+struct RealTemplateOptions {
+  FaceTemplateOptions face{};
+  BoneTemplateOptions bones{};
+  SoftTissueFitOptions soft_tissue{};
+};
+
 // Face + bones, the bones placed in the model frame (one rigid move of both onto the
 // procedural mean subject's landmarks), the face fitted over them (soft-tissue norms).
 anatomy::RealTemplates build_real_templates(const std::filesystem::path& data_root,
