@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "commands.hpp"
+#include "dataset_arg.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
@@ -34,7 +35,7 @@ Run add_synth(CLI::App& app) {
       "facial points, LPS), params.json and measurements.json (measured from the geometry).\n\n"
       "Example:\n  sculptor synth subject --class III --seed 4 --count 2 -o out/subjects");
   struct Options {
-    std::string out, cls = "mix";
+    std::string out, cls = "mix", templates = "procedural";
     std::uint64_t seed = 0;
     int count = 1;
   };
@@ -44,6 +45,10 @@ Run add_synth(CLI::App& app) {
       ->check(CLI::IsMember({"I", "II", "III", "mix"}));
   subj->add_option("--seed", o->seed, "First seed");
   subj->add_option("--count", o->count, "Number of subjects")->check(CLI::PositiveNumber);
+  subj->add_option("--templates", o->templates,
+                   "procedural (the generator's own meshes) or real (ICT-FaceKit skin and ArtiSynth dynjaw bones "
+                   "from ../shared/data, warped to the parameters; docs/templates.md)")
+      ->check(CLI::IsMember({"procedural", "real"}));
   auto* pop =
       cmd->add_subcommand("population", "A virtual LUCY: subjects with pre- and post-op states");
   pop->footer(
@@ -71,7 +76,7 @@ Run add_synth(CLI::App& app) {
       "  sculptor synth population --subjects 10 --ct --ct-metal 3 -o out/lucy_ct\n"
       "  sculptor synth population --subjects 1 --ct --ct-dicom -o out/lucy_dicom");
   struct PopOptions {
-    std::string out, resolution = "default";
+    std::string out, resolution = "default", templates = "procedural";
     std::uint64_t seed = 0;
     int subjects = 72;
     double jaw_open_fraction = 0.25;
@@ -103,12 +108,17 @@ Run add_synth(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
+  pop->add_option("--templates", po->templates,
+                  "procedural (the generator's own meshes) or real (ICT-FaceKit skin and ArtiSynth dynjaw bones "
+                  "from ../shared/data; --resolution is then not used)")
+      ->check(CLI::IsMember({"procedural", "real"}));
   auto run_population = [po] {
     namespace fs = std::filesystem;
     SCULPTOR_CHECK(po->ct || !po->ct_dicom, InvalidArgument, "synth population: --ct-dicom needs --ct");
     const auto t0 = std::chrono::steady_clock::now();
     anatomy::AnatomyOptions options;
     if (po->resolution == "coarse") options.resolution = anatomy::AnatomyResolution::coarse();
+    if (po->templates == "real") options.templates = real_templates_or_throw("synth population --templates real");
     options.threads = 1;  // subjects run in parallel instead
     std::atomic<int> done{0};
     std::exception_ptr error;
@@ -192,6 +202,8 @@ Run add_synth(CLI::App& app) {
   return [o, pop, run_population] {
     if (pop->parsed()) return run_population();
     const auto t0 = std::chrono::steady_clock::now();
+    anatomy::AnatomyOptions subject_options;
+    if (o->templates == "real") subject_options.templates = real_templates_or_throw("synth subject --templates real");
     for (int n = 0; n < o->count; ++n) {
       const std::uint64_t seed = o->seed + static_cast<std::uint64_t>(n);
       const anatomy::AnatomyParams params =
@@ -200,7 +212,7 @@ Run add_synth(CLI::App& app) {
               : anatomy::sample_params(seed, o->cls == "I"    ? anatomy::SkeletalClass::I
                                              : o->cls == "II" ? anatomy::SkeletalClass::II
                                                               : anatomy::SkeletalClass::III);
-      const anatomy::Subject subject = anatomy::generate_subject(params);
+      const anatomy::Subject subject = anatomy::generate_subject(params, subject_options);
       const anatomy::Measurements m = anatomy::measure(subject);
       const std::string name = fmt::format(
           "{}_{:04d}", anatomy::to_string(anatomy::skeletal_class_of_anb(m.anb_deg)), seed);
