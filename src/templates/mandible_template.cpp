@@ -4,8 +4,9 @@
 // geometric rules (docs/plans/real-templates.md §1.2, step A).
 //
 // Note on the data: dynjaw's rami are cut flat at about 51-52 mm (the CT's field of view):
-// there are no condylar heads, coronoid processes or sigmoid notches. The rules below find the
-// posterior-top, anterior-top and lowest-top points of each cut ramus under those names.
+// there are no condylar heads, coronoid processes or sigmoid notches. The upper rami of the
+// procedural mean mandible are grafted on (aligned on the part both have, bent onto the cut
+// rim, fused by voxels); the condyle axis of the bite and the ramus landmarks are the graft's.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -16,9 +17,12 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/mesh_repair.hpp"
+#include "sculptor/core/rbf_warp.hpp"
+#include "sculptor/core/rigid.hpp"
 #include "sculptor/core/threads.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/core/voxelize.hpp"
@@ -221,37 +225,36 @@ Bite close_bite(const TriMesh& lower, const Eigen::MatrixX3d& lower_pts, const T
   return b;
 }
 
-// Top of each ramus: the highest bone vertex on side s behind the dentition.
+// Upper ramus landmarks on the bone (vertices 0..nb-1) near the graft's carried ones `co`, `cr`:
+// condylion = the highest bone vertex within kNearMm (in X-Z) of co, coronoid tip = the same
+// about cr, sigmoid notch = the lowest of the top rim between them (1 mm bins along Z, the
+// highest vertex of each on that side).
 struct Ramus {
   int condylion = -1, coronoid = -1, notch = -1;
 };
-Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
+Ramus ramus_landmarks(const TriMesh& m, int nb, const Vector3d& co, const Vector3d& cr) {
+  constexpr double kNearMm = 6.0;
+  const double side = co.x() > 0 ? 1.0 : -1.0;
   Ramus r;
-  double ymax = -1e9;
-  for (int i = 0; i < nb; ++i)
-    if (side * m.V(i, 0) > 15 && m.V(i, 2) < z_front) ymax = std::max(ymax, m.V(i, 1));
-  // The top region: within 4 mm of the highest point; its sagittal extent.
-  double z0 = 1e9, z1 = -1e9;
-  for (int i = 0; i < nb; ++i)
-    if (side * m.V(i, 0) > 15 && m.V(i, 2) < z_front && m.V(i, 1) > ymax - 4)
-      z0 = std::min(z0, m.V(i, 2)), z1 = std::max(z1, m.V(i, 2));
-  // Condylion: the posterior-top corner (the back 15 %); coronoid tip: the front 35 %.
-  const double back = z0 + 0.15 * (z1 - z0), front = z1 - 0.35 * (z1 - z0);
   for (int i = 0; i < nb; ++i) {
-    if (side * m.V(i, 0) <= 15 || m.V(i, 2) >= z_front || m.V(i, 1) < ymax - 4) continue;
-    if (m.V(i, 2) <= back && (r.condylion < 0 || m.V(i, 1) > m.V(r.condylion, 1))) r.condylion = i;
-    if (m.V(i, 2) >= front && (r.coronoid < 0 || m.V(i, 1) > m.V(r.coronoid, 1))) r.coronoid = i;
+    const Eigen::Vector2d xz(m.V(i, 0), m.V(i, 2));
+    if ((xz - Eigen::Vector2d(co.x(), co.z())).norm() <= kNearMm &&
+        (r.condylion < 0 || m.V(i, 1) > m.V(r.condylion, 1)))
+      r.condylion = i;
+    if ((xz - Eigen::Vector2d(cr.x(), cr.z())).norm() <= kNearMm &&
+        (r.coronoid < 0 || m.V(i, 1) > m.V(r.coronoid, 1)))
+      r.coronoid = i;
   }
   SCULPTOR_CHECK(r.condylion >= 0 && r.coronoid >= 0, NumericalError,
-                 "build_mandible_template: no ramus top found on the {} side", side > 0 ? "left" : "right");
-  // Notch: along the top rim between them (1 mm bins, the highest vertex of each), the lowest.
+                 "build_mandible_template: no condyle or coronoid on the {} side", side > 0 ? "left" : "right");
   const double za = m.V(r.condylion, 2), zb = m.V(r.coronoid, 2);
   const int bins = std::max(1, static_cast<int>(std::floor(zb - za)));
   std::vector<int> top(static_cast<std::size_t>(bins), -1);
+  const double y_low = std::min(m.V(r.condylion, 1), m.V(r.coronoid, 1)) - 25.0;
   for (int i = 0; i < nb; ++i) {
-    if (side * m.V(i, 0) <= 15 || m.V(i, 1) < ymax - 15) continue;
+    if (side * m.V(i, 0) <= 15 || m.V(i, 1) < y_low) continue;
     const double z = m.V(i, 2);
-    if (z < za || z >= zb) continue;
+    if (z <= za || z >= zb) continue;
     const int b = std::min(bins - 1, static_cast<int>((z - za) / (zb - za) * bins));
     int& t = top[static_cast<std::size_t>(b)];
     if (t < 0 || m.V(i, 1) > m.V(t, 1)) t = i;
@@ -260,6 +263,233 @@ Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
     if (t >= 0 && (r.notch < 0 || m.V(t, 1) < m.V(r.notch, 1))) r.notch = t;
   if (r.notch < 0) r.notch = r.coronoid;
   return r;
+}
+
+// ---- The graft: the procedural mean's upper rami onto dynjaw's cut rami. --------------------
+// dynjaw's rami end in a ragged cut at about 51-52 mm (model Y, jaw.obj's own frame). The
+// procedural mean mandible (anatomy::generate_subject, default parameters) is aligned onto the
+// part both have (a similarity on 4 extremal points, then trimmed ICP with scale of its bone
+// below the cut), then bent by a thin-plate warp that takes its ramus walls just below the cut
+// onto dynjaw's, so that its upper ramus (condyle, notch, coronoid) continues the real one.
+constexpr double kCutBelowTopMm = 5.0;    // the graft starts this far below each ramus's top
+constexpr double kBlendMm = 6.0;          // jaw.obj turns into the graft over this band below the cut
+constexpr double kWarpBandMm = 12.0;      // the warp's centres: ramus walls this far below the cut
+constexpr double kGraftThickenMm = 0.3;   // the procedural sheets are at least 2x this thick
+constexpr double kRamusSideMm = 15.0;     // |X| beyond this, behind the teeth: the rami
+constexpr double kWarpSpacingMm = 3.0;    // the warp's centres at least this far apart
+
+struct Graft {
+  TriMesh bone;                 // the procedural bone, aligned and warped (jaw.obj's frame)
+  double cut_y[2] = {0, 0};     // left, right: the cut height (jaw.obj's frame)
+  Vector3d condylion[2], coronoid[2], notch[2];  // the procedural landmarks, carried
+  double scale = 1, icp_rms_mm = 0, warp_rms_mm = 0, rim_gap_mean_mm = 0, rim_gap_max_mm = 0;
+};
+
+int side_of(double x) { return x > 0 ? 0 : 1; }  // 0 = left (+X), 1 = right
+
+Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int threads) {
+  Graft gr;
+  anatomy::AnatomyOptions ao;
+  ao.threads = threads;
+  const anatomy::Subject mean = anatomy::generate_subject(anatomy::AnatomyParams{}, ao);
+  auto landmark = [&](const std::string& name) {
+    for (const auto& l : mean.skeletal)
+      if (l.name == name && l.part == Part::Mandible) return l.vertex;
+    SCULPTOR_CHECK(false, NumericalError, "build_mandible_template: the procedural mean has no {}", name);
+    return -1;
+  };
+  // Its bone: the component of menton.
+  const std::vector<int> root = vertex_component_roots(mean.mandible.F, mean.mandible.num_vertices());
+  const int bone_root = root[static_cast<std::size_t>(landmark("menton"))];
+  std::vector<int> bone_faces;
+  for (int f = 0; f < mean.mandible.num_faces(); ++f)
+    if (root[static_cast<std::size_t>(mean.mandible.F(f, 0))] == bone_root) bone_faces.push_back(f);
+  TriMesh bone = submesh(mean.mandible, bone_faces);
+  // Landmarks carried as points (submesh renumbers the vertices).
+  const char* sides[2] = {"_left", "_right"};
+  Eigen::MatrixX3d marks(6, 3);
+  for (int s = 0; s < 2; ++s) {
+    marks.row(3 * s) = mean.mandible.V.row(landmark(std::string("condylion") + sides[s]));
+    marks.row(3 * s + 1) = mean.mandible.V.row(landmark(std::string("coronoid_tip") + sides[s]));
+    marks.row(3 * s + 2) = mean.mandible.V.row(landmark(std::string("sigmoid_notch") + sides[s]));
+  }
+
+  // Cut heights: each ramus's top minus kCutBelowTopMm.
+  for (int s = 0; s < 2; ++s) {
+    double top = -1e9;
+    for (int i = 0; i < jaw.num_vertices(); ++i)
+      if (side_of(jaw.V(i, 0)) == s && std::abs(jaw.V(i, 0)) > kRamusSideMm && jaw.V(i, 2) < z_front_of_rami)
+        top = std::max(top, jaw.V(i, 1));
+    gr.cut_y[s] = top - kCutBelowTopMm;
+  }
+  auto below_cut = [&](const Vector3d& p, double margin) {
+    return p.y() < gr.cut_y[side_of(p.x())] - margin;
+  };
+
+  // 1. Similarity on extremal points both meshes have: menton (lowest midline point in front),
+  // pogonion (most anterior midline point) and the two gonial corners (extremal along (0,-1,-1)).
+  auto extremal = [](const Eigen::MatrixX3d& V) {
+    Eigen::MatrixX3d e(4, 3);
+    int me = -1, pg = -1, go[2] = {-1, -1};
+    for (int i = 0; i < V.rows(); ++i) {
+      if (std::abs(V(i, 0)) < 2.5 && (me < 0 || V(i, 1) < V(me, 1))) me = i;
+      if (std::abs(V(i, 0)) > 20) {
+        int& g = go[side_of(V(i, 0))];
+        if (g < 0 || -V(i, 1) - V(i, 2) > -V(g, 1) - V(g, 2)) g = i;
+      }
+    }
+    SCULPTOR_CHECK(me >= 0 && go[0] >= 0 && go[1] >= 0, NumericalError,
+                   "build_mandible_template: no menton or gonial corner for the graft");
+    for (int i = 0; i < V.rows(); ++i)  // below the teeth (the jaw's incisors lean forward)
+      if (std::abs(V(i, 0)) < 2.5 && V(i, 1) < V(me, 1) + 15 && (pg < 0 || V(i, 2) > V(pg, 2))) pg = i;
+    e.row(0) = V.row(me), e.row(1) = V.row(pg), e.row(2) = V.row(go[0]), e.row(3) = V.row(go[1]);
+    return e;
+  };
+  const Eigen::MatrixX3d ej = extremal(jaw.V), ep = extremal(bone.V);
+  Eigen::MatrixX3d condyles[2];
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::VectorXi& ids = s == 0 ? mean.condyle_left : mean.condyle_right;
+    condyles[s].resize(ids.size(), 3);
+    for (Eigen::Index k = 0; k < ids.size(); ++k) condyles[s].row(k) = mean.mandible.V.row(ids(k));
+  }
+  ProcrustesOptions po;
+  po.with_scale = true;
+  SimilarityTransform T = procrustes(ep, ej, {}, po);
+
+  // 2. Trimmed ICP (with scale): bone vertices below the cut onto jaw.obj; the rami count
+  // double, the closest 85 % of the pairs are kept.
+  const TriangleBvh jb(jaw.V, jaw.F);
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::MatrixX3d P = T.apply(bone.V);
+    std::vector<int> ids;
+    for (int i = 0; i < P.rows(); ++i)
+      if (below_cut(P.row(i).transpose(), 1.0)) ids.push_back(i);
+    const int n = static_cast<int>(ids.size());
+    Eigen::MatrixX3d src(n, 3), dst(n, 3);
+    std::vector<double> d(static_cast<std::size_t>(n));
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < n; ++k) {
+      const Vector3d p = P.row(ids[static_cast<std::size_t>(k)]).transpose();
+      const auto c = jb.closest_point(p);
+      src.row(k) = bone.V.row(ids[static_cast<std::size_t>(k)]);
+      dst.row(k) = c.point.transpose();
+      d[static_cast<std::size_t>(k)] = c.distance;
+    }
+    std::vector<double> sorted = d;
+    const std::size_t q = static_cast<std::size_t>(0.85 * n);
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(q), sorted.end());
+    const double keep = sorted[q];
+    Eigen::VectorXd w(n);
+    double ss = 0, ws = 0;
+    for (int k = 0; k < n; ++k) {
+      const bool ramus = std::abs(dst(k, 0)) > kRamusSideMm && dst(k, 2) < z_front_of_rami;
+      w(k) = d[static_cast<std::size_t>(k)] <= keep ? (ramus ? 2.0 : 1.0) : 0.0;
+      ss += w(k) * d[static_cast<std::size_t>(k)] * d[static_cast<std::size_t>(k)], ws += w(k);
+    }
+    gr.icp_rms_mm = std::sqrt(ss / std::max(ws, 1e-12));
+    const SimilarityTransform Tn = procrustes(src, dst, w, po);
+    const double moved = (Tn.apply(bone.V) - P).cwiseAbs().maxCoeff();
+    T = Tn;
+    if (moved < 1e-3) break;
+  }
+  gr.scale = T.s;
+  bone.V = T.apply(bone.V);
+  marks = T.apply(marks);
+  for (auto& cs : condyles) cs = T.apply(cs);
+
+  // The rim: jaw.obj's vertices at the cut, to the graft's surface.
+  auto rim_gap = [&](const TriMesh& graft_bone, double* mean_mm, double* max_mm) {
+    const TriangleBvh bb(graft_bone.V, graft_bone.F);
+    double sum = 0, mx = 0;
+    int n = 0;
+    for (int i = 0; i < jaw.num_vertices(); ++i) {
+      const Vector3d p = jaw.V.row(i).transpose();
+      if (std::abs(p.x()) < kRamusSideMm || p.z() > z_front_of_rami || std::abs(p.y() - gr.cut_y[side_of(p.x())]) > 1.0)
+        continue;
+      const double d = bb.closest_point(p).distance;
+      sum += d, mx = std::max(mx, d), ++n;
+    }
+    *mean_mm = n ? sum / n : 0;
+    *max_mm = mx;
+  };
+  {
+    double a = 0, b = 0;
+    rim_gap(bone, &a, &b);
+    spdlog::info("mandible graft: rim to graft before the warp: mean {:.2f} max {:.2f} mm", a, b);
+  }
+  // 3. Thin-plate warp, on correspondences between the two ramus walls in the band below the
+  // cut (not jaw.obj's ragged top), both ways: graft vertex -> closest jaw.obj point, and the
+  // closest graft point -> jaw.obj vertex (the real ramus is broader: its anterior border
+  // pulls the graft's forward); the condylar heads are held (zero moves), so the warp bends the
+  // ramus between the cut rim and the condyle. Centres kWarpSpacingMm apart.
+  {
+    std::vector<Vector3d> c, dsp;
+    auto add_centre = [&](const Vector3d& p, const Vector3d& d) {
+      for (const Vector3d& q : c)
+        if ((q - p).squaredNorm() < kWarpSpacingMm * kWarpSpacingMm) return;
+      c.push_back(p), dsp.push_back(d);
+    };
+    for (int s = 0; s < 2; ++s)
+      for (int k = 0; k < condyles[s].rows(); ++k) add_centre(condyles[s].row(k).transpose(), Vector3d::Zero());
+    const std::size_t n_held = c.size();
+    auto in_band = [&](const Vector3d& p) {
+      const int s = side_of(p.x());
+      return std::abs(p.x()) >= kRamusSideMm && p.z() <= z_front_of_rami && p.y() <= gr.cut_y[s] &&
+             p.y() >= gr.cut_y[s] - kWarpBandMm;
+    };
+    const Eigen::MatrixX3d N = per_vertex_normals(jaw.V, jaw.F);
+    const TriangleBvh bb(bone.V, bone.F);
+    for (int i = 0; i < jaw.num_vertices(); ++i) {
+      const Vector3d p = jaw.V.row(i).transpose();
+      if (!in_band(p) || std::abs(N(i, 1)) > 0.7) continue;
+      const auto cp = bb.closest_point(p);
+      add_centre(cp.point, p - cp.point);
+    }
+    for (int i = 0; i < bone.num_vertices(); ++i) {
+      const Vector3d p = bone.V.row(i).transpose();
+      if (!in_band(p)) continue;
+      const auto cp = jb.closest_point(p, 4.0);
+      if (cp.face < 0) continue;
+      const Vector3d n = (N.row(jaw.F(cp.face, 0)) + N.row(jaw.F(cp.face, 1)) + N.row(jaw.F(cp.face, 2))).transpose();
+      if (std::abs(n.normalized().y()) > 0.7) continue;
+      add_centre(p, cp.point - p);
+    }
+    spdlog::info("mandible graft: {} warp centres, {} held on the condyles", c.size(), n_held);
+    SCULPTOR_CHECK(c.size() >= 20, NumericalError,
+                   "build_mandible_template: only {} ramus points below the cut for the graft warp", c.size());
+    Eigen::MatrixX3d C(static_cast<Eigen::Index>(c.size()), 3), D(C.rows(), 3);
+    double ss = 0;
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      C.row(static_cast<Eigen::Index>(k)) = c[k].transpose(), D.row(static_cast<Eigen::Index>(k)) = dsp[k].transpose();
+      ss += dsp[k].squaredNorm();
+    }
+    RbfWarpOptions wo;  // interpolating (the thin plate's kernel r takes no positive ridge)
+    wo.threads = threads;
+    const RbfWarp w = fit_rbf_warp(C, D, wo);
+    bone.V += w.displacements(bone.V);
+    marks += w.displacements(marks);
+    const Eigen::MatrixX3d res = C + w.displacements(C);
+    double rs = 0, r0 = 0;
+    const auto nh = static_cast<Eigen::Index>(n_held);
+    for (Eigen::Index k = nh; k < C.rows(); ++k) {
+      const double d = jb.closest_point(res.row(k).transpose()).distance;
+      rs += d * d, r0 += D.row(k).squaredNorm();
+    }
+    gr.warp_rms_mm = std::sqrt(rs / static_cast<double>(C.rows() - nh));
+    spdlog::info("mandible graft: warp moves {:.2f} mm rms; the centres to jaw.obj after it {:.2f} mm rms",
+                 std::sqrt(r0 / static_cast<double>(C.rows() - nh)), gr.warp_rms_mm);
+  }
+  rim_gap(bone, &gr.rim_gap_mean_mm, &gr.rim_gap_max_mm);
+  for (int s = 0; s < 2; ++s) {
+    gr.condylion[s] = marks.row(3 * s).transpose();
+    gr.coronoid[s] = marks.row(3 * s + 1).transpose();
+    gr.notch[s] = marks.row(3 * s + 2).transpose();
+  }
+  gr.bone = std::move(bone);
+  spdlog::info("mandible graft: cut at {:.1f} / {:.1f} mm, scale {:.3f}, ICP rms {:.2f} mm, rim to graft "
+               "mean {:.2f} max {:.2f} mm", gr.cut_y[0], gr.cut_y[1], gr.scale, gr.icp_rms_mm,
+               gr.rim_gap_mean_mm, gr.rim_gap_max_mm);
+  return gr;
 }
 
 }  // namespace
@@ -279,11 +509,11 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   const TriMesh upper = upper_teeth(read_in_model_axes(dynjaw_dir / "maxilla.obj"));
   const double z_front_of_rami = upper.V.col(2).minCoeff();  // the rami lie behind the upper arch
 
-  // Condyle axis and the first closing of the bite (all of the jaw's top against the teeth).
-  const Ramus rl0 = ramus_tops(jaw, jaw.num_vertices(), 1, z_front_of_rami);
-  const Ramus rr0 = ramus_tops(jaw, jaw.num_vertices(), -1, z_front_of_rami);
-  const Vector3d col0 = jaw.V.row(rl0.condylion), cor0 = jaw.V.row(rr0.condylion);
-  const Vector3d pivot = 0.5 * (col0 + cor0), axis = col0 - cor0;
+  // The graft of the procedural mean's upper rami (the condyles) onto the cut rami, and the
+  // condyle axis through its condyle tops.
+  Graft graft = graft_procedural_rami(jaw, z_front_of_rami, threads);
+  const Vector3d pivot = 0.5 * (graft.condylion[0] + graft.condylion[1]);
+  const Vector3d axis = graft.condylion[0] - graft.condylion[1];
   Eigen::Index incisor_id = 0;
   jaw.V.col(2).maxCoeff(&incisor_id);
   const Vector3d incisor = jaw.V.row(incisor_id);
@@ -295,9 +525,15 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   const Bite bite1 = close_bite(jaw, top_pts, upper, pivot, axis, incisor, threads);
   for (int i = 0; i < jaw.num_vertices(); ++i)
     jaw.V.row(i) = rotate_about(jaw.V.row(i).transpose(), bite1.R, pivot).transpose();
+  for (int i = 0; i < graft.bone.num_vertices(); ++i)
+    graft.bone.V.row(i) = rotate_about(graft.bone.V.row(i).transpose(), bite1.R, pivot).transpose();
+  for (int s = 0; s < 2; ++s)
+    for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]}) *q = rotate_about(*q, bite1.R, pivot);
 
   // 2. Voxels: the jaw's and the upper teeth's coverage on one grid.
   Vector3d lo = jaw.V.colwise().minCoeff(), hi = jaw.V.colwise().maxCoeff();
+  lo = lo.cwiseMin(graft.bone.V.colwise().minCoeff().transpose());
+  hi = hi.cwiseMax(graft.bone.V.colwise().maxCoeff().transpose());
   hi.y() = std::max(hi.y(), upper.V.col(1).maxCoeff());
   const int pad = 4;
   VolumeF grid;
@@ -306,9 +542,59 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   for (int a = 0; a < 3; ++a) grid.dims(a) = static_cast<int>(std::ceil((hi(a) - lo(a)) / h)) + 2 * pad + 1;
   VoxelizeOptions vo;
   vo.threads = threads;
-  const VolumeF cov = voxel_coverage(jaw, grid, vo);
+  VolumeF cov = voxel_coverage(jaw, grid, vo);
   const VolumeF ucov = voxel_coverage(upper, grid, vo);
   const Grid g{grid.dims};
+  // The union: jaw.obj below each cut less kBlendMm, the graft above the cut (its sheets
+  // thickened to 2 kGraftThickenMm), and between them the two signed distances blended (a
+  // smoothstep in height), so one cross-section turns into the other; then closed by one voxel.
+  {
+    const VolumeF gcov = voxel_coverage(graft.bone, grid, vo);
+    const TriangleBvh gb(graft.bone.V, graft.bone.F), jb(jaw.V, jaw.F);
+    const Eigen::Matrix3d R1t = bite1.R.transpose();
+    constexpr double kFar = 3.0;
+    auto sdist = [&](const TriangleBvh& b, const Vector3d& w) {
+      const auto c = b.closest_point(w, kFar);
+      const double d = c.face >= 0 ? c.distance : kFar;
+      return b.inside(w) ? -d : d;
+    };
+    std::vector<std::uint8_t> zone(g.n(), 0), mask(g.n(), 0);
+#pragma omp parallel for num_threads(threads) schedule(dynamic)
+    for (int k = 0; k < g.dims.z(); ++k)
+      for (int j = 0; j < g.dims.y(); ++j)
+        for (int i = 0; i < g.dims.x(); ++i) {
+          const std::size_t p = g.idx(i, j, k);
+          const Vector3d w = grid.world(i, j, k), q = rotate_about(w, R1t, pivot);  // jaw.obj's frame
+          if (std::abs(q.x()) < kRamusSideMm) continue;
+          const double cut = graft.cut_y[side_of(q.x())];
+          const bool behind = q.z() < z_front_of_rami;
+          if (behind && q.y() > cut - kBlendMm && q.y() <= cut) {
+            const double t = std::clamp((q.y() - (cut - kBlendMm)) / kBlendMm, 0.0, 1.0);
+            const double st = t * t * (3 - 2 * t);
+            const double d = (1 - st) * sdist(jb, w) + st * (sdist(gb, w) - kGraftThickenMm);
+            cov.voxels[p] = static_cast<float>(std::clamp(0.5 - d / h, 0.0, 1.0));
+            zone[p] = 1;
+            continue;
+          }
+          if (q.y() > cut && behind) cov.voxels[p] = 0.0f;  // jaw.obj's ragged top
+          if (!((q.y() > cut && behind) || q.y() > cut + 2.0)) continue;
+          zone[p] = 1;
+          float f = gcov.voxels[p];
+          if (f < 1.0f) {
+            const auto c = gb.closest_point(w, kGraftThickenMm + h);
+            if (c.face >= 0) f = std::max(f, static_cast<float>(std::clamp(0.5 + (kGraftThickenMm - c.distance) / h, 0.0, 1.0)));
+          }
+          cov.voxels[p] = std::max(cov.voxels[p], f);
+        }
+    for (std::size_t p = 0; p < g.n(); ++p) mask[p] = cov.voxels[p] >= 0.5f;
+    std::vector<std::uint8_t> closed = mask;
+    volume::detail::morph(g, closed, 1, true);
+    volume::detail::morph(g, closed, 1, false);
+    int filled = 0;
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (closed[p] && !mask[p] && zone[p]) cov.voxels[p] = 1.0f, ++filled;
+    spdlog::info("mandible graft: {} voxels filled by the closing", filled);
+  }
   const int nx = g.dims.x(), ny = g.dims.y(), nz = g.dims.z();
   auto col_idx = [&](int i, int k) { return static_cast<std::size_t>(k) * nx + i; };
   const std::size_t ncol = static_cast<std::size_t>(nx) * nz;
@@ -515,6 +801,9 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
                                   rotate_about(incisor, bite1.R, pivot), threads);
     for (int i = 0; i < out.num_vertices(); ++i)
       out.V.row(i) = rotate_about(out.V.row(i).transpose(), bite2.R, pivot).transpose();
+    for (int s = 0; s < 2; ++s)
+      for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]})
+        *q = rotate_about(*q, bite2.R, pivot);
     spdlog::info("mandible template: bite closed by {:.3f} deg about the condyle axis ({:.3f} + {:.3f}; "
                  "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
                  bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
@@ -525,6 +814,10 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       info->pivot = pivot;
       info->bite_clearance_mm = bite2.clearance_mm;
       info->crowns = static_cast<int>(crowns.size());
+      for (int s = 0; s < 2; ++s) info->graft_cut_y_mm[s] = graft.cut_y[s];
+      info->graft_scale = graft.scale;
+      info->graft_rim_gap_mean_mm = graft.rim_gap_mean_mm;
+      info->graft_rim_gap_max_mm = graft.rim_gap_max_mm;
     }
   }
 
@@ -579,8 +872,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     if (bp < 0) bp = pg;
   }
   // Ramus tops, gonion.
-  const double z_rami = m.V.bottomRows(m.num_vertices() - nb).col(2).minCoeff();
-  const Ramus rl = ramus_tops(m, nb, 1, z_rami), rr = ramus_tops(m, nb, -1, z_rami);
+  const Ramus rl = ramus_landmarks(m, nb, graft.condylion[0], graft.coronoid[0]);
+  const Ramus rr = ramus_landmarks(m, nb, graft.condylion[1], graft.coronoid[1]);
   auto gonion = [&](double side, int co) {
     // Ramus tangent: from condylion, the posterior-border point leaning back the most; lower-border
     // tangent: from menton, the posterior lower-border point lying lowest in angle.
@@ -656,11 +949,13 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   add("coronoid_tip_right", rr.coronoid);
   add("sigmoid_notch_left", rl.notch);
   add("sigmoid_notch_right", rr.notch);
-  // Condylar heads: bone vertices within 8 mm of condylion, above the sigmoid notch.
+  // Condylar heads: bone vertices within 12 mm of condylion and 8 mm below it, behind the notch.
   auto head = [&](const Ramus& r) {
     std::vector<int> ids;
     for (int i = 0; i < nb; ++i)
-      if ((P(i) - P(r.condylion)).norm() <= 8.0 && m.V(i, 1) >= m.V(r.notch, 1)) ids.push_back(i);
+      if ((P(i) - P(r.condylion)).norm() <= 12.0 && m.V(i, 1) >= m.V(r.condylion, 1) - 8.0 &&
+          m.V(i, 2) < m.V(r.notch, 2))
+        ids.push_back(i);
     return Eigen::VectorXi(Eigen::Map<Eigen::VectorXi>(ids.data(), static_cast<Eigen::Index>(ids.size())));
   };
   t.condyle_left = head(rl);

@@ -1,14 +1,18 @@
 // build_mandible_template on ArtiSynth dynjaw (../shared/data; skipped when absent).
-// SCULPTOR_TEMPLATE_PICTURES=1 also renders out/templates/mandible_{front,side,top}.png.
+// SCULPTOR_TEMPLATE_PICTURES=1 also renders out/templates/mandible_{front,side,top,three_quarter,
+// back,seam_lateral,seam_medial,bite}.png.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <string>
+#include <tuple>
 
 #include "sculptor/core/geometry.hpp"
+#include "sculptor/core/self_intersection.hpp"
 #include "sculptor/core/surface_distance.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/io/mesh_io.hpp"
@@ -253,18 +257,94 @@ TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
 }
 
 TEST_F(MandibleTemplate, FaithfulToJawObj) {
-  TriMesh jaw = model_axes(io::read_obj(*dir_ / "jaw.obj"));
-  for (int i = 0; i < jaw.num_vertices(); ++i)
-    jaw.V.row(i) = (info_->pivot + info_->rotation * (jaw.V.row(i).transpose() - info_->pivot)).transpose();
-  const DistanceStats to_result = distance_stats(surface_distances(jaw.V, result_->mesh));
-  const DistanceStats to_jaw = distance_stats(surface_distances(result_->mesh.V, jaw));
-  std::printf("jaw.obj -> result: mean %.3f p95 %.3f max %.3f; result -> jaw.obj: mean %.3f p95 %.3f max %.3f mm\n",
-              to_result.mean_mm, to_result.p95_mm, to_result.max_mm, to_jaw.mean_mm, to_jaw.p95_mm, to_jaw.max_mm);
-  // Measured: 0.119 mean, 1.371 max. The other direction (0.41 mean, 4.7 max) counts the new cut
-  // faces between crowns and bone, which lie inside jaw.obj by construction; it is not bounded.
-  EXPECT_LT(to_result.mean_mm, 0.2);
-  EXPECT_LT(to_result.p95_mm, 0.5);
-  EXPECT_LT(to_result.max_mm, 2.0);
+  // jaw.obj below the graft's cut (its own frame), where the result should still be jaw.obj:
+  // below the cut less the 6 mm blend band (untouched), and below the cut.
+  const TriMesh jaw0 = model_axes(io::read_obj(*dir_ / "jaw.obj"));
+  for (double below : {6.0, 0.0}) {
+    std::vector<int> keep;
+    for (int i = 0; i < jaw0.num_vertices(); ++i) {
+      const double cut = info_->graft_cut_y_mm[jaw0.V(i, 0) > 0 ? 0 : 1];
+      if (std::abs(jaw0.V(i, 0)) < 15 || jaw0.V(i, 2) > 0.3 || jaw0.V(i, 1) < cut - below) keep.push_back(i);
+    }
+    Eigen::MatrixX3d P(static_cast<Eigen::Index>(keep.size()), 3);
+    for (std::size_t k = 0; k < keep.size(); ++k)
+      P.row(static_cast<Eigen::Index>(k)) =
+          (info_->pivot + info_->rotation * (jaw0.V.row(keep[k]).transpose() - info_->pivot)).transpose();
+    const DistanceStats d = distance_stats(surface_distances(P, result_->mesh));
+    std::printf("jaw.obj below the cut - %.0f mm (%zu of %d vertices) -> result: mean %.3f p95 %.3f max %.3f mm\n",
+                below, keep.size(), jaw0.num_vertices(), d.mean_mm, d.p95_mm, d.max_mm);
+    if (below > 0) {
+      // Measured: 0.139 mean, 0.327 p95, 1.31 max (before the graft, all of jaw.obj: 0.119,
+      // -, 1.371; the rami's cut top is no longer on the surface).
+      EXPECT_LT(d.mean_mm, 0.2);
+      EXPECT_LT(d.p95_mm, 0.5);
+      EXPECT_LT(d.max_mm, 2.0);
+    } else {
+      // Measured: PLACEHOLDER (the blend band bends jaw.obj's walls onto the graft's).
+      EXPECT_LT(d.mean_mm, 0.3);
+      EXPECT_LT(d.p95_mm, 1.0);
+      EXPECT_LT(d.max_mm, 4.0);
+    }
+  }
+}
+
+// The graft's seam, by a local measure: the lateral wall of each ramus as a height map X(Y, Z)
+// (jaw.obj's frame; from outside inward to the first inside point, bisected to 0.01 mm) on
+// 0.5 mm x 2 mm steps over the ramus plate (Z -32..-18); a step is the change of X from one
+// height to the next. Across the seam (cut - 8 .. cut + 4 mm) it should be no larger than
+// elsewhere on the upper rami (cut - 16 .. cut + 14 mm).
+TEST_F(MandibleTemplate, GraftSeam) {
+  const TriMesh bone = pieces(result_->mesh)[0];
+  const TriangleBvh bvh(bone.V, bone.F);
+  auto world = [&](const Vector3d& q) { return Vector3d(info_->pivot + info_->rotation * (q - info_->pivot)); };
+  double seam_step = 0, other_step = 0, seam_mean = 0, other_mean = 0;
+  int seam_n = 0, other_n = 0;
+  for (int s = 0; s < 2; ++s) {
+    const double side = s == 0 ? 1 : -1, cut = info_->graft_cut_y_mm[s];
+    for (double z = -32; z <= -18; z += 2) {
+      double prev = std::numeric_limits<double>::quiet_NaN();
+      for (double y = cut - 16; y <= cut + 14; y += 0.5) {
+        double out = 75, in = 75;
+        while (in > 15 && !bvh.inside(world(Vector3d(side * in, y, z)))) in -= 0.5;
+        if (in <= 15) {
+          prev = std::numeric_limits<double>::quiet_NaN();
+          continue;
+        }
+        out = in + 0.5;
+        for (int it = 0; it < 6; ++it) {
+          const double mid = 0.5 * (in + out);
+          if (bvh.inside(world(Vector3d(side * mid, y, z))))
+            in = mid;
+          else
+            out = mid;
+        }
+        if (!std::isnan(prev)) {
+          const double step = std::abs(in - prev);
+          const bool seam = y > cut - 8 && y <= cut + 4;
+          if (seam) {
+            seam_step = std::max(seam_step, step), seam_mean += step, ++seam_n;
+          } else {
+            other_step = std::max(other_step, step), other_mean += step, ++other_n;
+          }
+        }
+        prev = in;
+      }
+    }
+  }
+  std::printf("rim of jaw.obj to the graft (before the fusion): mean %.2f max %.2f mm; lateral wall steps per "
+              "0.5 mm of height: across the seam max %.2f mean %.3f mm, elsewhere on the upper rami max %.2f mean "
+              "%.3f mm\n",
+              info_->graft_rim_gap_mean_mm, info_->graft_rim_gap_max_mm, seam_step, seam_mean / std::max(1, seam_n),
+              other_step, other_mean / std::max(1, other_n));
+  EXPECT_GT(seam_n, 100);
+  EXPECT_LT(seam_step, 1.0);
+  EXPECT_LT(seam_step, other_step + 0.3);
+}
+
+TEST_F(MandibleTemplate, NoSelfIntersections) {
+  const int n = count_self_intersections(result_->mesh);
+  std::printf("self-intersecting triangle pairs: %d\n", n);
+  EXPECT_EQ(n, 0);
 }
 
 TEST_F(MandibleTemplate, Pictures) {
@@ -281,9 +361,22 @@ TEST_F(MandibleTemplate, Pictures) {
     items.push_back({.mesh = crowns[i], .color = palette[i % 4]});
   }
   std::filesystem::create_directories("out/templates");
-  for (auto [v, n] : {std::pair{View::Front, "front"}, {View::Side, "side"}, {View::Top, "top"}}) {
+  for (auto [v, n] : {std::pair{View::Front, "front"}, {View::Side, "side"}, {View::Top, "top"},
+                      {View::ThreeQuarter, "three_quarter"}}) {
     RenderOptions o;
     o.view = v;
+    o.title = std::string("mandible template, ") + n;
+    write_png(std::string("out/templates/mandible_") + n + ".png", render(items, o));
+  }
+  // From behind (the medial walls, the condyles) and close-ups of the right ramus's seam.
+  const Vector3d co = lm("condylion_right"), go = lm("gonion_right");
+  const Vector3d mid = 0.5 * (co + go);
+  for (auto [eye, target, fov, n] :
+       {std::tuple{Vector3d(0, 60, -400), Vector3d(0, 50, -10), 20.0, "back"},
+        std::tuple{Vector3d(mid.x() - 250, mid.y(), mid.z()), mid, 14.0, "seam_lateral"},
+        std::tuple{Vector3d(mid.x() + 250, mid.y() + 40, mid.z() - 60), mid, 14.0, "seam_medial"}}) {
+    RenderOptions o;
+    o.camera = Camera{eye, target, Vector3d::UnitY(), fov};
     o.title = std::string("mandible template, ") + n;
     write_png(std::string("out/templates/mandible_") + n + ".png", render(items, o));
   }

@@ -49,6 +49,13 @@ struct MandibleBuildInfo {
   Eigen::Vector3d pivot = Eigen::Vector3d::Zero();
   double bite_clearance_mm = 0;   // lower crowns to upper teeth after it (< 0: penetration)
   int crowns = 0;                 // crown components after the bone
+  // The graft of the procedural mean's upper rami (dynjaw's rami end in a cut): jaw.obj is kept
+  // below graft_cut_y_mm (left, right; model Y in jaw.obj's own frame, before the rotation);
+  // the procedural bone's scale onto it; jaw.obj's vertices at the cut to the graft's surface.
+  double graft_cut_y_mm[2] = {0, 0};
+  double graft_scale = 1;
+  double graft_rim_gap_mean_mm = 0;
+  double graft_rim_gap_max_mm = 0;
 };
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
                                               const BoneTemplateOptions& options = {},
