@@ -14,7 +14,7 @@ namespace sculptor::templates {
 namespace {
 
 // Bump when what build_real_templates makes changes, so that old caches are rebuilt.
-constexpr int kTemplatesVersion = 1;
+constexpr int kTemplatesVersion = 2;  // 2: the mandible's rami grafted (condyles)
 
 using io::NpyArray;
 using io::NpzArchive;

@@ -55,6 +55,7 @@ constexpr double kFootprintSagittalMm = 6.0;
 constexpr double kTopRadiusMm = 3.0;
 constexpr double kRamusAboveOcclusalMm = 3.0;
 constexpr double kMinCrownMm3 = 15.0;
+constexpr double kMaxBelowUpperMm = 5.0;  // a crown's top comes this close to the upper teeth
 
 // dynjaw (x, y, z) -> model (X, Y, Z) = (x, z, -y).
 TriMesh read_in_model_axes(const std::filesystem::path& path) {
@@ -737,9 +738,30 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     // Crown voxels no seed reached stay bone; teeth below kMinCrownMm3 go back to the bone too.
     std::vector<std::size_t> vol(static_cast<std::size_t>(best_count) + 1, 0);
     for (std::size_t p = 0; p < g.n(); ++p) vol[static_cast<std::size_t>(tooth[p])]++;
+    // A crown in occlusion reaches the upper teeth (0-3.5 mm below them measured); a piece whose
+    // top stays more than kMaxBelowUpperMm below them is the lingual alveolar crest behind the
+    // incisors, which rises above the cervical line there (6.5 mm measured): bone too.
+    std::vector<double> reach(static_cast<std::size_t>(best_count) + 1, 1e9);
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          const int c = tooth[g.idx(i, j, k)];
+          if (c > 0 && occl_near[col_idx(i, k)] >= 0)
+            reach[static_cast<std::size_t>(c)] =
+                std::min(reach[static_cast<std::size_t>(c)], h * (occl_near[col_idx(i, k)] - j));
+        }
     std::vector<int> renum(static_cast<std::size_t>(best_count) + 1, 0);
-    for (int c = 1; c <= best_count; ++c)
-      if (static_cast<double>(vol[static_cast<std::size_t>(c)]) * voxel_mm3 >= kMinCrownMm3) renum[c] = ++n_teeth;
+    int lingual = 0;
+    for (int c = 1; c <= best_count; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      if (static_cast<double>(vol[cu]) * voxel_mm3 < kMinCrownMm3) continue;
+      if (reach[cu] > kMaxBelowUpperMm) {
+        ++lingual;
+        continue;
+      }
+      renum[cu] = ++n_teeth;
+    }
+    if (lingual > 0) spdlog::info("mandible template: {} piece(s) below the occlusion left in the bone", lingual);
     for (std::size_t p = 0; p < g.n(); ++p) tooth[p] = renum[static_cast<std::size_t>(tooth[p])];
   }
   // Gaps of one voxel between a crown and the bone, and between two crowns.

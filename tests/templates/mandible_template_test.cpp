@@ -132,17 +132,22 @@ TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
   }
   std::printf("pieces %zu, bone %d v, all %d v, volume %.1f ml (bone %.1f), build %.2f s\n", ps.size(),
               ps[0].num_vertices(), m.num_vertices(), total / 1000, signed_volume(ps[0]) / 1000, seconds_);
-  for (std::size_t i = 1; i < ps.size(); ++i) EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
-  // Measured (voxel 0.5 mm): 49.4 ml in all, bone 6985 of 9507 vertices, 15 crowns (12 single
-  // canines to third molars, the 4 incisors as one piece, 2 lingual pieces behind them).
-  EXPECT_GT(total / 1000, 40.0);
-  EXPECT_LT(total / 1000, 60.0);  // 40-120 ml expected; 49.4 measured
+  for (std::size_t i = 1; i < ps.size(); ++i) {
+    const Vector3d c = ps[i].V.colwise().mean();
+    std::printf("  crown %2zu: %6.1f mm3 at (%6.1f %6.1f %6.1f)\n", i, signed_volume(ps[i]), c.x(), c.y(), c.z());
+    EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
+  }
+  // Measured (voxel 0.5 mm, rami grafted): 58.7 ml in all (bone 54.0), bone 6989 of 9510
+  // vertices, 15 crowns (the 4 incisors as one piece, the last molar of each side in two; the
+  // lingual crest behind the incisors is bone now). Before the graft: 49.4 ml.
+  EXPECT_GT(total / 1000, 50.0);
+  EXPECT_LT(total / 1000, 68.0);  // 40-120 ml expected; 58.7 measured
   EXPECT_GE(m.num_vertices(), 8000);
   EXPECT_LE(m.num_vertices(), 10500);
   EXPECT_EQ(static_cast<int>(ps.size()) - 1, info_->crowns);
   EXPECT_GE(info_->crowns, 12);  // 15 measured; 14 teeth in the jaw
   EXPECT_LE(info_->crowns, 18);
-  EXPECT_LT(seconds_, 20.0);  // 2.9-5.5 s measured on 2 shared cores
+  EXPECT_LT(seconds_, 25.0);  // 4.6-5.7 s measured on 2 shared cores (procedural mean included)
 }
 
 TEST_F(MandibleTemplate, Landmarks) {
@@ -207,13 +212,21 @@ TEST_F(MandibleTemplate, Measurements) {
   const double gonial = 0.5 * (sagittal(col - gol, me - gol) + sagittal(cor - gor, me - gor));
   std::printf("bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n", bigonial,
               bicondylar, ramus, gonial, info_->bite_angle_deg);
-  // Measured: 94.6, 92.8, 23.4 mm, 100.8 deg, 5.28 deg. The ramus is short and the gonial
-  // angle small because dynjaw's rami are cut flat at ~51 mm (no condylar heads).
-  EXPECT_NEAR(bigonial, 94.6, 3.0);
-  EXPECT_NEAR(bicondylar, 92.8, 3.0);
-  EXPECT_NEAR(ramus, 23.4, 3.0);
-  EXPECT_NEAR(gonial, 100.8, 5.0);
-  EXPECT_NEAR(info_->bite_angle_deg, 5.28, 1.0);
+  // Measured: 95.5, 103.2, 50.5 mm, 115.1 deg, 3.42 deg (adults: Go-Go 90-100, Co-Co 100-120,
+  // Co-Go 55-65 mm, 120-130 deg). Before the graft (rami cut at ~51 mm, no condyles): 94.6,
+  // 92.8, 23.4 mm, 100.8 deg, 5.28 deg about the cut's corners.
+  EXPECT_NEAR(bigonial, 95.5, 3.0);
+  EXPECT_NEAR(bicondylar, 103.2, 3.0);
+  EXPECT_NEAR(ramus, 50.5, 3.0);
+  EXPECT_NEAR(gonial, 115.1, 4.0);
+  EXPECT_NEAR(info_->bite_angle_deg, 3.42, 1.0);
+  // The graft: cut 5 mm below each ramus's top (46.9 / 47.2 mm measured), the procedural mean
+  // scaled by 0.948 onto jaw.obj.
+  for (double c : info_->graft_cut_y_mm) EXPECT_NEAR(c, 47.0, 1.5);
+  EXPECT_NEAR(info_->graft_scale, 0.948, 0.05);
+  // The pivot: midway between the condyle tops, above the rami's old cut.
+  EXPECT_NEAR(info_->pivot.x(), 0.0, 3.0);
+  EXPECT_GT(info_->pivot.y(), 70.0);
 }
 
 TEST_F(MandibleTemplate, BiteClosed) {
@@ -253,7 +266,7 @@ TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
     }
   }
   std::printf("closest approach between pieces %.3f mm\n", worst);
-  EXPECT_GT(worst, 0.05);  // 0.197 mm measured (one-voxel gaps)
+  EXPECT_GT(worst, 0.05);  // 0.179 mm measured (one-voxel gaps; 0.197 before the graft)
 }
 
 TEST_F(MandibleTemplate, FaithfulToJawObj) {
@@ -274,16 +287,17 @@ TEST_F(MandibleTemplate, FaithfulToJawObj) {
     std::printf("jaw.obj below the cut - %.0f mm (%zu of %d vertices) -> result: mean %.3f p95 %.3f max %.3f mm\n",
                 below, keep.size(), jaw0.num_vertices(), d.mean_mm, d.p95_mm, d.max_mm);
     if (below > 0) {
-      // Measured: 0.139 mean, 0.327 p95, 1.31 max (before the graft, all of jaw.obj: 0.119,
-      // -, 1.371; the rami's cut top is no longer on the surface).
+      // Measured: 0.122 mean, 0.325 p95, 1.27 max (before the graft, all of jaw.obj: 0.119
+      // mean, 1.371 max; the rami's cut top is no longer on the surface).
       EXPECT_LT(d.mean_mm, 0.2);
       EXPECT_LT(d.p95_mm, 0.5);
       EXPECT_LT(d.max_mm, 2.0);
     } else {
-      // Measured: PLACEHOLDER (the blend band bends jaw.obj's walls onto the graft's).
+      // Measured: 0.180 mean, 0.514 p95, 3.51 max (the 6 mm blend band turns jaw.obj's walls
+      // into the graft's: the real ramus is broader there than the procedural one).
       EXPECT_LT(d.mean_mm, 0.3);
       EXPECT_LT(d.p95_mm, 1.0);
-      EXPECT_LT(d.max_mm, 4.0);
+      EXPECT_LT(d.max_mm, 5.0);
     }
   }
 }
@@ -336,6 +350,7 @@ TEST_F(MandibleTemplate, GraftSeam) {
               "%.3f mm\n",
               info_->graft_rim_gap_mean_mm, info_->graft_rim_gap_max_mm, seam_step, seam_mean / std::max(1, seam_n),
               other_step, other_mean / std::max(1, other_n));
+  // Measured: across the seam max 0.23, mean 0.074 mm; elsewhere max 0.73, mean 0.077 mm.
   EXPECT_GT(seam_n, 100);
   EXPECT_LT(seam_step, 1.0);
   EXPECT_LT(seam_step, other_step + 0.3);
@@ -344,7 +359,7 @@ TEST_F(MandibleTemplate, GraftSeam) {
 TEST_F(MandibleTemplate, NoSelfIntersections) {
   const int n = count_self_intersections(result_->mesh);
   std::printf("self-intersecting triangle pairs: %d\n", n);
-  EXPECT_EQ(n, 0);
+  EXPECT_EQ(n, 0);  // 0 measured
 }
 
 TEST_F(MandibleTemplate, Pictures) {
