@@ -7,15 +7,15 @@
 // there are no condylar heads, coronoid processes or sigmoid notches. The upper rami of the
 // procedural mean mandible are grafted on (aligned on the part both have, bent onto the cut
 // rim, fused by voxels); the condyle axis of the bite and the ramus landmarks are the graft's.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
@@ -59,9 +59,10 @@ constexpr double kMaxBelowUpperMm = 5.0;  // a crown's top comes this close to t
 
 // dynjaw (x, y, z) -> model (X, Y, Z) = (x, z, -y).
 TriMesh read_in_model_axes(const std::filesystem::path& path) {
-  SCULPTOR_CHECK(std::filesystem::is_regular_file(path), IoError,
-                 "build_mandible_template: {} is missing (dynjaw_dir must hold jaw.obj and maxilla.obj)",
-                 path.string());
+  SCULPTOR_CHECK(
+      std::filesystem::is_regular_file(path), IoError,
+      "build_mandible_template: {} is missing (dynjaw_dir must hold jaw.obj and maxilla.obj)",
+      path.string());
   TriMesh in = io::read_obj(path);
   TriMesh m;
   m.V.resize(in.V.rows(), 3);
@@ -130,8 +131,9 @@ std::vector<TriMesh> split_components(const TriMesh& m) {
   }
   std::vector<TriMesh> out;
   for (const auto& fs : faces) out.push_back(submesh(m, fs));
-  std::stable_sort(out.begin(), out.end(),
-                   [](const TriMesh& a, const TriMesh& b) { return a.num_vertices() > b.num_vertices(); });
+  std::stable_sort(out.begin(), out.end(), [](const TriMesh& a, const TriMesh& b) {
+    return a.num_vertices() > b.num_vertices();
+  });
   return out;
 }
 
@@ -195,20 +197,27 @@ Bite close_bite(const TriMesh& lower, const Eigen::MatrixX3d& lower_pts, const T
                 const Vector3d& pivot, Vector3d axis, const Vector3d& incisor, int threads) {
   axis.normalize();
   // Closing lifts the incisors.
-  if ((rotate_about(incisor, Eigen::AngleAxisd(0.01, axis).toRotationMatrix(), pivot) - incisor).y() < 0)
+  if ((rotate_about(incisor, Eigen::AngleAxisd(0.01, axis).toRotationMatrix(), pivot) - incisor)
+          .y() < 0)
     axis = -axis;
   const TriangleBvh lb(lower.V, lower.F), ub(upper.V, upper.F);
-  auto rot = [&](double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix(); };
-  auto gap = [&](double deg) { return clearance(lower_pts, lb, upper, ub, rot(deg), pivot, threads); };
+  auto rot = [&](double deg) {
+    return Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix();
+  };
+  auto gap = [&](double deg) {
+    return clearance(lower_pts, lb, upper, ub, rot(deg), pivot, threads);
+  };
   double lo = -3.0, g_lo = gap(lo);
-  SCULPTOR_CHECK(g_lo > kBiteTargetMm, NumericalError,
-                 "build_mandible_template: the teeth touch even with the bite opened 3 deg ({:.2f} mm)", g_lo);
+  SCULPTOR_CHECK(
+      g_lo > kBiteTargetMm, NumericalError,
+      "build_mandible_template: the teeth touch even with the bite opened 3 deg ({:.2f} mm)", g_lo);
   double hi = lo;
   for (;;) {
     hi = lo + kBiteStepDeg;
-    SCULPTOR_CHECK(hi <= kBiteMaxDeg, NumericalError,
-                   "build_mandible_template: the lower teeth never reach the upper teeth within {} deg",
-                   kBiteMaxDeg);
+    SCULPTOR_CHECK(
+        hi <= kBiteMaxDeg, NumericalError,
+        "build_mandible_template: the lower teeth never reach the upper teeth within {} deg",
+        kBiteMaxDeg);
     if (gap(hi) <= kBiteTargetMm) break;
     lo = hi;
   }
@@ -247,7 +256,8 @@ Ramus ramus_landmarks(const TriMesh& m, int nb, const Vector3d& co, const Vector
       r.coronoid = i;
   }
   SCULPTOR_CHECK(r.condylion >= 0 && r.coronoid >= 0, NumericalError,
-                 "build_mandible_template: no condyle or coronoid on the {} side", side > 0 ? "left" : "right");
+                 "build_mandible_template: no condyle or coronoid on the {} side",
+                 side > 0 ? "left" : "right");
   const double za = m.V(r.condylion, 2), zb = m.V(r.coronoid, 2);
   const int bins = std::max(1, static_cast<int>(std::floor(zb - za)));
   std::vector<int> top(static_cast<std::size_t>(bins), -1);
@@ -272,21 +282,23 @@ Ramus ramus_landmarks(const TriMesh& m, int nb, const Vector3d& co, const Vector
 // part both have (a similarity on 4 extremal points, then trimmed ICP with scale of its bone
 // below the cut), then bent by a thin-plate warp that takes its ramus walls just below the cut
 // onto dynjaw's, so that its upper ramus (condyle, notch, coronoid) continues the real one.
-constexpr double kCutBelowTopMm = 5.0;    // the graft starts this far below each ramus's top
-constexpr double kBlendMm = 6.0;          // jaw.obj turns into the graft over this band below the cut
-constexpr double kWarpBandMm = 12.0;      // the warp's centres: ramus walls this far below the cut
-constexpr double kGraftThickenMm = 0.3;   // the procedural sheets are at least 2x this thick
-constexpr double kRamusSideMm = 15.0;     // |X| beyond this, behind the teeth: the rami
-constexpr double kWarpSpacingMm = 3.0;    // the warp's centres at least this far apart
+constexpr double kCutBelowTopMm = 5.0;  // the graft starts this far below each ramus's top
+constexpr double kBlendMm = 6.0;        // jaw.obj turns into the graft over this band below the cut
+constexpr double kWarpBandMm = 12.0;    // the warp's centres: ramus walls this far below the cut
+constexpr double kGraftThickenMm = 0.3;  // the procedural sheets are at least 2x this thick
+constexpr double kRamusSideMm = 15.0;    // |X| beyond this, behind the teeth: the rami
+constexpr double kWarpSpacingMm = 3.0;   // the warp's centres at least this far apart
 
 struct Graft {
-  TriMesh bone;                 // the procedural bone, aligned and warped (jaw.obj's frame)
-  double cut_y[2] = {0, 0};     // left, right: the cut height (jaw.obj's frame)
+  TriMesh bone;              // the procedural bone, aligned and warped (jaw.obj's frame)
+  double cut_y[2] = {0, 0};  // left, right: the cut height (jaw.obj's frame)
   Vector3d condylion[2], coronoid[2], notch[2];  // the procedural landmarks, carried
   double scale = 1, icp_rms_mm = 0, warp_rms_mm = 0, rim_gap_mean_mm = 0, rim_gap_max_mm = 0;
 };
 
-int side_of(double x) { return x > 0 ? 0 : 1; }  // 0 = left (+X), 1 = right
+int side_of(double x) {
+  return x > 0 ? 0 : 1;
+}  // 0 = left (+X), 1 = right
 
 Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int threads) {
   Graft gr;
@@ -296,11 +308,13 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
   auto landmark = [&](const std::string& name) {
     for (const auto& l : mean.skeletal)
       if (l.name == name && l.part == Part::Mandible) return l.vertex;
-    SCULPTOR_CHECK(false, NumericalError, "build_mandible_template: the procedural mean has no {}", name);
+    SCULPTOR_CHECK(false, NumericalError, "build_mandible_template: the procedural mean has no {}",
+                   name);
     return -1;
   };
   // Its bone: the component of menton.
-  const std::vector<int> root = vertex_component_roots(mean.mandible.F, mean.mandible.num_vertices());
+  const std::vector<int> root =
+      vertex_component_roots(mean.mandible.F, mean.mandible.num_vertices());
   const int bone_root = root[static_cast<std::size_t>(landmark("menton"))];
   std::vector<int> bone_faces;
   for (int f = 0; f < mean.mandible.num_faces(); ++f)
@@ -319,7 +333,8 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
   for (int s = 0; s < 2; ++s) {
     double top = -1e9;
     for (int i = 0; i < jaw.num_vertices(); ++i)
-      if (side_of(jaw.V(i, 0)) == s && std::abs(jaw.V(i, 0)) > kRamusSideMm && jaw.V(i, 2) < z_front_of_rami)
+      if (side_of(jaw.V(i, 0)) == s && std::abs(jaw.V(i, 0)) > kRamusSideMm &&
+          jaw.V(i, 2) < z_front_of_rami)
         top = std::max(top, jaw.V(i, 1));
     gr.cut_y[s] = top - kCutBelowTopMm;
   }
@@ -342,7 +357,8 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
     SCULPTOR_CHECK(me >= 0 && go[0] >= 0 && go[1] >= 0, NumericalError,
                    "build_mandible_template: no menton or gonial corner for the graft");
     for (int i = 0; i < V.rows(); ++i)  // below the teeth (the jaw's incisors lean forward)
-      if (std::abs(V(i, 0)) < 2.5 && V(i, 1) < V(me, 1) + 15 && (pg < 0 || V(i, 2) > V(pg, 2))) pg = i;
+      if (std::abs(V(i, 0)) < 2.5 && V(i, 1) < V(me, 1) + 15 && (pg < 0 || V(i, 2) > V(pg, 2)))
+        pg = i;
     e.row(0) = V.row(me), e.row(1) = V.row(pg), e.row(2) = V.row(go[0]), e.row(3) = V.row(go[1]);
     return e;
   };
@@ -405,7 +421,8 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
     int n = 0;
     for (int i = 0; i < jaw.num_vertices(); ++i) {
       const Vector3d p = jaw.V.row(i).transpose();
-      if (std::abs(p.x()) < kRamusSideMm || p.z() > z_front_of_rami || std::abs(p.y() - gr.cut_y[side_of(p.x())]) > 1.0)
+      if (std::abs(p.x()) < kRamusSideMm || p.z() > z_front_of_rami ||
+          std::abs(p.y() - gr.cut_y[side_of(p.x())]) > 1.0)
         continue;
       const double d = bb.closest_point(p).distance;
       sum += d, mx = std::max(mx, d), ++n;
@@ -431,7 +448,8 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
       c.push_back(p), dsp.push_back(d);
     };
     for (int s = 0; s < 2; ++s)
-      for (int k = 0; k < condyles[s].rows(); ++k) add_centre(condyles[s].row(k).transpose(), Vector3d::Zero());
+      for (int k = 0; k < condyles[s].rows(); ++k)
+        add_centre(condyles[s].row(k).transpose(), Vector3d::Zero());
     const std::size_t n_held = c.size();
     auto in_band = [&](const Vector3d& p) {
       const int s = side_of(p.x());
@@ -451,17 +469,21 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
       if (!in_band(p)) continue;
       const auto cp = jb.closest_point(p, 4.0);
       if (cp.face < 0) continue;
-      const Vector3d n = (N.row(jaw.F(cp.face, 0)) + N.row(jaw.F(cp.face, 1)) + N.row(jaw.F(cp.face, 2))).transpose();
+      const Vector3d n =
+          (N.row(jaw.F(cp.face, 0)) + N.row(jaw.F(cp.face, 1)) + N.row(jaw.F(cp.face, 2)))
+              .transpose();
       if (std::abs(n.normalized().y()) > 0.7) continue;
       add_centre(p, cp.point - p);
     }
     spdlog::info("mandible graft: {} warp centres, {} held on the condyles", c.size(), n_held);
     SCULPTOR_CHECK(c.size() >= 20, NumericalError,
-                   "build_mandible_template: only {} ramus points below the cut for the graft warp", c.size());
+                   "build_mandible_template: only {} ramus points below the cut for the graft warp",
+                   c.size());
     Eigen::MatrixX3d C(static_cast<Eigen::Index>(c.size()), 3), D(C.rows(), 3);
     double ss = 0;
     for (std::size_t k = 0; k < c.size(); ++k) {
-      C.row(static_cast<Eigen::Index>(k)) = c[k].transpose(), D.row(static_cast<Eigen::Index>(k)) = dsp[k].transpose();
+      C.row(static_cast<Eigen::Index>(k)) = c[k].transpose(),
+      D.row(static_cast<Eigen::Index>(k)) = dsp[k].transpose();
       ss += dsp[k].squaredNorm();
     }
     RbfWarpOptions wo;  // interpolating (the thin plate's kernel r takes no positive ridge)
@@ -477,8 +499,9 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
       rs += d * d, r0 += D.row(k).squaredNorm();
     }
     gr.warp_rms_mm = std::sqrt(rs / static_cast<double>(C.rows() - nh));
-    spdlog::info("mandible graft: warp moves {:.2f} mm rms; the centres to jaw.obj after it {:.2f} mm rms",
-                 std::sqrt(r0 / static_cast<double>(C.rows() - nh)), gr.warp_rms_mm);
+    spdlog::info(
+        "mandible graft: warp moves {:.2f} mm rms; the centres to jaw.obj after it {:.2f} mm rms",
+        std::sqrt(r0 / static_cast<double>(C.rows() - nh)), gr.warp_rms_mm);
   }
   rim_gap(bone, &gr.rim_gap_mean_mm, &gr.rim_gap_max_mm);
   for (int s = 0; s < 2; ++s) {
@@ -487,16 +510,18 @@ Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int thre
     gr.notch[s] = marks.row(3 * s + 2).transpose();
   }
   gr.bone = std::move(bone);
-  spdlog::info("mandible graft: cut at {:.1f} / {:.1f} mm, scale {:.3f}, ICP rms {:.2f} mm, rim to graft "
-               "mean {:.2f} max {:.2f} mm", gr.cut_y[0], gr.cut_y[1], gr.scale, gr.icp_rms_mm,
-               gr.rim_gap_mean_mm, gr.rim_gap_max_mm);
+  spdlog::info(
+      "mandible graft: cut at {:.1f} / {:.1f} mm, scale {:.3f}, ICP rms {:.2f} mm, rim to graft "
+      "mean {:.2f} max {:.2f} mm",
+      gr.cut_y[0], gr.cut_y[1], gr.scale, gr.icp_rms_mm, gr.rim_gap_mean_mm, gr.rim_gap_max_mm);
   return gr;
 }
 
 }  // namespace
 
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
-                                              const BoneTemplateOptions& options, MandibleBuildInfo* info) {
+                                              const BoneTemplateOptions& options,
+                                              MandibleBuildInfo* info) {
   SCULPTOR_CHECK(options.voxel_mm > 0.1 && options.voxel_mm <= 2.0, InvalidArgument,
                  "BoneTemplateOptions::voxel_mm must be in (0.1, 2] mm (got {})", options.voxel_mm);
   const int threads = thread_count(options.threads);
@@ -506,7 +531,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   TriMesh jaw = read_in_model_axes(dynjaw_dir / "jaw.obj");
   repair_mesh(jaw);
   SCULPTOR_CHECK(open_or_nonmanifold_edges(jaw.F) == 0 && signed_volume(jaw) > 0, FormatError,
-                 "build_mandible_template: {} is not closed after repair", (dynjaw_dir / "jaw.obj").string());
+                 "build_mandible_template: {} is not closed after repair",
+                 (dynjaw_dir / "jaw.obj").string());
   const TriMesh upper = upper_teeth(read_in_model_axes(dynjaw_dir / "maxilla.obj"));
   const double z_front_of_rami = upper.V.col(2).minCoeff();  // the rami lie behind the upper arch
 
@@ -520,16 +546,19 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   const Vector3d incisor = jaw.V.row(incisor_id);
   std::vector<int> top_ids;
   for (int i = 0; i < jaw.num_vertices(); ++i)
-    if (jaw.V(i, 1) > upper.V.col(1).minCoeff() - 12 && jaw.V(i, 2) > z_front_of_rami - 8) top_ids.push_back(i);
+    if (jaw.V(i, 1) > upper.V.col(1).minCoeff() - 12 && jaw.V(i, 2) > z_front_of_rami - 8)
+      top_ids.push_back(i);
   Eigen::MatrixX3d top_pts(static_cast<Eigen::Index>(top_ids.size()), 3);
-  for (std::size_t i = 0; i < top_ids.size(); ++i) top_pts.row(static_cast<Eigen::Index>(i)) = jaw.V.row(top_ids[i]);
+  for (std::size_t i = 0; i < top_ids.size(); ++i)
+    top_pts.row(static_cast<Eigen::Index>(i)) = jaw.V.row(top_ids[i]);
   const Bite bite1 = close_bite(jaw, top_pts, upper, pivot, axis, incisor, threads);
   for (int i = 0; i < jaw.num_vertices(); ++i)
     jaw.V.row(i) = rotate_about(jaw.V.row(i).transpose(), bite1.R, pivot).transpose();
   for (int i = 0; i < graft.bone.num_vertices(); ++i)
     graft.bone.V.row(i) = rotate_about(graft.bone.V.row(i).transpose(), bite1.R, pivot).transpose();
   for (int s = 0; s < 2; ++s)
-    for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]}) *q = rotate_about(*q, bite1.R, pivot);
+    for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]})
+      *q = rotate_about(*q, bite1.R, pivot);
 
   // 2. Voxels: the jaw's and the upper teeth's coverage on one grid.
   Vector3d lo = jaw.V.colwise().minCoeff(), hi = jaw.V.colwise().maxCoeff();
@@ -540,7 +569,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   VolumeF grid;
   grid.spacing_mm = Vector3d::Constant(h);
   grid.origin_mm = lo - Vector3d::Constant(pad * h);
-  for (int a = 0; a < 3; ++a) grid.dims(a) = static_cast<int>(std::ceil((hi(a) - lo(a)) / h)) + 2 * pad + 1;
+  for (int a = 0; a < 3; ++a)
+    grid.dims(a) = static_cast<int>(std::ceil((hi(a) - lo(a)) / h)) + 2 * pad + 1;
   VoxelizeOptions vo;
   vo.threads = threads;
   VolumeF cov = voxel_coverage(jaw, grid, vo);
@@ -565,7 +595,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       for (int j = 0; j < g.dims.y(); ++j)
         for (int i = 0; i < g.dims.x(); ++i) {
           const std::size_t p = g.idx(i, j, k);
-          const Vector3d w = grid.world(i, j, k), q = rotate_about(w, R1t, pivot);  // jaw.obj's frame
+          const Vector3d w = grid.world(i, j, k),
+                         q = rotate_about(w, R1t, pivot);  // jaw.obj's frame
           if (std::abs(q.x()) < kRamusSideMm) continue;
           const double cut = graft.cut_y[side_of(q.x())];
           const bool behind = q.z() < z_front_of_rami;
@@ -583,7 +614,9 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
           float f = gcov.voxels[p];
           if (f < 1.0f) {
             const auto c = gb.closest_point(w, kGraftThickenMm + h);
-            if (c.face >= 0) f = std::max(f, static_cast<float>(std::clamp(0.5 + (kGraftThickenMm - c.distance) / h, 0.0, 1.0)));
+            if (c.face >= 0)
+              f = std::max(f, static_cast<float>(
+                                  std::clamp(0.5 + (kGraftThickenMm - c.distance) / h, 0.0, 1.0)));
           }
           cov.voxels[p] = std::max(cov.voxels[p], f);
         }
@@ -646,7 +679,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         }
       const double z = grid.world(i, 0, k).z();
       const double t = std::clamp((z - z_back) / (z_frontmost - z_back), 0.0, 1.0);
-      const double depth = kCervicalDepthBackMm + t * (kCervicalDepthFrontMm - kCervicalDepthBackMm);
+      const double depth =
+          kCervicalDepthBackMm + t * (kCervicalDepthFrontMm - kCervicalDepthBackMm);
       cervical[col_idx(i, k)] = grid.world(0, best, 0).y() - depth;
     }
   // Labels: 0 outside, 1 bone, 2 crown.
@@ -680,7 +714,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       for (std::size_t p = 0; p < g.n(); ++p)
         if (labels[p]) comps[static_cast<std::size_t>(labels[p] - 1)].voxels.push_back(p);
       for (auto& c : comps)
-        if (c.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(c.voxels), 0});
+        if (c.voxels.size() >= static_cast<std::size_t>(kSeedVoxels))
+          queue.push_back({std::move(c.voxels), 0});
     }
     while (!queue.empty()) {
       Piece c = std::move(queue.back());
@@ -707,17 +742,20 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         std::vector<std::size_t> sizes;
         const int n = volume::detail::label_components(sg, er, 1, labels, sizes);
         int big = 0;
-        for (int l = 1; l <= n; ++l) big += sizes[static_cast<std::size_t>(l)] >= static_cast<std::size_t>(kSeedVoxels);
+        for (int l = 1; l <= n; ++l)
+          big += sizes[static_cast<std::size_t>(l)] >= static_cast<std::size_t>(kSeedVoxels);
         if (big == 0) break;
         if (big < 2) continue;
         std::vector<Piece> parts(static_cast<std::size_t>(n));
         for (std::size_t q = 0; q < sg.n(); ++q) {
           if (!labels[q]) continue;
           const Eigen::Vector3i v = sg.ijk(q) + blo;
-          parts[static_cast<std::size_t>(labels[q] - 1)].voxels.push_back(g.idx(v.x(), v.y(), v.z()));
+          parts[static_cast<std::size_t>(labels[q] - 1)].voxels.push_back(
+              g.idx(v.x(), v.y(), v.z()));
         }
         for (auto& pp : parts)
-          if (pp.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(pp.voxels), r});
+          if (pp.voxels.size() >= static_cast<std::size_t>(kSeedVoxels))
+            queue.push_back({std::move(pp.voxels), r});
         split = true;
       }
       if (!split) seeds.push_back(std::move(c));
@@ -761,7 +799,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       }
       renum[cu] = ++n_teeth;
     }
-    if (lingual > 0) spdlog::info("mandible template: {} piece(s) below the occlusion left in the bone", lingual);
+    if (lingual > 0)
+      spdlog::info("mandible template: {} piece(s) below the occlusion left in the bone", lingual);
     for (std::size_t p = 0; p < g.n(); ++p) tooth[p] = renum[static_cast<std::size_t>(tooth[p])];
   }
   // Gaps of one voxel between a crown and the bone, and between two crowns.
@@ -773,7 +812,11 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       for (int i = 1; i < nx - 1; ++i) {
         const std::size_t p = g.idx(i, j, k);
         if (!tooth[p]) continue;
-        const std::size_t nb[6] = {p - 1, p + 1, p - nx, p + nx, p - static_cast<std::size_t>(nx) * ny,
+        const std::size_t nb[6] = {p - 1,
+                                   p + 1,
+                                   p - nx,
+                                   p + nx,
+                                   p - static_cast<std::size_t>(nx) * ny,
                                    p + static_cast<std::size_t>(nx) * ny};
         for (std::size_t q : nb)
           if (bone[q] || (tooth[q] && tooth[q] < tooth[p])) {
@@ -826,10 +869,11 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     for (int s = 0; s < 2; ++s)
       for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]})
         *q = rotate_about(*q, bite2.R, pivot);
-    spdlog::info("mandible template: bite closed by {:.3f} deg about the condyle axis ({:.3f} + {:.3f}; "
-                 "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
-                 bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
-                 crowns.size(), nb, out.num_vertices() - nb);
+    spdlog::info(
+        "mandible template: bite closed by {:.3f} deg about the condyle axis ({:.3f} + {:.3f}; "
+        "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
+        bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
+        crowns.size(), nb, out.num_vertices() - nb);
     if (info != nullptr) {
       info->bite_angle_deg = bite1.angle_deg + bite2.angle_deg;
       info->rotation = bite2.R * bite1.R;
@@ -880,7 +924,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     std::vector<int> front(static_cast<std::size_t>(bins), -1);
     for (int i = 0; i < nb; ++i) {
       if (!midline(i) || m.V(i, 1) <= a.y() || m.V(i, 1) >= b.y()) continue;
-      const int k = std::min(bins - 1, static_cast<int>((m.V(i, 1) - a.y()) / (b.y() - a.y()) * bins));
+      const int k =
+          std::min(bins - 1, static_cast<int>((m.V(i, 1) - a.y()) / (b.y() - a.y()) * bins));
       int& f = front[static_cast<std::size_t>(k)];
       if (f < 0 || m.V(i, 2) > m.V(f, 2)) f = i;
     }
@@ -914,7 +959,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         if (s < best_l) best_l = s, tl = i;
       }
     }
-    SCULPTOR_CHECK(tr >= 0 && tl >= 0, NumericalError, "build_mandible_template: no gonial angle found");
+    SCULPTOR_CHECK(tr >= 0 && tl >= 0, NumericalError,
+                   "build_mandible_template: no gonial angle found");
     // Intersection of the two lines in the sagittal (Z, Y) plane.
     const Eigen::Vector2d p1(c.z(), c.y()), d1 = Eigen::Vector2d(m.V(tr, 2), m.V(tr, 1)) - p1;
     const Eigen::Vector2d p2(e.z(), e.y()), d2 = Eigen::Vector2d(m.V(tl, 2), m.V(tl, 1)) - p2;
@@ -926,7 +972,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     double bd = 1e18;
     for (int i = 0; i < nb; ++i) {
       if (side * m.V(i, 0) < 20) continue;
-      const double d = (Eigen::Vector2d(m.V(i, 2), m.V(i, 1)) - x).squaredNorm() - 1e-3 * side * m.V(i, 0);
+      const double d =
+          (Eigen::Vector2d(m.V(i, 2), m.V(i, 1)) - x).squaredNorm() - 1e-3 * side * m.V(i, 0);
       if (d < bd) bd = d, go = i;
     }
     return go;
@@ -937,13 +984,15 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   int gn = -1;
   {
     const Vector3d go_mid = 0.5 * (P(gol) + P(gor));
-    const Eigen::Vector2d mp = Eigen::Vector2d(P(me).z() - go_mid.z(), P(me).y() - go_mid.y()).normalized();
+    const Eigen::Vector2d mp =
+        Eigen::Vector2d(P(me).z() - go_mid.z(), P(me).y() - go_mid.y()).normalized();
     Eigen::Vector2d down(mp.y(), -mp.x());  // mandibular plane normal, pointing down
     if (down.y() > 0) down = -down;
     const Eigen::Vector2d dir = (down + Eigen::Vector2d(1, 0)).normalized();  // (Z, Y)
     double best = -1e18;
     for (int i = 0; i < nb; ++i) {
-      if (!midline(i) || m.V(i, 1) < y_me || m.V(i, 1) > m.V(pg, 1) || m.V(i, 2) < m.V(me, 2)) continue;
+      if (!midline(i) || m.V(i, 1) < y_me || m.V(i, 1) > m.V(pg, 1) || m.V(i, 2) < m.V(me, 2))
+        continue;
       const double s = dir.dot(Eigen::Vector2d(m.V(i, 2), m.V(i, 1)));
       if (s > best) best = s, gn = i;
     }
@@ -953,10 +1002,12 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   int lie = -1;
   for (double w : {3.0, 6.0, 1e9}) {
     for (int i = nb; i < m.num_vertices(); ++i)
-      if (std::abs(m.V(i, 0)) < w && m.V(i, 2) > z_front && (lie < 0 || m.V(i, 1) > m.V(lie, 1))) lie = i;
+      if (std::abs(m.V(i, 0)) < w && m.V(i, 2) > z_front && (lie < 0 || m.V(i, 1) > m.V(lie, 1)))
+        lie = i;
     if (lie >= 0) break;
   }
-  SCULPTOR_CHECK(lie >= 0, NumericalError, "build_mandible_template: no lower crowns were split off");
+  SCULPTOR_CHECK(lie >= 0, NumericalError,
+                 "build_mandible_template: no lower crowns were split off");
   add("lower_incisor_edge", lie);
   add("infradentale", id);
   add("B_point", bp);
@@ -978,7 +1029,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       if ((P(i) - P(r.condylion)).norm() <= 12.0 && m.V(i, 1) >= m.V(r.condylion, 1) - 8.0 &&
           m.V(i, 2) < m.V(r.notch, 2))
         ids.push_back(i);
-    return Eigen::VectorXi(Eigen::Map<Eigen::VectorXi>(ids.data(), static_cast<Eigen::Index>(ids.size())));
+    return Eigen::VectorXi(
+        Eigen::Map<Eigen::VectorXi>(ids.data(), static_cast<Eigen::Index>(ids.size())));
   };
   t.condyle_left = head(rl);
   t.condyle_right = head(rr);

@@ -114,7 +114,8 @@ class MandibleTemplate : public ::testing::Test {
   static TriMesh upper_teeth() {
     std::vector<TriMesh> teeth;
     for (const auto& p : pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj"))))
-      if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) && p.V.col(1).mean() < 58)
+      if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) &&
+          p.V.col(1).mean() < 58)
         teeth.push_back(p);
     return concatenate(teeth);
   }
@@ -130,11 +131,13 @@ TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
     EXPECT_GT(signed_volume(p), 0.0);  // every piece outward
     total += signed_volume(p);
   }
-  std::printf("pieces %zu, bone %d v, all %d v, volume %.1f ml (bone %.1f), build %.2f s\n", ps.size(),
-              ps[0].num_vertices(), m.num_vertices(), total / 1000, signed_volume(ps[0]) / 1000, seconds_);
+  std::printf("pieces %zu, bone %d v, all %d v, volume %.1f ml (bone %.1f), build %.2f s\n",
+              ps.size(), ps[0].num_vertices(), m.num_vertices(), total / 1000,
+              signed_volume(ps[0]) / 1000, seconds_);
   for (std::size_t i = 1; i < ps.size(); ++i) {
     const Vector3d c = ps[i].V.colwise().mean();
-    std::printf("  crown %2zu: %6.1f mm3 at (%6.1f %6.1f %6.1f)\n", i, signed_volume(ps[i]), c.x(), c.y(), c.z());
+    std::printf("  crown %2zu: %6.1f mm3 at (%6.1f %6.1f %6.1f)\n", i, signed_volume(ps[i]), c.x(),
+                c.y(), c.z());
     EXPECT_GT(signed_volume(ps[0]), 20 * signed_volume(ps[i]));
   }
   // Measured (voxel 0.5 mm, rami grafted): 58.7 ml in all (bone 54.0), bone 6989 of 9510
@@ -152,10 +155,12 @@ TEST_F(MandibleTemplate, ClosedManifoldOutwardBoneFirst) {
 
 TEST_F(MandibleTemplate, Landmarks) {
   const auto& sk = result_->skeletal;
-  const std::vector<std::string> names{"lower_incisor_edge", "infradentale", "B_point", "pogonion", "gnathion",
-                                       "menton", "condylion_left", "condylion_right", "gonion_left",
-                                       "gonion_right", "coronoid_tip_left", "coronoid_tip_right",
-                                       "sigmoid_notch_left", "sigmoid_notch_right"};
+  const std::vector<std::string> names{
+      "lower_incisor_edge", "infradentale",       "B_point",
+      "pogonion",           "gnathion",           "menton",
+      "condylion_left",     "condylion_right",    "gonion_left",
+      "gonion_right",       "coronoid_tip_left",  "coronoid_tip_right",
+      "sigmoid_notch_left", "sigmoid_notch_right"};
   ASSERT_EQ(sk.size(), names.size());
   const int nb = pieces(result_->mesh)[0].num_vertices();  // bone = vertices 0..nb-1
   for (std::size_t i = 0; i < names.size(); ++i) {
@@ -167,8 +172,8 @@ TEST_F(MandibleTemplate, Landmarks) {
     const Vector3d p = lm(names[i]);
     std::printf("%-20s %7.2f %7.2f %7.2f\n", names[i].c_str(), p.x(), p.y(), p.z());
   }
-  const Vector3d lie = lm("lower_incisor_edge"), id = lm("infradentale"), b = lm("B_point"), pg = lm("pogonion"),
-                 gn = lm("gnathion"), me = lm("menton");
+  const Vector3d lie = lm("lower_incisor_edge"), id = lm("infradentale"), b = lm("B_point"),
+                 pg = lm("pogonion"), gn = lm("gnathion"), me = lm("menton");
   for (const Vector3d& p : {lie, id, b, pg, gn, me}) EXPECT_LT(std::abs(p.x()), 3.0);  // midline
   // Top to bottom along the symphysis; menton lowest, pogonion most anterior below B.
   EXPECT_GT(lie.y(), id.y());
@@ -182,7 +187,8 @@ TEST_F(MandibleTemplate, Landmarks) {
   for (const char* s : {"_left", "_right"}) {
     const double side = std::string(s) == "_left" ? 1 : -1;
     const Vector3d co = lm(std::string("condylion") + s), go = lm(std::string("gonion") + s),
-                   cr = lm(std::string("coronoid_tip") + s), sn = lm(std::string("sigmoid_notch") + s);
+                   cr = lm(std::string("coronoid_tip") + s),
+                   sn = lm(std::string("sigmoid_notch") + s);
     for (const Vector3d& p : {co, go, cr, sn}) EXPECT_GT(side * p.x(), 20.0) << s;
     EXPECT_GT(co.y(), lie.y()) << s;  // condylion above the teeth, highest of all
     EXPECT_GT(co.y(), id.y()) << s;
@@ -210,8 +216,9 @@ TEST_F(MandibleTemplate, Measurements) {
   const double bigonial = (gol - gor).norm(), bicondylar = (col - cor).norm();
   const double ramus = 0.5 * ((col - gol).norm() + (cor - gor).norm());
   const double gonial = 0.5 * (sagittal(col - gol, me - gol) + sagittal(cor - gor, me - gor));
-  std::printf("bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n", bigonial,
-              bicondylar, ramus, gonial, info_->bite_angle_deg);
+  std::printf(
+      "bigonial %.1f mm, bicondylar %.1f mm, ramus %.1f mm, gonial %.1f deg, bite %.2f deg\n",
+      bigonial, bicondylar, ramus, gonial, info_->bite_angle_deg);
   // Measured: 95.5, 103.2, 50.5 mm, 115.1 deg, 3.42 deg (adults: Go-Go 90-100, Co-Co 100-120,
   // Co-Go 55-65 mm, 120-130 deg). Before the graft (rami cut at ~51 mm, no condyles): 94.6,
   // 92.8, 23.4 mm, 100.8 deg, 5.28 deg about the cut's corners.
@@ -277,15 +284,19 @@ TEST_F(MandibleTemplate, FaithfulToJawObj) {
     std::vector<int> keep;
     for (int i = 0; i < jaw0.num_vertices(); ++i) {
       const double cut = info_->graft_cut_y_mm[jaw0.V(i, 0) > 0 ? 0 : 1];
-      if (std::abs(jaw0.V(i, 0)) < 15 || jaw0.V(i, 2) > 0.3 || jaw0.V(i, 1) < cut - below) keep.push_back(i);
+      if (std::abs(jaw0.V(i, 0)) < 15 || jaw0.V(i, 2) > 0.3 || jaw0.V(i, 1) < cut - below)
+        keep.push_back(i);
     }
     Eigen::MatrixX3d P(static_cast<Eigen::Index>(keep.size()), 3);
     for (std::size_t k = 0; k < keep.size(); ++k)
       P.row(static_cast<Eigen::Index>(k)) =
-          (info_->pivot + info_->rotation * (jaw0.V.row(keep[k]).transpose() - info_->pivot)).transpose();
+          (info_->pivot + info_->rotation * (jaw0.V.row(keep[k]).transpose() - info_->pivot))
+              .transpose();
     const DistanceStats d = distance_stats(surface_distances(P, result_->mesh));
-    std::printf("jaw.obj below the cut - %.0f mm (%zu of %d vertices) -> result: mean %.3f p95 %.3f max %.3f mm\n",
-                below, keep.size(), jaw0.num_vertices(), d.mean_mm, d.p95_mm, d.max_mm);
+    std::printf(
+        "jaw.obj below the cut - %.0f mm (%zu of %d vertices) -> result: mean %.3f p95 %.3f max "
+        "%.3f mm\n",
+        below, keep.size(), jaw0.num_vertices(), d.mean_mm, d.p95_mm, d.max_mm);
     if (below > 0) {
       // Measured: 0.122 mean, 0.325 p95, 1.27 max (before the graft, all of jaw.obj: 0.119
       // mean, 1.371 max; the rami's cut top is no longer on the surface).
@@ -310,7 +321,9 @@ TEST_F(MandibleTemplate, FaithfulToJawObj) {
 TEST_F(MandibleTemplate, GraftSeam) {
   const TriMesh bone = pieces(result_->mesh)[0];
   const TriangleBvh bvh(bone.V, bone.F);
-  auto world = [&](const Vector3d& q) { return Vector3d(info_->pivot + info_->rotation * (q - info_->pivot)); };
+  auto world = [&](const Vector3d& q) {
+    return Vector3d(info_->pivot + info_->rotation * (q - info_->pivot));
+  };
   double seam_step = 0, other_step = 0, seam_mean = 0, other_mean = 0;
   int seam_n = 0, other_n = 0;
   for (int s = 0; s < 2; ++s) {
@@ -345,11 +358,14 @@ TEST_F(MandibleTemplate, GraftSeam) {
       }
     }
   }
-  std::printf("rim of jaw.obj to the graft (before the fusion): mean %.2f max %.2f mm; lateral wall steps per "
-              "0.5 mm of height: across the seam max %.2f mean %.3f mm, elsewhere on the upper rami max %.2f mean "
-              "%.3f mm\n",
-              info_->graft_rim_gap_mean_mm, info_->graft_rim_gap_max_mm, seam_step, seam_mean / std::max(1, seam_n),
-              other_step, other_mean / std::max(1, other_n));
+  std::printf(
+      "rim of jaw.obj to the graft (before the fusion): mean %.2f max %.2f mm; lateral wall steps "
+      "per "
+      "0.5 mm of height: across the seam max %.2f mean %.3f mm, elsewhere on the upper rami max "
+      "%.2f mean "
+      "%.3f mm\n",
+      info_->graft_rim_gap_mean_mm, info_->graft_rim_gap_max_mm, seam_step,
+      seam_mean / std::max(1, seam_n), other_step, other_mean / std::max(1, other_n));
   // Measured: across the seam max 0.23, mean 0.074 mm; elsewhere max 0.73, mean 0.077 mm.
   EXPECT_GT(seam_n, 100);
   EXPECT_LT(seam_step, 1.0);
@@ -370,13 +386,15 @@ TEST_F(MandibleTemplate, Pictures) {
   std::vector<TriMesh> crowns(ps.begin() + 1, ps.end());
   for (std::size_t i = 0; i < crowns.size(); ++i) {
     const double a = double(i) / std::max<std::size_t>(1, crowns.size() - 1);
-    static const Vector3d palette[4] = {{0.85, 0.35, 0.30}, {0.30, 0.55, 0.90}, {0.35, 0.75, 0.40},
-                                        {0.80, 0.60, 0.20}};
+    static const Vector3d palette[4] = {
+        {0.85, 0.35, 0.30}, {0.30, 0.55, 0.90}, {0.35, 0.75, 0.40}, {0.80, 0.60, 0.20}};
     (void)a;
     items.push_back({.mesh = crowns[i], .color = palette[i % 4]});
   }
   std::filesystem::create_directories("out/templates");
-  for (auto [v, n] : {std::pair{View::Front, "front"}, {View::Side, "side"}, {View::Top, "top"},
+  for (auto [v, n] : {std::pair{View::Front, "front"},
+                      {View::Side, "side"},
+                      {View::Top, "top"},
                       {View::ThreeQuarter, "three_quarter"}}) {
     RenderOptions o;
     o.view = v;
@@ -389,7 +407,8 @@ TEST_F(MandibleTemplate, Pictures) {
   for (auto [eye, target, fov, n] :
        {std::tuple{Vector3d(0, 60, -400), Vector3d(0, 50, -10), 20.0, "back"},
         std::tuple{Vector3d(mid.x() - 250, mid.y(), mid.z()), mid, 14.0, "seam_lateral"},
-        std::tuple{Vector3d(mid.x() + 250, mid.y() + 40, mid.z() - 60), mid, 14.0, "seam_medial"}}) {
+        std::tuple{Vector3d(mid.x() + 250, mid.y() + 40, mid.z() - 60), mid, 14.0,
+                   "seam_medial"}}) {
     RenderOptions o;
     o.camera = Camera{eye, target, Vector3d::UnitY(), fov};
     o.title = std::string("mandible template, ") + n;
@@ -399,7 +418,8 @@ TEST_F(MandibleTemplate, Pictures) {
   const auto up = pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj")));
   std::vector<TriMesh> teeth;
   for (const auto& p : up)
-    if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) && p.V.col(1).mean() < 58)
+    if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) &&
+        p.V.col(1).mean() < 58)
       teeth.push_back(p);
   items.push_back({.mesh = concatenate(teeth), .color = Vector3d(0.9, 0.9, 0.95)});
   RenderOptions o;
