@@ -4,21 +4,25 @@
 // geometric rules (docs/plans/real-templates.md §1.2, step A).
 //
 // Note on the data: dynjaw's rami are cut flat at about 51-52 mm (the CT's field of view):
-// there are no condylar heads, coronoid processes or sigmoid notches. The rules below find the
-// posterior-top, anterior-top and lowest-top points of each cut ramus under those names.
+// there are no condylar heads, coronoid processes or sigmoid notches. The upper rami of the
+// procedural mean mandible are grafted on (aligned on the part both have, bent onto the cut
+// rim, fused by voxels); the condyle axis of the bite and the ramus landmarks are the graft's.
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <vector>
 
-#include <Eigen/Geometry>
-#include <fmt/format.h>
-#include <spdlog/spdlog.h>
-
+#include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 #include "sculptor/core/mesh_repair.hpp"
+#include "sculptor/core/rbf_warp.hpp"
+#include "sculptor/core/rigid.hpp"
 #include "sculptor/core/threads.hpp"
 #include "sculptor/core/triangle_bvh.hpp"
 #include "sculptor/core/voxelize.hpp"
@@ -51,12 +55,14 @@ constexpr double kFootprintSagittalMm = 6.0;
 constexpr double kTopRadiusMm = 3.0;
 constexpr double kRamusAboveOcclusalMm = 3.0;
 constexpr double kMinCrownMm3 = 15.0;
+constexpr double kMaxBelowUpperMm = 5.0;  // a crown's top comes this close to the upper teeth
 
 // dynjaw (x, y, z) -> model (X, Y, Z) = (x, z, -y).
 TriMesh read_in_model_axes(const std::filesystem::path& path) {
-  SCULPTOR_CHECK(std::filesystem::is_regular_file(path), IoError,
-                 "build_mandible_template: {} is missing (dynjaw_dir must hold jaw.obj and maxilla.obj)",
-                 path.string());
+  SCULPTOR_CHECK(
+      std::filesystem::is_regular_file(path), IoError,
+      "build_mandible_template: {} is missing (dynjaw_dir must hold jaw.obj and maxilla.obj)",
+      path.string());
   TriMesh in = io::read_obj(path);
   TriMesh m;
   m.V.resize(in.V.rows(), 3);
@@ -125,8 +131,9 @@ std::vector<TriMesh> split_components(const TriMesh& m) {
   }
   std::vector<TriMesh> out;
   for (const auto& fs : faces) out.push_back(submesh(m, fs));
-  std::stable_sort(out.begin(), out.end(),
-                   [](const TriMesh& a, const TriMesh& b) { return a.num_vertices() > b.num_vertices(); });
+  std::stable_sort(out.begin(), out.end(), [](const TriMesh& a, const TriMesh& b) {
+    return a.num_vertices() > b.num_vertices();
+  });
   return out;
 }
 
@@ -190,20 +197,27 @@ Bite close_bite(const TriMesh& lower, const Eigen::MatrixX3d& lower_pts, const T
                 const Vector3d& pivot, Vector3d axis, const Vector3d& incisor, int threads) {
   axis.normalize();
   // Closing lifts the incisors.
-  if ((rotate_about(incisor, Eigen::AngleAxisd(0.01, axis).toRotationMatrix(), pivot) - incisor).y() < 0)
+  if ((rotate_about(incisor, Eigen::AngleAxisd(0.01, axis).toRotationMatrix(), pivot) - incisor)
+          .y() < 0)
     axis = -axis;
   const TriangleBvh lb(lower.V, lower.F), ub(upper.V, upper.F);
-  auto rot = [&](double deg) { return Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix(); };
-  auto gap = [&](double deg) { return clearance(lower_pts, lb, upper, ub, rot(deg), pivot, threads); };
+  auto rot = [&](double deg) {
+    return Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix();
+  };
+  auto gap = [&](double deg) {
+    return clearance(lower_pts, lb, upper, ub, rot(deg), pivot, threads);
+  };
   double lo = -3.0, g_lo = gap(lo);
-  SCULPTOR_CHECK(g_lo > kBiteTargetMm, NumericalError,
-                 "build_mandible_template: the teeth touch even with the bite opened 3 deg ({:.2f} mm)", g_lo);
+  SCULPTOR_CHECK(
+      g_lo > kBiteTargetMm, NumericalError,
+      "build_mandible_template: the teeth touch even with the bite opened 3 deg ({:.2f} mm)", g_lo);
   double hi = lo;
   for (;;) {
     hi = lo + kBiteStepDeg;
-    SCULPTOR_CHECK(hi <= kBiteMaxDeg, NumericalError,
-                   "build_mandible_template: the lower teeth never reach the upper teeth within {} deg",
-                   kBiteMaxDeg);
+    SCULPTOR_CHECK(
+        hi <= kBiteMaxDeg, NumericalError,
+        "build_mandible_template: the lower teeth never reach the upper teeth within {} deg",
+        kBiteMaxDeg);
     if (gap(hi) <= kBiteTargetMm) break;
     lo = hi;
   }
@@ -221,37 +235,37 @@ Bite close_bite(const TriMesh& lower, const Eigen::MatrixX3d& lower_pts, const T
   return b;
 }
 
-// Top of each ramus: the highest bone vertex on side s behind the dentition.
+// Upper ramus landmarks on the bone (vertices 0..nb-1) near the graft's carried ones `co`, `cr`:
+// condylion = the highest bone vertex within kNearMm (in X-Z) of co, coronoid tip = the same
+// about cr, sigmoid notch = the lowest of the top rim between them (1 mm bins along Z, the
+// highest vertex of each on that side).
 struct Ramus {
   int condylion = -1, coronoid = -1, notch = -1;
 };
-Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
+Ramus ramus_landmarks(const TriMesh& m, int nb, const Vector3d& co, const Vector3d& cr) {
+  constexpr double kNearMm = 6.0;
+  const double side = co.x() > 0 ? 1.0 : -1.0;
   Ramus r;
-  double ymax = -1e9;
-  for (int i = 0; i < nb; ++i)
-    if (side * m.V(i, 0) > 15 && m.V(i, 2) < z_front) ymax = std::max(ymax, m.V(i, 1));
-  // The top region: within 4 mm of the highest point; its sagittal extent.
-  double z0 = 1e9, z1 = -1e9;
-  for (int i = 0; i < nb; ++i)
-    if (side * m.V(i, 0) > 15 && m.V(i, 2) < z_front && m.V(i, 1) > ymax - 4)
-      z0 = std::min(z0, m.V(i, 2)), z1 = std::max(z1, m.V(i, 2));
-  // Condylion: the posterior-top corner (the back 15 %); coronoid tip: the front 35 %.
-  const double back = z0 + 0.15 * (z1 - z0), front = z1 - 0.35 * (z1 - z0);
   for (int i = 0; i < nb; ++i) {
-    if (side * m.V(i, 0) <= 15 || m.V(i, 2) >= z_front || m.V(i, 1) < ymax - 4) continue;
-    if (m.V(i, 2) <= back && (r.condylion < 0 || m.V(i, 1) > m.V(r.condylion, 1))) r.condylion = i;
-    if (m.V(i, 2) >= front && (r.coronoid < 0 || m.V(i, 1) > m.V(r.coronoid, 1))) r.coronoid = i;
+    const Eigen::Vector2d xz(m.V(i, 0), m.V(i, 2));
+    if ((xz - Eigen::Vector2d(co.x(), co.z())).norm() <= kNearMm &&
+        (r.condylion < 0 || m.V(i, 1) > m.V(r.condylion, 1)))
+      r.condylion = i;
+    if ((xz - Eigen::Vector2d(cr.x(), cr.z())).norm() <= kNearMm &&
+        (r.coronoid < 0 || m.V(i, 1) > m.V(r.coronoid, 1)))
+      r.coronoid = i;
   }
   SCULPTOR_CHECK(r.condylion >= 0 && r.coronoid >= 0, NumericalError,
-                 "build_mandible_template: no ramus top found on the {} side", side > 0 ? "left" : "right");
-  // Notch: along the top rim between them (1 mm bins, the highest vertex of each), the lowest.
+                 "build_mandible_template: no condyle or coronoid on the {} side",
+                 side > 0 ? "left" : "right");
   const double za = m.V(r.condylion, 2), zb = m.V(r.coronoid, 2);
   const int bins = std::max(1, static_cast<int>(std::floor(zb - za)));
   std::vector<int> top(static_cast<std::size_t>(bins), -1);
+  const double y_low = std::min(m.V(r.condylion, 1), m.V(r.coronoid, 1)) - 25.0;
   for (int i = 0; i < nb; ++i) {
-    if (side * m.V(i, 0) <= 15 || m.V(i, 1) < ymax - 15) continue;
+    if (side * m.V(i, 0) <= 15 || m.V(i, 1) < y_low) continue;
     const double z = m.V(i, 2);
-    if (z < za || z >= zb) continue;
+    if (z <= za || z >= zb) continue;
     const int b = std::min(bins - 1, static_cast<int>((z - za) / (zb - za) * bins));
     int& t = top[static_cast<std::size_t>(b)];
     if (t < 0 || m.V(i, 1) > m.V(t, 1)) t = i;
@@ -262,10 +276,252 @@ Ramus ramus_tops(const TriMesh& m, int nb, double side, double z_front) {
   return r;
 }
 
+// ---- The graft: the procedural mean's upper rami onto dynjaw's cut rami. --------------------
+// dynjaw's rami end in a ragged cut at about 51-52 mm (model Y, jaw.obj's own frame). The
+// procedural mean mandible (anatomy::generate_subject, default parameters) is aligned onto the
+// part both have (a similarity on 4 extremal points, then trimmed ICP with scale of its bone
+// below the cut), then bent by a thin-plate warp that takes its ramus walls just below the cut
+// onto dynjaw's, so that its upper ramus (condyle, notch, coronoid) continues the real one.
+constexpr double kCutBelowTopMm = 5.0;  // the graft starts this far below each ramus's top
+constexpr double kBlendMm = 6.0;        // jaw.obj turns into the graft over this band below the cut
+constexpr double kWarpBandMm = 12.0;    // the warp's centres: ramus walls this far below the cut
+constexpr double kGraftThickenMm = 0.3;  // the procedural sheets are at least 2x this thick
+constexpr double kRamusSideMm = 15.0;    // |X| beyond this, behind the teeth: the rami
+constexpr double kWarpSpacingMm = 3.0;   // the warp's centres at least this far apart
+
+struct Graft {
+  TriMesh bone;              // the procedural bone, aligned and warped (jaw.obj's frame)
+  double cut_y[2] = {0, 0};  // left, right: the cut height (jaw.obj's frame)
+  Vector3d condylion[2], coronoid[2], notch[2];  // the procedural landmarks, carried
+  double scale = 1, icp_rms_mm = 0, warp_rms_mm = 0, rim_gap_mean_mm = 0, rim_gap_max_mm = 0;
+};
+
+int side_of(double x) {
+  return x > 0 ? 0 : 1;
+}  // 0 = left (+X), 1 = right
+
+Graft graft_procedural_rami(const TriMesh& jaw, double z_front_of_rami, int threads) {
+  Graft gr;
+  anatomy::AnatomyOptions ao;
+  ao.threads = threads;
+  const anatomy::Subject mean = anatomy::generate_subject(anatomy::AnatomyParams{}, ao);
+  auto landmark = [&](const std::string& name) {
+    for (const auto& l : mean.skeletal)
+      if (l.name == name && l.part == Part::Mandible) return l.vertex;
+    SCULPTOR_CHECK(false, NumericalError, "build_mandible_template: the procedural mean has no {}",
+                   name);
+    return -1;
+  };
+  // Its bone: the component of menton.
+  const std::vector<int> root =
+      vertex_component_roots(mean.mandible.F, mean.mandible.num_vertices());
+  const int bone_root = root[static_cast<std::size_t>(landmark("menton"))];
+  std::vector<int> bone_faces;
+  for (int f = 0; f < mean.mandible.num_faces(); ++f)
+    if (root[static_cast<std::size_t>(mean.mandible.F(f, 0))] == bone_root) bone_faces.push_back(f);
+  TriMesh bone = submesh(mean.mandible, bone_faces);
+  // Landmarks carried as points (submesh renumbers the vertices).
+  const char* sides[2] = {"_left", "_right"};
+  Eigen::MatrixX3d marks(6, 3);
+  for (int s = 0; s < 2; ++s) {
+    marks.row(3 * s) = mean.mandible.V.row(landmark(std::string("condylion") + sides[s]));
+    marks.row(3 * s + 1) = mean.mandible.V.row(landmark(std::string("coronoid_tip") + sides[s]));
+    marks.row(3 * s + 2) = mean.mandible.V.row(landmark(std::string("sigmoid_notch") + sides[s]));
+  }
+
+  // Cut heights: each ramus's top minus kCutBelowTopMm.
+  for (int s = 0; s < 2; ++s) {
+    double top = -1e9;
+    for (int i = 0; i < jaw.num_vertices(); ++i)
+      if (side_of(jaw.V(i, 0)) == s && std::abs(jaw.V(i, 0)) > kRamusSideMm &&
+          jaw.V(i, 2) < z_front_of_rami)
+        top = std::max(top, jaw.V(i, 1));
+    gr.cut_y[s] = top - kCutBelowTopMm;
+  }
+  auto below_cut = [&](const Vector3d& p, double margin) {
+    return p.y() < gr.cut_y[side_of(p.x())] - margin;
+  };
+
+  // 1. Similarity on extremal points both meshes have: menton (lowest midline point in front),
+  // pogonion (most anterior midline point) and the two gonial corners (extremal along (0,-1,-1)).
+  auto extremal = [](const Eigen::MatrixX3d& V) {
+    Eigen::MatrixX3d e(4, 3);
+    int me = -1, pg = -1, go[2] = {-1, -1};
+    for (int i = 0; i < V.rows(); ++i) {
+      if (std::abs(V(i, 0)) < 2.5 && (me < 0 || V(i, 1) < V(me, 1))) me = i;
+      if (std::abs(V(i, 0)) > 20) {
+        int& g = go[side_of(V(i, 0))];
+        if (g < 0 || -V(i, 1) - V(i, 2) > -V(g, 1) - V(g, 2)) g = i;
+      }
+    }
+    SCULPTOR_CHECK(me >= 0 && go[0] >= 0 && go[1] >= 0, NumericalError,
+                   "build_mandible_template: no menton or gonial corner for the graft");
+    for (int i = 0; i < V.rows(); ++i)  // below the teeth (the jaw's incisors lean forward)
+      if (std::abs(V(i, 0)) < 2.5 && V(i, 1) < V(me, 1) + 15 && (pg < 0 || V(i, 2) > V(pg, 2)))
+        pg = i;
+    e.row(0) = V.row(me), e.row(1) = V.row(pg), e.row(2) = V.row(go[0]), e.row(3) = V.row(go[1]);
+    return e;
+  };
+  const Eigen::MatrixX3d ej = extremal(jaw.V), ep = extremal(bone.V);
+  Eigen::MatrixX3d condyles[2];
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::VectorXi& ids = s == 0 ? mean.condyle_left : mean.condyle_right;
+    condyles[s].resize(ids.size(), 3);
+    for (Eigen::Index k = 0; k < ids.size(); ++k) condyles[s].row(k) = mean.mandible.V.row(ids(k));
+  }
+  ProcrustesOptions po;
+  po.with_scale = true;
+  SimilarityTransform T = procrustes(ep, ej, {}, po);
+
+  // 2. Trimmed ICP (with scale): bone vertices below the cut onto jaw.obj; the rami count
+  // double, the closest 85 % of the pairs are kept.
+  const TriangleBvh jb(jaw.V, jaw.F);
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::MatrixX3d P = T.apply(bone.V);
+    std::vector<int> ids;
+    for (int i = 0; i < P.rows(); ++i)
+      if (below_cut(P.row(i).transpose(), 1.0)) ids.push_back(i);
+    const int n = static_cast<int>(ids.size());
+    Eigen::MatrixX3d src(n, 3), dst(n, 3);
+    std::vector<double> d(static_cast<std::size_t>(n));
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (int k = 0; k < n; ++k) {
+      const Vector3d p = P.row(ids[static_cast<std::size_t>(k)]).transpose();
+      const auto c = jb.closest_point(p);
+      src.row(k) = bone.V.row(ids[static_cast<std::size_t>(k)]);
+      dst.row(k) = c.point.transpose();
+      d[static_cast<std::size_t>(k)] = c.distance;
+    }
+    std::vector<double> sorted = d;
+    const std::size_t q = static_cast<std::size_t>(0.85 * n);
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(q), sorted.end());
+    const double keep = sorted[q];
+    Eigen::VectorXd w(n);
+    double ss = 0, ws = 0;
+    for (int k = 0; k < n; ++k) {
+      const bool ramus = std::abs(dst(k, 0)) > kRamusSideMm && dst(k, 2) < z_front_of_rami;
+      w(k) = d[static_cast<std::size_t>(k)] <= keep ? (ramus ? 2.0 : 1.0) : 0.0;
+      ss += w(k) * d[static_cast<std::size_t>(k)] * d[static_cast<std::size_t>(k)], ws += w(k);
+    }
+    gr.icp_rms_mm = std::sqrt(ss / std::max(ws, 1e-12));
+    const SimilarityTransform Tn = procrustes(src, dst, w, po);
+    const double moved = (Tn.apply(bone.V) - P).cwiseAbs().maxCoeff();
+    T = Tn;
+    if (moved < 1e-3) break;
+  }
+  gr.scale = T.s;
+  bone.V = T.apply(bone.V);
+  marks = T.apply(marks);
+  for (auto& cs : condyles) cs = T.apply(cs);
+
+  // The rim: jaw.obj's vertices at the cut, to the graft's surface.
+  auto rim_gap = [&](const TriMesh& graft_bone, double* mean_mm, double* max_mm) {
+    const TriangleBvh bb(graft_bone.V, graft_bone.F);
+    double sum = 0, mx = 0;
+    int n = 0;
+    for (int i = 0; i < jaw.num_vertices(); ++i) {
+      const Vector3d p = jaw.V.row(i).transpose();
+      if (std::abs(p.x()) < kRamusSideMm || p.z() > z_front_of_rami ||
+          std::abs(p.y() - gr.cut_y[side_of(p.x())]) > 1.0)
+        continue;
+      const double d = bb.closest_point(p).distance;
+      sum += d, mx = std::max(mx, d), ++n;
+    }
+    *mean_mm = n ? sum / n : 0;
+    *max_mm = mx;
+  };
+  {
+    double a = 0, b = 0;
+    rim_gap(bone, &a, &b);
+    spdlog::info("mandible graft: rim to graft before the warp: mean {:.2f} max {:.2f} mm", a, b);
+  }
+  // 3. Thin-plate warp, on correspondences between the two ramus walls in the band below the
+  // cut (not jaw.obj's ragged top), both ways: graft vertex -> closest jaw.obj point, and the
+  // closest graft point -> jaw.obj vertex (the real ramus is broader: its anterior border
+  // pulls the graft's forward); the condylar heads are held (zero moves), so the warp bends the
+  // ramus between the cut rim and the condyle. Centres kWarpSpacingMm apart.
+  {
+    std::vector<Vector3d> c, dsp;
+    auto add_centre = [&](const Vector3d& p, const Vector3d& d) {
+      for (const Vector3d& q : c)
+        if ((q - p).squaredNorm() < kWarpSpacingMm * kWarpSpacingMm) return;
+      c.push_back(p), dsp.push_back(d);
+    };
+    for (int s = 0; s < 2; ++s)
+      for (int k = 0; k < condyles[s].rows(); ++k)
+        add_centre(condyles[s].row(k).transpose(), Vector3d::Zero());
+    const std::size_t n_held = c.size();
+    auto in_band = [&](const Vector3d& p) {
+      const int s = side_of(p.x());
+      return std::abs(p.x()) >= kRamusSideMm && p.z() <= z_front_of_rami && p.y() <= gr.cut_y[s] &&
+             p.y() >= gr.cut_y[s] - kWarpBandMm;
+    };
+    const Eigen::MatrixX3d N = per_vertex_normals(jaw.V, jaw.F);
+    const TriangleBvh bb(bone.V, bone.F);
+    for (int i = 0; i < jaw.num_vertices(); ++i) {
+      const Vector3d p = jaw.V.row(i).transpose();
+      if (!in_band(p) || std::abs(N(i, 1)) > 0.7) continue;
+      const auto cp = bb.closest_point(p);
+      add_centre(cp.point, p - cp.point);
+    }
+    for (int i = 0; i < bone.num_vertices(); ++i) {
+      const Vector3d p = bone.V.row(i).transpose();
+      if (!in_band(p)) continue;
+      const auto cp = jb.closest_point(p, 4.0);
+      if (cp.face < 0) continue;
+      const Vector3d n =
+          (N.row(jaw.F(cp.face, 0)) + N.row(jaw.F(cp.face, 1)) + N.row(jaw.F(cp.face, 2)))
+              .transpose();
+      if (std::abs(n.normalized().y()) > 0.7) continue;
+      add_centre(p, cp.point - p);
+    }
+    spdlog::info("mandible graft: {} warp centres, {} held on the condyles", c.size(), n_held);
+    SCULPTOR_CHECK(c.size() >= 20, NumericalError,
+                   "build_mandible_template: only {} ramus points below the cut for the graft warp",
+                   c.size());
+    Eigen::MatrixX3d C(static_cast<Eigen::Index>(c.size()), 3), D(C.rows(), 3);
+    double ss = 0;
+    for (std::size_t k = 0; k < c.size(); ++k) {
+      C.row(static_cast<Eigen::Index>(k)) = c[k].transpose(),
+      D.row(static_cast<Eigen::Index>(k)) = dsp[k].transpose();
+      ss += dsp[k].squaredNorm();
+    }
+    RbfWarpOptions wo;  // interpolating (the thin plate's kernel r takes no positive ridge)
+    wo.threads = threads;
+    const RbfWarp w = fit_rbf_warp(C, D, wo);
+    bone.V += w.displacements(bone.V);
+    marks += w.displacements(marks);
+    const Eigen::MatrixX3d res = C + w.displacements(C);
+    double rs = 0, r0 = 0;
+    const auto nh = static_cast<Eigen::Index>(n_held);
+    for (Eigen::Index k = nh; k < C.rows(); ++k) {
+      const double d = jb.closest_point(res.row(k).transpose()).distance;
+      rs += d * d, r0 += D.row(k).squaredNorm();
+    }
+    gr.warp_rms_mm = std::sqrt(rs / static_cast<double>(C.rows() - nh));
+    spdlog::info(
+        "mandible graft: warp moves {:.2f} mm rms; the centres to jaw.obj after it {:.2f} mm rms",
+        std::sqrt(r0 / static_cast<double>(C.rows() - nh)), gr.warp_rms_mm);
+  }
+  rim_gap(bone, &gr.rim_gap_mean_mm, &gr.rim_gap_max_mm);
+  for (int s = 0; s < 2; ++s) {
+    gr.condylion[s] = marks.row(3 * s).transpose();
+    gr.coronoid[s] = marks.row(3 * s + 1).transpose();
+    gr.notch[s] = marks.row(3 * s + 2).transpose();
+  }
+  gr.bone = std::move(bone);
+  spdlog::info(
+      "mandible graft: cut at {:.1f} / {:.1f} mm, scale {:.3f}, ICP rms {:.2f} mm, rim to graft "
+      "mean {:.2f} max {:.2f} mm",
+      gr.cut_y[0], gr.cut_y[1], gr.scale, gr.icp_rms_mm, gr.rim_gap_mean_mm, gr.rim_gap_max_mm);
+  return gr;
+}
+
 }  // namespace
 
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
-                                              const BoneTemplateOptions& options, MandibleBuildInfo* info) {
+                                              const BoneTemplateOptions& options,
+                                              MandibleBuildInfo* info) {
   SCULPTOR_CHECK(options.voxel_mm > 0.1 && options.voxel_mm <= 2.0, InvalidArgument,
                  "BoneTemplateOptions::voxel_mm must be in (0.1, 2] mm (got {})", options.voxel_mm);
   const int threads = thread_count(options.threads);
@@ -275,40 +531,104 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   TriMesh jaw = read_in_model_axes(dynjaw_dir / "jaw.obj");
   repair_mesh(jaw);
   SCULPTOR_CHECK(open_or_nonmanifold_edges(jaw.F) == 0 && signed_volume(jaw) > 0, FormatError,
-                 "build_mandible_template: {} is not closed after repair", (dynjaw_dir / "jaw.obj").string());
+                 "build_mandible_template: {} is not closed after repair",
+                 (dynjaw_dir / "jaw.obj").string());
   const TriMesh upper = upper_teeth(read_in_model_axes(dynjaw_dir / "maxilla.obj"));
   const double z_front_of_rami = upper.V.col(2).minCoeff();  // the rami lie behind the upper arch
 
-  // Condyle axis and the first closing of the bite (all of the jaw's top against the teeth).
-  const Ramus rl0 = ramus_tops(jaw, jaw.num_vertices(), 1, z_front_of_rami);
-  const Ramus rr0 = ramus_tops(jaw, jaw.num_vertices(), -1, z_front_of_rami);
-  const Vector3d col0 = jaw.V.row(rl0.condylion), cor0 = jaw.V.row(rr0.condylion);
-  const Vector3d pivot = 0.5 * (col0 + cor0), axis = col0 - cor0;
+  // The graft of the procedural mean's upper rami (the condyles) onto the cut rami, and the
+  // condyle axis through its condyle tops.
+  Graft graft = graft_procedural_rami(jaw, z_front_of_rami, threads);
+  const Vector3d pivot = 0.5 * (graft.condylion[0] + graft.condylion[1]);
+  const Vector3d axis = graft.condylion[0] - graft.condylion[1];
   Eigen::Index incisor_id = 0;
   jaw.V.col(2).maxCoeff(&incisor_id);
   const Vector3d incisor = jaw.V.row(incisor_id);
   std::vector<int> top_ids;
   for (int i = 0; i < jaw.num_vertices(); ++i)
-    if (jaw.V(i, 1) > upper.V.col(1).minCoeff() - 12 && jaw.V(i, 2) > z_front_of_rami - 8) top_ids.push_back(i);
+    if (jaw.V(i, 1) > upper.V.col(1).minCoeff() - 12 && jaw.V(i, 2) > z_front_of_rami - 8)
+      top_ids.push_back(i);
   Eigen::MatrixX3d top_pts(static_cast<Eigen::Index>(top_ids.size()), 3);
-  for (std::size_t i = 0; i < top_ids.size(); ++i) top_pts.row(static_cast<Eigen::Index>(i)) = jaw.V.row(top_ids[i]);
+  for (std::size_t i = 0; i < top_ids.size(); ++i)
+    top_pts.row(static_cast<Eigen::Index>(i)) = jaw.V.row(top_ids[i]);
   const Bite bite1 = close_bite(jaw, top_pts, upper, pivot, axis, incisor, threads);
   for (int i = 0; i < jaw.num_vertices(); ++i)
     jaw.V.row(i) = rotate_about(jaw.V.row(i).transpose(), bite1.R, pivot).transpose();
+  for (int i = 0; i < graft.bone.num_vertices(); ++i)
+    graft.bone.V.row(i) = rotate_about(graft.bone.V.row(i).transpose(), bite1.R, pivot).transpose();
+  for (int s = 0; s < 2; ++s)
+    for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]})
+      *q = rotate_about(*q, bite1.R, pivot);
 
   // 2. Voxels: the jaw's and the upper teeth's coverage on one grid.
   Vector3d lo = jaw.V.colwise().minCoeff(), hi = jaw.V.colwise().maxCoeff();
+  lo = lo.cwiseMin(graft.bone.V.colwise().minCoeff().transpose());
+  hi = hi.cwiseMax(graft.bone.V.colwise().maxCoeff().transpose());
   hi.y() = std::max(hi.y(), upper.V.col(1).maxCoeff());
   const int pad = 4;
   VolumeF grid;
   grid.spacing_mm = Vector3d::Constant(h);
   grid.origin_mm = lo - Vector3d::Constant(pad * h);
-  for (int a = 0; a < 3; ++a) grid.dims(a) = static_cast<int>(std::ceil((hi(a) - lo(a)) / h)) + 2 * pad + 1;
+  for (int a = 0; a < 3; ++a)
+    grid.dims(a) = static_cast<int>(std::ceil((hi(a) - lo(a)) / h)) + 2 * pad + 1;
   VoxelizeOptions vo;
   vo.threads = threads;
-  const VolumeF cov = voxel_coverage(jaw, grid, vo);
+  VolumeF cov = voxel_coverage(jaw, grid, vo);
   const VolumeF ucov = voxel_coverage(upper, grid, vo);
   const Grid g{grid.dims};
+  // The union: jaw.obj below each cut less kBlendMm, the graft above the cut (its sheets
+  // thickened to 2 kGraftThickenMm), and between them the two signed distances blended (a
+  // smoothstep in height), so one cross-section turns into the other; then closed by one voxel.
+  {
+    const VolumeF gcov = voxel_coverage(graft.bone, grid, vo);
+    const TriangleBvh gb(graft.bone.V, graft.bone.F), jb(jaw.V, jaw.F);
+    const Eigen::Matrix3d R1t = bite1.R.transpose();
+    constexpr double kFar = 3.0;
+    auto sdist = [&](const TriangleBvh& b, const Vector3d& w) {
+      const auto c = b.closest_point(w, kFar);
+      const double d = c.face >= 0 ? c.distance : kFar;
+      return b.inside(w) ? -d : d;
+    };
+    std::vector<std::uint8_t> zone(g.n(), 0), mask(g.n(), 0);
+#pragma omp parallel for num_threads(threads) schedule(dynamic)
+    for (int k = 0; k < g.dims.z(); ++k)
+      for (int j = 0; j < g.dims.y(); ++j)
+        for (int i = 0; i < g.dims.x(); ++i) {
+          const std::size_t p = g.idx(i, j, k);
+          const Vector3d w = grid.world(i, j, k),
+                         q = rotate_about(w, R1t, pivot);  // jaw.obj's frame
+          if (std::abs(q.x()) < kRamusSideMm) continue;
+          const double cut = graft.cut_y[side_of(q.x())];
+          const bool behind = q.z() < z_front_of_rami;
+          if (behind && q.y() > cut - kBlendMm && q.y() <= cut) {
+            const double t = std::clamp((q.y() - (cut - kBlendMm)) / kBlendMm, 0.0, 1.0);
+            const double st = t * t * (3 - 2 * t);
+            const double d = (1 - st) * sdist(jb, w) + st * (sdist(gb, w) - kGraftThickenMm);
+            cov.voxels[p] = static_cast<float>(std::clamp(0.5 - d / h, 0.0, 1.0));
+            zone[p] = 1;
+            continue;
+          }
+          if (q.y() > cut && behind) cov.voxels[p] = 0.0f;  // jaw.obj's ragged top
+          if (!((q.y() > cut && behind) || q.y() > cut + 2.0)) continue;
+          zone[p] = 1;
+          float f = gcov.voxels[p];
+          if (f < 1.0f) {
+            const auto c = gb.closest_point(w, kGraftThickenMm + h);
+            if (c.face >= 0)
+              f = std::max(f, static_cast<float>(
+                                  std::clamp(0.5 + (kGraftThickenMm - c.distance) / h, 0.0, 1.0)));
+          }
+          cov.voxels[p] = std::max(cov.voxels[p], f);
+        }
+    for (std::size_t p = 0; p < g.n(); ++p) mask[p] = cov.voxels[p] >= 0.5f;
+    std::vector<std::uint8_t> closed = mask;
+    volume::detail::morph(g, closed, 1, true);
+    volume::detail::morph(g, closed, 1, false);
+    int filled = 0;
+    for (std::size_t p = 0; p < g.n(); ++p)
+      if (closed[p] && !mask[p] && zone[p]) cov.voxels[p] = 1.0f, ++filled;
+    spdlog::info("mandible graft: {} voxels filled by the closing", filled);
+  }
   const int nx = g.dims.x(), ny = g.dims.y(), nz = g.dims.z();
   auto col_idx = [&](int i, int k) { return static_cast<std::size_t>(k) * nx + i; };
   const std::size_t ncol = static_cast<std::size_t>(nx) * nz;
@@ -359,7 +679,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         }
       const double z = grid.world(i, 0, k).z();
       const double t = std::clamp((z - z_back) / (z_frontmost - z_back), 0.0, 1.0);
-      const double depth = kCervicalDepthBackMm + t * (kCervicalDepthFrontMm - kCervicalDepthBackMm);
+      const double depth =
+          kCervicalDepthBackMm + t * (kCervicalDepthFrontMm - kCervicalDepthBackMm);
       cervical[col_idx(i, k)] = grid.world(0, best, 0).y() - depth;
     }
   // Labels: 0 outside, 1 bone, 2 crown.
@@ -393,7 +714,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       for (std::size_t p = 0; p < g.n(); ++p)
         if (labels[p]) comps[static_cast<std::size_t>(labels[p] - 1)].voxels.push_back(p);
       for (auto& c : comps)
-        if (c.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(c.voxels), 0});
+        if (c.voxels.size() >= static_cast<std::size_t>(kSeedVoxels))
+          queue.push_back({std::move(c.voxels), 0});
     }
     while (!queue.empty()) {
       Piece c = std::move(queue.back());
@@ -420,17 +742,20 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         std::vector<std::size_t> sizes;
         const int n = volume::detail::label_components(sg, er, 1, labels, sizes);
         int big = 0;
-        for (int l = 1; l <= n; ++l) big += sizes[static_cast<std::size_t>(l)] >= static_cast<std::size_t>(kSeedVoxels);
+        for (int l = 1; l <= n; ++l)
+          big += sizes[static_cast<std::size_t>(l)] >= static_cast<std::size_t>(kSeedVoxels);
         if (big == 0) break;
         if (big < 2) continue;
         std::vector<Piece> parts(static_cast<std::size_t>(n));
         for (std::size_t q = 0; q < sg.n(); ++q) {
           if (!labels[q]) continue;
           const Eigen::Vector3i v = sg.ijk(q) + blo;
-          parts[static_cast<std::size_t>(labels[q] - 1)].voxels.push_back(g.idx(v.x(), v.y(), v.z()));
+          parts[static_cast<std::size_t>(labels[q] - 1)].voxels.push_back(
+              g.idx(v.x(), v.y(), v.z()));
         }
         for (auto& pp : parts)
-          if (pp.voxels.size() >= static_cast<std::size_t>(kSeedVoxels)) queue.push_back({std::move(pp.voxels), r});
+          if (pp.voxels.size() >= static_cast<std::size_t>(kSeedVoxels))
+            queue.push_back({std::move(pp.voxels), r});
         split = true;
       }
       if (!split) seeds.push_back(std::move(c));
@@ -451,9 +776,31 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     // Crown voxels no seed reached stay bone; teeth below kMinCrownMm3 go back to the bone too.
     std::vector<std::size_t> vol(static_cast<std::size_t>(best_count) + 1, 0);
     for (std::size_t p = 0; p < g.n(); ++p) vol[static_cast<std::size_t>(tooth[p])]++;
+    // A crown in occlusion reaches the upper teeth (0-3.5 mm below them measured); a piece whose
+    // top stays more than kMaxBelowUpperMm below them is the lingual alveolar crest behind the
+    // incisors, which rises above the cervical line there (6.5 mm measured): bone too.
+    std::vector<double> reach(static_cast<std::size_t>(best_count) + 1, 1e9);
+    for (int k = 0; k < nz; ++k)
+      for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+          const int c = tooth[g.idx(i, j, k)];
+          if (c > 0 && occl_near[col_idx(i, k)] >= 0)
+            reach[static_cast<std::size_t>(c)] =
+                std::min(reach[static_cast<std::size_t>(c)], h * (occl_near[col_idx(i, k)] - j));
+        }
     std::vector<int> renum(static_cast<std::size_t>(best_count) + 1, 0);
-    for (int c = 1; c <= best_count; ++c)
-      if (static_cast<double>(vol[static_cast<std::size_t>(c)]) * voxel_mm3 >= kMinCrownMm3) renum[c] = ++n_teeth;
+    int lingual = 0;
+    for (int c = 1; c <= best_count; ++c) {
+      const auto cu = static_cast<std::size_t>(c);
+      if (static_cast<double>(vol[cu]) * voxel_mm3 < kMinCrownMm3) continue;
+      if (reach[cu] > kMaxBelowUpperMm) {
+        ++lingual;
+        continue;
+      }
+      renum[cu] = ++n_teeth;
+    }
+    if (lingual > 0)
+      spdlog::info("mandible template: {} piece(s) below the occlusion left in the bone", lingual);
     for (std::size_t p = 0; p < g.n(); ++p) tooth[p] = renum[static_cast<std::size_t>(tooth[p])];
   }
   // Gaps of one voxel between a crown and the bone, and between two crowns.
@@ -465,7 +812,11 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
       for (int i = 1; i < nx - 1; ++i) {
         const std::size_t p = g.idx(i, j, k);
         if (!tooth[p]) continue;
-        const std::size_t nb[6] = {p - 1, p + 1, p - nx, p + nx, p - static_cast<std::size_t>(nx) * ny,
+        const std::size_t nb[6] = {p - 1,
+                                   p + 1,
+                                   p - nx,
+                                   p + nx,
+                                   p - static_cast<std::size_t>(nx) * ny,
                                    p + static_cast<std::size_t>(nx) * ny};
         for (std::size_t q : nb)
           if (bone[q] || (tooth[q] && tooth[q] < tooth[p])) {
@@ -515,16 +866,24 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
                                   rotate_about(incisor, bite1.R, pivot), threads);
     for (int i = 0; i < out.num_vertices(); ++i)
       out.V.row(i) = rotate_about(out.V.row(i).transpose(), bite2.R, pivot).transpose();
-    spdlog::info("mandible template: bite closed by {:.3f} deg about the condyle axis ({:.3f} + {:.3f}; "
-                 "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
-                 bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
-                 crowns.size(), nb, out.num_vertices() - nb);
+    for (int s = 0; s < 2; ++s)
+      for (Vector3d* q : {&graft.condylion[s], &graft.coronoid[s], &graft.notch[s]})
+        *q = rotate_about(*q, bite2.R, pivot);
+    spdlog::info(
+        "mandible template: bite closed by {:.3f} deg about the condyle axis ({:.3f} + {:.3f}; "
+        "clearance {:.3f} mm), {} crowns, {} bone + {} crown vertices",
+        bite1.angle_deg + bite2.angle_deg, bite1.angle_deg, bite2.angle_deg, bite2.clearance_mm,
+        crowns.size(), nb, out.num_vertices() - nb);
     if (info != nullptr) {
       info->bite_angle_deg = bite1.angle_deg + bite2.angle_deg;
       info->rotation = bite2.R * bite1.R;
       info->pivot = pivot;
       info->bite_clearance_mm = bite2.clearance_mm;
       info->crowns = static_cast<int>(crowns.size());
+      for (int s = 0; s < 2; ++s) info->graft_cut_y_mm[s] = graft.cut_y[s];
+      info->graft_scale = graft.scale;
+      info->graft_rim_gap_mean_mm = graft.rim_gap_mean_mm;
+      info->graft_rim_gap_max_mm = graft.rim_gap_max_mm;
     }
   }
 
@@ -565,7 +924,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     std::vector<int> front(static_cast<std::size_t>(bins), -1);
     for (int i = 0; i < nb; ++i) {
       if (!midline(i) || m.V(i, 1) <= a.y() || m.V(i, 1) >= b.y()) continue;
-      const int k = std::min(bins - 1, static_cast<int>((m.V(i, 1) - a.y()) / (b.y() - a.y()) * bins));
+      const int k =
+          std::min(bins - 1, static_cast<int>((m.V(i, 1) - a.y()) / (b.y() - a.y()) * bins));
       int& f = front[static_cast<std::size_t>(k)];
       if (f < 0 || m.V(i, 2) > m.V(f, 2)) f = i;
     }
@@ -579,8 +939,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     if (bp < 0) bp = pg;
   }
   // Ramus tops, gonion.
-  const double z_rami = m.V.bottomRows(m.num_vertices() - nb).col(2).minCoeff();
-  const Ramus rl = ramus_tops(m, nb, 1, z_rami), rr = ramus_tops(m, nb, -1, z_rami);
+  const Ramus rl = ramus_landmarks(m, nb, graft.condylion[0], graft.coronoid[0]);
+  const Ramus rr = ramus_landmarks(m, nb, graft.condylion[1], graft.coronoid[1]);
   auto gonion = [&](double side, int co) {
     // Ramus tangent: from condylion, the posterior-border point leaning back the most; lower-border
     // tangent: from menton, the posterior lower-border point lying lowest in angle.
@@ -599,7 +959,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
         if (s < best_l) best_l = s, tl = i;
       }
     }
-    SCULPTOR_CHECK(tr >= 0 && tl >= 0, NumericalError, "build_mandible_template: no gonial angle found");
+    SCULPTOR_CHECK(tr >= 0 && tl >= 0, NumericalError,
+                   "build_mandible_template: no gonial angle found");
     // Intersection of the two lines in the sagittal (Z, Y) plane.
     const Eigen::Vector2d p1(c.z(), c.y()), d1 = Eigen::Vector2d(m.V(tr, 2), m.V(tr, 1)) - p1;
     const Eigen::Vector2d p2(e.z(), e.y()), d2 = Eigen::Vector2d(m.V(tl, 2), m.V(tl, 1)) - p2;
@@ -611,7 +972,8 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
     double bd = 1e18;
     for (int i = 0; i < nb; ++i) {
       if (side * m.V(i, 0) < 20) continue;
-      const double d = (Eigen::Vector2d(m.V(i, 2), m.V(i, 1)) - x).squaredNorm() - 1e-3 * side * m.V(i, 0);
+      const double d =
+          (Eigen::Vector2d(m.V(i, 2), m.V(i, 1)) - x).squaredNorm() - 1e-3 * side * m.V(i, 0);
       if (d < bd) bd = d, go = i;
     }
     return go;
@@ -622,13 +984,15 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   int gn = -1;
   {
     const Vector3d go_mid = 0.5 * (P(gol) + P(gor));
-    const Eigen::Vector2d mp = Eigen::Vector2d(P(me).z() - go_mid.z(), P(me).y() - go_mid.y()).normalized();
+    const Eigen::Vector2d mp =
+        Eigen::Vector2d(P(me).z() - go_mid.z(), P(me).y() - go_mid.y()).normalized();
     Eigen::Vector2d down(mp.y(), -mp.x());  // mandibular plane normal, pointing down
     if (down.y() > 0) down = -down;
     const Eigen::Vector2d dir = (down + Eigen::Vector2d(1, 0)).normalized();  // (Z, Y)
     double best = -1e18;
     for (int i = 0; i < nb; ++i) {
-      if (!midline(i) || m.V(i, 1) < y_me || m.V(i, 1) > m.V(pg, 1) || m.V(i, 2) < m.V(me, 2)) continue;
+      if (!midline(i) || m.V(i, 1) < y_me || m.V(i, 1) > m.V(pg, 1) || m.V(i, 2) < m.V(me, 2))
+        continue;
       const double s = dir.dot(Eigen::Vector2d(m.V(i, 2), m.V(i, 1)));
       if (s > best) best = s, gn = i;
     }
@@ -638,10 +1002,12 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   int lie = -1;
   for (double w : {3.0, 6.0, 1e9}) {
     for (int i = nb; i < m.num_vertices(); ++i)
-      if (std::abs(m.V(i, 0)) < w && m.V(i, 2) > z_front && (lie < 0 || m.V(i, 1) > m.V(lie, 1))) lie = i;
+      if (std::abs(m.V(i, 0)) < w && m.V(i, 2) > z_front && (lie < 0 || m.V(i, 1) > m.V(lie, 1)))
+        lie = i;
     if (lie >= 0) break;
   }
-  SCULPTOR_CHECK(lie >= 0, NumericalError, "build_mandible_template: no lower crowns were split off");
+  SCULPTOR_CHECK(lie >= 0, NumericalError,
+                 "build_mandible_template: no lower crowns were split off");
   add("lower_incisor_edge", lie);
   add("infradentale", id);
   add("B_point", bp);
@@ -656,12 +1022,15 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   add("coronoid_tip_right", rr.coronoid);
   add("sigmoid_notch_left", rl.notch);
   add("sigmoid_notch_right", rr.notch);
-  // Condylar heads: bone vertices within 8 mm of condylion, above the sigmoid notch.
+  // Condylar heads: bone vertices within 12 mm of condylion and 8 mm below it, behind the notch.
   auto head = [&](const Ramus& r) {
     std::vector<int> ids;
     for (int i = 0; i < nb; ++i)
-      if ((P(i) - P(r.condylion)).norm() <= 8.0 && m.V(i, 1) >= m.V(r.notch, 1)) ids.push_back(i);
-    return Eigen::VectorXi(Eigen::Map<Eigen::VectorXi>(ids.data(), static_cast<Eigen::Index>(ids.size())));
+      if ((P(i) - P(r.condylion)).norm() <= 12.0 && m.V(i, 1) >= m.V(r.condylion, 1) - 8.0 &&
+          m.V(i, 2) < m.V(r.notch, 2))
+        ids.push_back(i);
+    return Eigen::VectorXi(
+        Eigen::Map<Eigen::VectorXi>(ids.data(), static_cast<Eigen::Index>(ids.size())));
   };
   t.condyle_left = head(rl);
   t.condyle_right = head(rr);
