@@ -134,17 +134,18 @@ TEST(FaceTemplate, PatchesEyeballMouthCavity) {
     EXPECT_NEAR(c.y(), 36.0, 1.0);  // centre (+-31.2, 36.0, 79.8)
     EXPECT_NEAR(c.x(), side * 31.2, 1.0);
   }
-  // Mouth: the patch's centre (deepest on the midline, |x| < 2 mm) is 10 mm (the default
-  // recess) behind the loop's mean depth, 103.2 mm (measured 93.21; the corners, whose loop
-  // lies further back, reach 91.4).
+  // Mouth: the patch's centre (deepest on the midline, |x| < 2 mm) is the default recess
+  // (3 mm since the cap must pass in front of the incisors) behind the loop's mean depth,
+  // 103.2 mm (measured 100.15 at 3 mm; 93.21 at 10 mm, the corners then reached 91.4).
   double zmin = 1e9, zall = 1e9;
   for (int v = f.skin_vertices; v < m.num_vertices(); ++v)
     if ((vpos(m, v) - Eigen::Vector3d(0, -33.6, 103.2)).norm() < 30) {
       zall = std::min(zall, m.V(v, 2));
       if (std::abs(m.V(v, 0)) < 2) zmin = std::min(zmin, m.V(v, 2));
     }
-  EXPECT_NEAR(zmin, 103.2 - 10.0, 0.3);
-  EXPECT_GT(zall, 103.2 - 14.0);
+  const double recess = sculptor::templates::FaceTemplateOptions{}.mouth_recess_mm;
+  EXPECT_NEAR(zmin, 103.2 - recess, 0.3);
+  EXPECT_GT(zall, 103.2 - recess - 4.0);
 }
 
 TEST(FaceTemplate, UvPerCornerInUnitSquare) {

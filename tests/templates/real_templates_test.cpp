@@ -91,9 +91,10 @@ TEST_F(RealTemplatesTest, SoftTissueOfTheMeanHeadFollowsTheTTable) {
     std::printf("%-4s %5.1f mm  T23 %4.1f (%.1f) %s\n", code.c_str(), mean, it->second->mean_mm, it->second->sd_mm,
                 ok ? "within 1 SD" : "");
   }
-  // Issue #16: >= 15 landmarks within 1 SD. Measured: 16 of 19 landmark codes (left and right
-  // averaged; 25 of 29 points one by one). Off: id 8.3 mm (T23 13.5 +- 3.0); ss 156.7 and mmb
-  // 63.4 are lines through the nasal cavity and under the chin to the far skin (no depth).
+  // Issue #16: >= 15 landmarks within 1 SD. Measured: 15 of 19 landmark codes (left and right
+  // averaged; 25 of 29 points one by one). Off: id 10.0 (T23 13.5 +- 3.0), iC 13.7 (11.0 +-
+  // 2.5), mmb 17.7 (11.0 +- 4.0); ss 155.7 mm is a line through the nasal cavity to the back of
+  // the head (no depth: the rule needs the nasal floor's edge, not the ANS's normal).
   EXPECT_GE(measured, 18);
   EXPECT_GE(within, 15);
 }
