@@ -97,7 +97,7 @@ target_include_directories(sculptor_learning SYSTEM PRIVATE ${LBFGSPP_INCLUDE_DI
 sculptor_add_module(eval DEPS sculptor::learning sculptor::render)
 # The built-in default model: built by learning from a synthetic LUCY, cached on first use. Its
 # own module so that model (load, evaluate, fit) never pulls learning, anatomy or render.
-sculptor_add_module(builtin DEPS sculptor::learning)
+sculptor_add_module(builtin DEPS sculptor::learning sculptor::templates)
 
 # CT to meshes. ITK (volume reading, DICOM via GDCM) and VTK (surfaces) stay private to
 # src/volume/*.cpp: their headers are slow to compile, so no public header includes them.

@@ -254,7 +254,7 @@ struct TableOptions {
 };
 
 int run_table(const TableOptions& t) {
-  const sa::AnatomyOptions opts{t.coarse ? sa::AnatomyResolution::coarse() : sa::AnatomyResolution{}, 0};
+  const sa::AnatomyOptions opts{t.coarse ? sa::AnatomyResolution::coarse() : sa::AnatomyResolution{}, 0, {}};
   // The template: the mean subject (the generator's norm values; the paper registers its
   // model's mean template), or subject 1 as before.
   const sa::Subject templ = sa::generate_subject(t.mean_template ? sa::AnatomyParams{} : sa::sample_params(1), opts);

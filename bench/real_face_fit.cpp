@@ -66,6 +66,7 @@ struct Args {
   std::vector<std::string> only;
   bool render = true, raw = false;
   int cell = 460;  // pixels per picture of a sheet
+  double lambda = -1;  // < 0: HeadFitOptions' default (the paper's 0.08)
 };
 
 Args parse(int argc, char** argv) {
@@ -83,6 +84,7 @@ Args parse(int argc, char** argv) {
     else if (s == "--no-render") a.render = false;
     else if (s == "--raw") a.raw = true;
     else if (s == "--cell") a.cell = std::stoi(value());
+    else if (s == "--lambda") a.lambda = std::stod(value());
     else if (s == "-h" || s == "--help") {
       std::printf("real_face_fit [--model PATH] [--data DIR] [--out DIR] [--only badin|mediapipe|makehuman]... "
                   "[--no-render] [--raw] [--cell PIXELS]\n");
@@ -454,6 +456,7 @@ json run_case(const SculptorModel& model, const Dataset& d, bool convert, const 
   scan.source = d.name + (convert ? "" : " (raw)");
   HeadFitOptions o;  // what `sculptor fit <scan> --parts face` does: closest points, placed, no pose
   o.parts = {"face"};
+  if (args.lambda >= 0) o.lambda = args.lambda;
   json j;
   j["input"] = convert ? d.conversion : "as the file stores it (the fit guesses units and places it)";
   HeadFit f;

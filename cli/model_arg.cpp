@@ -6,7 +6,9 @@
 namespace sculptor::cli {
 
 SculptorModel load_model_or_default(const std::string& path) {
-  return path.empty() ? builtin::load_default_model() : load_model(path);
+  if (path.empty() || path == "builtin") return builtin::load_default_model();
+  if (path == "builtin:real") return builtin::load_default_model(anatomy::TemplateKind::Real);
+  return load_model(path);
 }
 
 }  // namespace sculptor::cli

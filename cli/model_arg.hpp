@@ -7,7 +7,8 @@
 namespace sculptor::cli {
 
 inline constexpr const char* kModelHelp =
-    "Model file (.npz, or official paradict.npy); default: the built-in model";
+    "Model file (.npz, or official paradict.npy); default: the built-in model (builtin); builtin:real: the "
+    "built-in model learned on the real-anatomy templates (needs ../shared/data; docs/templates.md)";
 
 SculptorModel load_model_or_default(const std::string& path);
 

@@ -9,6 +9,7 @@
 #include "sculptor/core/file.hpp"
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/model_io.hpp"
+#include "sculptor/templates/real_templates.hpp"
 
 namespace sculptor::builtin {
 namespace {
@@ -45,6 +46,13 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
   // non-neutral scans existed: it stays what it was (no kBuilderVersion bump) and needs no
   // neutralisation stage (LearnOptions.neutralise is off by default).
   data_options.nonneutral_fraction = 0;
+  if (o.templates == anatomy::TemplateKind::Real) {
+    const auto root = templates::find_data_root();
+    SCULPTOR_CHECK(!root.empty(), InvalidArgument,
+                   "default model on real templates: the public data (ict-facekit/, skull/artisynth/dynjaw/) is not in "
+                   "$SCULPTOR_DATA_DIR or ../shared/data (../shared/data/README.md says where it comes from)");
+    data_options.templates = templates::load_or_build_real_templates(root);
+  }
   const learning::RegisteredDataset data = learning::synthetic_dataset(data_options);
   spdlog::info("default model: {} synthetic subjects (pre- and post-op) generated", o.num_subjects);
   learning::LearnOptions learn;
@@ -52,7 +60,9 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
   learn.num_trait = o.num_trait;
   learn.name = "sculptor-default";
   SculptorModel m = learning::learn_model(data, learn);
-  m.uv = anatomy::face_uv(o.resolution).cast<float>();
+  // Real: the face's UV is set by build_appearance (radial about the face centre, per vertex; ICT's
+  // own per-corner layout cannot be carried by the model's per-vertex uv).
+  if (o.templates == anatomy::TemplateKind::Procedural) m.uv = anatomy::face_uv(o.resolution).cast<float>();
   learning::AppearanceOptions ao;
   ao.width = ao.height = o.texture_size;
   ao.procedural_samples = o.appearance_samples;
@@ -60,22 +70,35 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
   ao.max_components = o.appearance_components;
   ao.seed = o.seed;
   learning::build_appearance(m, ao);  // no makehuman_dir: procedural only
-  m.provenance = fmt::format("built-in default: {} synthetic LUCY subjects (seed {}); {}",
-                             o.num_subjects, o.seed, m.provenance);
+  if (o.templates == anatomy::TemplateKind::Real) {
+    std::string sources;
+    for (const auto& src : data_options.templates->sources)
+      sources += fmt::format("{} sha256 {} ({}); ", src.path, src.sha256, src.licence);
+    m.provenance = fmt::format(
+        "built-in default on real templates (v{}): {} synthetic LUCY subjects (seed {}); made from {}{}",
+        templates::real_templates_version(), o.num_subjects, o.seed, sources, m.provenance);
+  } else {
+    m.provenance = fmt::format("built-in default: {} synthetic LUCY subjects (seed {}); {}", o.num_subjects, o.seed,
+                               m.provenance);
+  }
   return m;
 }
 
-std::filesystem::path default_model_path() {
-  return cache_dir() / fmt::format("default_model_v{}.{}_b{}.npz", kModelFormatMajor, kModelFormatMinor,
-                           kBuilderVersion);
+std::filesystem::path default_model_path(anatomy::TemplateKind kind) {
+  const std::string real =
+      kind == anatomy::TemplateKind::Real ? fmt::format("_real_t{}", templates::real_templates_version()) : "";
+  return cache_dir() / fmt::format("default_model_v{}.{}_b{}{}.npz", kModelFormatMajor, kModelFormatMinor,
+                                   kBuilderVersion, real);
 }
 
-SculptorModel load_default_model() {
-  const std::filesystem::path path = default_model_path();
+SculptorModel load_default_model(anatomy::TemplateKind kind) {
+  const std::filesystem::path path = default_model_path(kind);
   if (std::filesystem::exists(path)) return load_model(path);
-  spdlog::info("default model: not cached yet; building it once into {} (about 15 s)",
-               path.string());
-  const SculptorModel m = build_default_model();
+  spdlog::info("default model: not cached yet; building it once into {} (about {} s)", path.string(),
+               kind == anatomy::TemplateKind::Real ? 50 : 15);
+  DefaultModelOptions o;
+  o.templates = kind;
+  const SculptorModel m = build_default_model(o);
   std::error_code ec;
   std::filesystem::create_directories(path.parent_path(), ec);
   SCULPTOR_CHECK(!ec, IoError, "{}: cannot create the cache folder: {}",

@@ -188,6 +188,8 @@ anatomy::RealTemplates load_real_templates(const std::filesystem::path& path) {
   return t;
 }
 
+int real_templates_version() { return kTemplatesVersion; }
+
 std::filesystem::path real_templates_cache_path() {
   return cache_dir() / fmt::format("real_templates_v{}.npz", kTemplatesVersion);
 }

@@ -125,6 +125,7 @@ TEST_F(RealTemplatesTest, Pictures) {
     GTEST_SKIP() << "set SCULPTOR_TEMPLATE_PICTURES=1 to write out/templates/head_*.png";
   sa::AnatomyOptions o;
   o.templates = t;
+  for (const int cell : {480, 240}) {
   std::vector<Image> views;
   for (std::uint64_t seed : {0u, 3u}) {
     const sa::Subject s = sa::generate_subject(seed == 0 ? sa::AnatomyParams{} : sa::sample_params(seed), o);
@@ -136,13 +137,15 @@ TEST_F(RealTemplatesTest, Pictures) {
     skull.F.bottomRows(s.maxilla.num_faces()) = s.maxilla.F.array() + n;
     for (const View v : {View::Front, View::Side, View::ThreeQuarter}) {
       RenderOptions ro;
-      ro.width = ro.height = 480;
+      ro.width = ro.height = cell;
       ro.view = v;
       views.push_back(render(skull_face_overlay(skull, s.face), ro));
     }
   }
   std::filesystem::create_directories("out/templates");
-  write_png("out/templates/head_sheet.png", contact_sheet(views, {}));
+  write_png(cell == 480 ? "out/templates/head_sheet.png" : "out/templates/head_sheet_small.png",
+            contact_sheet(views, {}));
+  }
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <filesystem>
 
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/templates.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/model/model.hpp"
 
@@ -21,6 +22,10 @@ struct DefaultModelOptions {
   int num_shape = 50;  // the official release: 50 shape and 10 trait components
   int num_trait = 10;
   anatomy::AnatomyResolution resolution{};
+  // Procedural: the generator's own meshes (needs nothing). Real: the virtual LUCY on the
+  // real-anatomy templates (ICT-FaceKit skin, ArtiSynth dynjaw bones; needs ../shared/data or
+  // $SCULPTOR_DATA_DIR; docs/templates.md); `resolution` is then not used.
+  anatomy::TemplateKind templates = anatomy::TemplateKind::Procedural;
   // Appearance: procedural skins only (the default model must not need ../shared/data), a
   // small texture and a capped component count so that the cached file stays small.
   int texture_size = 256;
@@ -32,9 +37,10 @@ struct DefaultModelOptions {
 SculptorModel build_default_model(const DefaultModelOptions& options = {});
 
 // $SCULPTOR_CACHE_DIR, else $XDG_CACHE_HOME/sculptor, else ~/.cache/sculptor, with the file
-// name carrying the model format and builder version.
-std::filesystem::path default_model_path();
-// Loads the cached default model, building and caching it first when absent (about 15 s).
-SculptorModel load_default_model();
+// name carrying the model format, the builder version and, for Real, "_real_t<templates version>".
+std::filesystem::path default_model_path(anatomy::TemplateKind templates = anatomy::TemplateKind::Procedural);
+// Loads the cached default model, building and caching it first when absent (procedural about
+// 15 s; real about 50 s, and it throws InvalidArgument naming the data when that is absent).
+SculptorModel load_default_model(anatomy::TemplateKind templates = anatomy::TemplateKind::Procedural);
 
 }  // namespace sculptor::builtin

@@ -121,6 +121,8 @@ anatomy::RealTemplates build_real_templates(const std::filesystem::path& data_ro
 // written atomically. load_real_templates throws FormatError naming the file and the field.
 void save_real_templates(const std::filesystem::path& path, const anatomy::RealTemplates& templates);
 anatomy::RealTemplates load_real_templates(const std::filesystem::path& path);
+// What build_real_templates makes, numbered: caches of other versions are rebuilt.
+int real_templates_version();
 // cache_dir() / real_templates_v<version>.npz
 std::filesystem::path real_templates_cache_path();
 // The cached templates when they were built from the same source files (SHA-256), else built
