@@ -82,7 +82,7 @@ TriMesh axis_vertebra(const Level& l, double z_dens, double y_dens_tip) {
                          {3.0, 3.0}));
     parts.push_back(pillar(s * 15.5, c - 7, l.y_bottom - 1.5, l.y_bottom + 8, 4.5, 5.5));
   }
-  return detail::concatenate(parts);
+  return concatenate(parts);
 }
 
 // C3-C5: body, arch, spinous process, transverse processes, articular pillars (1.5 mm beyond
@@ -98,7 +98,7 @@ TriMesh typical_vertebra(const Level& l) {
                          {3.0, 3.0}));
     parts.push_back(pillar(s * 15.5, c - 7, l.y_bottom - 1.5, l.y_top + 1.5, 4.5, 5.5));
   }
-  return detail::concatenate(parts);
+  return concatenate(parts);
 }
 
 // C1: a ring (anterior arch 2 mm in front of the dens, posterior arch; 42 x 45 mm on its
@@ -120,7 +120,7 @@ TriMesh atlas(double y, double z_dens) {
     parts.push_back(
         tube({{s * 21, y, z_dens - 5}, {s * 37, y - 1, z_dens - 7}}, 6, {4.0, 4.0}, {3.5, 3.5}));
   }
-  return detail::concatenate(parts);
+  return concatenate(parts);
 }
 
 Vector3d landmark(const Subject& s, const std::string& name) {

@@ -157,7 +157,7 @@ Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions&
   const Subject& mean = mean_driver(options);
   const Subject driver = generate_subject(params, driver_options(options));
   const int threads = options.threads;
-  Subject s;
+  Subject s = subject_of(t);  // landmarks and condyle sets; the meshes are replaced below
   auto warped = [&](const TriMesh& real, const TriMesh& from, const TriMesh& to, const Eigen::MatrixX3d& held) {
     TriMesh m = real;
     m.V += part_warp(from, to, held, threads).displacements(real.V);
@@ -178,12 +178,6 @@ Subject generate_real_subject(const AnatomyParams& params, const AnatomyOptions&
   // closed lips through each other by a fraction of a millimetre: pulled apart.
   push_skin_over_bones(s.face, {&s.mandible, &s.maxilla});
   separate_self_intersections(s.face, 0.1, 15);
-  s.skeletal = t.mandible.skeletal;
-  s.skeletal.insert(s.skeletal.begin(), t.maxilla.skeletal.begin(), t.maxilla.skeletal.end());
-  s.facial = t.face.facial;
-  s.ibug68 = t.face.ibug68;
-  s.condyle_left = t.mandible.condyle_left;
-  s.condyle_right = t.mandible.condyle_right;
   s.params = params;
   s.resolution = {static_cast<int>(s.mandible.V.rows()), static_cast<int>(s.maxilla.V.rows()),
                   static_cast<int>(s.face.V.rows())};

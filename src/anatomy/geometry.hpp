@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/core/geometry.hpp"
 
 namespace sculptor::anatomy::detail {
 
@@ -77,8 +78,6 @@ TriMesh swept_tube(const std::vector<Vector3d>& path, const std::vector<Eigen::V
 // n points of the unit superellipse |u|^e + |v|^e = 1, counter-clockwise (e = 2: a circle; larger
 // e: a rounded rectangle).
 std::vector<Eigen::Vector2d> superellipse(int n, double exponent = 2.0);
-// The meshes' vertices and triangles in one mesh (components kept apart).
-TriMesh concatenate(const std::vector<TriMesh>& parts);
 
 // Parts. Each returns the mesh; the landmark vertex ids are fixed functions of the resolution.
 struct MandibleGrid {

@@ -52,6 +52,20 @@ int push_skin_over_bones(TriMesh& skin, const std::vector<const TriMesh*>& bones
   return total;
 }
 
+Subject subject_of(const RealTemplates& t) {
+  Subject s;
+  s.face = t.face.mesh;
+  s.mandible = t.mandible.mesh;
+  s.maxilla = t.maxilla.mesh;
+  s.skeletal = t.maxilla.skeletal;
+  s.skeletal.insert(s.skeletal.end(), t.mandible.skeletal.begin(), t.mandible.skeletal.end());
+  s.facial = t.face.facial;
+  s.ibug68 = t.face.ibug68;
+  s.condyle_left = t.mandible.condyle_left;
+  s.condyle_right = t.mandible.condyle_right;
+  return s;
+}
+
 RealTemplates templates_of(const Subject& s) {
   RealTemplates t;
   t.face.mesh = s.face;

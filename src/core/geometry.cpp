@@ -224,4 +224,19 @@ std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_verti
   return faces;
 }
 
+TriMesh concatenate(const std::vector<TriMesh>& parts) {
+  Eigen::Index nv = 0, nf = 0;
+  for (const TriMesh& p : parts) nv += p.V.rows(), nf += p.F.rows();
+  TriMesh out;
+  out.V.resize(nv, 3);
+  out.F.resize(nf, 3);
+  nv = nf = 0;
+  for (const TriMesh& p : parts) {
+    out.V.middleRows(nv, p.V.rows()) = p.V;
+    out.F.middleRows(nf, p.F.rows()) = p.F.array() + static_cast<int>(nv);
+    nv += p.V.rows(), nf += p.F.rows();
+  }
+  return out;
+}
+
 }  // namespace sculptor

@@ -100,21 +100,6 @@ int open_or_nonmanifold_edges(const Eigen::MatrixX3i& F) {
   return bad;
 }
 
-TriMesh concatenate(const std::vector<TriMesh>& parts) {
-  TriMesh out;
-  int nv = 0, nf = 0;
-  for (const auto& p : parts) nv += p.num_vertices(), nf += p.num_faces();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  int ov = 0, of = 0;
-  for (const auto& p : parts) {
-    out.V.middleRows(ov, p.num_vertices()) = p.V;
-    out.F.middleRows(of, p.num_faces()) = p.F.array() + ov;
-    ov += p.num_vertices();
-    of += p.num_faces();
-  }
-  return out;
-}
 
 // Connected pieces of a mesh as separate meshes, largest (by vertices) first.
 std::vector<TriMesh> split_components(const TriMesh& m) {

@@ -102,21 +102,6 @@ Role classify(const Piece& p) {
 
 TriMesh with_faces(const TriMesh& m, const std::vector<int>& faces) { return submesh(m, faces); }
 
-TriMesh concatenate(const std::vector<TriMesh>& parts) {
-  TriMesh out;
-  int nv = 0, nf = 0;
-  for (const TriMesh& p : parts) nv += p.num_vertices(), nf += p.num_faces();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  int v0 = 0, f0 = 0;
-  for (const TriMesh& p : parts) {
-    out.V.middleRows(v0, p.num_vertices()) = p.V;
-    out.F.middleRows(f0, p.num_faces()) = p.F.array() + v0;
-    v0 += p.num_vertices();
-    f0 += p.num_faces();
-  }
-  return out;
-}
 
 // The closed bone surface of open sheets (see the file comment).
 TriMesh close_sheets(const TriMesh& sheets, double cut_z, int target_vertices, const BoneTemplateOptions& o) {

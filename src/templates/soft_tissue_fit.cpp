@@ -21,20 +21,6 @@
 namespace sculptor::templates {
 namespace {
 
-anatomy::Subject subject_of(const anatomy::RealTemplates& t) {
-  anatomy::Subject s;
-  s.face = t.face.mesh;
-  s.mandible = t.mandible.mesh;
-  s.maxilla = t.maxilla.mesh;
-  s.skeletal = t.maxilla.skeletal;
-  s.skeletal.insert(s.skeletal.end(), t.mandible.skeletal.begin(), t.mandible.skeletal.end());
-  s.facial = t.face.facial;
-  s.ibug68 = t.face.ibug68;
-  s.condyle_left = t.mandible.condyle_left;
-  s.condyle_right = t.mandible.condyle_right;
-  return s;
-}
-
 Eigen::Index nearest_vertex(const Eigen::MatrixX3d& V, const Eigen::Vector3d& p) {
   Eigen::Index best = 0;
   (V.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(&best);
@@ -56,7 +42,7 @@ SoftTissueFitReport fit_face_over_bones(anatomy::RealTemplates& t, const std::ve
   Eigen::VectorXd w_total = Eigen::VectorXd::Zero(M);
   SoftTissueFitReport report;
   for (int round = 0; round < o.rounds; ++round) {
-    const anatomy::Subject s = subject_of(t);
+    const anatomy::Subject s = anatomy::subject_of(t);
     const std::vector<anatomy::ThicknessMeasure> meas = anatomy::soft_tissue_thickness(s);
     const Eigen::Vector3d c = t.face.mesh.V.colwise().mean().transpose();
     std::vector<Eigen::RowVectorXd> rows;
@@ -122,7 +108,7 @@ SoftTissueFitReport fit_face_over_bones(anatomy::RealTemplates& t, const std::ve
   const SeparationReport sep = separate_self_intersections(t.face.mesh);
   report.crossings_separated = sep.pairs_first;
   report.crossings_left = sep.pairs_left;
-  const std::vector<anatomy::ThicknessMeasure> meas = anatomy::soft_tissue_thickness(subject_of(t));
+  const std::vector<anatomy::ThicknessMeasure> meas = anatomy::soft_tissue_thickness(anatomy::subject_of(t));
   for (const auto& m : meas) {
     const auto it = table.find(m.point.code);
     if (it == table.end()) continue;

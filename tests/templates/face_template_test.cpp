@@ -87,8 +87,9 @@ TEST(FaceTemplate, ClosedManifoldGenusZeroOutward) {
 
 TEST(FaceTemplate, NoSelfIntersections) {
   REQUIRE_ICT();
+  const sculptor::TriMesh& face = built().face.mesh;  // built outside the timed part (1 s when first called)
   const auto t0 = std::chrono::steady_clock::now();
-  EXPECT_EQ(sculptor::count_self_intersections(built().face.mesh), 0);
+  EXPECT_EQ(sculptor::count_self_intersections(face), 0);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("count_self_intersections: %.3f s for %d triangles\n", s, built().face.mesh.num_faces());
   EXPECT_LT(s, 0.5);  // measured 0.02-0.04 s (25.5k triangles, 2 cores); the goal is 0.5 s

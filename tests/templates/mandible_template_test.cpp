@@ -58,20 +58,6 @@ std::vector<TriMesh> pieces(const TriMesh& m) {
   return res;
 }
 
-TriMesh concatenate(const std::vector<TriMesh>& parts) {
-  TriMesh out;
-  int nv = 0, nf = 0;
-  for (const auto& p : parts) nv += p.num_vertices(), nf += p.num_faces();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  int ov = 0, of = 0;
-  for (const auto& p : parts) {
-    out.V.middleRows(ov, p.num_vertices()) = p.V;
-    out.F.middleRows(of, p.num_faces()) = p.F.array() + ov;
-    ov += p.num_vertices(), of += p.num_faces();
-  }
-  return out;
-}
 
 bool closed_manifold(const TriMesh& m) {
   if (count_nonmanifold_edges(m.F) != 0) return false;

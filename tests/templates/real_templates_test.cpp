@@ -129,12 +129,7 @@ TEST_F(RealTemplatesTest, Pictures) {
   std::vector<Image> views;
   for (std::uint64_t seed : {0u, 3u}) {
     const sa::Subject s = sa::generate_subject(seed == 0 ? sa::AnatomyParams{} : sa::sample_params(seed), o);
-    TriMesh skull = s.mandible;
-    const int n = skull.num_vertices();
-    skull.V.conservativeResize(n + s.maxilla.num_vertices(), 3);
-    skull.V.bottomRows(s.maxilla.num_vertices()) = s.maxilla.V;
-    skull.F.conservativeResize(skull.num_faces() + s.maxilla.num_faces(), 3);
-    skull.F.bottomRows(s.maxilla.num_faces()) = s.maxilla.F.array() + n;
+    const TriMesh skull = concatenate({s.mandible, s.maxilla});
     for (const View v : {View::Front, View::Side, View::ThreeQuarter}) {
       RenderOptions ro;
       ro.width = ro.height = cell;

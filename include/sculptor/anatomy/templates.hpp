@@ -73,5 +73,8 @@ int push_skin_over_bones(TriMesh& skin, const std::vector<const TriMesh*>& bones
 // A subject's own meshes and landmarks as templates (the procedural generator's output seen
 // through the real-template path: tests, and the fallback when no real data is found).
 RealTemplates templates_of(const Subject& subject);
+// The templates as a subject (meshes, landmarks, condyle sets; params and resolution default):
+// the mean subject of the real path, and what the T-Table fit measures on.
+Subject subject_of(const RealTemplates& templates);
 
 }  // namespace sculptor::anatomy
