@@ -1,5 +1,5 @@
 // Soft-tissue thickness of generated heads against the 2023 T-Table (docs/anatomy.md):
-//   build/release/bin/soft_tissue_baseline [csv] [--heads N] [--coarse] [--points]
+//   build/release/bin/soft_tissue_baseline [csv] [--heads N] [--coarse] [--points] [--real]
 // prints (a) the mean head AnatomyParams{} per code vs T23 and (b) N heads sample_params(1..N)
 // per code: mean and SD of the depth along the bone normal vs T23's mean and SD.
 #include <algorithm>
@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "sculptor/anatomy/soft_tissue.hpp"
+#include "sculptor/templates/real_templates.hpp"
 
 namespace an = sculptor::anatomy;
 
@@ -40,11 +41,12 @@ std::map<std::string, std::pair<double, double>> per_code(const std::vector<an::
 int main(int argc, char** argv) {
   std::string csv = "../shared/data/anatomy/soft_tissue_thickness.csv";
   int heads = 100;
-  bool coarse = false, points = false;
+  bool coarse = false, points = false, real = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--heads") && i + 1 < argc) heads = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--coarse")) coarse = true;
     else if (!std::strcmp(argv[i], "--points")) points = true;
+    else if (!std::strcmp(argv[i], "--real")) real = true;  // on the real-anatomy templates
     else csv = argv[i];
   }
   const auto norms = an::read_thickness_norms(csv);
@@ -57,6 +59,14 @@ int main(int argc, char** argv) {
     }
   an::AnatomyOptions opt;
   if (coarse) opt.resolution = an::AnatomyResolution::coarse();
+  if (real) {
+    const auto root = sculptor::templates::find_data_root();
+    if (root.empty()) {
+      std::fprintf(stderr, "soft_tissue_baseline --real: no ../shared/data (or $SCULPTOR_DATA_DIR)\n");
+      return 2;
+    }
+    opt.templates = sculptor::templates::load_or_build_real_templates(root);
+  }
   const an::Subject mean_head = an::generate_subject(an::AnatomyParams{}, opt);
   const auto mean_ms = an::soft_tissue_thickness(mean_head);
   if (points)
@@ -68,7 +78,7 @@ int main(int argc, char** argv) {
                  m.skin_point.y(), m.skin_point.z());
   const auto mean_codes = per_code(mean_ms);
   fmt::print("(a) mean head AnatomyParams{{}}, {} resolution: depth along the bone normal (closest skin point)\n\n",
-             coarse ? "coarse" : "full");
+             real ? "real templates" : coarse ? "coarse" : "full");
   fmt::print("| code | measured mm | closest mm | T23 mean ± SD | within 1 SD |\n|---|---|---|---|---|\n");
   int within_mean = 0, measured = 0;
   for (const auto& code : order) {
@@ -103,7 +113,7 @@ int main(int argc, char** argv) {
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   fmt::print("(b) {} heads sample_params(1..{}), {} resolution ({:.1f} s): per code mean and SD of the depth along the bone normal\n\n",
-             heads, heads, coarse ? "coarse" : "full", secs);
+             heads, heads, real ? "real templates" : coarse ? "coarse" : "full", secs);
   fmt::print("| code | mean mm | SD mm | median mm | min..max mm | T23 mean ± SD | mean within 1 SD | SD / T23 SD | no crossing |\n|---|---|---|---|---|---|---|---|---|\n");
   int within = 0;
   for (const auto& code : order) {

@@ -60,6 +60,27 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
   learn.num_trait = o.num_trait;
   learn.name = "sculptor-default";
   SculptorModel m = learning::learn_model(data, learn);
+  if (o.templates == anatomy::TemplateKind::Real) {
+    // E: ICT-FaceKit's 53 expressions, on the template's own vertices (the face part has the
+    // template's topology, so no transfer is needed).
+    const auto& ex = data_options.templates->face.expressions;
+    const int fp = m.find_part("face");
+    SCULPTOR_CHECK(fp >= 0, InvalidArgument, "default model: no face part");
+    const int nv = m.parts[static_cast<std::size_t>(fp)].num_vertices;
+    if (!ex.empty()) {
+      SCULPTOR_CHECK(ex.front().rows() == nv, InvalidArgument,
+                     "default model: the templates' expressions have {} vertices, the face part {}", ex.front().rows(),
+                     nv);
+      m.exprdirs.resize(3 * nv, static_cast<Eigen::Index>(ex.size()));
+      for (std::size_t k = 0; k < ex.size(); ++k)
+        for (int v = 0; v < nv; ++v)
+          for (int c = 0; c < 3; ++c)
+            m.exprdirs(3 * v + c, static_cast<Eigen::Index>(k)) = static_cast<float>(ex[k](v, c));
+      m.provenance += fmt::format("; E = ICT-FaceKit's {} expressions ({} ... {})", ex.size(),
+                                  data_options.templates->face.expression_names.front(),
+                                  data_options.templates->face.expression_names.back());
+    }
+  }
   // Real: the face's UV is set by build_appearance (radial about the face centre, per vertex; ICT's
   // own per-corner layout cannot be carried by the model's per-vertex uv).
   if (o.templates == anatomy::TemplateKind::Procedural) m.uv = anatomy::face_uv(o.resolution).cast<float>();
