@@ -4,6 +4,9 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/model/evaluate.hpp"
+#include "sculptor/templates/real_templates.hpp"
+
+#include <algorithm>
 
 namespace sculptor::builtin {
 namespace {
@@ -43,6 +46,46 @@ TEST(PopulationModel, OptionsAreValidated) {
   o.num_subjects = 10;
   o.num_shape = 10;  // needs <= subjects - 1
   EXPECT_THROW(build_default_model(o), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace sculptor::builtin
+
+namespace sculptor::builtin {
+namespace {
+
+// The built-in model on the real-anatomy templates (docs/templates.md), small: 12 subjects.
+// Needs ../shared/data (skipped without); the templates are cached after the first build.
+TEST(PopulationModel, OnRealTemplatesCarriesTheTemplatesAndIctExpressions) {
+  if (templates::find_data_root().empty())
+    GTEST_SKIP() << "../shared/data (ict-facekit, skull/artisynth/dynjaw) not found: no real templates";
+  DefaultModelOptions o;
+  o.num_subjects = 12;
+  o.num_shape = 6;
+  o.num_trait = 3;
+  o.appearance_samples = 4;
+  o.appearance_components = 2;
+  o.texture_size = 32;
+  o.templates = anatomy::TemplateKind::Real;
+  const SculptorModel m = build_default_model(o);
+  const auto t = templates::load_or_build_real_templates(templates::find_data_root());
+  const int fp = m.find_part("face");
+  ASSERT_GE(fp, 0);
+  EXPECT_EQ(m.parts[static_cast<size_t>(fp)].num_vertices, t->face.mesh.num_vertices());
+  EXPECT_EQ(m.parts[0].num_vertices, t->mandible.mesh.num_vertices());
+  // E: ICT's 53 expressions, as offsets of the face's own vertices; jawOpen opens the mouth.
+  ASSERT_EQ(m.num_expression(), 53);
+  const auto& names = t->face.expression_names;
+  const auto open = std::find(names.begin(), names.end(), "jawOpen");
+  ASSERT_NE(open, names.end());
+  ModelParams p;
+  p.expression = Eigen::VectorXf::Unit(53, open - names.begin());
+  const VerticesF v = evaluate(m, p);
+  // Measured: 41.5 mm at most (ICT: up to 42 mm on its skin); bound 20 mm.
+  EXPECT_GT((v - m.v_template).rowwise().norm().maxCoeff(), 20.0f);
+  EXPECT_NE(m.provenance.find("real templates"), std::string::npos);
+  EXPECT_NE(m.provenance.find("sha256"), std::string::npos);
+  EXPECT_NE(m.provenance.find("BSD-3"), std::string::npos);
 }
 
 }  // namespace
