@@ -116,21 +116,6 @@ TriMesh transformed(const TriMesh& m, double scale, const Eigen::Matrix3d& R,
   return out;
 }
 
-TriMesh concatenated(const std::vector<const TriMesh*>& meshes) {
-  TriMesh out;
-  Eigen::Index nv = 0, nf = 0;
-  for (const TriMesh* m : meshes) nv += m->V.rows(), nf += m->F.rows();
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  nv = nf = 0;
-  for (const TriMesh* m : meshes) {
-    out.V.middleRows(nv, m->V.rows()) = m->V;
-    out.F.middleRows(nf, m->F.rows()) = m->F.array() + static_cast<int>(nv);
-    nv += m->V.rows();
-    nf += m->F.rows();
-  }
-  return out;
-}
 
 // ---- datasets ---------------------------------------------------------------------------
 
@@ -153,8 +138,8 @@ std::optional<Dataset> badin(const fs::path& data) {
   d.jaw = io::read_obj(dir / "badinjaw.obj");
   d.maxilla = io::read_obj(dir / "badinmaxilla.obj");
   const TriMesh cranium = io::read_obj(dir / "badincranium.obj");
-  const TriMesh bones = concatenated({&*d.jaw, &*d.maxilla});
-  const TriMesh skull = concatenated({&*d.jaw, &*d.maxilla, &cranium});
+  const TriMesh bones = concatenate(std::vector<const TriMesh*>{&*d.jaw, &*d.maxilla});
+  const TriMesh skull = concatenate(std::vector<const TriMesh*>{&*d.jaw, &*d.maxilla, &cranium});
   full.V *= 1000.0;  // mm for the thresholds (the dataset stays in metres below)
   TriMesh bones_mm = bones, skull_mm = skull;
   bones_mm.V *= 1000.0;
@@ -510,7 +495,7 @@ json run_case(const SculptorModel& model, const Dataset& d, bool convert, const 
                  b["mandible"]["model_to_real"]["mean_mm"].get<double>(),
                  b["maxilla"]["real_to_model"]["mean_mm"].get<double>());
     if (args.render) {
-      const TriMesh skull = concatenated({&mand, &maxi}), real = concatenated({&*jaw_m, &*max_m});
+      const TriMesh skull = concatenate(std::vector<const TriMesh*>{&mand, &maxi}), real = concatenate(std::vector<const TriMesh*>{&*jaw_m, &*max_m});
       const Eigen::VectorXd dreal = surface_distances(real.V, skull);
       std::vector<Image> imgs = {
           view_image({item(skull, kBoneColor, 1.0, "model skull"), item(scan_m, kSkinColor, 0.3, "scan")}, View::Side,

@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/core/mesh_repair.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/registration/placement.hpp"
@@ -21,25 +22,6 @@ bool contains(const std::vector<std::string>& v, const std::string& s) {
   return std::find(v.begin(), v.end(), s) != v.end();
 }
 
-// The meshes of `parts` as one mesh (the model's mean for those parts, or the scan's).
-TriMesh joined(const std::vector<const TriMesh*>& meshes) {
-  TriMesh out;
-  Eigen::Index nv = 0, nf = 0;
-  for (const TriMesh* m : meshes) {
-    nv += m->V.rows();
-    nf += m->F.rows();
-  }
-  out.V.resize(nv, 3);
-  out.F.resize(nf, 3);
-  nv = nf = 0;
-  for (const TriMesh* m : meshes) {
-    out.V.middleRows(nv, m->V.rows()) = m->V;
-    out.F.middleRows(nf, m->F.rows()) = m->F.array() + static_cast<int>(nv);
-    nv += m->V.rows();
-    nf += m->F.rows();
-  }
-  return out;
-}
 
 void vertex_fit(const SculptorModel& model, const Scan& scan, const FitOptions& fo, const PoseFitOptions& po,
                 bool pose, HeadFit& out) {
@@ -97,8 +79,8 @@ void closest_point_fit(const SculptorModel& model, const Scan& scan, const FitOp
     out.placement = fmt::format("landmarks ({})", n);
     spdlog::info("fit: rigid start from {} landmarks", n);
   } else if (o.place) {
-    const TriMesh templ = joined(model_parts_mean);
-    TriMesh target = joined(scan_parts);
+    const TriMesh templ = concatenate(model_parts_mean);
+    TriMesh target = concatenate(scan_parts);
     out.unit_scale = guess_unit_scale(target, (templ.V.colwise().maxCoeff() - templ.V.colwise().minCoeff()).norm());
     if (out.unit_scale != 1.0) {
       spdlog::warn("fit: {} is {:.3g} units across: read as {} and scaled by {}", scan.source,

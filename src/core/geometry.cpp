@@ -224,19 +224,25 @@ std::vector<int> largest_face_component(const Eigen::MatrixX3i& F, int num_verti
   return faces;
 }
 
-TriMesh concatenate(const std::vector<TriMesh>& parts) {
+TriMesh concatenate(const std::vector<const TriMesh*>& parts) {
   Eigen::Index nv = 0, nf = 0;
-  for (const TriMesh& p : parts) nv += p.V.rows(), nf += p.F.rows();
+  for (const TriMesh* p : parts) nv += p->V.rows(), nf += p->F.rows();
   TriMesh out;
   out.V.resize(nv, 3);
   out.F.resize(nf, 3);
   nv = nf = 0;
-  for (const TriMesh& p : parts) {
-    out.V.middleRows(nv, p.V.rows()) = p.V;
-    out.F.middleRows(nf, p.F.rows()) = p.F.array() + static_cast<int>(nv);
-    nv += p.V.rows(), nf += p.F.rows();
+  for (const TriMesh* p : parts) {
+    out.V.middleRows(nv, p->V.rows()) = p->V;
+    out.F.middleRows(nf, p->F.rows()) = p->F.array() + static_cast<int>(nv);
+    nv += p->V.rows(), nf += p->F.rows();
   }
   return out;
+}
+
+TriMesh concatenate(const std::vector<TriMesh>& parts) {
+  std::vector<const TriMesh*> ptrs;
+  for (const TriMesh& p : parts) ptrs.push_back(&p);
+  return concatenate(ptrs);
 }
 
 }  // namespace sculptor

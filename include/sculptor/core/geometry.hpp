@@ -32,6 +32,7 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
 TriMesh submesh(const TriMesh& mesh, const std::vector<int>& faces);
 // The parts' vertices and triangles one after another (attributes other than V and F dropped).
 TriMesh concatenate(const std::vector<TriMesh>& parts);
+TriMesh concatenate(const std::vector<const TriMesh*>& parts);
 // The root of every vertex's connected piece (union-find over the triangles; the roots are
 // vertex ids, equal for two vertices exactly when the triangles connect them).
 std::vector<int> vertex_component_roots(const Eigen::MatrixX3i& F, int num_vertices);
