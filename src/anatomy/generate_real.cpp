@@ -10,6 +10,7 @@
 #include <random>
 
 #include "anatomy/generate_real.hpp"
+#include "anatomy/per_templates.hpp"
 #include "sculptor/anatomy/templates.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/rbf_warp.hpp"
@@ -80,15 +81,7 @@ Eigen::MatrixX3d held_face_centres(const RealTemplates& t, const Subject& mean) 
 }
 
 const Eigen::MatrixX3d& held_face(const std::shared_ptr<const RealTemplates>& t, const Subject& mean) {
-  static std::mutex mutex;
-  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Eigen::MatrixX3d>> cache;
-  const std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(t.get());
-  if (it == cache.end() || it->second.first.expired())
-    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t),
-                                                        held_face_centres(*t, mean)))
-             .first;
-  return it->second.second;
+  return per_templates<Eigen::MatrixX3d>(t, [&](const RealTemplates& r) { return held_face_centres(r, mean); });
 }
 
 // The identity is kept off the bones: a face mode may reshape the nose, the lips, the eyes and
@@ -124,13 +117,7 @@ Eigen::MatrixXd identity_projector(const RealTemplates& t) {
 }
 
 const Eigen::MatrixXd& projector(const std::shared_ptr<const RealTemplates>& t) {
-  static std::mutex mutex;
-  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, Eigen::MatrixXd>> cache;
-  const std::lock_guard<std::mutex> lock(mutex);
-  auto it = cache.find(t.get());
-  if (it == cache.end() || it->second.first.expired())
-    it = cache.insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t), identity_projector(*t))).first;
-  return it->second.second;
+  return per_templates<Eigen::MatrixXd>(t, [](const RealTemplates& r) { return identity_projector(r); });
 }
 
 // The face offset of the identity weights drawn from the params' seed (empty: none).

@@ -1,5 +1,4 @@
 #include "sculptor/anatomy/jaw_pose.hpp"
-#include "sculptor/anatomy/templates.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -9,6 +8,7 @@
 #include <random>
 
 #include "anatomy/geometry.hpp"
+#include "anatomy/per_templates.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
 
@@ -82,25 +82,19 @@ FaceJawField face_jaw_field(const Subject& subject) {
   // A property of the topology, as the model's W is: computed once per resolution on the
   // default-parameter subject (real templates: on the templates), so vertex v has the same
   // weight in every subject.
-  static std::mutex mutex;
-  static std::map<std::array<int, 3>, FaceJawField> cache;
-  static std::map<const RealTemplates*, std::pair<std::weak_ptr<const RealTemplates>, FaceJawField>> real_cache;
-  const std::lock_guard<std::mutex> lock(mutex);
   auto checked = [&](const FaceJawField& f) -> const FaceJawField& {
     SCULPTOR_CHECK(f.weight.size() == subject.face.V.rows(), InvalidArgument,
                    "face_jaw_field: the subject's face has {} vertices, its topology gives {}",
                    subject.face.V.rows(), f.weight.size());
     return f;
   };
-  if (const auto& t = subject.templates) {
-    auto it = real_cache.find(t.get());
-    if (it == real_cache.end() || it->second.first.expired())
-      it = real_cache
-               .insert_or_assign(t.get(), std::make_pair(std::weak_ptr<const RealTemplates>(t),
-                                                         jaw_field_of(t->face.mesh, t->mandible.mesh, t->maxilla.mesh)))
-               .first;
-    return checked(it->second.second);
-  }
+  if (subject.templates)
+    return checked(detail::per_templates<FaceJawField>(subject.templates, [](const RealTemplates& t) {
+      return jaw_field_of(t.face.mesh, t.mandible.mesh, t.maxilla.mesh);
+    }));
+  static std::mutex mutex;
+  static std::map<std::array<int, 3>, FaceJawField> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
   const AnatomyResolution& r = subject.resolution;
   const std::array<int, 3> key{r.mandible_vertices, r.maxilla_vertices, r.face_vertices};
   if (const auto it = cache.find(key); it != cache.end()) return checked(it->second);

@@ -16,31 +16,35 @@ int push_skin_over_bones(TriMesh& skin, const std::vector<const TriMesh*>& bones
   int total = 0;
   for (int round = 0; round < o.rounds; ++round) {
     const TriangleBvh face(skin.V, skin.F);
-    std::map<std::array<long, 3>, std::pair<Eigen::Vector3d, double>> cells;  // skin point, need
+    struct Cell {
+      TriangleBvh::Closest skin;  // the skin point over the bone vertex
+      double need = 0;
+    };
+    std::map<std::array<long, 3>, Cell> cells;
     int bad = 0;
     for (const TriMesh* bone : bones)
       for (Eigen::Index i = 0; i < bone->V.rows(); ++i) {
         const Eigen::Vector3d p = bone->V.row(i).transpose();
-        if (face.closest_point(p, o.probe_mm).face < 0) continue;  // farther than probe_mm from the skin
-        if (face.inside(p)) continue;
-        const auto cp = face.closest_point(p);
+        const TriangleBvh::Closest cp = face.closest_point(p, o.probe_mm);
+        if (cp.face < 0 || face.inside(p)) continue;  // farther than probe_mm from the skin, or under it
         ++bad;
         const std::array<long, 3> key{std::lround(cp.point.x() / 2), std::lround(cp.point.y() / 2),
                                       std::lround(cp.point.z() / 2)};
         const double need = o.clearance_mm + cp.distance;
-        auto [it, fresh] = cells.try_emplace(key, cp.point, need);
-        if (!fresh && need > it->second.second) it->second = {cp.point, need};
+        auto [it, fresh] = cells.try_emplace(key, Cell{cp, need});
+        if (!fresh && need > it->second.need) it->second = {cp, need};
       }
     total += bad;
     if (bad == 0) break;
     const Eigen::MatrixX3d N = per_vertex_normals(skin.V, skin.F);
     Eigen::MatrixX3d c(static_cast<Eigen::Index>(cells.size()), 3), d(c.rows(), 3);
     Eigen::Index k = 0;
-    for (const auto& [key, v] : cells) {
-      Eigen::Index near = 0;
-      (skin.V.rowwise() - v.first.transpose()).rowwise().squaredNorm().minCoeff(&near);
-      c.row(k) = v.first.transpose();
-      d.row(k++) = v.second * N.row(near);
+    for (const auto& [key, cell] : cells) {
+      // The skin normal at the point: the vertex normals interpolated over its triangle.
+      Eigen::Vector3d n = Eigen::Vector3d::Zero();
+      for (int j = 0; j < 3; ++j) n += cell.skin.bary(j) * N.row(skin.F(cell.skin.face, j)).transpose();
+      c.row(k) = cell.skin.point.transpose();
+      d.row(k++) = cell.need * n.normalized().transpose();
     }
     RbfWarpOptions ro;
     ro.kernel = RbfKernel::Gaussian;

@@ -1,5 +1,7 @@
 #include <cstdlib>
 
+#include "sculptor/core/error.hpp"
+#include "sculptor/io/mesh_io.hpp"
 #include "sculptor/templates/real_templates.hpp"
 
 namespace sculptor::templates {
@@ -16,6 +18,20 @@ std::filesystem::path find_data_root() {
   }
   const fs::path shared = fs::path("..") / "shared" / "data";
   return usable(shared) ? shared : fs::path{};
+}
+
+TriMesh read_dynjaw_mesh(const std::filesystem::path& path) {
+  SCULPTOR_CHECK(std::filesystem::is_regular_file(path), IoError,
+                 "{} is missing (the dynjaw folder must hold jaw.obj and maxilla.obj)", path.string());
+  const TriMesh in = io::read_obj(path);
+  SCULPTOR_CHECK(in.num_faces() > 0, FormatError, "{}: no triangles", path.string());
+  TriMesh m;
+  m.V.resize(in.V.rows(), 3);
+  m.V.col(0) = in.V.col(0);
+  m.V.col(1) = in.V.col(2);
+  m.V.col(2) = -in.V.col(1);
+  m.F = in.F;
+  return m;
 }
 
 }  // namespace sculptor::templates

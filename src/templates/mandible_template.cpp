@@ -57,21 +57,6 @@ constexpr double kRamusAboveOcclusalMm = 3.0;
 constexpr double kMinCrownMm3 = 15.0;
 constexpr double kMaxBelowUpperMm = 5.0;  // a crown's top comes this close to the upper teeth
 
-// dynjaw (x, y, z) -> model (X, Y, Z) = (x, z, -y).
-TriMesh read_in_model_axes(const std::filesystem::path& path) {
-  SCULPTOR_CHECK(
-      std::filesystem::is_regular_file(path), IoError,
-      "build_mandible_template: {} is missing (dynjaw_dir must hold jaw.obj and maxilla.obj)",
-      path.string());
-  TriMesh in = io::read_obj(path);
-  TriMesh m;
-  m.V.resize(in.V.rows(), 3);
-  m.V.col(0) = in.V.col(0);
-  m.V.col(1) = in.V.col(2);
-  m.V.col(2) = -in.V.col(1);
-  m.F = in.F;
-  return m;
-}
 
 double signed_volume(const TriMesh& m) {
   double v = 0;
@@ -513,12 +498,12 @@ anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynja
   const double h = options.voxel_mm;
 
   // 1. The jaw, repaired (the flap triangle goes), and the upper teeth, in the model's axes.
-  TriMesh jaw = read_in_model_axes(dynjaw_dir / "jaw.obj");
+  TriMesh jaw = read_dynjaw_mesh(dynjaw_dir / "jaw.obj");
   repair_mesh(jaw);
   SCULPTOR_CHECK(open_or_nonmanifold_edges(jaw.F) == 0 && signed_volume(jaw) > 0, FormatError,
                  "build_mandible_template: {} is not closed after repair",
                  (dynjaw_dir / "jaw.obj").string());
-  const TriMesh upper = upper_teeth(read_in_model_axes(dynjaw_dir / "maxilla.obj"));
+  const TriMesh upper = upper_teeth(read_dynjaw_mesh(dynjaw_dir / "maxilla.obj"));
   const double z_front_of_rami = upper.V.col(2).minCoeff();  // the rami lie behind the upper arch
 
   // The graft of the procedural mean's upper rami (the condyles) onto the cut rami, and the

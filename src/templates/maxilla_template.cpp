@@ -327,15 +327,7 @@ anatomy::BoneTemplate build_maxilla_template(const std::filesystem::path& dynjaw
   SCULPTOR_CHECK(options.voxel_mm > 0.1 && options.voxel_mm <= 2.0, InvalidArgument,
                  "BoneTemplateOptions::voxel_mm must be in (0.1, 2] mm, got {}", options.voxel_mm);
   const auto path = dynjaw_dir / "maxilla.obj";
-  TriMesh raw = io::read_mesh(path);
-  SCULPTOR_CHECK(raw.num_faces() > 0, FormatError, "{}: no triangles", path.string());
-  // dynjaw (x, y, z): +x left, face toward -y, +z up -> model (x, z, -y) (det +1).
-  TriMesh src;
-  src.F = raw.F;
-  src.V.resize(raw.num_vertices(), 3);
-  src.V.col(0) = raw.V.col(0);
-  src.V.col(1) = raw.V.col(2);
-  src.V.col(2) = -raw.V.col(1);
+  const TriMesh src = read_dynjaw_mesh(path);
 
   const std::vector<Piece> pieces = split_pieces(src);
   std::vector<const Piece*> teeth, kept, lateral;

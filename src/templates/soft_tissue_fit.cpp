@@ -65,7 +65,7 @@ SoftTissueFitReport fit_face_over_bones(anatomy::RealTemplates& t, const std::ve
       for (Eigen::Index j = 0; j < M; ++j) r(K + j) = wk * n.dot(t.face.identity[static_cast<size_t>(j)].row(v).transpose());
       rows.push_back(r);
       rhs.push_back(wk * (it->second->mean_mm - m.along_normal_mm));
-      if (round == 0) spdlog::info("  {} {:.1f} (T23 {:.1f})", m.point.label(), m.along_normal_mm, it->second->mean_mm);
+      if (round == 0) spdlog::debug("  {} {:.1f} (T23 {:.1f})", m.point.label(), m.along_normal_mm, it->second->mean_mm);
     }
     SCULPTOR_CHECK(rows.size() >= 8, InvalidArgument, "fit_face_over_bones: only {} T-Table points reach the skin",
                    rows.size());
@@ -85,7 +85,7 @@ SoftTissueFitReport fit_face_over_bones(anatomy::RealTemplates& t, const std::ve
     H.diagonal().tail(M).array() += o.identity_ridge;
     g.tail(M) -= o.identity_ridge * w_total;  // the prior is on the accumulated weights
     const Eigen::VectorXd x = H.ldlt().solve(g);
-    spdlog::info("soft-tissue fit round {}: {} points, residual {:.3f}, rotation {:.3g} translation {:.3g} scale {:.3g} w {:.3g}", round, rows.size(), b.norm(), x.segment<3>(0).norm(), x.segment<3>(3).norm(), x(6), x.tail(M).norm());
+    spdlog::debug("soft-tissue fit round {}: {} points, residual {:.3f}, rotation {:.3g} translation {:.3g} scale {:.3g} w {:.3g}", round, rows.size(), b.norm(), x.segment<3>(0).norm(), x.segment<3>(3).norm(), x(6), x.tail(M).norm());
     const Eigen::Vector3d theta = x.segment<3>(0), dt = x.segment<3>(3);
     Eigen::MatrixX3d off(nv, 3);
     for (Eigen::Index v = 0; v < nv; ++v) {

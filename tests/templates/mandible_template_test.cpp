@@ -26,15 +26,6 @@ namespace {
 
 using Eigen::Vector3d;
 
-TriMesh model_axes(const TriMesh& in) {  // dynjaw (x, y, z) -> (x, z, -y)
-  TriMesh m;
-  m.V.resize(in.V.rows(), 3);
-  m.V.col(0) = in.V.col(0);
-  m.V.col(1) = in.V.col(2);
-  m.V.col(2) = -in.V.col(1);
-  m.F = in.F;
-  return m;
-}
 
 double signed_volume(const TriMesh& m) {
   double v = 0;
@@ -99,7 +90,7 @@ class MandibleTemplate : public ::testing::Test {
   static inline double seconds_ = 0;
   static TriMesh upper_teeth() {
     std::vector<TriMesh> teeth;
-    for (const auto& p : pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj"))))
+    for (const auto& p : pieces(read_dynjaw_mesh(*dir_ / "maxilla.obj")))
       if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) &&
           p.V.col(1).mean() < 58)
         teeth.push_back(p);
@@ -265,7 +256,7 @@ TEST_F(MandibleTemplate, CrownsApartFromBoneAndEachOther) {
 TEST_F(MandibleTemplate, FaithfulToJawObj) {
   // jaw.obj below the graft's cut (its own frame), where the result should still be jaw.obj:
   // below the cut less the 6 mm blend band (untouched), and below the cut.
-  const TriMesh jaw0 = model_axes(io::read_obj(*dir_ / "jaw.obj"));
+  const TriMesh jaw0 = read_dynjaw_mesh(*dir_ / "jaw.obj");
   for (double below : {6.0, 0.0}) {
     std::vector<int> keep;
     for (int i = 0; i < jaw0.num_vertices(); ++i) {
@@ -401,7 +392,7 @@ TEST_F(MandibleTemplate, Pictures) {
     write_png(std::string("out/templates/mandible_") + n + ".png", render(items, o));
   }
   // With the upper teeth of maxilla.obj, side view.
-  const auto up = pieces(model_axes(io::read_obj(*dir_ / "maxilla.obj")));
+  const auto up = pieces(read_dynjaw_mesh(*dir_ / "maxilla.obj"));
   std::vector<TriMesh> teeth;
   for (const auto& p : up)
     if (p.num_vertices() >= 100 && p.num_vertices() <= 400 && closed_manifold(p) &&

@@ -86,11 +86,7 @@ Vector3d landmark(const sculptor::anatomy::BoneTemplate& t, const std::string& n
 }
 
 TriMesh dynjaw_in_model_axes(const fs::path& dynjaw) {
-  TriMesh raw = sculptor::io::read_mesh(dynjaw / "maxilla.obj");
-  TriMesh m = raw;
-  m.V.col(1) = raw.V.col(2);
-  m.V.col(2) = -raw.V.col(1);
-  return m;
+  return sculptor::templates::read_dynjaw_mesh(dynjaw / "maxilla.obj");
 }
 
 TEST(MaxillaTemplate, ClosedManifoldOutwardBonePlusFourteenCrowns) {

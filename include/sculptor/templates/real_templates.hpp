@@ -58,6 +58,11 @@ struct MandibleBuildInfo {
   double graft_rim_gap_mean_mm = 0;
   double graft_rim_gap_max_mm = 0;
 };
+// A dynjaw mesh (DIR/jaw.obj, DIR/maxilla.obj) in the model's axes: (X, Y, Z) = (x, z, -y), mm
+// (dynjaw: +x the subject's left, +z up, the face toward -y). Throws IoError naming a missing
+// file, FormatError for one without triangles.
+TriMesh read_dynjaw_mesh(const std::filesystem::path& path);
+
 anatomy::BoneTemplate build_mandible_template(const std::filesystem::path& dynjaw_dir,
                                               const BoneTemplateOptions& options = {},
                                               MandibleBuildInfo* info = nullptr);
