@@ -11,7 +11,8 @@ packages=(
   liblbfgspp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
-  python3 python3-numpy
+  python3 python3-numpy python3-dev pybind11-dev python3-pytest  # the Python module (python/)
+  chromium                     # headless browser for the GLB and viewer tests (web/)
   invesalius-examples  # a real head CT (cranium, no mandible) for tests/volume/real_ct_test.cpp
 )
 if [[ "${1:-}" == "--bench" ]]; then
@@ -22,13 +23,23 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if ((${#missing[@]} == 0)); then
-  echo "install-deps: all ${#packages[@]} packages present"
-  exit 0
-fi
+command -v npm >/dev/null 2>&1 || missing+=(npm)
 SUDO=""
 if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
-echo "install-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+if ((${#missing[@]} == 0)); then
+  echo "install-deps: all ${#packages[@]} packages present"
+else
+  echo "install-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# The browser side (web/package.json, pinned in web/package-lock.json): three.js for the viewer,
+# the Khronos glTF validator and playwright-core for the tests. By package name, from npm's
+# configured registry.
+web="$(dirname "$0")/../web"
+if [[ -f "$web/package-lock.json" && ! -d "$web/node_modules/three" ]]; then
+  echo "install-deps: npm ci in web/"
+  (cd "$web" && npm ci --no-audit --no-fund --loglevel=error)
+fi
