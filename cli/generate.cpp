@@ -5,6 +5,8 @@
 
 #include "commands.hpp"
 #include "model_arg.hpp"
+#include "pictures.hpp"
+#include "sculptor/applications.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/landmarks_io.hpp"
@@ -12,33 +14,10 @@
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/params_io.hpp"
+#include "sculptor/render/contact_sheet.hpp"
 #include "sculptor/render/image.hpp"
 
 namespace sculptor::cli {
-namespace {
-
-// "0=1.5,3=-2" -> trait coefficients (component index = value).
-Eigen::VectorXf parse_trait(const std::string& spec, int n) {
-  Eigen::VectorXf g = Eigen::VectorXf::Zero(n);
-  std::size_t at = 0;
-  while (at < spec.size()) {
-    const std::size_t comma = std::min(spec.find(',', at), spec.size());
-    const std::string item = spec.substr(at, comma - at);
-    int k = -1;
-    double value = 0;
-    char tail = 0;
-    SCULPTOR_CHECK(std::sscanf(item.c_str(), "%d=%lf%c", &k, &value, &tail) == 2, InvalidArgument,
-                   "--trait '{}': expected INDEX=VALUE pairs separated by commas, e.g. 0=1.5,2=-1",
-                   spec);
-    SCULPTOR_CHECK(k >= 0 && k < n, InvalidArgument, "--trait '{}': component {} outside 0..{}",
-                   spec, k, n - 1);
-    g(k) = static_cast<float>(value);
-    at = comma + 1;
-  }
-  return g;
-}
-
-}  // namespace
 
 Run add_generate(CLI::App& app) {
   auto* cmd = app.add_subcommand("generate", "Random or specified skeleton-consistent heads");
@@ -46,19 +25,28 @@ Run add_generate(CLI::App& app) {
       "Each head gets DIR/head_NNN/ with mandible, maxilla and face meshes (or head.glb),\n"
       "params.json (the coefficients, for `sculptor forward`) and landmarks.mrk.json.\n"
       "Shape coefficients are drawn from N(0, shape-sd^2); --trait sets trait components\n"
-      "(0-based index=value); --jaw-open rotates the jaw about the condyle axis.\n"
+      "(0-based index=value), --trait-sd draws them from N(0, trait-sd^2) (the paper's random gamma);\n"
+      "--expression sets expression components (index=value, or NAME=value with the ICT-FaceKit names\n"
+      "of `--model builtin:real`), --random-expressions K picks K at random, --expression-sd draws all;\n"
+      "--jaw-open rotates the jaw about the condyle axis, --jaw-trans moves it (mm), --jaw-open-max and\n"
+      "--jaw-trans-sd add random jaw poses. The same seed gives the same heads. --picture writes\n"
+      "DIR/heads.png (three-quarter views, skull through the face).\n"
       "--appearance-seed draws appearance coefficients alpha ~ N(0, appearance-sd^2) and writes\n"
       "the face textured with A(alpha) = mean + basis alpha (clamped to [0, 1]): face.obj +\n"
       "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb;\n"
       "alpha goes to appearance.json.\n\n"
       "Examples:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads\n"
+      "  sculptor generate --seed 3 --count 4 --trait-sd 1 --jaw-open-max 20 --picture -o out/random\n"
       "  sculptor generate --seed 2 --appearance-seed 7 --format glb -o out/textured");
   struct Options {
-    std::string model, out, trait, format = "ply";
+    std::string model, out, trait, expression, format = "ply";
     std::uint64_t seed = 0;
-    int count = 1;
-    double shape_sd = 1.0, jaw_open_deg = 0.0, appearance_sd = 1.0;
+    int count = 1, random_expressions = 0;
+    double shape_sd = 1.0, trait_sd = 0.0, expression_sd = 0.0, jaw_open_deg = 0.0, jaw_open_max_deg = 0.0,
+           jaw_trans_sd = 0.0, appearance_sd = 1.0;
+    std::vector<float> jaw_trans;
     std::optional<std::uint64_t> appearance_seed;
+    bool picture = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, kModelHelp);
@@ -68,8 +56,21 @@ Run add_generate(CLI::App& app) {
   cmd->add_option("--shape-sd", o->shape_sd, "Standard deviation of the shape coefficients")
       ->check(CLI::Range(0.0, 5.0));
   cmd->add_option("--trait", o->trait, "Trait coefficients, e.g. 0=1.5,2=-1");
+  cmd->add_option("--trait-sd", o->trait_sd, "Standard deviation of random trait coefficients (default 0)")
+      ->check(CLI::Range(0.0, 5.0));
+  cmd->add_option("--expression", o->expression, "Expression coefficients, e.g. 26=0.8 or jawOpen=0.8");
+  cmd->add_option("--random-expressions", o->random_expressions, "Pick this many expressions at random (weights 0.4-1)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--expression-sd", o->expression_sd, "Standard deviation of random expression coefficients")
+      ->check(CLI::Range(0.0, 5.0));
   cmd->add_option("--jaw-open", o->jaw_open_deg, "Jaw opening, degrees")
       ->check(CLI::Range(-5.0, 40.0));
+  cmd->add_option("--jaw-trans", o->jaw_trans, "Jaw translation X Y Z, mm (head frame)")->expected(3);
+  cmd->add_option("--jaw-open-max", o->jaw_open_max_deg, "Random extra jaw opening up to this, degrees")
+      ->check(CLI::Range(0.0, 40.0));
+  cmd->add_option("--jaw-trans-sd", o->jaw_trans_sd, "Standard deviation of a random jaw translation, mm")
+      ->check(CLI::Range(0.0, 5.0));
+  cmd->add_flag("--picture", o->picture, "Also write DIR/heads.png");
   auto* format_opt = cmd->add_option("--format", o->format, "Mesh format (obj with --appearance-seed)")
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
   cmd->add_option("--appearance-seed", o->appearance_seed,
@@ -79,19 +80,18 @@ Run add_generate(CLI::App& app) {
       ->check(CLI::Range(0.0, 5.0));
   return [o, format_opt] {
     const SculptorModel model = load_model_or_default(o->model);
-    std::mt19937_64 rng(o->seed);
-    std::normal_distribution<float> normal(0.0f, static_cast<float>(o->shape_sd));
-    const Eigen::VectorXf trait =
-        o->trait.empty() ? Eigen::VectorXf() : parse_trait(o->trait, model.num_trait());
-    std::vector<ModelParams> params(static_cast<std::size_t>(o->count));
-    for (ModelParams& p : params) {
-      p.shape = Eigen::VectorXf::NullaryExpr(model.num_shape(),
-                                             [&] { return o->shape_sd > 0 ? normal(rng) : 0.0f; });
-      p.trait = trait;
-      // Opening turns the chin down: a positive rotation about +X (the condyle axis).
-      p.jaw_rot =
-          Eigen::Vector3f(static_cast<float>(o->jaw_open_deg * 3.14159265358979 / 180.0), 0, 0);
-    }
+    GeneratorOptions g;
+    g.shape_sd = o->shape_sd;
+    g.trait_sd = o->trait_sd;
+    g.trait = parse_coefficients(o->trait, model.num_trait(), "--trait");
+    g.expression_sd = o->expression_sd;
+    g.random_expressions = o->random_expressions;
+    g.expression = parse_coefficients(o->expression, model.num_expression(), "--expression", expression_names(model));
+    g.jaw_open_deg = o->jaw_open_deg;
+    g.jaw_open_max_deg = o->jaw_open_max_deg;
+    if (!o->jaw_trans.empty()) g.jaw_trans = Eigen::Vector3f(o->jaw_trans[0], o->jaw_trans[1], o->jaw_trans[2]);
+    g.jaw_trans_sd_mm = o->jaw_trans_sd;
+    const std::vector<ModelParams> params = generate_params(model, g, o->seed, o->count);
     ForwardBatch out;
     ModelEvaluator(model).evaluate(params, out);
     if (o->appearance_seed && format_opt->count() == 0) o->format = "obj";
@@ -138,6 +138,18 @@ Run add_generate(CLI::App& app) {
         }
       }
       if (!lm.names.empty()) io::write_landmarks(dir / "landmarks.mrk.json", lm);
+    }
+    if (o->picture) {
+      std::vector<Image> pictures;
+      std::vector<std::string> labels;
+      for (int b = 0; b < o->count && b < 16; ++b) {
+        pictures.push_back(head_picture(model, part_meshes(model, out.vertices.row(b).data()), View::ThreeQuarter, 360));
+        labels.push_back(fmt::format("head_{:03d}", b));
+      }
+      ContactSheetOptions so;
+      so.labels = labels;
+      so.columns = std::min(o->count, 4);
+      write_png(std::filesystem::path(o->out) / "heads.png", contact_sheet(pictures, so));
     }
     spdlog::info("generate: {} head(s) from {} -> {}", o->count, model.name, o->out);
     return 0;

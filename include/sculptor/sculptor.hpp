@@ -59,6 +59,7 @@ struct HeadFitOptions {
   bool pose = false;               // also the jaw pose (rotation + translation)
   bool jaw_translation = true;     // with pose
   double lambda = 0.08;            // lambda_beta = lambda_gamma (paper)
+  std::optional<double> lambda_trait;  // set: lambda_gamma differs from lambda_beta (completion's E_gamma0)
   int num_shape = -1, num_trait = -1;  // leading components (-1 = all)
   // Closest points: without landmarks, place the model on the scan first (registration/
   // placement.hpp: as given, centroids, principal axes; each refined by ICP) and read the

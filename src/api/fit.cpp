@@ -151,7 +151,8 @@ HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& 
     SCULPTOR_CHECK(contains(present, p), InvalidArgument, "fit: {} has no {} mesh", scan.source, p);
   fo.num_shape = o.num_shape;
   fo.num_trait = o.num_trait;
-  fo.lambda_shape = fo.lambda_trait = o.lambda;
+  fo.lambda_shape = o.lambda;
+  fo.lambda_trait = o.lambda_trait.value_or(o.lambda);
   SCULPTOR_CHECK(o.jaw_translation || o.pose, InvalidArgument, "fit: jaw_translation = false needs pose");
   PoseFitOptions po;
   po.jaw_translation = o.jaw_translation;

@@ -1,0 +1,154 @@
+#pragma once
+// The paper's applications as library functions (sculptor.hpp's front door underneath), each with
+// the paper's energies and weights as defaults. The `sculptor` subcommands of the same names
+// (generate, complete, fuse, edit) are thin wrappers. docs/applications.md shows them at work.
+//
+//   Skeleton-consistent generator (paper, "Skeleton Consistent Generator"): random beta, gamma,
+//     expression and jaw pose  -> generate_params
+//   Archaeological skeletal completion: fit beta to the bones that survive (E_Ava = E_vert +
+//     lambda_b E_beta), predict the rest; diverse variants with gamma near a random gamma_0
+//     (E_gamma0 = |gamma - gamma_0|^2, lambda_gamma0 = 0.4)                 -> complete_head
+//   Character fusion: the maxilla of a and the mandible of b, theta, beta, gamma fitted with
+//     E_fuse = E_vert + lambda_b E_beta + lambda_g E_gamma + lambda_sim E_sim -> fuse_heads
+//   Characteristic face editor: fit a face scan, keep its personal skin offset, change gamma
+//     (and beta), add the offset back                                        -> edit_face
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sculptor/sculptor.hpp"
+
+namespace sculptor {
+
+// ---- Skeleton-consistent generator -------------------------------------------------------
+
+// A coefficient set by index (component k = value); used for traits and expressions.
+using Coefficients = std::vector<std::pair<int, float>>;
+
+struct GeneratorOptions {
+  double shape_sd = 1.0;        // beta ~ N(0, shape_sd^2)
+  double trait_sd = 0.0;        // gamma ~ N(0, trait_sd^2) ("a randomly synthesized gamma"); 0: zero
+  Coefficients trait;           // fixed trait components (win over the random draw)
+  double expression_sd = 0.0;   // phi ~ N(0, sd^2) on every component (PCA expression spaces)
+  // Blendshape expression spaces (ICT-FaceKit's 53 in the built-in real-template model): this
+  // many expressions chosen at random, each with a weight drawn from U(0.4, 1).
+  int random_expressions = 0;
+  Coefficients expression;      // fixed expression components (win over the random draws)
+  double jaw_open_deg = 0.0;    // rotation about the condyle axis (+X), chin down
+  Eigen::Vector3f jaw_trans = Eigen::Vector3f::Zero();  // mm, head frame
+  // Random jaw: opening U(0, jaw_open_max_deg) added to jaw_open_deg, and a translation
+  // N(0, jaw_trans_sd_mm^2) per axis added to jaw_trans.
+  double jaw_open_max_deg = 0.0;
+  double jaw_trans_sd_mm = 0.0;
+  void validate(const SculptorModel& model) const;
+};
+
+// `count` parameter sets; the same (model, options, seed) gives the same sets.
+std::vector<ModelParams> generate_params(const SculptorModel& model, const GeneratorOptions& options,
+                                         std::uint64_t seed, int count);
+
+// "0=1.5,3=-2" -> {(0, 1.5), (3, -2)}; names are resolved through `names` when given
+// ("jawOpen=0.6"). Throws InvalidArgument naming `what` and the bad item.
+Coefficients parse_coefficients(const std::string& spec, int count, const std::string& what,
+                                const std::vector<std::string>& names = {});
+
+// The expression names of a model: ICT-FaceKit's ARKit names when the model's E is ICT's 53
+// (its provenance says so), else empty (components are then addressed by index).
+std::vector<std::string> expression_names(const SculptorModel& model);
+
+// ---- Archaeological skeletal completion --------------------------------------------------
+
+struct CompletionOptions {
+  double lambda_shape = 0.08;   // lambda_b of E_Ava (the paper's model-fitting weight)
+  int num_shape = -1;           // leading shape components (-1: all; the paper used 300)
+  int variants = 0;             // diverse completions (beta and gamma jointly, gamma near gamma_0)
+  double lambda_trait0 = 0.4;   // lambda_gamma0 of E_gamma0 (paper)
+  double trait0_sd = 1.5;       // gamma_0 ~ N(0, trait0_sd^2) per variant
+  std::uint64_t seed = 0;       // of the gamma_0 draws
+  // false: E_Ava, beta only (the paper's archaeological completion); true: beta and gamma with
+  // lambda_g = lambda_b (the paper's completion table fits the whole model).
+  bool fit_trait = false;
+  HeadFitOptions fit{};         // placement, method, rounds (its parts and lambda are set here)
+};
+
+struct CompletionVariant {
+  Eigen::VectorXf trait0;        // gamma_0
+  HeadFit fit;
+  double given_rms_mm = 0;       // the largest RMS over the given parts (vertex RMS or model -> scan)
+};
+
+struct Completion {
+  std::vector<std::string> given, predicted;  // parts
+  HeadFit base;                                // E_Ava: beta only, gamma = 0 (fit_trait: both)
+  std::vector<CompletionVariant> variants;
+  // Per predicted part: mean vertex distance of each variant's part to the base completion's.
+  std::vector<std::pair<std::string, std::vector<double>>> variant_spread_mm;
+  nlohmann::json report() const;
+};
+
+// The scan holds the parts that survive (one or two of mandible, maxilla, face; any topology and
+// frame); the others are predicted.
+Completion complete_head(const SculptorModel& model, const Scan& partial, const CompletionOptions& options = {});
+
+// ---- Character fusion ----------------------------------------------------------------------
+
+struct FusionOptions {
+  double lambda_shape = 0.08;  // lambda_b (paper's fitting weight)
+  double lambda_trait = 0.08;  // lambda_g
+  double lambda_sim = 0.1;     // lambda_sim: the face stays near the two original faces (the paper
+                               // gives no value; 0.1 lets the bones lead, docs/applications.md)
+};
+// theta (jaw rotation + translation), beta and gamma are fitted jointly, as in the paper.
+
+struct Fusion {
+  ModelParams params;
+  Eigen::VectorXd vertices;  // 3V, model frame
+  double bone_rms_mm = 0;    // E_vert part: fused bones vs [maxilla of a, mandible of b]
+  double face_rms_mm = 0;    // E_sim part: fused face vs the faces' blend ((1 - w_jaw) F_a + w_jaw F_b)
+  nlohmann::json report() const;
+};
+
+// head_a, head_b: whole heads in the model's topology and frame (3V; e.g. HeadFit::vertices).
+Fusion fuse_heads(const SculptorModel& model, const Eigen::VectorXd& head_a, const Eigen::VectorXd& head_b,
+                  const FusionOptions& options = {});
+
+// A scan as a whole head in the model's topology and frame: the scan itself when every part is
+// in the model's topology (taken as in the model frame), else the fit of the model to it.
+Eigen::VectorXd head_in_model_topology(const SculptorModel& model, const Scan& scan,
+                                       const HeadFitOptions& options = {});
+
+// ---- Characteristic face editor ----------------------------------------------------------
+
+// A face scan's detail over the fitted model face: each scan vertex as a point of a model face
+// triangle (barycentric) plus an offset in that triangle's frame, so that it follows the surface
+// when the model face moves.
+struct PersonalOffset {
+  Eigen::VectorXi face;        // model face-part triangle per scan vertex
+  Eigen::MatrixX3d bary;       // barycentric coordinates in it
+  Eigen::MatrixX3d offset;     // (along edge 1, along n x edge 1, along the normal), mm
+};
+PersonalOffset personal_offset(const TriMesh& model_face, const Eigen::MatrixX3d& scan_points_model_frame);
+// The scan points carried onto another face of the same topology.
+Eigen::MatrixX3d apply_offset(const TriMesh& model_face, const PersonalOffset& offset);
+
+struct EditOptions {
+  HeadFitOptions fit{};  // the face fit (parts = face)
+};
+
+struct FaceEdit {
+  HeadFit fit;                 // the model fitted to the scan
+  ModelParams edited_params;   // fit.params with the edit applied
+  TriMesh edited_scan;         // the scan's topology and frame, moved by the edit
+  std::vector<TriMesh> edited_head;  // the model's part meshes at edited_params (model frame)
+  double reproduction_max_mm = 0;    // unedited round trip: max |scan - carried scan|
+  nlohmann::json report() const;
+};
+
+// trait/shape: component deltas added to the fitted coefficients.
+FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const Coefficients& trait_delta,
+                   const Coefficients& shape_delta = {}, const EditOptions& options = {});
+
+}  // namespace sculptor

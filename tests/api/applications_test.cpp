@@ -1,0 +1,277 @@
+// The paper's applications (applications.hpp) on the built-in model. Held-out virtual-LUCY subjects
+// come from the procedural generator (seeds the built-in model was not learned from): that checks
+// the applications against the generator's ground truth (consistency with the synthetic anatomy,
+// not realism). The Badin case (../shared/data/skull/artisynth/badin, a real person's CT-derived
+// maxilla, mandible and face; skipped where absent) is the real-data check.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <numeric>
+
+#include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/applications.hpp"
+#include "sculptor/core/error.hpp"
+#include "sculptor/core/surface_distance.hpp"
+#include "sculptor/io/mesh_io.hpp"
+
+namespace sculptor {
+namespace {
+namespace fs = std::filesystem;
+
+const SculptorModel& model() {
+  static const SculptorModel m = load();
+  return m;
+}
+
+Scan subject_scan(const anatomy::Subject& s, const std::vector<std::string>& parts) {
+  Scan scan;
+  scan.source = "virtual-LUCY subject";
+  for (const std::string& p : parts)
+    scan.parts.emplace_back(p, p == "mandible" ? s.mandible : p == "maxilla" ? s.maxilla : s.face);
+  return scan;
+}
+
+const anatomy::Subject& held_out(int i) {
+  static std::vector<anatomy::Subject> subjects = [] {
+    std::vector<anatomy::Subject> v;
+    // Seeds far from the built-in model's training seeds (1..72).
+    for (int k = 0; k < 6; ++k) v.push_back(anatomy::generate_subject(anatomy::sample_params(9001 + k)));
+    return v;
+  }();
+  return subjects[static_cast<std::size_t>(i)];
+}
+
+double mean_vertex_distance(const Eigen::VectorXd& head, const SculptorModel& m, const std::string& part,
+                            const TriMesh& truth) {
+  const ModelPart& p = m.parts[static_cast<std::size_t>(m.find_part(part))];
+  double sum = 0;
+  for (int v = 0; v < p.num_vertices; ++v)
+    sum += (head.segment<3>(3 * (p.first_vertex + v)) - truth.V.row(v).transpose()).norm();
+  return sum / p.num_vertices;
+}
+
+Eigen::Vector3d landmark(const io::LandmarkSet& set, const std::string& name) {
+  const auto it = std::find(set.names.begin(), set.names.end(), name);
+  EXPECT_NE(it, set.names.end()) << name;
+  return set.points.row(it - set.names.begin()).transpose();
+}
+
+TEST(Generator, IsDeterministicAndHeadsDoNotDependOnTheCount) {
+  GeneratorOptions g;
+  g.trait_sd = 1.0;
+  g.jaw_open_max_deg = 20;
+  g.jaw_trans_sd_mm = 0.5;
+  const std::vector<ModelParams> a = generate_params(model(), g, 7, 5), b = generate_params(model(), g, 7, 2);
+  EXPECT_EQ(a[1].shape, b[1].shape);
+  EXPECT_EQ(a[1].trait, b[1].trait);
+  EXPECT_EQ(a[1].jaw_rot, b[1].jaw_rot);
+  EXPECT_NE(a[0].shape, a[1].shape);
+  const std::vector<ModelParams> c = generate_params(model(), g, 8, 1);
+  EXPECT_NE(a[0].trait, c[0].trait);
+  for (const ModelParams& p : a) {
+    EXPECT_GT(p.trait.norm(), 0.0f);  // random gamma is drawn
+    EXPECT_GE(p.jaw_rot.x(), 0.0f);
+    EXPECT_LE(p.jaw_rot.x(), 20 * 3.1416f / 180);
+    EXPECT_GT(p.jaw_trans.norm(), 0.0f);
+  }
+}
+
+TEST(Generator, TraitSdScalesTheDrawAndFixedComponentsWin) {
+  GeneratorOptions g;
+  g.trait_sd = 2.0;
+  g.trait = {{0, 1.5f}};
+  const std::vector<ModelParams> p = generate_params(model(), g, 1, 200);
+  double sq = 0;
+  int n = 0;
+  for (const ModelParams& q : p) {
+    EXPECT_EQ(q.trait(0), 1.5f);
+    for (Eigen::Index k = 1; k < q.trait.size(); ++k, ++n) sq += q.trait(k) * q.trait(k);
+  }
+  // Sample sd of ~1800 N(0, 2^2) draws: within 5 % of 2 (its standard error is 1.7 %).
+  EXPECT_NEAR(std::sqrt(sq / n), 2.0, 0.1);
+}
+
+TEST(Generator, ParsesIndicesAndNamesAndRefusesNonsense) {
+  const std::vector<std::string> names = {"jawOpen", "mouthSmile_L"};
+  const Coefficients c = parse_coefficients("1=0.5,jawOpen=0.8", 2, "--expression", names);
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0], (std::pair<int, float>{1, 0.5f}));
+  EXPECT_EQ(c[1], (std::pair<int, float>{0, 0.8f}));
+  EXPECT_THROW(parse_coefficients("smile=1", 2, "--expression", names), InvalidArgument);
+  EXPECT_THROW(parse_coefficients("5=1", 2, "--expression", names), InvalidArgument);
+  EXPECT_THROW(parse_coefficients("0=abc", 2, "--trait"), InvalidArgument);
+  GeneratorOptions g;
+  g.random_expressions = model().num_expression() + 1;
+  EXPECT_THROW(generate_params(model(), g, 1, 1), InvalidArgument);
+  g = {};
+  g.jaw_open_deg = 45;
+  EXPECT_THROW(generate_params(model(), g, 1, 1), InvalidArgument);
+  EXPECT_TRUE(expression_names(model()).empty() || expression_names(model()).size() == 53u);
+}
+
+TEST(Completion, PredictsTheMissingBoneOfHeldOutSubjects) {
+  // The paper's table protocol (given the face and one bone, predict the other) on 6 held-out
+  // subjects, fitting beta and gamma as the table does. Bounds: the measured max (see the printed
+  // lines in the log; docs/applications.md) plus 50 %.
+  CompletionOptions o;
+  o.fit_trait = true;
+  // Measured: maxilla 2.12 mm mean (max 3.38), mandible 2.28 (max 3.43) (paper: 2.15 / 2.26 on LUCY).
+  for (const auto& [missing, bound] : {std::pair<std::string, double>{"maxilla", 5.1}, {"mandible", 5.1}}) {
+    const std::string other = missing == "maxilla" ? "mandible" : "maxilla";
+    std::vector<double> err;
+    for (int i = 0; i < 6; ++i) {
+      const Completion c = complete_head(model(), subject_scan(held_out(i), {"face", other}), o);
+      ASSERT_EQ(c.predicted, std::vector<std::string>{missing});
+      err.push_back(mean_vertex_distance(c.base.vertices, model(), missing,
+                                         missing == "maxilla" ? held_out(i).maxilla : held_out(i).mandible));
+    }
+    const double mean = std::accumulate(err.begin(), err.end(), 0.0) / err.size();
+    std::printf("completion: %s from face + %s: mean vertex error %.2f mm (max %.2f)\n", missing.c_str(),
+                other.c_str(), mean, *std::max_element(err.begin(), err.end()));
+    EXPECT_LT(*std::max_element(err.begin(), err.end()), bound) << missing;
+  }
+}
+
+TEST(Completion, DiverseVariantsFitTheGivenBoneAndDifferInTheRest) {
+  CompletionOptions o;
+  o.variants = 4;
+  o.seed = 3;
+  const Completion c = complete_head(model(), subject_scan(held_out(0), {"maxilla"}), o);
+  ASSERT_EQ(c.variants.size(), 4u);
+  const double base_rms = c.base.report["rms_mm"]["maxilla"].get<double>();
+  ASSERT_EQ(c.variant_spread_mm.size(), 2u);  // face and mandible predicted
+  for (const CompletionVariant& v : c.variants) {
+    // Measured: base 0.805 mm, variants 0.810-0.864 mm. Bound: base + 0.5 mm.
+    std::printf("completion variant: maxilla RMS %.3f mm (base %.3f)\n", v.given_rms_mm, base_rms);
+    EXPECT_LT(v.given_rms_mm, base_rms + 0.5);
+    EXPECT_NEAR(v.fit.params.trait.norm(), v.trait0.norm(), 0.5 * v.trait0.norm());  // gamma stays near gamma_0
+  }
+  for (const auto& [part, spread] : c.variant_spread_mm) {
+    std::printf("completion variants: %s spread", part.c_str());
+    for (double s : spread) std::printf(" %.2f", s);
+    std::printf(" mm\n");
+    // The mandible is what the trait space moves: measured 0.94-3.35 mm from the base completion.
+    if (part == "mandible") {
+      EXPECT_GT(*std::min_element(spread.begin(), spread.end()), 0.3);
+    }
+  }
+}
+
+TEST(Completion, RefusesACompleteHeadOrAnEmptyScan) {
+  EXPECT_THROW(complete_head(model(), subject_scan(held_out(0), {"mandible", "maxilla", "face"})), InvalidArgument);
+  EXPECT_THROW(complete_head(model(), Scan{}), InvalidArgument);
+}
+
+TEST(Completion, BadinsMaxillaPredictsHisRealMandible) {
+  const fs::path dir = "../shared/data/skull/artisynth/badin";
+  if (!fs::exists(dir / "badinmaxilla.obj")) GTEST_SKIP() << "needs " << dir << " (../shared/data)";
+  Scan s;
+  s.source = "Badin's maxilla";
+  s.parts.emplace_back("maxilla", io::read_mesh(dir / "badinmaxilla.obj"));
+  const Completion c = complete_head(model(), s);
+  ASSERT_EQ(c.base.method, "closest_point");
+  // His real mandible, into the model frame by the fit's own placement of his maxilla.
+  TriMesh jaw = io::read_mesh(dir / "badinjaw.obj");
+  jaw.V = ((c.base.rotation * (c.base.unit_scale * jaw.V.transpose())).colwise() + c.base.translation).transpose();
+  const TriMesh& pred = c.base.parts[static_cast<std::size_t>(model().find_part("mandible"))];
+  const DistanceStats d = symmetric_surface_distance(pred, jaw);
+  std::printf("Badin: mandible predicted from his maxilla alone: mean %.2f mm, p95 %.2f mm to his real jaw\n",
+              d.mean_mm, d.p95_mm);
+  // A real-data check of the built-in (procedural) model: measured 3.36 mm mean (p95 8.73);
+  // bound +50 %.
+  EXPECT_LT(d.mean_mm, 5.0);
+}
+
+TEST(Fusion, ASubjectFusedWithItselfIsItsOwnFit) {
+  const Scan s = subject_scan(held_out(1), {"mandible", "maxilla", "face"});
+  const Eigen::VectorXd a = head_in_model_topology(model(), s);
+  const Fusion f = fuse_heads(model(), a, a);
+  HeadFitOptions po;
+  po.pose = true;
+  const HeadFit self = fit(model(), s, po);
+  // Both minimise nearly the same energy (the fusion weights the face by lambda_sim): measured
+  // 0.118 mm mean apart (largest part), the fit 0.473 mm from the subject; bound 0.5 mm apart.
+  double fit_err = 0, apart = 0;
+  for (const std::string part : {"mandible", "maxilla", "face"}) {
+    apart = std::max(apart, mean_vertex_distance(f.vertices, model(), part,
+                                                 self.parts[static_cast<std::size_t>(model().find_part(part))]));
+    fit_err = std::max(fit_err, mean_vertex_distance(self.vertices, model(), part,
+                                                     s.parts[static_cast<std::size_t>(model().find_part(part))].second));
+  }
+  std::printf("fusion with itself: %.3f mm from its own fit (whose error is %.3f mm)\n", apart, fit_err);
+  EXPECT_LT(apart, 0.5);
+  EXPECT_LT(fit_err, 1.0);
+}
+
+TEST(Fusion, TheLowerFaceFollowsTheMandibleAndTheUpperFaceTheMaxilla) {
+  // A class II subject's maxilla with a class III subject's mandible. The fused face is compared
+  // with each subject fused with itself (the model's own rendering of that subject), so that the
+  // model's representation error, common to both, does not decide.
+  const anatomy::Subject a = anatomy::generate_subject(anatomy::sample_params(9101, anatomy::SkeletalClass::II));
+  const anatomy::Subject b = anatomy::generate_subject(anatomy::sample_params(9102, anatomy::SkeletalClass::III));
+  const std::vector<std::string> all = {"mandible", "maxilla", "face"};
+  const Eigen::VectorXd va = head_in_model_topology(model(), subject_scan(a, all));
+  const Eigen::VectorXd vb = head_in_model_topology(model(), subject_scan(b, all));
+  const Fusion f = fuse_heads(model(), va, vb), fa = fuse_heads(model(), va, va), fb = fuse_heads(model(), vb, vb);
+  const io::LandmarkSet la = model_landmarks(model(), fa.vertices), lb = model_landmarks(model(), fb.vertices),
+                        lf = model_landmarks(model(), f.vertices);
+  const auto closer_to = [&](const std::vector<std::string>& names) {
+    double to_a = 0, to_b = 0;
+    for (const std::string& n : names) {
+      to_a += (landmark(lf, n) - landmark(la, n)).norm();
+      to_b += (landmark(lf, n) - landmark(lb, n)).norm();
+    }
+    return std::pair<double, double>{to_a / names.size(), to_b / names.size()};
+  };
+  const auto [lower_a, lower_b] = closer_to({"labrale_inferius", "soft_pogonion", "soft_menton"});
+  const auto [upper_a, upper_b] = closer_to({"soft_nasion", "pronasale", "subnasale"});
+  std::printf("fusion II maxilla + III mandible: lower third %.2f mm from a, %.2f from b; upper third %.2f from a, "
+              "%.2f from b (a and b as the model renders them)\n",
+              lower_a, lower_b, upper_a, upper_b);
+  EXPECT_LT(lower_b, lower_a);
+  EXPECT_LT(upper_a, upper_b);
+}
+
+TEST(FaceEditor, UneditedRoundTripReproducesTheScanAndAnEditMovesTheChinAsTheModel) {
+  const anatomy::Subject& s = held_out(2);
+  const FaceEdit same = edit_face(model(), s.face, {});
+  EXPECT_LT(same.reproduction_max_mm, 1e-6);
+  EXPECT_LT((same.edited_scan.V - s.face.V).cwiseAbs().maxCoeff(), 1e-6);  // issue: <= 0.1 mm
+
+  const FaceEdit e = edit_face(model(), s.face, {{0, 2.0f}});
+  const int pog = [&] {
+    for (const anatomy::VertexLandmark& l : s.facial)
+      if (l.name == "soft_pogonion") return l.vertex;
+    return -1;
+  }();
+  ASSERT_GE(pog, 0);
+  const Eigen::Vector3d moved = (e.edited_scan.V.row(pog) - s.face.V.row(pog)).transpose();
+  const int fp = model().find_part("face");
+  const TriMesh before = meshes(model(), e.fit.params)[static_cast<std::size_t>(fp)];
+  const Eigen::Vector3d model_moved =
+      (e.edited_head[static_cast<std::size_t>(fp)].V.row(pog) - before.V.row(pog)).transpose();
+  std::printf("face edit trait 0 = +2: soft pogonion moved %.2f mm (model face %.2f mm)\n", moved.norm(),
+              model_moved.norm());
+  ASSERT_GT(model_moved.norm(), 0.5);
+  // The scan follows the model's surface: measured 8.33 mm vs the model's 8.40 mm; bound 10 %.
+  EXPECT_LT((moved - model_moved).norm(), 0.1 * model_moved.norm());
+}
+
+TEST(FaceEditor, EditsBadinsRealFaceKeepingItsDetail) {
+  const fs::path f = "../shared/data/skull/artisynth/badin/badinface.obj";
+  if (!fs::exists(f)) GTEST_SKIP() << "needs " << f << " (../shared/data)";
+  const TriMesh face = io::read_mesh(f);
+  const FaceEdit e = edit_face(model(), face, {{0, 2.0f}});
+  EXPECT_EQ(e.fit.method, "closest_point");
+  EXPECT_LT(e.reproduction_max_mm, 1e-6);  // in the scan's units (metres)
+  ASSERT_EQ(e.edited_scan.num_vertices(), face.num_vertices());
+  EXPECT_TRUE(e.edited_scan.V.allFinite());
+  const double moved_mm = std::sqrt((e.edited_scan.V - face.V).rowwise().squaredNorm().maxCoeff()) * e.fit.unit_scale;
+  std::printf("Badin face edit: max vertex move %.2f mm\n", moved_mm);
+  EXPECT_GT(moved_mm, 1.0);
+  EXPECT_LT(moved_mm, 30.0);
+}
+
+}  // namespace
+}  // namespace sculptor
