@@ -231,3 +231,66 @@ Run add_edit(CLI::App& app) {
 }
 
 }  // namespace sculptor::cli
+
+namespace sculptor::cli {
+
+Run add_predict_surgery(CLI::App& app) {
+  auto* cmd = app.add_subcommand("predict-surgery", "Predict the post-operative face for an orthognathic plan");
+  cmd->footer(
+      "DIR is the patient's pre-operative scan folder (face.*, and mandible.* / maxilla.* when the CT gave\n"
+      "them; any topology, frame and units, like `fit`). The model is fitted, the fitted bones are moved by\n"
+      "the plan (BSSO, Le Fort I, genioplasty segments as on the virtual LUCY; mm, + = advancement /\n"
+      "impaction), the trait coefficients gamma are fitted to the planned bones with beta kept, and the\n"
+      "patient's face is carried by the change (its personal offset kept). Writes OUT/face_predicted.ply\n"
+      "(the scan's topology and frame), OUT/head/ (the model at the predicted parameters), OUT/planned/\n"
+      "(the planned bones), OUT/ratio_face.ply (baseline: soft-tissue response ratios on the fitted face),\n"
+      "report.json and before_after.png.\n\n"
+      "Example:\n  sculptor predict-surgery out/subjects/II_0003 --bsso 6 --genioplasty 2 -o out/surgery");
+  struct Options {
+    std::string model, dir, out;
+    anatomy::SurgeryPlan plan;
+    int size = 400;
+    bool picture = true;
+  };
+  auto o = std::make_shared<Options>();
+  cmd->add_option("dir", o->dir, "Pre-operative scan folder")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("-o,--output", o->out, "Output folder")->required();
+  cmd->add_option("--model", o->model, kModelHelp);
+  cmd->add_option("--bsso", o->plan.bsso_mm, "BSSO: + advancement, - setback (mm)")->check(CLI::Range(-20.0, 20.0));
+  cmd->add_option("--lefort-advance", o->plan.lefort_advance_mm, "Le Fort I: + advancement, - setback (mm)")
+      ->check(CLI::Range(-20.0, 20.0));
+  cmd->add_option("--lefort-impaction", o->plan.lefort_impaction_mm, "Le Fort I: + impaction, - downgraft (mm)")
+      ->check(CLI::Range(-20.0, 20.0));
+  cmd->add_option("--genioplasty", o->plan.genioplasty_mm, "Genioplasty: + advancement (mm)")
+      ->check(CLI::Range(-20.0, 20.0));
+  cmd->add_flag("!--no-picture", o->picture, "Do not render before_after.png");
+  return [o] {
+    SCULPTOR_CHECK(o->plan.name() != "none", InvalidArgument,
+                   "predict-surgery: the plan moves nothing: give --bsso, --lefort-advance, --lefort-impaction or "
+                   "--genioplasty");
+    const SculptorModel model = load_model_or_default(o->model);
+    const Scan scan = read_scan(o->dir);
+    const SurgeryPrediction r = predict_surgery(model, scan, o->plan);
+    const fs::path out(o->out);
+    fs::create_directories(out / "planned");
+    io::write_mesh(out / "face_predicted.ply", r.predicted_face);
+    io::write_mesh(out / "ratio_face.ply", r.ratio_face);
+    io::write_mesh(out / "planned" / "mandible.ply", r.planned_mandible);
+    io::write_mesh(out / "planned" / "maxilla.ply", r.planned_maxilla);
+    Eigen::VectorXd head(3 * model.num_vertices());
+    for (std::size_t i = 0; i < r.predicted_head.size(); ++i)
+      for (int v = 0; v < model.parts[i].num_vertices; ++v)
+        head.segment<3>(3 * (model.parts[i].first_vertex + v)) = r.predicted_head[i].V.row(v).transpose();
+    write_head(out / "head", model, head, r.predicted_params);
+    write_bytes_atomic(out / "report.json", r.report().dump(2));
+    if (o->picture) {
+      std::vector<Image> pictures{head_picture(model, r.patient.parts, View::Side, o->size),
+                                  head_picture(model, r.predicted_head, View::Side, o->size)};
+      write_sheet(out / "before_after.png", pictures, {"pre-op (fitted)", "predicted"}, r.plan.name());
+    }
+    spdlog::info("predict-surgery: {} -> {}", r.plan.name(), o->out);
+    return 0;
+  };
+}
+
+}  // namespace sculptor::cli

@@ -29,6 +29,7 @@ Run add_pipeline(CLI::App& app);
 Run add_complete(CLI::App& app);  // apps.cpp
 Run add_fuse(CLI::App& app);
 Run add_edit(CLI::App& app);
+Run add_predict_surgery(CLI::App& app);
 
 // ct_series.cpp: `sculptor ct series`, and report.json's DICOM facts (empty for other formats).
 Run add_ct_series(CLI::App& ct);

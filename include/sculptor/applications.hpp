@@ -12,6 +12,8 @@
 //     E_fuse = E_vert + lambda_b E_beta + lambda_g E_gamma + lambda_sim E_sim -> fuse_heads
 //   Characteristic face editor: fit a face scan, keep its personal skin offset, change gamma
 //     (and beta), add the offset back                                        -> edit_face
+//   Beyond the paper, surgery outcome prediction: the plan moves the fitted bones, gamma is
+//     fitted to the planned bones, the face follows through the trait space -> predict_surgery
 #include <Eigen/Core>
 #include <cstdint>
 #include <optional>
@@ -19,6 +21,7 @@
 #include <utility>
 #include <vector>
 
+#include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/sculptor.hpp"
 
 namespace sculptor {
@@ -150,5 +153,30 @@ struct FaceEdit {
 // trait/shape: component deltas added to the fitted coefficients.
 FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const Coefficients& trait_delta,
                    const Coefficients& shape_delta = {}, const EditOptions& options = {});
+
+// ---- Surgery outcome prediction (beyond the paper) ------------------------------------------
+
+struct SurgeryPredictionOptions {
+  double lambda_trait = 0.08;  // lambda_g of the trait fit to the planned bones (paper's weight)
+  HeadFitOptions fit{};        // the patient fit (parts: those the scan has)
+};
+
+struct SurgeryPrediction {
+  HeadFit patient;                  // the model fitted to the pre-operative scan
+  anatomy::SurgeryPlan plan;
+  TriMesh planned_mandible, planned_maxilla;  // the fitted bones moved by the plan (model frame)
+  ModelParams predicted_params;     // beta kept, gamma fitted to the planned bones
+  std::vector<TriMesh> predicted_head;  // the model at predicted_params (model frame)
+  TriMesh predicted_face;           // the scan's face (its topology and frame) carried by the change
+  TriMesh ratio_face;               // baseline: the fitted face moved by the soft-tissue response ratios
+  double planned_bone_rms_mm = 0;   // predicted bones vs planned bones
+  nlohmann::json report() const;
+};
+
+// The scan must hold the face (and may hold the bones: they make the skeleton more certain). The
+// plan's segments move as anatomy::apply_surgery moves them on the virtual LUCY (osteotomy lines
+// from the model's skeletal landmarks on the fitted bones).
+SurgeryPrediction predict_surgery(const SculptorModel& model, const Scan& patient, const anatomy::SurgeryPlan& plan,
+                                  const SurgeryPredictionOptions& options = {});
 
 }  // namespace sculptor

@@ -275,3 +275,64 @@ TEST(FaceEditor, EditsBadinsRealFaceKeepingItsDetail) {
 
 }  // namespace
 }  // namespace sculptor
+
+namespace sculptor {
+namespace {
+
+TEST(SurgeryPrediction, PredictsHeldOutPostOperativeFacesBetterThanNoChange) {
+  // Held-out virtual-LUCY pairs: the pre-op subject, a class-typical plan, and the generator's
+  // post-op face (bones moved by the plan, soft tissue by the response ratios) as ground truth.
+  double pred_sum = 0, unchanged_sum = 0;
+  std::vector<double> pred_p95;
+  int n = 0;
+  for (int i = 0; i < 4; ++i) {
+    const anatomy::Subject& pre = held_out(i);
+    anatomy::SurgeryPlan plan = anatomy::sample_plan(77 + static_cast<std::uint64_t>(i), anatomy::measure(pre));
+    if (plan.name() == "none") plan.genioplasty_mm = 3.0;
+    const anatomy::Subject truth = anatomy::apply_surgery(pre, plan);
+    const SurgeryPrediction r = predict_surgery(model(), subject_scan(pre, {"mandible", "maxilla", "face"}), plan);
+    const Eigen::VectorXd e_pred = (r.predicted_face.V - truth.face.V).rowwise().squaredNorm().cwiseSqrt();
+    const Eigen::VectorXd e_none = (pre.face.V - truth.face.V).rowwise().squaredNorm().cwiseSqrt();
+    // Baseline: the response ratios (the generator's own rule) on the fitted head's landmarks,
+    // their displacement added to the scan.
+    const TriMesh& fitted_face = r.patient.parts[static_cast<std::size_t>(model().find_part("face"))];
+    const Eigen::VectorXd e_ratio =
+        (pre.face.V + (r.ratio_face.V - fitted_face.V) - truth.face.V).rowwise().squaredNorm().cwiseSqrt();
+    std::vector<double> sorted(e_pred.data(), e_pred.data() + e_pred.size());
+    std::sort(sorted.begin(), sorted.end());
+    pred_p95.push_back(sorted[sorted.size() * 95 / 100]);
+    // Only the vertices the surgery moves by more than 0.5 mm: the rest would dilute both errors.
+    double sp = 0, su = 0, sr = 0;
+    int m = 0;
+    for (Eigen::Index v = 0; v < e_none.size(); ++v)
+      if (e_none(v) > 0.5) {
+        sp += e_pred(v);
+        su += e_none(v);
+        sr += e_ratio(v);
+        ++m;
+      }
+    ASSERT_GT(m, 0) << plan.name();
+    std::printf("surgery %d (%s): moved face vertices %d: predicted %.2f mm mean, unchanged %.2f mm, ratios %.2f mm; "
+                "p95 all %.2f mm; planned bones within %.2f mm RMS\n",
+                i, plan.name().c_str(), m, sp / m, su / m, sr / m, pred_p95.back(), r.planned_bone_rms_mm);
+    pred_sum += sp / m;
+    unchanged_sum += su / m;
+    ++n;
+  }
+  // Measured (4 pairs): predicted 0.28-0.73 mm mean on the moved region, unchanged 1.67-2.13 mm
+  // (mean ratio 0.24); the response-ratio baseline, the very rule that made the truth, 0.07-0.29 mm.
+  // This is consistency: the trait space was learned from pairs made by the same
+  // generator rules. Bound: the prediction at most 0.5 x the unchanged face's error.
+  EXPECT_LT(pred_sum / n, 0.5 * unchanged_sum / n);
+}
+
+TEST(SurgeryPrediction, RefusesAScanWithoutAFaceAndImpossiblePlans) {
+  anatomy::SurgeryPlan plan;
+  plan.bsso_mm = 5;
+  EXPECT_THROW(predict_surgery(model(), subject_scan(held_out(0), {"mandible"}), plan), InvalidArgument);
+  plan.bsso_mm = 45;
+  EXPECT_THROW(predict_surgery(model(), subject_scan(held_out(0), {"face"}), plan), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace sculptor
