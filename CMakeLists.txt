@@ -160,6 +160,7 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/sculptorConfigVersi
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sculptor)
 
+add_subdirectory(web)
 add_subdirectory(cli)
 if(SCULPTOR_BUILD_TESTS)
   enable_testing()

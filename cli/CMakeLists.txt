@@ -3,3 +3,13 @@ add_executable(sculptor ${cli_sources})
 target_link_libraries(sculptor PRIVATE sculptor::model sculptor::render sculptor::anatomy sculptor::learning sculptor::builtin sculptor::eval sculptor::volume sculptor::registration sculptor::api sculptor::templates CLI11::CLI11)
 set_target_properties(sculptor PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 install(TARGETS sculptor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# `sculptor view`: its page and three.js (web/CMakeLists.txt), and cpp-httplib for --serve
+# (Debian's libcpp-httplib-dev, a compiled library found by pkg-config; optional).
+add_dependencies(sculptor sculptor_web_assets)
+pkg_check_modules(HTTPLIB IMPORTED_TARGET cpp-httplib)
+if(HTTPLIB_FOUND)
+  target_link_libraries(sculptor PRIVATE PkgConfig::HTTPLIB)
+  target_compile_definitions(sculptor PRIVATE SCULPTOR_HAVE_HTTPLIB)
+else()
+  message(STATUS "cpp-httplib not found: `sculptor view --serve` is disabled (libcpp-httplib-dev)")
+endif()

@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
   python3 python3-numpy python3-dev pybind11-dev python3-pytest  # the Python module (python/)
+  libcpp-httplib-dev           # `sculptor view --serve`
   chromium                     # headless browser for the GLB and viewer tests (web/)
   invesalius-examples  # a real head CT (cranium, no mandible) for tests/volume/real_ct_test.cpp
 )

@@ -53,3 +53,11 @@ endforeach()
 add_test(NAME readme.examples COMMAND bash ${PROJECT_SOURCE_DIR}/tests/readme_examples.sh
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(readme.examples PROPERTIES LABELS "readme;slow" TIMEOUT 1800)
+
+# The web viewer (`sculptor view`) in headless chromium via playwright-core (web/tests/);
+# exit 77 = skipped: no node, chromium or web/node_modules.
+add_test(NAME web.viewer
+         COMMAND bash ${PROJECT_SOURCE_DIR}/tests/web/viewer_test.sh $<TARGET_FILE:sculptor>
+                 ${CMAKE_BINARY_DIR}/web_viewer_test
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(web.viewer PROPERTIES SKIP_RETURN_CODE 77 LABELS web TIMEOUT 600)
