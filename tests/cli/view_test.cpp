@@ -82,7 +82,9 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
     for (int k = 0; k < 3; ++k) {
       const float scale = precision == "int16" ? s["scale"][k].get<float>() : 1.0f;
       const float max_error = precision == "int16" ? s["max_error"][k].get<float>() : 0.0f;
-      if (precision == "int16") EXPECT_LE(max_error, 0.5f * scale * 1.0001f);
+      if (precision == "int16") {
+        EXPECT_LE(max_error, 0.5f * scale * 1.0001f);
+      }
       for (int i = 0; i < rows; ++i) {
         const std::size_t at = s["offset"].get<std::size_t>() + std::size_t(k * rows + i) *
                                                                      (precision == "int16" ? 2 : 4);
@@ -99,7 +101,9 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
         ASSERT_LE(err, max_error) << precision << " component " << k << " row " << i;
       }
     }
-    if (precision == "float32") EXPECT_EQ(worst, 0.0);
+    if (precision == "float32") {
+      EXPECT_EQ(worst, 0.0);
+    }
     // Every face index of a part stays inside the part.
     for (const auto& p : m["parts"]) {
       const nlohmann::json& f = m["arrays"][p["faces"].get<std::string>()];

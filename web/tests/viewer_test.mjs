@@ -23,7 +23,9 @@ const [bin, work, ...rest] = process.argv.slice(2);
 const screenshotPath = rest[0] === '--screenshot' ? rest[1] : null;
 const chromiumPath = process.env.CHROMIUM ?? '/usr/bin/chromium';
 // float32 arithmetic on ~100 mm coordinates: the page accumulates in a different order from
-// Eigen's GEMM; measured max 6e-5 mm (float32 bases), so 1e-3 mm leaves a 15x margin.
+// Eigen's GEMM; measured max 3.1e-5 mm with float32 bases (built-in model, the parameters
+// below), so 1e-3 mm leaves a 30x margin. int16 bases add at most the page's quantisation
+// bound, sum_k |c_k| max_error_k (measured 5.4e-4 mm against a bound of 5.5e-4 mm).
 const kToleranceMm = 1e-3;
 let failures = 0;
 const check = (ok, what) => {
@@ -186,8 +188,10 @@ async function testPrecision(browser, precision) {
     const glb = fs.readFileSync(glbFile);
     check(glb.length > 1e5 && glb.subarray(0, 4).toString() === 'glTF', `[${precision}] download GLB gives a glTF binary (${glb.length} bytes)`);
 
-    const bench = await page.evaluate(() => window.sculptorViewer.benchmark(90));
-    console.log(`[${precision}] timing ${JSON.stringify(bench)}`);
+    for (const coarse of [false, true]) {
+      const bench = await page.evaluate((c) => window.sculptorViewer.benchmark(60, c, false), coarse);
+      console.log(`[${precision}] timing (${coarse ? 'coarse triangles, while dragging' : 'full detail'}): ${JSON.stringify(bench)}`);
+    }
     check(errors.length === 0, `[${precision}] no console errors after interaction ${errors.length ? JSON.stringify(errors) : ''}`);
   } finally {
     await page.close();

@@ -36,21 +36,56 @@ function glRendererName() {
 }
 
 // ?quality=high|low, default by the renderer: software rasterisers (SwiftShader, llvmpipe) get
-// no MSAA, one pixel per CSS pixel and Lambert shading, which keeps them at interactive rates.
+// no MSAA, one pixel per CSS pixel, Lambert shading and, while a slider or the camera moves,
+// coarser triangles (?lod=on|off overrides): they pay ~0.4 us per triangle, so the full 74k
+// triangles of the built-in model draw at ~15-25 fps there, the coarse ones at > 30.
 function renderQuality() {
-  const asked = new URLSearchParams(window.location.search).get('quality');
+  const query = new URLSearchParams(window.location.search);
   const software = /swiftshader|llvmpipe|software/i.test(glRendererName());
-  const high = asked ? asked === 'high' : !software;
+  const high = query.has('quality') ? query.get('quality') === 'high' : !software;
+  const lod = query.has('lod') ? query.get('lod') === 'on' : !high;
   return high
-    ? { name: 'high', antialias: true, maxPixelRatio: 2, Material: THREE.MeshStandardMaterial }
-    : { name: 'low', antialias: false, maxPixelRatio: 1, Material: THREE.MeshLambertMaterial };
+    ? { name: 'high', antialias: true, maxPixelRatio: 2, Material: THREE.MeshStandardMaterial, lod }
+    : { name: 'low', antialias: false, maxPixelRatio: 1, Material: THREE.MeshLambertMaterial, lod };
 }
+
+// Triangles of a coarser mesh on the same vertices (vertex clustering on a grid of `cell` mm:
+// each triangle's corners snap to the first vertex of their cell; collapsed and repeated
+// triangles are dropped), drawn while the user drags. Its corners are model vertices, so it is
+// posed by the same forward pass.
+function clusteredFaces(positions, faces, cell) {
+  const n = positions.length / 3;
+  const rep = new Uint32Array(n);
+  const cells = new Map();
+  for (let v = 0; v < n; ++v) {
+    const key = `${Math.floor(positions[3 * v] / cell)},${Math.floor(positions[3 * v + 1] / cell)},${Math.floor(positions[3 * v + 2] / cell)}`;
+    let r = cells.get(key);
+    if (r === undefined) {
+      r = v;
+      cells.set(key, v);
+    }
+    rep[v] = r;
+  }
+  const out = [];
+  const seen = new Set();
+  for (let t = 0; t < faces.length; t += 3) {
+    const a = rep[faces[t]], b = rep[faces[t + 1]], c = rep[faces[t + 2]];
+    if (a === b || b === c || a === c) continue;
+    const sorted = [a, b, c].sort((x, y) => x - y).join(',');
+    if (seen.has(sorted)) continue;
+    seen.add(sorted);
+    out.push(a, b, c);
+  }
+  return n <= 65536 ? new Uint16Array(out) : new Uint32Array(out);
+}
+const kCoarseCellMm = 4;
+const kIdleMs = 200;  // full detail this long after the last slider or camera move
 
 // Area-weighted vertex normals into the geometry's normal attribute (what computeVertexNormals
 // gives, on the typed arrays directly: ~4x faster, it runs on every slider move).
-function updateNormals(geometry) {
+function updateNormals(geometry, faces) {
   const p = geometry.attributes.position.array;
-  const f = geometry.index.array;
+  const f = faces;
   let attr = geometry.attributes.normal;
   if (!attr) {
     attr = new THREE.BufferAttribute(new Float32Array(p.length), 3);
@@ -90,10 +125,9 @@ async function main() {
   const container = $('view');
   const quality = renderQuality();
   const renderer = new THREE.WebGLRenderer({ antialias: quality.antialias });
-  const ratioAsked = new URLSearchParams(window.location.search).get('ratio');
-  renderer.setPixelRatio(ratioAsked ? Number(ratioAsked) : Math.min(window.devicePixelRatio, quality.maxPixelRatio));
+  renderer.setPixelRatio(Math.min(window.devicePixelRatio, quality.maxPixelRatio));
   renderer.setSize(container.clientWidth, container.clientHeight);
-  renderer.setClearColor(0x1d2127);
+  renderer.setClearColor(0x2b3038);
   container.appendChild(renderer.domElement);
   const scene = new THREE.Scene();
   const camera = new THREE.PerspectiveCamera(30, container.clientWidth / container.clientHeight, 1, 5000);
@@ -106,11 +140,16 @@ async function main() {
   const head = new THREE.Group();
   scene.add(head);
   const meshes = {};
+  // Per geometry: the model's triangles, the coarse ones, the positions last uploaded (kept out
+  // of userData, which the GLB exporter writes into the file).
+  const lod = new Map();
   for (const part of model.parts) {
     const g = new THREE.BufferGeometry();
     const positions = model.vertices.subarray(3 * part.first_vertex, 3 * (part.first_vertex + part.num_vertices));
     g.setAttribute('position', new THREE.BufferAttribute(positions, 3));
-    g.setIndex(new THREE.BufferAttribute(part.faces, 1));
+    const full = new THREE.BufferAttribute(part.faces, 1);
+    g.setIndex(full);
+    lod.set(g, { full, coarse: full, uploaded: null });
     const isFace = part.name === 'face';
     const material = new quality.Material({
       color: isFace ? kSkin : kBone, ...(quality.Material === THREE.MeshStandardMaterial ? { roughness: 0.7, metalness: 0 } : {}),
@@ -150,10 +189,17 @@ async function main() {
     const t0 = performance.now();
     model.evaluate(params());
     const t1 = performance.now();
+    // Upload only the parts that moved (the jaw sliders leave the maxilla where it is): the
+    // upload is a large share of a frame in software WebGL.
     for (const mesh of Object.values(meshes)) {
-      mesh.geometry.attributes.position.needsUpdate = true;
-      updateNormals(mesh.geometry);
-      mesh.geometry.computeBoundingSphere();
+      const g = mesh.geometry;
+      const now = g.attributes.position.array;
+      const l = lod.get(g);
+      if (l.uploaded && l.uploaded.every((x, i) => x === now[i])) continue;
+      l.uploaded = now.slice();
+      g.attributes.position.needsUpdate = true;
+      updateNormals(g, l.full.array);
+      g.computeBoundingSphere();
     }
     const m4 = new THREE.Matrix4();
     for (const m of landmarkMeshes) {
@@ -167,17 +213,35 @@ async function main() {
     timing.meshMs = performance.now() - t1;
   };
 
-  const render = () => {
+  // coarse: the clustered triangles (quality.lod) instead of the model's.
+  const render = (coarse = false) => {
+    for (const mesh of Object.values(meshes)) {
+      const index = coarse ? lod.get(mesh.geometry).coarse : lod.get(mesh.geometry).full;
+      if (mesh.geometry.index !== index) mesh.geometry.setIndex(index);
+    }
     const t0 = performance.now();
     renderer.render(scene, camera);
     timing.renderMs = performance.now() - t0;
+    timing.coarse = coarse;
   };
 
-  let dirty = true;
+  // dirty: draw at the next frame; lastMove: when a slider or the camera last moved (coarse
+  // triangles until kIdleMs later, then one full-detail frame).
+  let dirty = true, lastMove = -Infinity, coarseShown = false;
+  const moved = () => {
+    lastMove = performance.now();
+    dirty = true;
+  };
   const controls = new OrbitControls(camera, renderer.domElement);
-  controls.addEventListener('change', () => { dirty = true; });
+  controls.addEventListener('change', moved);
 
   update();
+  if (quality.lod) {
+    for (const mesh of Object.values(meshes)) {
+      const l = lod.get(mesh.geometry);
+      l.coarse = new THREE.BufferAttribute(clusteredFaces(mesh.geometry.attributes.position.array, l.full.array, kCoarseCellMm), 1);
+    }
+  }
   // A three-quarter view from the front-left, framing the whole head.
   const box = new THREE.Box3().setFromBufferAttribute(new THREE.BufferAttribute(model.vertices, 3));
   const centre = box.getCenter(new THREE.Vector3());
@@ -193,7 +257,7 @@ async function main() {
   const onInput = (e) => {
     if (e.target.type === 'range') showValue(e.target);
     update();
-    dirty = true;
+    moved();
   };
   for (const input of document.querySelectorAll('#panel input[type=range]')) {
     showValue(input);
@@ -241,6 +305,7 @@ async function main() {
   };
   // The visible part meshes as they are posed now, in mm.
   const exportGroup = () => {
+    render(false);  // the model's triangles, not the coarse ones
     const g = new THREE.Group();
     for (const mesh of Object.values(meshes)) if (mesh.visible) g.add(mesh.clone());
     return g;
@@ -264,9 +329,11 @@ async function main() {
   let frames = 0, since = performance.now(), fps = 0;
   const loop = () => {
     requestAnimationFrame(loop);
-    if (!dirty) return;
+    const moving = quality.lod && performance.now() - lastMove < kIdleMs;
+    if (!dirty && !(coarseShown && !moving)) return;
     dirty = false;
-    render();
+    coarseShown = moving;
+    render(moving);
     ++frames;
     const now = performance.now();
     if (now - since > 1000) {
@@ -275,7 +342,7 @@ async function main() {
       since = now;
     }
     $('timing').textContent = `evaluate ${timing.evalMs.toFixed(1)} ms · normals ${timing.meshMs.toFixed(1)} ms · ` +
-      `draw ${timing.renderMs.toFixed(1)} ms${fps ? ` · ${fps.toFixed(0)} fps` : ''}`;
+      `draw ${timing.renderMs.toFixed(1)} ms${fps ? ` · ${fps.toFixed(0)} fps` : ''}${moving ? ' (coarse while moving)' : ''}`;
   };
   render();
   requestAnimationFrame(loop);
@@ -291,10 +358,14 @@ async function main() {
     gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, data);
     return { width: w, height: h, data };
   };
-  // `frames` frames that each move the jaw and redraw, waited on like the page's own frames:
-  // median evaluate / normals / draw times (ms; the draw synchronised by reading a pixel back)
-  // and the frame rate of the whole loop.
-  const benchmark = async (count = 120) => {
+  // `count` frames that each move the jaw and redraw (coarse: with the clustered triangles, as
+  // while dragging; default: as this page drags), waited on like the page's own frames: median
+  // evaluate / normals / draw times (ms; the draw synchronised by reading a pixel back) and the
+  // frame rate of the whole loop.
+  const triangles = (coarse) => Object.values(meshes).reduce(
+    (sum, m) => sum + (coarse ? lod.get(m.geometry).coarse : lod.get(m.geometry).full).count / 3, 0);
+  // sync = false: no read-back, the browser pipelines the frames as it does for a user.
+  const benchmark = async (count = 120, coarse = quality.lod, sync = true) => {
     const ev = [], mesh = [], draw = [];
     const gl = renderer.getContext();
     const pixel = new Uint8Array(4);
@@ -303,8 +374,8 @@ async function main() {
       $('jaw-open').value = (15 + 15 * Math.sin(i / 10)).toFixed(1);
       update();
       const r0 = performance.now();
-      renderer.render(scene, camera);
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+      render(coarse);
+      if (sync) gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
       draw.push(performance.now() - r0);
       ev.push(timing.evalMs);
       mesh.push(timing.meshMs);
@@ -313,16 +384,17 @@ async function main() {
     const seconds = (performance.now() - t0) / 1000;
     $('jaw-open').value = 0;
     update();
+    render();
     dirty = true;
     const median = (a) => a.slice().sort((x, y) => x - y)[Math.floor(a.length / 2)];
     return {
-      frames: count, fps: count / seconds, evaluate_ms: median(ev), normals_ms: median(mesh), draw_ms: median(draw),
+      frames: count, triangles: triangles(coarse), sync, fps: count / seconds, evaluate_ms: median(ev), normals_ms: median(mesh), draw_ms: median(draw),
       width: gl.drawingBufferWidth, height: gl.drawingBufferHeight, renderer: glRendererName(), quality: quality.name,
     };
   };
 
   window.sculptorViewer = {
-    model, params, timing, readPixels, benchmark,
+    model, params, timing, readPixels, benchmark, scene, camera,
     vertices: () => Array.from(model.vertices),
     quantisationBound: () => model.quantisationBound(params()),
     render,
