@@ -97,18 +97,22 @@ void add_basis(ArrayPack& pack, const std::string& name, const BasisMatrix& basi
     return;
   }
   std::vector<std::int16_t> q(static_cast<std::size_t>(K) * rows);
-  std::vector<float> scales(K), max_error(K);
+  std::vector<float> scales(K);
+  std::vector<double> max_error(K);
   for (int k = 0; k < K; ++k) {
     const float* col = basis.col(k).data() + row0;
     float peak = 0.0f;
     for (int i = 0; i < rows; ++i) peak = std::max(peak, std::abs(col[i]));
     const float scale = peak > 0.0f ? peak / 32767.0f : 1.0f;
-    float err = 0.0f;
+    double err = 0.0;
     for (int i = 0; i < rows; ++i) {
       const long r = std::lround(col[i] / scale);
       const auto v = static_cast<std::int16_t>(std::clamp(r, -32767L, 32767L));
       q[std::size_t(k) * rows + i] = v;
-      err = std::max(err, std::abs(static_cast<float>(v) * scale - col[i]));  // as the page decodes
+      // The page's value: q * scale rounded to float (the cast to double keeps the compiler from
+      // fusing the product into the subtraction).
+      const double decoded = static_cast<double>(static_cast<float>(v) * scale);
+      err = std::max(err, std::abs(decoded - static_cast<double>(col[i])));
     }
     scales[k] = scale;
     max_error[k] = err;

@@ -81,14 +81,16 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
     double worst = 0.0;
     for (int k = 0; k < 3; ++k) {
       const float scale = precision == "int16" ? s["scale"][k].get<float>() : 1.0f;
-      const float max_error = precision == "int16" ? s["max_error"][k].get<float>() : 0.0f;
+      const double max_error = precision == "int16" ? s["max_error"][k].get<double>() : 0.0;
       if (precision == "int16") {
-        EXPECT_LE(max_error, 0.5f * scale * 1.0001f);
+        // Half a step, plus the float rounding of q * scale: half an ulp of the peak (32767
+        // steps), 0.2 % of a step.
+        EXPECT_LE(max_error, 0.5 * scale * 1.005);
       }
       for (int i = 0; i < rows; ++i) {
         const std::size_t at = s["offset"].get<std::size_t>() + std::size_t(k * rows + i) *
                                                                      (precision == "int16" ? 2 : 4);
-        float value;
+        float value;  // as web/viewer/model.js decodes it
         if (precision == "int16") {
           std::int16_t q;
           std::memcpy(&q, bin.data() + at, 2);
@@ -96,7 +98,8 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
         } else {
           std::memcpy(&value, bin.data() + at, 4);
         }
-        const double err = std::abs(value - model_.shapedirs(i, k));
+        const double err =
+            std::abs(static_cast<double>(value) - static_cast<double>(model_.shapedirs(i, k)));
         worst = std::max(worst, err);
         ASSERT_LE(err, max_error) << precision << " component " << k << " row " << i;
       }
