@@ -31,31 +31,33 @@ using nlohmann::json;
 enum class BasisPrecision { Float32, Int16 };
 
 // The three.js files the page imports (web/copy_assets.cmake copies them from web/node_modules).
-const char* const kThreeFiles[] = {"three.module.js", "three.core.js",
-                                   "addons/controls/OrbitControls.js",
-                                   "addons/exporters/GLTFExporter.js",
-                                   "addons/exporters/OBJExporter.js"};
+const char* const kThreeFiles[] = {
+    "three.module.js", "three.core.js", "addons/controls/OrbitControls.js",
+    "addons/exporters/GLTFExporter.js", "addons/exporters/OBJExporter.js"};
 
 // share/sculptor/web beside the binary (build tree and install tree alike), or $SCULPTOR_WEB_DIR.
 fs::path web_assets_dir() {
   if (const char* env = std::getenv("SCULPTOR_WEB_DIR"); env != nullptr && *env != '\0') return env;
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  SCULPTOR_CHECK(!ec, IoError, "view: cannot find the sculptor binary's folder (/proc/self/exe: {})",
+  SCULPTOR_CHECK(!ec, IoError,
+                 "view: cannot find the sculptor binary's folder (/proc/self/exe: {})",
                  ec.message());
   return exe.parent_path().parent_path() / "share" / "sculptor" / "web";
 }
 
 void check_web_assets(const fs::path& dir) {
-  SCULPTOR_CHECK(fs::is_regular_file(dir / "viewer" / "index.html"), IoError,
-                 "view: the viewer page {} is missing; rebuild sculptor (its build copies web/viewer/ "
-                 "there) or set SCULPTOR_WEB_DIR",
-                 (dir / "viewer" / "index.html").string());
+  SCULPTOR_CHECK(
+      fs::is_regular_file(dir / "viewer" / "index.html"), IoError,
+      "view: the viewer page {} is missing; rebuild sculptor (its build copies web/viewer/ "
+      "there) or set SCULPTOR_WEB_DIR",
+      (dir / "viewer" / "index.html").string());
   for (const char* f : kThreeFiles) {
-    SCULPTOR_CHECK(fs::is_regular_file(dir / "three" / f), IoError,
-                   "view: three.js is missing ({} not found); run `cd web && npm ci` in the sculptor "
-                   "source tree, then rebuild (the build copies web/node_modules/three into {})",
-                   (dir / "three" / f).string(), dir.string());
+    SCULPTOR_CHECK(
+        fs::is_regular_file(dir / "three" / f), IoError,
+        "view: three.js is missing ({} not found); run `cd web && npm ci` in the sculptor "
+        "source tree, then rebuild (the build copies web/node_modules/three into {})",
+        (dir / "three" / f).string(), dir.string());
   }
 }
 
@@ -203,8 +205,10 @@ std::pair<json, std::string> viewer_arrays(const SculptorModel& m, const ViewerO
         for (int c = 0; c < 3; ++c) f[3 * t + c] = static_cast<std::uint32_t>(p.faces(t, c));
       pack.add(key, f.data(), f.size() * 4, "uint32", {p.faces.rows(), 3});
     }
-    parts.push_back({{"name", p.name}, {"first_vertex", p.first_vertex},
-                     {"num_vertices", p.num_vertices}, {"faces", key}});
+    parts.push_back({{"name", p.name},
+                     {"first_vertex", p.first_vertex},
+                     {"num_vertices", p.num_vertices},
+                     {"faces", key}});
   }
   json landmarks = json::array();
   for (const LandmarkGroup& g : m.landmarks) {
@@ -225,8 +229,12 @@ std::pair<json, std::string> viewer_arrays(const SculptorModel& m, const ViewerO
       {"num_vertices", V},
       {"precision", o.precision == BasisPrecision::Int16 ? "int16" : "float32"},
       {"components",
-       {{"shape", ks}, {"trait", kt}, {"expression", ke}, {"model_shape", m.num_shape()},
-        {"model_trait", m.num_trait()}, {"model_expression", m.num_expression()}}},
+       {{"shape", ks},
+        {"trait", kt},
+        {"expression", ke},
+        {"model_shape", m.num_shape()},
+        {"model_trait", m.num_trait()},
+        {"model_expression", m.num_expression()}}},
       {"expression_first_vertex", expr_first},
       {"pose_correctives", {{"first_vertex", pose_first}, {"num_vertices", pose_count}}},
       {"parts", parts},
@@ -317,9 +325,10 @@ Run add_view(CLI::App& app) {
                   "Leading expressions in the viewer (-1 = all of the model's)")
       ->check(CLI::Range(-1, 100000))
       ->capture_default_str();
-  cmd->add_option("--precision", o->precision,
-                  "Storage of the bases: int16 (per-component scale, half the bytes, error <= 1/65534 "
-                  "of a component's peak) or float32 (exact)")
+  cmd->add_option(
+         "--precision", o->precision,
+         "Storage of the bases: int16 (per-component scale, half the bytes, error <= 1/65534 "
+         "of a component's peak) or float32 (exact)")
       ->check(CLI::IsMember({"int16", "float32"}))
       ->capture_default_str();
   cmd->add_flag("--serve", o->serve, "Serve the folder on http://127.0.0.1:PORT/ until stopped");
@@ -342,12 +351,12 @@ Run add_view(CLI::App& app) {
              fs::copy_options::recursive | fs::copy_options::overwrite_existing);
     write_file(dir / "model.bin", bin);
     write_file(dir / "model.json", manifest.dump());
-    spdlog::info("view: {} ({} shape, {} trait, {} expression components, {} bases) -> {}: "
-                 "model.bin {:.2f} MB, folder {:.2f} MB",
-                 model.name, manifest["components"]["shape"].get<int>(),
-                 manifest["components"]["trait"].get<int>(),
-                 manifest["components"]["expression"].get<int>(), o->precision, dir.string(),
-                 bin.size() / 1e6, folder_bytes(dir) / 1e6);
+    spdlog::info(
+        "view: {} ({} shape, {} trait, {} expression components, {} bases) -> {}: "
+        "model.bin {:.2f} MB, folder {:.2f} MB",
+        model.name, manifest["components"]["shape"].get<int>(),
+        manifest["components"]["trait"].get<int>(), manifest["components"]["expression"].get<int>(),
+        o->precision, dir.string(), bin.size() / 1e6, folder_bytes(dir) / 1e6);
     if (!o->serve) {
       spdlog::info("view: serve {} over http (e.g. `sculptor view --serve -o {}`) and open it",
                    dir.string(), dir.string());

@@ -1,5 +1,6 @@
 // `sculptor view`: the folder it writes (model.json + model.bin as web/viewer/model.js reads
 // them) and its error without three.js. The page itself is tested in chromium (tests/web/).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -7,7 +8,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fmt/format.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -58,9 +58,9 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
   if (!have_three()) GTEST_SKIP() << "three.js not copied into the build (run `cd web && npm ci`)";
   for (const std::string precision : {"int16", "float32"}) {
     const fs::path out = dir_ / ("viewer_" + precision);
-    const test::RunResult r = test::run_sculptor(fmt::format(
-        "view {} -o {} --shape-components 3 --precision {}", (dir_ / "model.npz").string(),
-        out.string(), precision));
+    const test::RunResult r =
+        test::run_sculptor(fmt::format("view {} -o {} --shape-components 3 --precision {}",
+                                       (dir_ / "model.npz").string(), out.string(), precision));
     ASSERT_EQ(r.exit_code, 0) << r.output;
     for (const char* f : {"index.html", "viewer.js", "model.js", "three/three.module.js",
                           "three/three.core.js", "three/addons/controls/OrbitControls.js"})
@@ -88,8 +88,8 @@ TEST_F(View, WritesTheModelsLeadingComponentsAsThePageReadsThem) {
         EXPECT_LE(max_error, 0.5 * scale * 1.005);
       }
       for (int i = 0; i < rows; ++i) {
-        const std::size_t at = s["offset"].get<std::size_t>() + std::size_t(k * rows + i) *
-                                                                     (precision == "int16" ? 2 : 4);
+        const std::size_t at = s["offset"].get<std::size_t>() +
+                               std::size_t(k * rows + i) * (precision == "int16" ? 2 : 4);
         float value;  // as web/viewer/model.js decodes it
         if (precision == "int16") {
           std::int16_t q;
