@@ -259,6 +259,12 @@ std::uintmax_t folder_bytes(const fs::path& dir) {
 #ifdef SCULPTOR_HAVE_HTTPLIB
 int serve(const fs::path& dir, int port) {
   httplib::Server server;
+  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a second `view --serve`
+  // on a port in use binds as well and the two share the requests.
+  server.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  });
   server.set_file_extension_and_mimetype_mapping("js", "text/javascript");
   server.set_file_extension_and_mimetype_mapping("json", "application/json");
   server.set_file_extension_and_mimetype_mapping("bin", "application/octet-stream");

@@ -1,7 +1,10 @@
 // `sculptor view`: the folder it writes (model.json + model.bin as web/viewer/model.js reads
 // them) and its error without three.js. The page itself is tested in chromium (tests/web/).
+#include <arpa/inet.h>
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -131,6 +134,31 @@ TEST_F(View, WithoutThreeJsSaysToRunNpmCi) {
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("npm ci"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir_ / "no_viewer" / "model.bin"));
+}
+
+// A port another server listens on is refused with a message, not shared (httplib's default
+// SO_REUSEPORT would let both bind).
+TEST_F(View, ServeOnAPortInUseFailsWithAMessage) {
+  if (!have_three()) GTEST_SKIP() << "three.js not copied into the build (run `cd web && npm ci`)";
+  const int sock = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(sock, 0);
+  int yes = 1;
+  setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  ASSERT_EQ(bind(sock, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  ASSERT_EQ(listen(sock, 1), 0);
+  socklen_t len = sizeof(addr);
+  ASSERT_EQ(getsockname(sock, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const int port = ntohs(addr.sin_port);
+  const test::RunResult r = test::run_sculptor(fmt::format("view {} -o {} --serve --port {}",
+                                                           (dir_ / "model.npz").string(),
+                                                           (dir_ / "viewer_busy").string(), port));
+  close(sock);
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("cannot bind"), std::string::npos) << r.output;
 }
 
 }  // namespace
