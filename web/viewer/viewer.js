@@ -38,8 +38,8 @@ function glRendererName() {
 // ?quality=high|low, default by the renderer: software rasterisers (SwiftShader, llvmpipe) get
 // no MSAA, one pixel per CSS pixel, Lambert shading and, while a slider or the camera moves,
 // coarser triangles (?lod=on|off overrides). SwiftShader's draw time grows with the triangles,
-// not the pixels: on 2 cores the built-in model's 74k triangles drew at 5-9 fps, its 14k
-// coarse ones at 7-18 fps (docs/viewer.md).
+// not the pixels: on 2 loaded cores the built-in model's 74k triangles drew at 5-16 fps, its
+// 14k coarse ones at 7-25 fps (docs/viewer.md).
 function renderQuality() {
   const query = new URLSearchParams(window.location.search);
   const software = /swiftshader|llvmpipe|software/i.test(glRendererName());
