@@ -15,7 +15,9 @@ namespace sculptor::builtin {
 namespace {
 // Bump whenever anatomy, surgery or learning change what the default model holds: the cache
 // file name carries it, so stale cached models are not used.
-constexpr int kBuilderVersion = 12;  // 10: fold-free sheets and surgery blends; 11: thin ramus; 12: no symphysis groove
+// 10: fold-free sheets and surgery blends; 11: thin ramus; 12: no symphysis groove; 13: the
+// expressions' names (meta.expression_names)
+constexpr int kBuilderVersion = 13;
 }  // namespace
 
 void DefaultModelOptions::validate() const {
@@ -76,6 +78,7 @@ SculptorModel build_default_model(const DefaultModelOptions& o) {
         for (int v = 0; v < nv; ++v)
           for (int c = 0; c < 3; ++c)
             m.exprdirs(3 * v + c, static_cast<Eigen::Index>(k)) = static_cast<float>(ex[k](v, c));
+      m.expression_names = data_options.templates->face.expression_names;
       m.provenance += fmt::format("; E = ICT-FaceKit's {} expressions ({} ... {})", ex.size(),
                                   data_options.templates->face.expression_names.front(),
                                   data_options.templates->face.expression_names.back());

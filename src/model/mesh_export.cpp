@@ -19,6 +19,28 @@ std::vector<TriMesh> part_meshes(const SculptorModel& model, const float* vertic
   return meshes;
 }
 
+io::GlbPart glb_part(const SculptorModel& model, int part, const float* vertices,
+                     const std::string& face_texture_png) {
+  SCULPTOR_CHECK(part >= 0 && part < static_cast<int>(model.parts.size()), InvalidArgument,
+                 "glb_part: part {} outside 0..{}", part, model.parts.size() - 1);
+  const ModelPart& p = model.parts[static_cast<std::size_t>(part)];
+  io::GlbPart out;
+  out.name = p.name;
+  out.mesh.V = Eigen::Map<const VerticesF>(vertices + 3 * static_cast<std::ptrdiff_t>(p.first_vertex),
+                                           p.num_vertices, 3)
+                   .cast<double>();
+  out.mesh.F = p.faces;
+  if (p.name == "face" && model.uv.rows() == p.num_vertices) out.mesh.UV = model.uv.cast<double>();
+  // Bone ivory for the skull parts, a skin tone for the face (white under a texture).
+  out.base_color = p.name == "face" ? Eigen::Vector4d(0.80, 0.60, 0.50, 1.0)
+                                    : Eigen::Vector4d(0.90, 0.87, 0.78, 1.0);
+  if (p.name == "face" && !face_texture_png.empty()) {
+    out.base_color = Eigen::Vector4d::Ones();
+    out.base_color_png = face_texture_png;
+  }
+  return out;
+}
+
 void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& model,
                        const float* vertices, io::MeshFormat format,
                        const std::string& face_texture_png) {
@@ -35,25 +57,14 @@ void write_part_meshes(const std::filesystem::path& dir, const SculptorModel& mo
                    InvalidArgument, "{}: model '{}' has no face UV layout for a texture",
                    dir.string(), model.name);
   }
-  std::vector<TriMesh> meshes = part_meshes(model, vertices);
   if (format == io::MeshFormat::Glb) {
     std::vector<io::GlbPart> parts;
-    for (std::size_t i = 0; i < meshes.size(); ++i) {
-      io::GlbPart part;
-      part.name = model.parts[i].name;
-      part.mesh = std::move(meshes[i]);
-      // Bone ivory for the skull parts, a skin tone for the face (white under a texture).
-      part.base_color = part.name == "face" ? Eigen::Vector4d(0.80, 0.60, 0.50, 1.0)
-                                            : Eigen::Vector4d(0.90, 0.87, 0.78, 1.0);
-      if (part.name == "face" && textured) {
-        part.base_color = Eigen::Vector4d::Ones();
-        part.base_color_png = face_texture_png;
-      }
-      parts.push_back(std::move(part));
-    }
+    for (std::size_t i = 0; i < model.parts.size(); ++i)
+      parts.push_back(glb_part(model, static_cast<int>(i), vertices, face_texture_png));
     io::write_glb(dir / "head.glb", parts);
     return;
   }
+  std::vector<TriMesh> meshes = part_meshes(model, vertices);
   const char* ext = format == io::MeshFormat::Obj   ? ".obj"
                     : format == io::MeshFormat::Ply ? ".ply"
                                                     : ".stl";

@@ -121,6 +121,10 @@ void validate_model(const SculptorModel& m, const std::string& context) {
     SCULPTOR_CHECK(m.tex_basis.size() == 0 || m.tex_basis.rows() == texels, FormatError,
                    "{}: 'tex_basis' has {} rows, expected {}", context, m.tex_basis.rows(), texels);
   }
+  SCULPTOR_CHECK(m.expression_names.empty() ||
+                     static_cast<int>(m.expression_names.size()) == m.num_expression(),
+                 FormatError, "{}: meta.expression_names has {} names, expected {} (n_expression)",
+                 context, m.expression_names.size(), m.num_expression());
 }
 
 Eigen::SparseMatrix<float, Eigen::RowMajor> condyle_midpoint_regressor(

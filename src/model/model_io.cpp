@@ -92,6 +92,7 @@ nlohmann::json model_meta(const SculptorModel& m) {
   if (!m.appearance_explained_variance.empty())
     meta["appearance_explained_variance"] = m.appearance_explained_variance;
   if (!m.appearance_source.empty()) meta["appearance_source"] = m.appearance_source;
+  if (!m.expression_names.empty()) meta["expression_names"] = m.expression_names;
   meta["joints"] = {"root", "jaw"};
   meta["parents"] = {-1, 0};
   meta["pose_feature"] = "(R_jaw - I) row-major, 9 values";
@@ -232,6 +233,13 @@ SculptorModel model_from_npz(const io::NpzReader& npz, const std::string& ctx) {
   SCULPTOR_CHECK(!meta.contains("appearance_source") || meta["appearance_source"].is_string(),
                  FormatError, "{}: meta.appearance_source is not a string", ctx);
   m.appearance_source = meta.value("appearance_source", "");
+  if (meta.contains("expression_names")) {
+    const nlohmann::json& names = meta["expression_names"];
+    SCULPTOR_CHECK(names.is_array() && std::all_of(names.begin(), names.end(),
+                                                   [](const nlohmann::json& x) { return x.is_string(); }),
+                   FormatError, "{}: meta.expression_names is not an array of strings", ctx);
+    m.expression_names = names.get<std::vector<std::string>>();
+  }
 
   m.v_template = read_matrix<VerticesF>(npz, "v_template", {-1, 3}, ctx);
   const std::int64_t V = m.v_template.rows();

@@ -1,6 +1,7 @@
 #pragma once
 // Mesh files: OBJ, PLY (ASCII, binary LE/BE), STL (ASCII, binary) read and write; GLB write.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -42,6 +43,7 @@ void write_stl(const std::filesystem::path& path, const TriMesh& mesh, bool bina
 struct GlbMorphTarget {
   std::string name;
   Eigen::MatrixX3d offsets;  // same rows as the part's V
+  double weight = 0.0;       // the target's default weight (mesh.weights)
 };
 struct GlbPart {
   std::string name;
@@ -51,7 +53,37 @@ struct GlbPart {
   // PNG file bytes embedded as the material's baseColorTexture (needs per-vertex UVs); the
   // base colour factor then multiplies it, so set base_color to white for the texture as is.
   std::string base_color_png;
+  // Skinned GLB only: V x joints, one row per vertex, weights >= 0 summing to 1 (at most 4
+  // joints: JOINTS_0 / WEIGHTS_0).
+  Eigen::MatrixXd joint_weights;
 };
 void write_glb(const std::filesystem::path& path, const std::vector<GlbPart>& parts);
+
+// A joint of a skinned GLB. The bind pose has every joint unrotated at bind_position, so the
+// inverse bind matrix is the translation by -bind_position; the node is written with its own
+// local translation and rotation (the pose the file opens in).
+struct GlbJoint {
+  std::string name;
+  int parent = -1;  // an earlier joint, or -1 for the skeleton's root (exactly one)
+  Eigen::Vector3d bind_position = Eigen::Vector3d::Zero();  // mm, model frame
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();    // mm, in the parent's frame
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+};
+
+// One skinned mesh: the parts become the primitives of a single mesh (one material each) with
+// one skin over `joints` (nodes named after them; the root joint and the mesh node are the
+// scene's roots). Morph targets are matched across parts by name, in the order they first
+// appear; a part without a target, or a target that is zero on a part, gets an all-zero
+// accessor that holds no data; targets zero on most vertices are written sparse. Default
+// weights (GlbMorphTarget.weight) must agree between parts. mesh.extras holds targetNames and
+// the members of `extras_json` (the text of a JSON object; kept as text so that this header
+// does not pull in a JSON library).
+struct GlbSkinnedMesh {
+  std::string name = "head";
+  std::vector<GlbPart> parts;
+  std::vector<GlbJoint> joints;
+  std::string extras_json = "{}";
+};
+void write_skinned_glb(const std::filesystem::path& path, const GlbSkinnedMesh& mesh);
 
 }  // namespace sculptor::io

@@ -1,6 +1,7 @@
 #pragma once
 // Turning evaluated vertices into per-part meshes and files.
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "sculptor/core/mesh.hpp"
@@ -11,6 +12,12 @@ namespace sculptor {
 
 // The model's parts as meshes, with vertices taken from `vertices` (3V floats, model order).
 std::vector<TriMesh> part_meshes(const SculptorModel& model, const float* vertices);
+
+// Part `part` of the model as a GLB part: its mesh from `vertices` (3V floats, model order), the
+// face's UV layout, bone ivory for the skull parts and a skin tone for the face, or, with
+// face_texture_png, the face textured (white base colour times the image).
+io::GlbPart glb_part(const SculptorModel& model, int part, const float* vertices,
+                     const std::string& face_texture_png = {});
 
 // The face part carries the model's UV layout when it has one.
 // Writes each part as DIR/<part>.<ext>, or for GLB one DIR/head.glb with a node per part.

@@ -69,6 +69,9 @@ struct SculptorModel {
   std::vector<double> shape_explained_variance, trait_explained_variance,
       appearance_explained_variance;
   bool posedirs_learned = false;  // false: P is zero (no pose correctives learned yet)
+  // One name per expression component (meta.expression_names; ICT-FaceKit's "jawOpen", ...), or
+  // empty when the components are unnamed.
+  std::vector<std::string> expression_names;
 
   int num_vertices() const { return static_cast<int>(v_template.rows()); }
   int num_shape() const { return static_cast<int>(shapedirs.cols()); }
