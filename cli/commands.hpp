@@ -26,6 +26,7 @@ Run add_ct(CLI::App& app);
 Run add_register(CLI::App& app);
 Run add_fit(CLI::App& app);
 Run add_pipeline(CLI::App& app);
+Run add_export_rig(CLI::App& app);
 
 // ct_series.cpp: `sculptor ct series`, and report.json's DICOM facts (empty for other formats).
 Run add_ct_series(CLI::App& ct);

@@ -9,6 +9,7 @@
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "sculptor/model/params_io.hpp"
+#include "sculptor/model/rig_export.hpp"
 
 namespace sculptor::cli {
 
@@ -20,12 +21,14 @@ Run add_forward(CLI::App& app) {
       "missing or short => zeros), global_rot, jaw_rot (axis-angle, rad), jaw_trans, transl (mm).\n"
       "OUT.npz holds vertices float32 [B,V,3] (model vertex order) and joints [B,2,3].\n"
       "With --meshes, one set of part meshes is written per parameter set (DIR/000/, DIR/001/...;\n"
-      "a single set goes straight into DIR).\n\n"
+      "a single set goes straight into DIR). GLB heads are rigged (docs/gltf.md); --static writes\n"
+      "three static meshes instead.\n\n"
       "Example:\n  sculptor forward --model model.npz --params params.json -o out.npz --meshes out "
       "--format obj");
   struct Options {
     std::string model, params, out, meshes, format = "obj";
     int threads = 0;
+    bool static_glb = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, kModelHelp);
@@ -34,6 +37,7 @@ Run add_forward(CLI::App& app) {
   cmd->add_option("--meshes", o->meshes, "Also write part meshes into this folder");
   cmd->add_option("--format", o->format, "Mesh format")
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
+  cmd->add_flag("--static", o->static_glb, "GLB: static part meshes, no rig");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
   return [o] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -55,7 +59,11 @@ Run add_forward(CLI::App& app) {
         const std::filesystem::path dir =
             B == 1 ? std::filesystem::path(o->meshes)
                    : std::filesystem::path(o->meshes) / fmt::format("{:03d}", b);
-        write_part_meshes(dir, model, out.vertices.row(b).data(), format);
+        if (format == io::MeshFormat::Glb && !o->static_glb) {
+          write_rigged_glb(dir / "head.glb", model, params[static_cast<std::size_t>(b)]);
+        } else {
+          write_part_meshes(dir, model, out.vertices.row(b).data(), format);
+        }
       }
     }
     using ms = std::chrono::duration<double, std::milli>;

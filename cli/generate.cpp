@@ -12,6 +12,7 @@
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/params_io.hpp"
+#include "sculptor/model/rig_export.hpp"
 #include "sculptor/render/image.hpp"
 
 namespace sculptor::cli {
@@ -50,7 +51,9 @@ Run add_generate(CLI::App& app) {
       "--appearance-seed draws appearance coefficients alpha ~ N(0, appearance-sd^2) and writes\n"
       "the face textured with A(alpha) = mean + basis alpha (clamped to [0, 1]): face.obj +\n"
       "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb;\n"
-      "alpha goes to appearance.json.\n\n"
+      "alpha goes to appearance.json.\n"
+      "GLB heads are rigged (joints root and jaw, morph targets; docs/gltf.md); --static writes\n"
+      "three static meshes instead.\n\n"
       "Examples:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads\n"
       "  sculptor generate --seed 2 --appearance-seed 7 --format glb -o out/textured");
   struct Options {
@@ -59,6 +62,7 @@ Run add_generate(CLI::App& app) {
     int count = 1;
     double shape_sd = 1.0, jaw_open_deg = 0.0, appearance_sd = 1.0;
     std::optional<std::uint64_t> appearance_seed;
+    bool static_glb = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, kModelHelp);
@@ -74,6 +78,7 @@ Run add_generate(CLI::App& app) {
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
   cmd->add_option("--appearance-seed", o->appearance_seed,
                   "Seed of the appearance coefficients: writes a textured face");
+  cmd->add_flag("--static", o->static_glb, "GLB: static part meshes, no rig");
   cmd->add_option("--appearance-sd", o->appearance_sd,
                   "Standard deviation of the appearance coefficients")
       ->check(CLI::Range(0.0, 5.0));
@@ -120,7 +125,13 @@ Run add_generate(CLI::App& app) {
                       {"appearance_seed", *o->appearance_seed},
                       {"appearance_sd", o->appearance_sd}};
       }
-      write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+      if (format == io::MeshFormat::Glb && !o->static_glb) {
+        RigExportOptions rig;
+        rig.face_texture_png = texture_png;
+        write_rigged_glb(dir / "head.glb", model, params[static_cast<std::size_t>(b)], rig);
+      } else {
+        write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+      }
       write_bytes_atomic(dir / "params.json",
                          params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
       // Beside params.json (which `sculptor forward` reads and which holds geometry only).

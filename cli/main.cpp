@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
         sculptor::cli::add_import_official, sculptor::cli::add_bench, sculptor::cli::add_render,
         sculptor::cli::add_synth, sculptor::cli::add_generate, sculptor::cli::add_learn,
         sculptor::cli::add_evaluate, sculptor::cli::add_ct,
-        sculptor::cli::add_register, sculptor::cli::add_fit, sculptor::cli::add_pipeline}) {
+        sculptor::cli::add_register, sculptor::cli::add_fit, sculptor::cli::add_pipeline,
+        sculptor::cli::add_export_rig}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));

@@ -53,3 +53,13 @@ endforeach()
 add_test(NAME readme.examples COMMAND bash ${PROJECT_SOURCE_DIR}/tests/readme_examples.sh
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(readme.examples PROPERTIES LABELS "readme;slow" TIMEOUT 1800)
+
+# The rigged GLB in the Khronos glTF validator and in three.js in headless chromium (node and
+# web/node_modules from `npm ci` in web/; exit 77 = skipped when they are absent).
+foreach(check validate threejs)
+  add_test(NAME web.gltf_${check}
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/web/gltf_checks.sh ${check} $<TARGET_FILE:sculptor>
+                   ${CMAKE_BINARY_DIR}/web_gltf_${check}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web.gltf_${check} PROPERTIES SKIP_RETURN_CODE 77 LABELS web TIMEOUT 1800)
+endforeach()

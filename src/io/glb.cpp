@@ -327,9 +327,10 @@ void check_joints(const GlbSkinnedMesh& mesh, const fs::path& path) {
                  path.string(), roots);
 }
 
-// JOINTS_0 / WEIGHTS_0 of a part: joint j in slot j, unused slots joint 0 with weight 0. The
-// weights are the part's (which must sum to 1); the largest absorbs float rounding so that each
-// float row sums to 1 as closely as float allows (glTF requires normalised weights).
+// JOINTS_0 / WEIGHTS_0 of a part: the joints with non-zero weight first, unused slots joint 0
+// with weight 0 (glTF: unused joint indices should be 0). The weights are the part's (which must
+// sum to 1); the largest absorbs float rounding so that each float row sums to 1 as closely as
+// float allows (glTF requires normalised weights).
 void add_skin_attributes(GltfBuilder& b, const GlbPart& part, int J, const fs::path& path,
                          tinygltf::Primitive& prim) {
   const Eigen::MatrixXd& W = part.joint_weights;
@@ -347,13 +348,16 @@ void add_skin_attributes(GltfBuilder& b, const GlbPart& part, int J, const fs::p
                    "{}: part '{}' vertex {}: joint weights sum to {}, expected non-negative weights "
                    "summing to 1",
                    path.string(), part.name, v, sum);
-    int largest = 0;
+    int slots = 0, largest = 0;
     double float_sum = 0.0;
     for (int j = 0; j < J; ++j) {
-      joints[4 * v + j] = static_cast<std::uint8_t>(j);
-      weights[4 * v + j] = static_cast<float>(W(r, j) / sum);
-      float_sum += weights[4 * v + j];
-      if (W(r, j) > W(r, largest)) largest = j;
+      const float w = static_cast<float>(W(r, j) / sum);
+      if (w == 0.0f) continue;
+      joints[4 * v + slots] = static_cast<std::uint8_t>(j);
+      weights[4 * v + slots] = w;
+      float_sum += w;
+      if (w > weights[4 * v + largest]) largest = slots;
+      ++slots;
     }
     weights[4 * v + largest] = static_cast<float>(weights[4 * v + largest] + (1.0 - float_sum));
   }

@@ -169,7 +169,11 @@ io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& pa
 
 void write_rigged_glb(const std::filesystem::path& path, const SculptorModel& model,
                       const ModelParams& params, const RigExportOptions& options) {
-  io::write_skinned_glb(path, rigged_head(model, params, options));
+  const io::GlbSkinnedMesh rig = rigged_head(model, params, options);
+  std::error_code ec;
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+  SCULPTOR_CHECK(!ec, IoError, "{}: cannot create folder: {}", path.parent_path().string(), ec.message());
+  io::write_skinned_glb(path, rig);
 }
 
 }  // namespace sculptor

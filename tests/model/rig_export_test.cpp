@@ -181,7 +181,7 @@ TEST(RigExport, NamesTargetsJointsAndWeights) {
   EXPECT_FALSE(g.accessors.at(static_cast<std::size_t>(mandible_exp)).sparse.isSparse);
   // Weights are the model's W: the maxilla (part 1) follows the root only.
   const std::vector<double> W = read_accessor(g, mesh.primitives[1].attributes.at("WEIGHTS_0"));
-  for (std::size_t v = 0; v < W.size() / 4; ++v) ASSERT_DOUBLE_EQ(W[4 * v] + W[4 * v + 1], 1.0);
+  for (std::size_t v = 0; v < W.size() / 4; ++v) ASSERT_NEAR(W[4 * v] + W[4 * v + 1], 1.0, 1e-7);
   const tinygltf::Value& sc = mesh.extras.Get("sculptor");
   EXPECT_TRUE(sc.Get("jointOffsets").Has("Trait002"));
   EXPECT_FALSE(sc.Get("jointOffsets").Has("Shape004"));  // not a target

@@ -38,6 +38,7 @@ std::string pose_target_name(int row, int col);
 // for parameters the model cannot take (over-long, non-finite) or a texture without a UV layout.
 io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& params,
                                const RigExportOptions& options = {});
+// Writes rigged_head as a GLB (creating the parent folder), atomically.
 void write_rigged_glb(const std::filesystem::path& path, const SculptorModel& model,
                       const ModelParams& params, const RigExportOptions& options = {});
 
