@@ -23,8 +23,8 @@ Eigen::VectorXf read_appearance(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(fmt::format("{}: not JSON: {}", path, e.what()));
   }
-  SCULPTOR_CHECK(j.is_object() && j.contains("appearance") && j["appearance"].is_array(), FormatError,
-                 "{}: expected an object with an array 'appearance'", path);
+  SCULPTOR_CHECK(j.is_object() && j.contains("appearance") && j["appearance"].is_array(),
+                 FormatError, "{}: expected an object with an array 'appearance'", path);
   const auto a = j["appearance"].get<std::vector<float>>();
   return Eigen::Map<const Eigen::VectorXf>(a.data(), static_cast<Eigen::Index>(a.size()));
 }
@@ -34,7 +34,8 @@ Eigen::VectorXf read_appearance(const std::string& path) {
 Run add_export_rig(CLI::App& app) {
   auto* cmd = app.add_subcommand("export-rig", "Write a rigged, morphable glTF head (GLB)");
   cmd->footer(
-      "One skinned mesh (mandible, maxilla, face) with joints root and jaw (the condyle midpoint),\n"
+      "One skinned mesh (mandible, maxilla, face) with joints root and jaw (the condyle "
+      "midpoint),\n"
       "the model's skinning weights and morph targets Shape000..., Trait000..., Exp000...,\n"
       "Pose00..Pose22 (set Pose weights to R_jaw - I when turning the jaw). The file opens in the\n"
       "pose and shape of PARAMS.json (default: the mean head, jaw closed); the face is textured\n"
@@ -50,11 +51,13 @@ Run add_export_rig(CLI::App& app) {
   cmd->add_option("--model", o->model, kModelHelp);
   cmd->add_option("--params", o->params, "Parameters JSON (one set, or a list with --index)")
       ->check(CLI::ExistingFile);
-  cmd->add_option("--index", o->index, "Which set of a parameter list")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--index", o->index, "Which set of a parameter list")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--appearance", o->appearance, "appearance.json: texture coefficients")
       ->check(CLI::ExistingFile);
   cmd->add_flag("--no-texture", o->no_texture, "Untextured face");
-  cmd->add_option("--shape-targets", o->shape, "Leading shape components as morph targets (-1 = all)")
+  cmd->add_option("--shape-targets", o->shape,
+                  "Leading shape components as morph targets (-1 = all)")
       ->check(CLI::Range(-1, 100000));
   cmd->add_option("--trait-targets", o->trait, "Trait components as morph targets (-1 = all)")
       ->check(CLI::Range(-1, 100000));
@@ -68,8 +71,8 @@ Run add_export_rig(CLI::App& app) {
     if (!o->params.empty()) {
       const std::vector<ModelParams> all = read_params(o->params);
       SCULPTOR_CHECK(o->index < static_cast<int>(all.size()), InvalidArgument,
-                     "{}: holds {} parameter set(s), --index {} is past the end", o->params, all.size(),
-                     o->index);
+                     "{}: holds {} parameter set(s), --index {} is past the end", o->params,
+                     all.size(), o->index);
       params = all[static_cast<std::size_t>(o->index)];
     }
     RigExportOptions ro;
@@ -80,9 +83,11 @@ Run add_export_rig(CLI::App& app) {
     SCULPTOR_CHECK(o->appearance.empty() || model.tex_mean.size() > 0, InvalidArgument,
                    "--appearance: the model '{}' has no appearance basis", model.name);
     if (!o->no_texture && model.tex_mean.size() > 0) {
-      const Eigen::VectorXf alpha = o->appearance.empty() ? Eigen::VectorXf::Zero(model.num_appearance())
-                                                          : read_appearance(o->appearance);
-      ro.face_texture_png = encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
+      const Eigen::VectorXf alpha = o->appearance.empty()
+                                        ? Eigen::VectorXf::Zero(model.num_appearance())
+                                        : read_appearance(o->appearance);
+      ro.face_texture_png =
+          encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
     }
     const std::filesystem::path out(o->out);
     write_rigged_glb(out, model, params, ro);

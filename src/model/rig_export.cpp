@@ -20,7 +20,9 @@ int component_count(int requested, int available) {
 }
 
 // Coefficient k of v, 0 past its end (ModelParams pads short vectors with zeros).
-double coefficient(const Eigen::VectorXf& v, int k) { return k < v.size() ? v(k) : 0.0; }
+double coefficient(const Eigen::VectorXf& v, int k) {
+  return k < v.size() ? v(k) : 0.0;
+}
 
 // v with its first `count` entries zeroed: what the bind mesh keeps of the coefficients that
 // are not morph targets.
@@ -32,7 +34,8 @@ Eigen::VectorXf without_leading(const Eigen::VectorXf& v, int count) {
 
 // Rows [first, first + n) of basis column k as an n x 3 offset field.
 Eigen::MatrixX3d basis_offsets(const BasisMatrix& basis, int k, int first, int n) {
-  return Eigen::Map<const RowVerticesF>(basis.col(k).data() + 3 * static_cast<std::ptrdiff_t>(first), n, 3)
+  return Eigen::Map<const RowVerticesF>(
+             basis.col(k).data() + 3 * static_cast<std::ptrdiff_t>(first), n, 3)
       .cast<double>();
 }
 
@@ -41,7 +44,8 @@ nlohmann::json joint_offsets(const SculptorModel& m, const BasisMatrix& basis, i
   nlohmann::json out = nlohmann::json::array();
   for (int j = 0; j < kNumJoints; ++j) {
     Eigen::Vector3d d = Eigen::Vector3d::Zero();
-    for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, j); it; ++it)
+    for (Eigen::SparseMatrix<float, Eigen::RowMajor>::InnerIterator it(m.joint_regressor, j); it;
+         ++it)
       for (int c = 0; c < 3; ++c) d(c) += it.value() * basis(3 * it.col() + c, k);
     d *= kMetresPerMillimetre;
     out.push_back({d.x(), d.y(), d.z()});
@@ -61,12 +65,18 @@ void RigExportOptions::validate() const {
                  InvalidArgument, "RigExportOptions.face_texture_png is not PNG data");
 }
 
-std::string shape_target_name(int k) { return fmt::format("Shape{:03d}", k); }
-std::string trait_target_name(int k) { return fmt::format("Trait{:03d}", k); }
+std::string shape_target_name(int k) {
+  return fmt::format("Shape{:03d}", k);
+}
+std::string trait_target_name(int k) {
+  return fmt::format("Trait{:03d}", k);
+}
 std::string expression_target_name(int k, const std::string& name) {
   return name.empty() ? fmt::format("Exp{:03d}", k) : fmt::format("Exp{:03d}_{}", k, name);
 }
-std::string pose_target_name(int row, int col) { return fmt::format("Pose{}{}", row, col); }
+std::string pose_target_name(int row, int col) {
+  return fmt::format("Pose{}{}", row, col);
+}
 
 io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& params,
                                const RigExportOptions& options) {
@@ -100,22 +110,24 @@ io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& pa
   for (int p = 0; p < static_cast<int>(model.parts.size()); ++p) {
     const ModelPart& mp = model.parts[static_cast<std::size_t>(p)];
     io::GlbPart part = glb_part(model, p, bind.data(), p == face ? options.face_texture_png : "");
-    part.joint_weights = model.lbs_weights.middleRows(mp.first_vertex, mp.num_vertices).cast<double>();
+    part.joint_weights =
+        model.lbs_weights.middleRows(mp.first_vertex, mp.num_vertices).cast<double>();
     const int first = mp.first_vertex, n = mp.num_vertices;
     for (int k = 0; k < ns; ++k)
-      part.morph_targets.push_back({shape_target_name(k), basis_offsets(model.shapedirs, k, first, n),
+      part.morph_targets.push_back({shape_target_name(k),
+                                    basis_offsets(model.shapedirs, k, first, n),
                                     coefficient(params.shape, k)});
     for (int k = 0; k < nt; ++k)
-      part.morph_targets.push_back({trait_target_name(k), basis_offsets(model.traitdirs, k, first, n),
+      part.morph_targets.push_back({trait_target_name(k),
+                                    basis_offsets(model.traitdirs, k, first, n),
                                     coefficient(params.trait, k)});
     for (int k = 0; k < ne; ++k) {
       const std::string name = expression_target_name(
           k, k < static_cast<int>(model.expression_names.size()) ? model.expression_names[k] : "");
       // E holds the face's rows only; the bone parts get zero targets (no data in the file).
-      part.morph_targets.push_back({name,
-                                    p == face ? basis_offsets(model.exprdirs, k, 0, n)
-                                              : Eigen::MatrixX3d::Zero(n, 3),
-                                    coefficient(params.expression, k)});
+      part.morph_targets.push_back(
+          {name, p == face ? basis_offsets(model.exprdirs, k, 0, n) : Eigen::MatrixX3d::Zero(n, 3),
+           coefficient(params.expression, k)});
     }
     if (options.pose_correctives) {
       for (int r = 0; r < 3; ++r)
@@ -148,8 +160,10 @@ io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& pa
   out.joints = {root, jaw};
 
   nlohmann::json joints_move = nlohmann::json::object();
-  for (int k = 0; k < ns; ++k) joints_move[shape_target_name(k)] = joint_offsets(model, model.shapedirs, k);
-  for (int k = 0; k < nt; ++k) joints_move[trait_target_name(k)] = joint_offsets(model, model.traitdirs, k);
+  for (int k = 0; k < ns; ++k)
+    joints_move[shape_target_name(k)] = joint_offsets(model, model.shapedirs, k);
+  for (int k = 0; k < nt; ++k)
+    joints_move[trait_target_name(k)] = joint_offsets(model, model.traitdirs, k);
   const nlohmann::json extras = {
       {"sculptor",
        {{"format", "sculptor-rig"},
@@ -158,8 +172,10 @@ io::GlbSkinnedMesh rigged_head(const SculptorModel& model, const ModelParams& pa
         {"units", "metres (the model's millimetres x 0.001)"},
         {"joints", {"root", "jaw"}},
         {"bindJoints",
-         {{J0.x() * kMetresPerMillimetre, J0.y() * kMetresPerMillimetre, J0.z() * kMetresPerMillimetre},
-          {J1.x() * kMetresPerMillimetre, J1.y() * kMetresPerMillimetre, J1.z() * kMetresPerMillimetre}}},
+         {{J0.x() * kMetresPerMillimetre, J0.y() * kMetresPerMillimetre,
+           J0.z() * kMetresPerMillimetre},
+          {J1.x() * kMetresPerMillimetre, J1.y() * kMetresPerMillimetre,
+           J1.z() * kMetresPerMillimetre}}},
         {"jointOffsets", joints_move},
         {"poseTargets", "PoseRC = (R - I)[R][C], R the jaw bone's local rotation matrix"},
         {"params", params_to_json(params)}}}};
@@ -172,7 +188,8 @@ void write_rigged_glb(const std::filesystem::path& path, const SculptorModel& mo
   const io::GlbSkinnedMesh rig = rigged_head(model, params, options);
   std::error_code ec;
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-  SCULPTOR_CHECK(!ec, IoError, "{}: cannot create folder: {}", path.parent_path().string(), ec.message());
+  SCULPTOR_CHECK(!ec, IoError, "{}: cannot create folder: {}", path.parent_path().string(),
+                 ec.message());
   io::write_skinned_glb(path, rig);
 }
 

@@ -327,11 +327,11 @@ TEST(MeshIo, StlAsciiMergesSharedCorners) {
 
 TEST(MeshIo, GlbReadsBackWithTinygltf) {
   test::TempDir dir("sculptor_mesh_io");
-  GlbPart skull{"skull", with_vertex_attributes(make_icosphere(2)), {}, {0.9, 0.85, 0.7, 1.0}, {}};
+  GlbPart skull{"skull", with_vertex_attributes(make_icosphere(2)), {}, {0.9, 0.85, 0.7, 1.0}, {}, {}};
   skull.mesh.N.resize(0, 3);  // normals are computed
-  GlbPart face{"face", make_icosphere(1), {}, {0.8, 0.6, 0.5, 0.5}, {}};
-  face.morph_targets = {{"smile", Eigen::MatrixX3d::Random(face.mesh.V.rows(), 3)},
-                        {"jaw_open", Eigen::MatrixX3d::Random(face.mesh.V.rows(), 3) * 5.0}};
+  GlbPart face{"face", make_icosphere(1), {}, {0.8, 0.6, 0.5, 0.5}, {}, {}};
+  face.morph_targets = {{"smile", Eigen::MatrixX3d::Random(face.mesh.V.rows(), 3), 0.0},
+                        {"jaw_open", Eigen::MatrixX3d::Random(face.mesh.V.rows(), 3) * 5.0, 0.0}};
   const fs::path path = dir / "head.glb";
   write_glb(path, {skull, face});
 

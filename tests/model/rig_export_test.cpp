@@ -51,7 +51,8 @@ std::vector<double> read_accessor(const tinygltf::Model& g, int index) {
   const tinygltf::Accessor& a = g.accessors.at(static_cast<std::size_t>(index));
   const int comps = tinygltf::GetNumComponentsInType(static_cast<std::uint32_t>(a.type));
   std::vector<double> out(a.count * static_cast<std::size_t>(comps), 0.0);
-  auto element = [&](const tinygltf::BufferView& view, std::size_t offset, int type, std::size_t i) {
+  auto element = [&](const tinygltf::BufferView& view, std::size_t offset, int type,
+                     std::size_t i) {
     const unsigned char* p = g.buffers[0].data.data() + view.byteOffset + offset;
     if (type == TINYGLTF_COMPONENT_TYPE_FLOAT) {
       float f;
@@ -68,7 +69,8 @@ std::vector<double> read_accessor(const tinygltf::Model& g, int index) {
   };
   if (a.bufferView >= 0) {
     const tinygltf::BufferView& view = g.bufferViews.at(static_cast<std::size_t>(a.bufferView));
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] = element(view, a.byteOffset, a.componentType, i);
+    for (std::size_t i = 0; i < out.size(); ++i)
+      out[i] = element(view, a.byteOffset, a.componentType, i);
   }
   if (a.sparse.isSparse) {
     const auto& iv = g.bufferViews.at(static_cast<std::size_t>(a.sparse.indices.bufferView));
@@ -76,7 +78,8 @@ std::vector<double> read_accessor(const tinygltf::Model& g, int index) {
     for (int k = 0; k < a.sparse.count; ++k) {
       const auto at = static_cast<std::size_t>(element(iv, 0, a.sparse.indices.componentType, k));
       for (int c = 0; c < comps; ++c)
-        out[at * comps + c] = element(vv, 0, a.componentType, static_cast<std::size_t>(k * comps + c));
+        out[at * comps + c] =
+            element(vv, 0, a.componentType, static_cast<std::size_t>(k * comps + c));
     }
   }
   return out;
@@ -84,7 +87,8 @@ std::vector<double> read_accessor(const tinygltf::Model& g, int index) {
 
 Eigen::Matrix4d node_matrix(const tinygltf::Node& n) {
   Eigen::Affine3d T = Eigen::Affine3d::Identity();
-  if (n.translation.size() == 3) T.translate(Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]));
+  if (n.translation.size() == 3)
+    T.translate(Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]));
   if (n.rotation.size() == 4)
     T.rotate(Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]));
   return T.matrix();
@@ -102,7 +106,8 @@ Eigen::MatrixX3d gltf_skinned(const tinygltf::Model& g, const std::vector<double
     for (std::size_t i = 0; i < j; ++i)
       for (int c : g.nodes[static_cast<std::size_t>(skin.joints[i])].children)
         if (c == skin.joints[j]) parent = static_cast<int>(i);
-    global[j] = parent < 0 ? locals[j] : Eigen::Matrix4d(global[static_cast<std::size_t>(parent)] * locals[j]);
+    global[j] = parent < 0 ? locals[j]
+                           : Eigen::Matrix4d(global[static_cast<std::size_t>(parent)] * locals[j]);
   }
   const std::vector<double> ibm = read_accessor(g, skin.inverseBindMatrices);
   std::vector<Eigen::Matrix4d> joint_matrix(global.size());
@@ -126,13 +131,17 @@ Eigen::MatrixX3d gltf_skinned(const tinygltf::Model& g, const std::vector<double
     const std::vector<double> W = read_accessor(g, prim.attributes.at("WEIGHTS_0"));
     for (std::size_t v = 0; v < X.size() / 3; ++v) {
       Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
-      for (int s = 0; s < 4; ++s) M += W[4 * v + s] * joint_matrix[static_cast<std::size_t>(J[4 * v + s])];
-      out.push_back((M * Eigen::Vector4d(morphed[3 * v], morphed[3 * v + 1], morphed[3 * v + 2], 1.0)).head<3>() *
-                    1000.0);
+      for (int s = 0; s < 4; ++s)
+        M += W[4 * v + s] * joint_matrix[static_cast<std::size_t>(J[4 * v + s])];
+      out.push_back(
+          (M * Eigen::Vector4d(morphed[3 * v], morphed[3 * v + 1], morphed[3 * v + 2], 1.0))
+              .head<3>() *
+          1000.0);
     }
   }
   Eigen::MatrixX3d V(static_cast<Eigen::Index>(out.size()), 3);
-  for (std::size_t i = 0; i < out.size(); ++i) V.row(static_cast<Eigen::Index>(i)) = out[i].transpose();
+  for (std::size_t i = 0; i < out.size(); ++i)
+    V.row(static_cast<Eigen::Index>(i)) = out[i].transpose();
   return V;
 }
 
@@ -161,13 +170,14 @@ TEST(RigExport, NamesTargetsJointsAndWeights) {
   EXPECT_EQ(mesh.primitives.size(), m.parts.size());
   const tinygltf::Value& names = mesh.extras.Get("targetNames");
   ASSERT_TRUE(names.IsArray());
-  std::vector<std::string> expected = {"Shape000", "Shape001", "Shape002", "Shape003", "Trait000", "Trait001",
-                                       "Trait002", "Exp000_jawOpen", "Exp001_smile_L", "Exp002_smile_R",
-                                       "Exp003_pucker"};
+  std::vector<std::string> expected = {
+      "Shape000", "Shape001",       "Shape002",       "Shape003",       "Trait000",     "Trait001",
+      "Trait002", "Exp000_jawOpen", "Exp001_smile_L", "Exp002_smile_R", "Exp003_pucker"};
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) expected.push_back(pose_target_name(r, c));
   ASSERT_EQ(names.ArrayLen(), expected.size());
-  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(names.Get(static_cast<int>(i)).Get<std::string>(), expected[i]);
+  for (std::size_t i = 0; i < expected.size(); ++i)
+    EXPECT_EQ(names.Get(static_cast<int>(i)).Get<std::string>(), expected[i]);
   for (const tinygltf::Primitive& p : mesh.primitives) EXPECT_EQ(p.targets.size(), expected.size());
   EXPECT_EQ(mesh.weights.size(), expected.size());
   EXPECT_NEAR(mesh.weights[0], -1.2, 1e-6);  // default weights = the coefficients
@@ -212,7 +222,8 @@ TEST(RigExport, GltfSkinningEqualsTheForwardPass) {
   write_rigged_glb(tmp / "head.glb", m, p, o);
   const tinygltf::Model g = load(tmp / "head.glb");
   std::vector<Eigen::Matrix4d> locals = {node_matrix(g.nodes[0]), node_matrix(g.nodes[1])};
-  const double as_loaded = max_difference(gltf_skinned(g, g.meshes[0].weights, locals, {}), evaluate(m, p));
+  const double as_loaded =
+      max_difference(gltf_skinned(g, g.meshes[0].weights, locals, {}), evaluate(m, p));
   EXPECT_LT(as_loaded, 1e-3);
 
   // A consumer moves Shape001 and Trait000, opens the jaw further, and sets Pose = R - I.
@@ -238,7 +249,8 @@ TEST(RigExport, GltfSkinningEqualsTheForwardPass) {
           1.5 * sc.Get("jointOffsets").Get("Trait000").Get(j).Get(c).GetNumberAsDouble();
     }
   Eigen::Affine3d root = Eigen::Affine3d::Identity(), jaw = Eigen::Affine3d::Identity();
-  root.translate(J[0] + q.transl.cast<double>() * 1e-3).rotate(rodrigues(q.global_rot.cast<double>()));
+  root.translate(J[0] + q.transl.cast<double>() * 1e-3)
+      .rotate(rodrigues(q.global_rot.cast<double>()));
   jaw.translate(J[1] - J[0] + q.jaw_trans.cast<double>() * 1e-3).rotate(R);
   locals = {root.matrix(), jaw.matrix()};
   const double reposed = max_difference(gltf_skinned(g, w, locals, J), evaluate(m, q));
