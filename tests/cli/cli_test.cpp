@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <fmt/format.h>
@@ -48,7 +49,7 @@ fs::path Cli::dir_;
 TEST_F(Cli, EverySubcommandHasHelpWithAnExample) {
   for (const char* sub : {"info", "forward", "convert", "import-official", "bench", "bench forward",
                           "bench load", "render", "synth", "synth subject", "synth population", "generate",
-                          "ct", "ct segment", "register", "learn", "evaluate-model", "fit"}) {
+                          "ct", "ct segment", "register", "learn", "evaluate-model", "fit", "export-rig"}) {
     const RunResult r = run(std::string(sub) + " --help");
     EXPECT_EQ(r.exit_code, 0) << sub;
     EXPECT_NE(r.output.find("Example"), std::string::npos) << sub << ":\n" << r.output;
@@ -117,6 +118,47 @@ TEST_F(Cli, ForwardWritesVerticesJointsAndMeshes) {
     }
     first += n;
   }
+}
+
+// The JSON chunk of a GLB.
+nlohmann::json glb_json(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_GT(bytes.size(), 20u) << path;
+  std::uint32_t length = 0;
+  std::memcpy(&length, bytes.data() + 12, 4);
+  return nlohmann::json::parse(bytes.substr(20, length));
+}
+
+// export-rig and `forward --format glb` write the rigged head; --static the three static meshes.
+TEST_F(Cli, GlbHeadsAreRiggedUnlessStatic) {
+  write("rig_params.json", R"({"shape":[1,0.5],"jaw_rot":[0.2,0,0]})");
+  RunResult r = run("export-rig --quiet --model " + path("model.npz") + " --params " + path("rig_params.json") +
+                    " --shape-targets 3 -o " + path("rig/head.glb"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  nlohmann::json g = glb_json(dir_ / "rig" / "head.glb");
+  ASSERT_EQ(g["skins"].size(), 1u);
+  EXPECT_EQ(g["nodes"][0]["name"], "root");
+  EXPECT_EQ(g["nodes"][1]["name"], "jaw");
+  // 3 shape + 2 trait + 9 pose targets; the random model has no expressions and no texture.
+  EXPECT_EQ(g["meshes"][0]["extras"]["targetNames"].size(), 14u);
+  EXPECT_EQ(g["meshes"][0]["extras"]["targetNames"][13], "Pose22");
+  r = run("forward --quiet --model " + path("model.npz") + " --params " + path("rig_params.json") + " -o " +
+          path("rig.npz") + " --meshes " + path("rig_forward") + " --format glb");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(glb_json(dir_ / "rig_forward" / "head.glb")["meshes"][0]["primitives"].size(), 3u);
+  r = run("forward --quiet --model " + path("model.npz") + " --params " + path("rig_params.json") + " -o " +
+          path("rig.npz") + " --meshes " + path("static_forward") + " --format glb --static");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  g = glb_json(dir_ / "static_forward" / "head.glb");
+  EXPECT_FALSE(g.contains("skins"));
+  EXPECT_EQ(g["meshes"].size(), 3u);
+  // Errors name the option.
+  r = run("export-rig --quiet --model " + path("model.npz") + " --params " + path("rig_params.json") +
+          " --index 3 -o " + path("rig/bad.glb"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--index 3 is past the end"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir_ / "rig" / "bad.glb"));
 }
 
 // `sculptor fit --pose` recovers the jaw pose of a `forward` output from its face alone; without
