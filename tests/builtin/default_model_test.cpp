@@ -78,6 +78,7 @@ TEST(PopulationModel, OnRealTemplatesCarriesTheTemplatesAndIctExpressions) {
   const auto& names = t->face.expression_names;
   const auto open = std::find(names.begin(), names.end(), "jawOpen");
   ASSERT_NE(open, names.end());
+  EXPECT_EQ(m.expression_names, names);  // meta.expression_names (the rig's Exp target names)
   ModelParams p;
   p.expression = Eigen::VectorXf::Unit(53, open - names.begin());
   const VerticesF v = evaluate(m, p);

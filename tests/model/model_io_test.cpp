@@ -52,6 +52,15 @@ TEST_F(ModelIo, SaveLoadRoundTripIsBitExact) {
   EXPECT_EQ(r.posedirs_learned, m.posedirs_learned);
 }
 
+TEST_F(ModelIo, ExpressionNamesRoundTripAndMustMatchTheCount) {
+  SculptorModel m = make_random_model(tiny());
+  m.expression_names = {"jawOpen", "smile"};
+  save_model(dir_ / "m.npz", m);
+  EXPECT_EQ(load_model(dir_ / "m.npz").expression_names, m.expression_names);
+  m.expression_names.pop_back();
+  EXPECT_THROW(validate_model(m, "m.npz"), FormatError);
+}
+
 TEST_F(ModelIo, NewerMajorVersionIsRefusedNamingBothVersions) {
   save_model(dir_ / "m.npz", make_random_model(tiny()));
   io::NpzArchive npz = io::read_npz(dir_ / "m.npz");
