@@ -15,6 +15,7 @@
 #include "sculptor/model/mesh_export.hpp"
 #include "sculptor/model/params_io.hpp"
 #include "sculptor/render/contact_sheet.hpp"
+#include "sculptor/model/rig_export.hpp"
 #include "sculptor/render/image.hpp"
 
 namespace sculptor::cli {
@@ -34,7 +35,9 @@ Run add_generate(CLI::App& app) {
       "--appearance-seed draws appearance coefficients alpha ~ N(0, appearance-sd^2) and writes\n"
       "the face textured with A(alpha) = mean + basis alpha (clamped to [0, 1]): face.obj +\n"
       "face.mtl + face_albedo.png (OBJ, the default then), or the PNG embedded in head.glb;\n"
-      "alpha goes to appearance.json.\n\n"
+      "alpha goes to appearance.json.\n"
+      "GLB heads are rigged (joints root and jaw, morph targets; docs/gltf.md); --static writes\n"
+      "three static meshes instead.\n\n"
       "Examples:\n  sculptor generate --seed 1 --count 4 --trait 0=2 --jaw-open 10 -o out/heads\n"
       "  sculptor generate --seed 3 --count 4 --trait-sd 1 --jaw-open-max 20 --picture -o out/random\n"
       "  sculptor generate --seed 2 --appearance-seed 7 --format glb -o out/textured");
@@ -47,6 +50,7 @@ Run add_generate(CLI::App& app) {
     std::vector<float> jaw_trans;
     std::optional<std::uint64_t> appearance_seed;
     bool picture = false;
+    bool static_glb = false;
   };
   auto o = std::make_shared<Options>();
   cmd->add_option("--model", o->model, kModelHelp);
@@ -75,6 +79,7 @@ Run add_generate(CLI::App& app) {
       ->check(CLI::IsMember({"obj", "ply", "stl", "glb"}));
   cmd->add_option("--appearance-seed", o->appearance_seed,
                   "Seed of the appearance coefficients: writes a textured face");
+  cmd->add_flag("--static", o->static_glb, "GLB: static part meshes, no rig");
   cmd->add_option("--appearance-sd", o->appearance_sd,
                   "Standard deviation of the appearance coefficients")
       ->check(CLI::Range(0.0, 5.0));
@@ -86,7 +91,7 @@ Run add_generate(CLI::App& app) {
     g.trait = parse_coefficients(o->trait, model.num_trait(), "--trait");
     g.expression_sd = o->expression_sd;
     g.random_expressions = o->random_expressions;
-    g.expression = parse_coefficients(o->expression, model.num_expression(), "--expression", expression_names(model));
+    g.expression = parse_coefficients(o->expression, model.num_expression(), "--expression", model.expression_names);
     g.jaw_open_deg = o->jaw_open_deg;
     g.jaw_open_max_deg = o->jaw_open_max_deg;
     if (!o->jaw_trans.empty()) g.jaw_trans = Eigen::Vector3f(o->jaw_trans[0], o->jaw_trans[1], o->jaw_trans[2]);
@@ -120,7 +125,13 @@ Run add_generate(CLI::App& app) {
                       {"appearance_seed", *o->appearance_seed},
                       {"appearance_sd", o->appearance_sd}};
       }
-      write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+      if (format == io::MeshFormat::Glb && !o->static_glb) {
+        RigExportOptions rig;
+        rig.face_texture_png = texture_png;
+        write_rigged_glb(dir / "head.glb", model, params[static_cast<std::size_t>(b)], rig);
+      } else {
+        write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+      }
       write_bytes_atomic(dir / "params.json",
                          params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
       // Beside params.json (which `sculptor forward` reads and which holds geometry only).

@@ -61,3 +61,12 @@ add_test(NAME web.viewer
                  ${CMAKE_BINARY_DIR}/web_viewer_test
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(web.viewer PROPERTIES SKIP_RETURN_CODE 77 LABELS web TIMEOUT 600)
+# The rigged GLB in the Khronos glTF validator and in three.js in headless chromium (node and
+# web/node_modules from `npm ci` in web/; exit 77 = skipped when they are absent).
+foreach(check validate threejs)
+  add_test(NAME web.gltf_${check}
+           COMMAND bash ${PROJECT_SOURCE_DIR}/tests/web/gltf_checks.sh ${check} $<TARGET_FILE:sculptor>
+                   ${CMAKE_BINARY_DIR}/web_gltf_${check}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web.gltf_${check} PROPERTIES SKIP_RETURN_CODE 77 LABELS web TIMEOUT 1800)
+endforeach()

@@ -54,13 +54,9 @@ std::vector<ModelParams> generate_params(const SculptorModel& model, const Gener
                                          std::uint64_t seed, int count);
 
 // "0=1.5,3=-2" -> {(0, 1.5), (3, -2)}; names are resolved through `names` when given
-// ("jawOpen=0.6"). Throws InvalidArgument naming `what` and the bad item.
+// ("jawOpen=0.6"; a model's expression_names). Throws InvalidArgument naming `what` and the bad item.
 Coefficients parse_coefficients(const std::string& spec, int count, const std::string& what,
                                 const std::vector<std::string>& names = {});
-
-// The expression names of a model: ICT-FaceKit's ARKit names when the model's E is ICT's 53
-// (its provenance says so), else empty (components are then addressed by index).
-std::vector<std::string> expression_names(const SculptorModel& model);
 
 // ---- Archaeological skeletal completion --------------------------------------------------
 

@@ -11,21 +11,6 @@
 namespace sculptor {
 namespace {
 
-// ICT-FaceKit's expressions in the order of its vertex_indices.json (ARKit blendshape names),
-// the order the real-template built-in model stores them in E.
-const std::vector<std::string> kIctExpressions = {
-    "browDown_L",       "browDown_R",       "browInnerUp_L",   "browInnerUp_R",    "browOuterUp_L",
-    "browOuterUp_R",    "cheekPuff_L",      "cheekPuff_R",     "cheekSquint_L",    "cheekSquint_R",
-    "eyeBlink_L",       "eyeBlink_R",       "eyeLookDown_L",   "eyeLookDown_R",    "eyeLookIn_L",
-    "eyeLookIn_R",      "eyeLookOut_L",     "eyeLookOut_R",    "eyeLookUp_L",      "eyeLookUp_R",
-    "eyeSquint_L",      "eyeSquint_R",      "eyeWide_L",       "eyeWide_R",        "jawForward",
-    "jawLeft",          "jawOpen",          "jawRight",        "mouthClose",       "mouthDimple_L",
-    "mouthDimple_R",    "mouthFrown_L",     "mouthFrown_R",    "mouthFunnel",      "mouthLeft",
-    "mouthLowerDown_L", "mouthLowerDown_R", "mouthPress_L",    "mouthPress_R",     "mouthPucker",
-    "mouthRight",       "mouthRollLower",   "mouthRollUpper",  "mouthShrugLower",  "mouthShrugUpper",
-    "mouthSmile_L",     "mouthSmile_R",     "mouthStretch_L",  "mouthStretch_R",   "mouthUpperUp_L",
-    "mouthUpperUp_R",   "noseSneer_L",      "noseSneer_R"};
-
 void check_components(const Coefficients& c, int n, const char* what) {
   for (const auto& [k, v] : c) {
     SCULPTOR_CHECK(k >= 0 && k < n, InvalidArgument, "generator: {} component {} outside 0..{}", what, k, n - 1);
@@ -34,13 +19,6 @@ void check_components(const Coefficients& c, int n, const char* what) {
 }
 
 }  // namespace
-
-std::vector<std::string> expression_names(const SculptorModel& model) {
-  if (model.num_expression() == static_cast<int>(kIctExpressions.size()) &&
-      model.provenance.find("ICT-FaceKit") != std::string::npos)
-    return kIctExpressions;
-  return {};
-}
 
 void GeneratorOptions::validate(const SculptorModel& model) const {
   SCULPTOR_CHECK(shape_sd >= 0 && shape_sd <= 5, InvalidArgument, "generator: shape_sd {} outside [0, 5]", shape_sd);

@@ -107,7 +107,6 @@ TEST(Generator, ParsesIndicesAndNamesAndRefusesNonsense) {
   g = {};
   g.jaw_open_deg = 45;
   EXPECT_THROW(generate_params(model(), g, 1, 1), InvalidArgument);
-  EXPECT_TRUE(expression_names(model()).empty() || expression_names(model()).size() == 53u);
 }
 
 TEST(Completion, PredictsTheMissingBoneOfHeldOutSubjects) {
