@@ -15,6 +15,7 @@ option(SCULPTOR_WERROR "Treat warnings as errors" OFF)
 option(SCULPTOR_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(SCULPTOR_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SCULPTOR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(SCULPTOR_BUILD_PYTHON "Build the Python module (python/; skipped with a message when pybind11 or the Python headers are missing)" ON)
 set(SCULPTOR_PYTHON "/usr/bin/python3" CACHE FILEPATH
     "Python with numpy used by the reference tests (Debian's python3-numpy)")
 
@@ -161,6 +162,9 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/sculptorConfig.cmake ${CMAKE_CURRENT_B
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/sculptor)
 
 add_subdirectory(cli)
+if(SCULPTOR_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 if(SCULPTOR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

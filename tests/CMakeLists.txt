@@ -53,3 +53,31 @@ endforeach()
 add_test(NAME readme.examples COMMAND bash ${PROJECT_SOURCE_DIR}/tests/readme_examples.sh
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(readme.examples PROPERTIES LABELS "readme;slow" TIMEOUT 1800)
+
+# The Python module (python/): pytest with the module's interpreter, from the build tree; one
+# CTest test per file. Skipped (exit 77) when the module is not built or pytest is missing.
+file(GLOB python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+set(python_skip "")
+if(NOT SCULPTOR_PYTHON_MODULE_BUILT)
+  set(python_skip "the Python module is not built (see the configure message)")
+else()
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import pytest, numpy" RESULT_VARIABLE no_pytest
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(no_pytest)
+    set(python_skip "${Python3_EXECUTABLE} has no pytest or numpy (python3-pytest, python3-numpy)")
+  endif()
+endif()
+foreach(test_file IN LISTS python_tests)
+  get_filename_component(name ${test_file} NAME_WE)
+  string(REGEX REPLACE "^test_" "" name ${name})
+  if(python_skip)
+    add_test(NAME python.${name} COMMAND sh -c "echo 'skipped: ${python_skip}'; exit 77")
+  else()
+    add_test(NAME python.${name}
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${test_file}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(python.${name} PROPERTIES
+      ENVIRONMENT "PYTHONPATH=${SCULPTOR_PYTHON_PACKAGE_DIR};SCULPTOR_BIN=$<TARGET_FILE:sculptor>")
+  endif()
+  set_tests_properties(python.${name} PROPERTIES LABELS python SKIP_RETURN_CODE 77)
+endforeach()

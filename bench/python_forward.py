@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""Forward pass from Python (sculptor.Model.__call__), timed like bench_forward's BM_Forward.
+
+  PYTHONPATH=build/release/python /usr/bin/python3 bench/python_forward.py MODEL \
+      [--batch 1 16 60] [--threads 1 2] [--repetitions 5] [--min-time 0.5] \
+      [--out python_forward.json] [--against bench_forward.json]
+
+MODEL is a .npz or paradict.npy (use the file bench_forward gets as SCULPTOR_BENCH_MODEL). The
+parameters are drawn as BM_Forward draws them (normal shape and trait, 0.1 x normal rotations).
+Each repetition runs the call until min-time has passed; the JSON has Google Benchmark's layout
+(one entry per repetition and a median aggregate, real_time in ms), with names
+PyForward/batch:B/threads:T/real_time. With --against (bench_forward's --benchmark_out JSON, run
+with repetitions), prints Python / C++ median ratios per case.
+"""
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+import sculptor
+
+
+def params(model, batch, rng):
+    return dict(
+        betas=rng.normal(size=(batch, model.num_betas)).astype(np.float32),
+        trait=rng.normal(size=(batch, model.num_traits)).astype(np.float32),
+        global_orient=(0.1 * rng.normal(size=(batch, 3))).astype(np.float32),
+        jaw_pose=(0.1 * rng.normal(size=(batch, 3))).astype(np.float32),
+    )
+
+
+def time_case(model, batch, threads, repetitions, min_time):
+    args = params(model, batch, np.random.default_rng(1))
+    model(**args, threads=threads)  # warm-up, as BM_Forward's first evaluate
+    reps = []
+    for _ in range(repetitions):
+        n, start = 0, time.perf_counter()
+        while True:
+            out = model(**args, threads=threads)
+            n += 1
+            elapsed = time.perf_counter() - start
+            if elapsed >= min_time:
+                break
+        del out
+        reps.append((elapsed / n * 1e3, n))
+    return reps
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("model")
+    ap.add_argument("--batch", type=int, nargs="+", default=[1, 16, 60])
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--repetitions", type=int, default=5)
+    ap.add_argument("--min-time", type=float, default=0.5, help="seconds per repetition")
+    ap.add_argument("--out", help="JSON output (default: stdout)")
+    ap.add_argument("--against", help="bench_forward JSON to compare with (median aggregates)")
+    a = ap.parse_args()
+
+    model = sculptor.Model(a.model)
+    benchmarks = []
+    medians = {}
+    for threads in a.threads:
+        for batch in a.batch:
+            name = f"PyForward/batch:{batch}/threads:{threads}/real_time"
+            reps = time_case(model, batch, threads, a.repetitions, a.min_time)
+            for i, (ms, n) in enumerate(reps):
+                benchmarks.append({"name": name, "run_name": name, "run_type": "iteration",
+                                   "repetitions": a.repetitions, "repetition_index": i, "iterations": n,
+                                   "real_time": ms, "time_unit": "ms"})
+            med = statistics.median(ms for ms, _ in reps)
+            medians[(batch, threads)] = med
+            benchmarks.append({"name": name + "_median", "run_name": name, "run_type": "aggregate",
+                               "aggregate_name": "median", "repetitions": a.repetitions,
+                               "real_time": med, "time_unit": "ms",
+                               "vertices": model.num_vertices})
+    report = {"context": {"date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host_name": platform.node(),
+                          "executable": sys.executable, "num_cpus": os.cpu_count(),
+                          "python": platform.python_version(), "numpy": np.__version__,
+                          "sculptor": sculptor.__version__, "model": a.model},
+              "benchmarks": benchmarks}
+    text = json.dumps(report, indent=2)
+    if a.out:
+        with open(a.out, "w") as f:
+            f.write(text + "\n")
+    else:
+        print(text)
+
+    if a.against:
+        with open(a.against) as f:
+            cpp = {b["run_name"]: b["real_time"] for b in json.load(f)["benchmarks"]
+                   if b.get("aggregate_name") == "median"}
+        print(f"{'case':<22}{'C++ ms':>10}{'Python ms':>12}{'Python/C++':>12}", file=sys.stderr)
+        for (batch, threads), med in medians.items():
+            ref = cpp.get(f"BM_Forward/batch:{batch}/threads:{threads}/real_time")
+            if ref is None:
+                continue
+            print(f"batch {batch:>2} threads {threads:<6}{ref:>10.3f}{med:>12.3f}{med / ref:>12.3f}",
+                  file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,98 @@
+"""Model.fit, sculptor.register and sculptor.ct_segment from Python, against the `sculptor`
+command on the same inputs, and their errors."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import sculptor
+
+
+def write_head(model, folder, **args):
+    out = model(**args)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, mesh in out.meshes(0).items():
+        sculptor.write_mesh(folder / f"{name}.ply", mesh)
+    return out
+
+
+def test_vertex_fit_of_a_folder_equals_the_sculptor_command(small_model, official_small, sculptor_bin, tmp_path):
+    m = small_model
+    truth = write_head(m, tmp_path / "head", betas=[[1.5, -1.0, 0.5]], trait=[[0.8, -0.4]])
+    fit = m.fit(tmp_path / "head")
+    assert fit.method == "vertex"
+    subprocess.run([sculptor_bin, "fit", str(tmp_path / "head"), "--model", str(official_small[0]),
+                    "-o", str(tmp_path / "params.json"), "--quiet"], check=True)
+    cli = json.loads((tmp_path / "params.json").read_text())
+    np.testing.assert_allclose(fit.params["betas"][0], cli["shape"], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fit.params["trait"][0], cli["trait"], rtol=0, atol=1e-5)
+    # The fitted head is the forward pass at the fitted parameters, and near the truth: the
+    # prior (lambda 0.08) shrinks the coefficients a little.
+    again = m(**fit.params)
+    np.testing.assert_allclose(again.vertices[0], fit.vertices, rtol=0, atol=1e-3)
+    err = np.sqrt(((fit.vertices - truth.vertices[0]) ** 2).sum(1).mean())
+    assert err < 0.5, f"fit RMS {err:.3f} mm"
+    assert set(fit.meshes) == {"mandible", "maxilla", "face"}
+    assert isinstance(fit.report, dict) and fit.seconds >= 0
+
+
+def test_a_dict_of_arrays_fits_as_the_folder(small_model, tmp_path):
+    m = small_model
+    out = write_head(m, tmp_path / "head", betas=[[-1.0, 0.5]])
+    from_folder = m.fit(tmp_path / "head", parts=["face"])
+    meshes = out.meshes(0)
+    from_dict = m.fit({"face": (meshes["face"].vertices.astype(np.float64), meshes["face"].faces),
+                       "mandible": meshes["mandible"]}, parts=["face"])
+    for k in ("betas", "trait"):
+        np.testing.assert_array_equal(from_dict.params[k], from_folder.params[k])
+
+
+def test_fit_errors_name_the_scan_and_part(small_model, tmp_path):
+    m = small_model
+    mesh = m().meshes(0)["face"]
+    with pytest.raises(sculptor.InvalidArgument, match="the model has no part 'skull'"):
+        m.fit({"skull": mesh})
+    with pytest.raises(sculptor.InvalidArgument, match="method: 'icp' is not auto, vertex or closest_point"):
+        m.fit({"face": mesh}, method="icp")
+    with pytest.raises(sculptor.InvalidArgument, match=r"scan\['face'\]: expected \(vertices, faces\)"):
+        m.fit({"face": 3})
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(sculptor.IoError, match="empty"):
+        m.fit(tmp_path / "empty")
+
+
+def test_closest_point_fit_of_a_moved_face(builtin_model):
+    # As the README's C++ example: the face of a known head, moved off the model frame, fitted in
+    # another method than its topology allows (closest points, placement search, jaw pose).
+    m = builtin_model
+    head = m(betas=[[2.0]], jaw_pose=[[np.radians(10.0), 0, 0]])
+    face = head.meshes(0)["face"]
+    moved = sculptor.Mesh(face.vertices + np.array([0, 40, 25], np.float32), face.faces)
+    fit = m.fit({"face": moved}, method="closest_point", pose=True)
+    assert fit.method == "closest_point"
+    # Measured: shape 1 = 1.97, jaw 9.9 deg (README example); margins of 0.3 sd and 1.5 degrees.
+    assert abs(fit.params["betas"][0, 0] - 2.0) < 0.3, fit.params["betas"][0, :3]
+    assert abs(np.degrees(np.linalg.norm(fit.params["jaw_pose"][0])) - 10.0) < 1.5
+    np.testing.assert_allclose(fit.translation, [0, -40, -25], atol=2.0)
+
+
+def test_register_a_model_part_to_a_scan(builtin_model):
+    m = builtin_model
+    head = m(betas=[[1.0, -1.0]], transl=[[3.0, -2.0, 5.0]])
+    mandible = head.meshes(0)["mandible"]
+    r = sculptor.register(m, "mandible", {"mandible": mandible}, method="rigid")
+    assert r.mesh.vertices.shape == (m.vertex_ranges["mandible"][1], 3)
+    assert np.median(r.distance_mm) < 1.0, np.median(r.distance_mm)
+    assert r.placement is not None  # no landmarks: placed rigidly
+    with pytest.raises(sculptor.InvalidArgument, match="register: part 'skull' is not mandible, maxilla or face"):
+        m.register("skull", {"mandible": mandible})
+    with pytest.raises(sculptor.InvalidArgument, match="the scan has no maxilla mesh"):
+        m.register("maxilla", {"mandible": mandible})
+
+
+def test_ct_segment_errors_name_the_file(tmp_path):
+    missing = tmp_path / "ct.nii.gz"
+    with pytest.raises(sculptor.Error) as e:
+        sculptor.ct_segment(missing, model_guide=False)
+    assert "ct.nii.gz" in str(e.value)
