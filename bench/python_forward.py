@@ -39,15 +39,16 @@ def time_case(model, batch, threads, repetitions, min_time):
     model(**args, threads=threads)  # warm-up, as BM_Forward's first evaluate
     reps = []
     for _ in range(repetitions):
-        n, start = 0, time.perf_counter()
+        n, start, cpu_start = 0, time.perf_counter(), time.process_time()
         while True:
             out = model(**args, threads=threads)
             n += 1
             elapsed = time.perf_counter() - start
             if elapsed >= min_time:
                 break
+        cpu = time.process_time() - cpu_start
         del out
-        reps.append((elapsed / n * 1e3, n))
+        reps.append((elapsed / n * 1e3, cpu / n * 1e3, n))
     return reps
 
 
@@ -69,15 +70,16 @@ def main():
         for batch in a.batch:
             name = f"PyForward/batch:{batch}/threads:{threads}/real_time"
             reps = time_case(model, batch, threads, a.repetitions, a.min_time)
-            for i, (ms, n) in enumerate(reps):
+            for i, (ms, cpu, n) in enumerate(reps):
                 benchmarks.append({"name": name, "run_name": name, "run_type": "iteration",
                                    "repetitions": a.repetitions, "repetition_index": i, "iterations": n,
-                                   "real_time": ms, "time_unit": "ms"})
-            med = statistics.median(ms for ms, _ in reps)
-            medians[(batch, threads)] = med
+                                   "real_time": ms, "cpu_time": cpu, "time_unit": "ms"})
+            med = statistics.median(ms for ms, _, _ in reps)
+            med_cpu = statistics.median(cpu for _, cpu, _ in reps)
+            medians[(batch, threads)] = (med, med_cpu)
             benchmarks.append({"name": name + "_median", "run_name": name, "run_type": "aggregate",
                                "aggregate_name": "median", "repetitions": a.repetitions,
-                               "real_time": med, "time_unit": "ms",
+                               "real_time": med, "cpu_time": med_cpu, "time_unit": "ms",
                                "vertices": model.num_vertices})
     report = {"context": {"date": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "host_name": platform.node(),
                           "executable": sys.executable, "num_cpus": os.cpu_count(),
@@ -93,15 +95,19 @@ def main():
 
     if a.against:
         with open(a.against) as f:
-            cpp = {b["run_name"]: b["real_time"] for b in json.load(f)["benchmarks"]
-                   if b.get("aggregate_name") == "median"}
-        print(f"{'case':<22}{'C++ ms':>10}{'Python ms':>12}{'Python/C++':>12}", file=sys.stderr)
-        for (batch, threads), med in medians.items():
+            cpp = {b["run_name"]: b for b in json.load(f)["benchmarks"] if b.get("aggregate_name") == "median"}
+        # CPU time: Google Benchmark's is the main thread's, ours the process's, so they compare
+        # only with one thread (where they are the less noisy measure on a loaded machine).
+        print(f"{'case':<22}{'C++ ms':>10}{'Python ms':>12}{'ratio':>8}{'C++ cpu':>10}{'Py cpu':>9}{'ratio':>8}",
+              file=sys.stderr)
+        for (batch, threads), (med, med_cpu) in medians.items():
             ref = cpp.get(f"BM_Forward/batch:{batch}/threads:{threads}/real_time")
             if ref is None:
                 continue
-            print(f"batch {batch:>2} threads {threads:<6}{ref:>10.3f}{med:>12.3f}{med / ref:>12.3f}",
-                  file=sys.stderr)
+            line = f"batch {batch:>2} threads {threads:<6}{ref['real_time']:>10.3f}{med:>12.3f}{med / ref['real_time']:>8.3f}"
+            if threads == 1:
+                line += f"{ref['cpu_time']:>10.3f}{med_cpu:>9.3f}{med_cpu / ref['cpu_time']:>8.3f}"
+            print(line, file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -20,12 +20,13 @@ import os
 import numpy as np
 
 from . import _sculptor
-from ._sculptor import Error, FormatError, InvalidArgument, IoError, NumericalError, __version__
+from ._sculptor import (Error, FormatError, InvalidArgument, IoError, NumericalError, __version__,
+                        set_log_level)
 
 __all__ = [
     "Model", "ModelOutput", "Mesh", "FitResult", "Registration", "Segmentation",
     "read_mesh", "write_mesh", "read_landmarks", "write_landmarks", "register", "ct_segment",
-    "Error", "IoError", "FormatError", "InvalidArgument", "NumericalError", "__version__",
+    "set_log_level", "Error", "IoError", "FormatError", "InvalidArgument", "NumericalError", "__version__",
 ]
 
 

@@ -89,6 +89,27 @@ FloatArray padded(const ParamArg& a, py::ssize_t batch, py::ssize_t width) {
   return out;
 }
 
+// Result buffers whose arrays are gone, kept for the next call: a batch-60 result of the full
+// model is 27 MB, and fresh pages cost the first touch (measured: 21-28 ms of CPU per call
+// against the C++ bench's 15.5 ms, which reuses its buffer). Accessed with the GIL held only.
+struct BufferPool {
+  static constexpr std::size_t kMaxBuffers = 2;  // `out = model(...)` in a loop alternates two
+  std::vector<std::unique_ptr<ForwardBatch>> free;
+};
+
+struct PooledBatch {
+  std::unique_ptr<ForwardBatch> batch;
+  std::weak_ptr<BufferPool> pool;  // the model may be gone before its results
+};
+
+py::capsule pooled_capsule(PooledBatch* held) {
+  return py::capsule(held, [](void* p) {
+    std::unique_ptr<PooledBatch> h(static_cast<PooledBatch*>(p));
+    if (const std::shared_ptr<BufferPool> pool = h->pool.lock(); pool && pool->free.size() < BufferPool::kMaxBuffers)
+      pool->free.push_back(std::move(h->batch));
+  });
+}
+
 class PyModel {
  public:
   explicit PyModel(SculptorModel model, std::string source)
@@ -137,9 +158,17 @@ class PyModel {
         p.transl = Eigen::Map<const Eigen::Vector3f>(row(6));
       }
     }
-    // The result buffers become the arrays' memory (no copy); the capsule frees them.
-    auto* out = new ForwardBatch;
-    const py::capsule owner = heap_capsule(out);
+    // The result buffers become the arrays' memory (no copy); the capsule gives them back to
+    // the pool when the last array goes.
+    auto* held = new PooledBatch{nullptr, pool_};
+    const py::capsule owner = pooled_capsule(held);
+    if (!pool_->free.empty()) {
+      held->batch = std::move(pool_->free.back());
+      pool_->free.pop_back();
+    } else {
+      held->batch = std::make_unique<ForwardBatch>();
+    }
+    ForwardBatch* out = held->batch.get();
     {
       py::gil_scoped_release no_gil;
       evaluator_.evaluate(params, *out, {threads});
@@ -154,6 +183,7 @@ class PyModel {
   SculptorModel model_;
   ModelEvaluator evaluator_;  // holds a reference to model_
   std::string source_;
+  std::shared_ptr<BufferPool> pool_ = std::make_shared<BufferPool>();
 };
 
 std::unique_ptr<PyModel> load_py_model(py::handle path) {

@@ -4,6 +4,7 @@
 //     IoError(Error, OSError), FormatError(Error), InvalidArgument(Error, ValueError),
 //     NumericalError(Error, ArithmeticError)
 #include <pybind11/pybind11.h>
+#include <spdlog/spdlog.h>
 
 #include "bindings.hpp"
 #include "sculptor/core/error.hpp"
@@ -59,6 +60,19 @@ PYBIND11_MODULE(_sculptor, m) {
       PyErr_SetString(g_error, e.what());
     }
   });
+  m.def(
+      "set_log_level",
+      [](const std::string& level) {
+        const spdlog::level::level_enum l = spdlog::level::from_str(level);
+        // from_str answers "off" for a name it does not know.
+        if (l == spdlog::level::off && level != "off")
+          throw sculptor::InvalidArgument("set_log_level: '" + level +
+                                          "' is not trace, debug, info, warning, error, critical or off");
+        spdlog::set_level(l);
+      },
+      py::arg("level"),
+      "The library's log level (its messages go to stderr/stdout like the sculptor command's): "
+      "trace, debug, info (default), warning, error, critical or off.");
   sculptor::python::bind_model(m);
   sculptor::python::bind_jobs(m);
 }

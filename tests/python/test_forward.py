@@ -165,6 +165,23 @@ def test_results_own_the_cpp_buffers_without_copies(small_model):
     assert np.isfinite(vertices).all()  # the buffer lives as long as an array uses it
     a, b = small_model(), small_model()
     assert not np.shares_memory(a.vertices, b.vertices)
+    # Buffers are reused only once their arrays are gone: a live result is never overwritten.
+    kept = small_model(betas=[[1.0]])
+    before = kept.vertices.copy()
+    for _ in range(4):
+        small_model(betas=[[-1.0]])
+    np.testing.assert_array_equal(kept.vertices, before)
+
+
+def test_results_outlive_their_model(official_small):
+    m = sculptor.Model(official_small[0])
+    out = m(betas=[[1.0]])
+    expected = out.vertices.copy()
+    vertices = out.vertices
+    del m, out
+    import gc
+    gc.collect()
+    np.testing.assert_array_equal(vertices, expected)
 
 
 def test_meshes_of_one_subject(small_model):
