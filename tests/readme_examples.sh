@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Runs every ```bash and ```python block of README.md in order (from the repository root), so
 # that the README cannot go stale. Blocks that run the test suite itself (ctest) are skipped.
-# Python blocks run with Debian's /usr/bin/python3 (python3-numpy).
+# Python blocks run with Debian's /usr/bin/python3 (python3-numpy), with the build tree's Python
+# module (build/release/python) on PYTHONPATH.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 blocks=$(mktemp -d)
@@ -28,7 +29,7 @@ for block in "$blocks"/*; do
   echo "readme: running block $(basename "$block"):"
   sed 's/^/    /' "$block"
   case "$block" in
-    *.py) /usr/bin/python3 "$block" ;;
+    *.py) PYTHONPATH="$PWD/build/release/python${PYTHONPATH:+:$PYTHONPATH}" /usr/bin/python3 "$block" ;;
     *) bash -euo pipefail "$block" ;;
   esac
   count=$((count + 1))
