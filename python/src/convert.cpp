@@ -39,8 +39,8 @@ Matrix rows_of_three(const Array& a) {
 
 template <class Array>
 void check_rows_of_three(const Array& a, const std::string& name) {
-  SCULPTOR_CHECK(a.ndim() == 2 && a.shape(1) == 3, InvalidArgument, "{}: expected shape [N, 3], got {}", name,
-                 shape_string(a));
+  SCULPTOR_CHECK(a.ndim() == 2 && a.shape(1) == 3, InvalidArgument,
+                 "{}: expected shape [N, 3], got {}", name, shape_string(a));
 }
 
 template <class T>
@@ -69,14 +69,16 @@ TriMesh mesh_from_arrays(py::handle vertices, py::handle faces, const std::strin
   SCULPTOR_CHECK(mesh.V.allFinite(), InvalidArgument, "{} vertices: contain NaN or Inf", what);
   if (!faces.is_none()) {
     const py::array raw = py::array::ensure(faces);
-    SCULPTOR_CHECK(raw && (raw.dtype().kind() == 'i' || raw.dtype().kind() == 'u' || raw.size() == 0),
-                   InvalidArgument, "{} faces: expected an integer array", what);
+    SCULPTOR_CHECK(
+        raw && (raw.dtype().kind() == 'i' || raw.dtype().kind() == 'u' || raw.size() == 0),
+        InvalidArgument, "{} faces: expected an integer array", what);
     const IntArray f = as_array<IntArray>(faces, what + " faces");
     if (f.size() > 0 || f.ndim() == 2) check_rows_of_three(f, what + " faces");
     if (f.size() > 0) mesh.F = rows_of_three<Eigen::MatrixX3i>(f);
-    SCULPTOR_CHECK(mesh.F.size() == 0 || (mesh.F.minCoeff() >= 0 && mesh.F.maxCoeff() < mesh.V.rows()),
-                   InvalidArgument, "{} faces: indices must lie in [0, {}), found [{}, {}]", what, mesh.V.rows(),
-                   mesh.F.minCoeff(), mesh.F.maxCoeff());
+    SCULPTOR_CHECK(
+        mesh.F.size() == 0 || (mesh.F.minCoeff() >= 0 && mesh.F.maxCoeff() < mesh.V.rows()),
+        InvalidArgument, "{} faces: indices must lie in [0, {}), found [{}, {}]", what,
+        mesh.V.rows(), mesh.F.minCoeff(), mesh.F.maxCoeff());
   }
   return mesh;
 }
@@ -87,13 +89,14 @@ TriMesh mesh_from_python(py::handle value, const std::string& what) {
     return mesh_from_arrays(value.attr("vertices"), value.attr("faces"), what);
   if (py::isinstance<py::tuple>(value) || py::isinstance<py::list>(value)) {
     const py::sequence s = py::reinterpret_borrow<py::sequence>(value);
-    SCULPTOR_CHECK(s.size() == 2, InvalidArgument, "{}: expected (vertices, faces), got a sequence of {}", what,
-                   s.size());
+    SCULPTOR_CHECK(s.size() == 2, InvalidArgument,
+                   "{}: expected (vertices, faces), got a sequence of {}", what, s.size());
     return mesh_from_arrays(s[0], s[1], what);
   }
-  throw InvalidArgument(fmt::format("{}: expected (vertices, faces), a mesh with .vertices and .faces, or a "
-                                    "file path, got {}",
-                                    what, type_name(value)));
+  throw InvalidArgument(
+      fmt::format("{}: expected (vertices, faces), a mesh with .vertices and .faces, or a "
+                  "file path, got {}",
+                  what, type_name(value)));
 }
 
 py::dict mesh_to_dict(const TriMesh& mesh) {
@@ -101,8 +104,10 @@ py::dict mesh_to_dict(const TriMesh& mesh) {
   d["vertices"] = copy_rows<double>(mesh.V);
   d["faces"] = copy_rows<int>(mesh.F);
   // Per-vertex attributes only (per-corner indices differ from F are not represented).
-  const bool per_vertex_n = mesh.N.rows() == mesh.V.rows() && (mesh.F_n.size() == 0 || mesh.F_n == mesh.F);
-  const bool per_vertex_uv = mesh.UV.rows() == mesh.V.rows() && (mesh.F_uv.size() == 0 || mesh.F_uv == mesh.F);
+  const bool per_vertex_n =
+      mesh.N.rows() == mesh.V.rows() && (mesh.F_n.size() == 0 || mesh.F_n == mesh.F);
+  const bool per_vertex_uv =
+      mesh.UV.rows() == mesh.V.rows() && (mesh.F_uv.size() == 0 || mesh.F_uv == mesh.F);
   d["normals"] = per_vertex_n ? optional_rows(mesh.N) : py::none();
   d["uv"] = per_vertex_uv ? optional_rows(mesh.UV) : py::none();
   d["colors"] = optional_rows(mesh.colors);
@@ -120,10 +125,11 @@ io::LandmarkSet landmarks_from_python(py::handle value, const std::string& what)
   for (const auto& [key, point] : d) {
     const std::string name = py::str(key).cast<std::string>();
     const DoubleArray p = as_array<DoubleArray>(point, what + "['" + name + "']");
-    SCULPTOR_CHECK(p.size() == 3, InvalidArgument, "{}['{}']: expected 3 coordinates, got shape {}", what, name,
-                   shape_string(p));
+    SCULPTOR_CHECK(p.size() == 3, InvalidArgument, "{}['{}']: expected 3 coordinates, got shape {}",
+                   what, name, shape_string(p));
     for (int c = 0; c < 3; ++c) set.points(i, c) = p.data()[c];
-    SCULPTOR_CHECK(set.points.row(i).allFinite(), InvalidArgument, "{}['{}']: contains NaN or Inf", what, name);
+    SCULPTOR_CHECK(set.points.row(i).allFinite(), InvalidArgument, "{}['{}']: contains NaN or Inf",
+                   what, name);
     set.names.push_back(name);
     ++i;
   }
@@ -134,7 +140,8 @@ py::dict landmarks_to_dict(const io::LandmarkSet& landmarks) {
   py::dict d;
   for (std::size_t i = 0; i < landmarks.names.size(); ++i) {
     py::array_t<double> p(3);
-    for (int c = 0; c < 3; ++c) p.mutable_data()[c] = landmarks.points(static_cast<Eigen::Index>(i), c);
+    for (int c = 0; c < 3; ++c)
+      p.mutable_data()[c] = landmarks.points(static_cast<Eigen::Index>(i), c);
     d[py::str(landmarks.names[i])] = p;
   }
   return d;
@@ -146,8 +153,7 @@ Scan scan_from_python(py::handle scan, py::handle landmarks) {
     s = read_scan(fspath(scan));
   } else {
     SCULPTOR_CHECK(py::isinstance<py::dict>(scan), InvalidArgument,
-                   "scan: expected a folder path or a dict part -> mesh, got {}",
-                   type_name(scan));
+                   "scan: expected a folder path or a dict part -> mesh, got {}", type_name(scan));
     s.source = "the scan";
     for (const auto& [key, value] : py::reinterpret_borrow<py::dict>(scan)) {
       const std::string part = py::str(key).cast<std::string>();

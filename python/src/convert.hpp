@@ -31,7 +31,8 @@ Array as_array(py::handle value, const std::string& name) {
   Array a = Array::ensure(value);
   if (!a) {
     PyErr_Clear();
-    throw InvalidArgument(fmt::format("{}: expected an array of numbers, got {}", name, type_name(value)));
+    throw InvalidArgument(
+        fmt::format("{}: expected an array of numbers, got {}", name, type_name(value)));
   }
   return a;
 }

@@ -44,7 +44,8 @@ py::dict params_dict(const SculptorModel& model, const ModelParams& p) {
 
 py::dict meshes_dict(const SculptorModel& model, const std::vector<TriMesh>& parts) {
   py::dict d;
-  for (std::size_t i = 0; i < parts.size(); ++i) d[py::str(model.parts[i].name)] = mesh_to_dict(parts[i]);
+  for (std::size_t i = 0; i < parts.size(); ++i)
+    d[py::str(model.parts[i].name)] = mesh_to_dict(parts[i]);
   return d;
 }
 
@@ -56,9 +57,10 @@ py::dict similarity_dict(const SimilarityTransform& t) {
   return d;
 }
 
-py::dict fit(py::handle model_obj, py::handle scan_obj, py::handle landmarks, const std::string& method,
-             const std::vector<std::string>& parts, bool pose, bool jaw_translation, double lam, int num_betas,
-             int num_traits, bool place, int max_rounds) {
+py::dict fit(py::handle model_obj, py::handle scan_obj, py::handle landmarks,
+             const std::string& method, const std::vector<std::string>& parts, bool pose,
+             bool jaw_translation, double lam, int num_betas, int num_traits, bool place,
+             int max_rounds) {
   const SculptorModel& model = core_model(model_obj);
   const Scan scan = scan_from_python(scan_obj, landmarks);
   HeadFitOptions o;
@@ -94,9 +96,9 @@ py::dict fit(py::handle model_obj, py::handle scan_obj, py::handle landmarks, co
   return d;
 }
 
-py::dict register_part(py::handle model_obj, const std::string& part, py::handle scan_obj, py::handle landmarks,
-                       const std::string& method, const std::string& stages, bool shape_prior, bool repair_scan,
-                       bool strict, int threads) {
+py::dict register_part(py::handle model_obj, const std::string& part, py::handle scan_obj,
+                       py::handle landmarks, const std::string& method, const std::string& stages,
+                       bool shape_prior, bool repair_scan, bool strict, int threads) {
   const SculptorModel& model = core_model(model_obj);
   const Scan scan = scan_from_python(scan_obj, landmarks);
   registration::PartRegistrationOptions o;
@@ -121,7 +123,8 @@ py::dict register_part(py::handle model_obj, const std::string& part, py::handle
   d["scan_unit_scale"] = reg.scan_unit_scale;
   d["initial_alignment"] = similarity_dict(reg.result.initial_alignment);
   d["placement"] = reg.placement ? py::object(py::str(reg.placement->chosen)) : py::none();
-  d["scan_repair"] = reg.scan_repair.changed() ? py::object(py::str(reg.scan_repair.summary())) : py::none();
+  d["scan_repair"] =
+      reg.scan_repair.changed() ? py::object(py::str(reg.scan_repair.summary())) : py::none();
   d["flipped_triangles"] = reg.quality.flipped;
   d["degenerate_triangles"] = reg.quality.degenerate;
   py::list stage_list;
@@ -167,16 +170,18 @@ py::dict segment_ct(py::handle ct, py::handle model_obj, bool model_guide, py::h
   d["landmarks"] = landmarks_to_dict(s->landmarks);
   const VolumeU8& labels = s->labels;
   // voxels are indexed (k * ny + j) * nx + i: a C-order [nk, nj, ni] array, no copy.
-  d["labels"] = view(labels.voxels.data(), {labels.dims.z(), labels.dims.y(), labels.dims.x()}, owner, true);
+  d["labels"] =
+      view(labels.voxels.data(), {labels.dims.z(), labels.dims.y(), labels.dims.x()}, owner, true);
   d["spacing_mm"] = py::array(py::cast(Eigen::Vector3d(labels.spacing_mm)));
   d["origin_mm"] = py::array(py::cast(Eigen::Vector3d(labels.origin_mm)));
-  d["direction"] = py::array(py::cast(Eigen::Matrix<double, 3, 3, Eigen::RowMajor>(labels.direction)));
+  d["direction"] =
+      py::array(py::cast(Eigen::Matrix<double, 3, 3, Eigen::RowMajor>(labels.direction)));
   d["report"] = json_to_python(s->report.to_json());
   return d;
 }
 
-void write_mesh(py::handle path, py::handle vertices, py::handle faces, py::handle normals, py::handle uv,
-                py::handle colors) {
+void write_mesh(py::handle path, py::handle vertices, py::handle faces, py::handle normals,
+                py::handle uv, py::handle colors) {
   const std::string p = fspath(path);
   TriMesh mesh = mesh_from_arrays(vertices, faces, p);
   const Eigen::Index n = mesh.V.rows();
@@ -184,13 +189,15 @@ void write_mesh(py::handle path, py::handle vertices, py::handle faces, py::hand
     const DoubleArray a = as_array<DoubleArray>(normals, "normals");
     SCULPTOR_CHECK(a.ndim() == 2 && a.shape(0) == n && a.shape(1) == 3, InvalidArgument,
                    "normals: expected shape [{}, 3], got {}", n, shape_string(a));
-    mesh.N = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(a.data(), n, 3);
+    mesh.N =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(a.data(), n, 3);
   }
   if (!uv.is_none()) {
     const DoubleArray a = as_array<DoubleArray>(uv, "uv");
     SCULPTOR_CHECK(a.ndim() == 2 && a.shape(0) == n && a.shape(1) == 2, InvalidArgument,
                    "uv: expected shape [{}, 2], got {}", n, shape_string(a));
-    mesh.UV = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(a.data(), n, 2);
+    mesh.UV =
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(a.data(), n, 2);
   }
   if (!colors.is_none()) {
     using U8Array = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>;
@@ -206,14 +213,15 @@ void write_mesh(py::handle path, py::handle vertices, py::handle faces, py::hand
 }  // namespace
 
 void bind_jobs(py::module_& m) {
-  m.def("_fit", &fit, py::arg("model"), py::arg("scan"), py::arg("landmarks"), py::arg("method"), py::arg("parts"),
-        py::arg("pose"), py::arg("jaw_translation"), py::arg("lam"), py::arg("num_betas"), py::arg("num_traits"),
-        py::arg("place"), py::arg("max_rounds"));
-  m.def("_register", &register_part, py::arg("model"), py::arg("part"), py::arg("scan"), py::arg("landmarks"),
-        py::arg("method"), py::arg("stages"), py::arg("shape_prior"), py::arg("repair_scan"), py::arg("strict"),
+  m.def("_fit", &fit, py::arg("model"), py::arg("scan"), py::arg("landmarks"), py::arg("method"),
+        py::arg("parts"), py::arg("pose"), py::arg("jaw_translation"), py::arg("lam"),
+        py::arg("num_betas"), py::arg("num_traits"), py::arg("place"), py::arg("max_rounds"));
+  m.def("_register", &register_part, py::arg("model"), py::arg("part"), py::arg("scan"),
+        py::arg("landmarks"), py::arg("method"), py::arg("stages"), py::arg("shape_prior"),
+        py::arg("repair_scan"), py::arg("strict"), py::arg("threads"));
+  m.def("_segment_ct", &segment_ct, py::arg("ct"), py::arg("model"), py::arg("model_guide"),
+        py::arg("landmarks"), py::arg("face_resolution_mm"), py::arg("separate_jaws"),
         py::arg("threads"));
-  m.def("_segment_ct", &segment_ct, py::arg("ct"), py::arg("model"), py::arg("model_guide"), py::arg("landmarks"),
-        py::arg("face_resolution_mm"), py::arg("separate_jaws"), py::arg("threads"));
   m.def(
       "_read_mesh",
       [](py::handle path) {
@@ -226,10 +234,11 @@ void bind_jobs(py::module_& m) {
         return mesh_to_dict(mesh);
       },
       py::arg("path"));
-  m.def("_write_mesh", &write_mesh, py::arg("path"), py::arg("vertices"), py::arg("faces"), py::arg("normals"),
-        py::arg("uv"), py::arg("colors"));
+  m.def("_write_mesh", &write_mesh, py::arg("path"), py::arg("vertices"), py::arg("faces"),
+        py::arg("normals"), py::arg("uv"), py::arg("colors"));
   m.def(
-      "_read_landmarks", [](py::handle path) { return landmarks_to_dict(io::read_landmarks(fspath(path))); },
+      "_read_landmarks",
+      [](py::handle path) { return landmarks_to_dict(io::read_landmarks(fspath(path))); },
       py::arg("path"));
   m.def(
       "_write_landmarks",

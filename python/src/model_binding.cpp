@@ -32,32 +32,34 @@ void read_arg(ParamArg& arg, py::handle value) {
   arg.given = true;
   const py::ssize_t nd = arg.array.ndim();
   const char* expected = arg.exact ? "[B, 3] or [3]" : "[B, n] or [n]";
-  SCULPTOR_CHECK(nd == 1 || nd == 2, InvalidArgument, "{}: expected shape {}, got {}", arg.name, expected,
-                 shape_string(arg.array));
+  SCULPTOR_CHECK(nd == 1 || nd == 2, InvalidArgument, "{}: expected shape {}, got {}", arg.name,
+                 expected, shape_string(arg.array));
   arg.rows = nd == 1 ? 1 : arg.array.shape(0);
   arg.cols = arg.array.shape(nd - 1);
   if (arg.exact) {
-    SCULPTOR_CHECK(arg.cols == arg.max_cols, InvalidArgument, "{}: expected shape {}, got {}", arg.name, expected,
-                   shape_string(arg.array));
+    SCULPTOR_CHECK(arg.cols == arg.max_cols, InvalidArgument, "{}: expected shape {}, got {}",
+                   arg.name, expected, shape_string(arg.array));
   } else {
     SCULPTOR_CHECK(arg.cols <= arg.max_cols, InvalidArgument,
-                   "{}: has {} columns, the model has only {} components (shape {})", arg.name, arg.cols,
-                   arg.max_cols, shape_string(arg.array));
+                   "{}: has {} columns, the model has only {} components (shape {})", arg.name,
+                   arg.cols, arg.max_cols, shape_string(arg.array));
   }
   const float* data = arg.array.data();
   for (py::ssize_t i = 0; i < arg.rows * arg.cols; ++i) {
     if (!std::isfinite(data[i])) {
-      throw InvalidArgument(fmt::format("{}: contains NaN or Inf (row {}, column {})", arg.name, i / arg.cols,
-                                        i % arg.cols));
+      throw InvalidArgument(fmt::format("{}: contains NaN or Inf (row {}, column {})", arg.name,
+                                        i / arg.cols, i % arg.cols));
     }
   }
 }
 
 // The batch size: the rows every argument with more than one row has (one row broadcasts).
-py::ssize_t batch_size_of(const std::array<ParamArg, 7>& args, const std::optional<py::ssize_t>& requested) {
+py::ssize_t batch_size_of(const std::array<ParamArg, 7>& args,
+                          const std::optional<py::ssize_t>& requested) {
   std::optional<py::ssize_t> batch = requested;
   const char* from = "batch_size";
-  if (batch) SCULPTOR_CHECK(*batch >= 0, InvalidArgument, "batch_size: is {}, expected >= 0", *batch);
+  if (batch)
+    SCULPTOR_CHECK(*batch >= 0, InvalidArgument, "batch_size: is {}, expected >= 0", *batch);
   for (const ParamArg& a : args) {
     if (!a.given || a.rows == 1) continue;
     if (!batch) {
@@ -65,7 +67,8 @@ py::ssize_t batch_size_of(const std::array<ParamArg, 7>& args, const std::option
       from = a.name;
     }
     SCULPTOR_CHECK(a.rows == *batch, InvalidArgument,
-                   "{}: has {} rows but {} has {}; every batched argument needs the same batch size (or 1 row)",
+                   "{}: has {} rows but {} has {}; every batched argument needs the same batch "
+                   "size (or 1 row)",
                    a.name, a.rows, from, *batch);
   }
   if (!batch) {
@@ -84,7 +87,8 @@ FloatArray padded(const ParamArg& a, py::ssize_t batch, py::ssize_t width) {
   if (a.given) {
     const float* r = a.array.data();
     for (py::ssize_t b = 0; b < batch; ++b)
-      std::copy(r + (a.rows == 1 ? 0 : b) * a.cols, r + ((a.rows == 1 ? 0 : b) + 1) * a.cols, w + b * width);
+      std::copy(r + (a.rows == 1 ? 0 : b) * a.cols, r + ((a.rows == 1 ? 0 : b) + 1) * a.cols,
+                w + b * width);
   }
   return out;
 }
@@ -105,7 +109,8 @@ struct PooledBatch {
 py::capsule pooled_capsule(PooledBatch* held) {
   return py::capsule(held, [](void* p) {
     std::unique_ptr<PooledBatch> h(static_cast<PooledBatch*>(p));
-    if (const std::shared_ptr<BufferPool> pool = h->pool.lock(); pool && pool->free.size() < BufferPool::kMaxBuffers)
+    if (const std::shared_ptr<BufferPool> pool = h->pool.lock();
+        pool && pool->free.size() < BufferPool::kMaxBuffers)
       pool->free.push_back(std::move(h->batch));
   });
 }
@@ -121,10 +126,12 @@ class PyModel {
   const std::string& source() const { return source_; }
 
   // Returns (vertices [B,V,3], joints [B,2,3], params dict of the padded float32 arguments) and,
-  // with shaped_only, the unposed shape T + S beta + D gamma + E phi in place of the posed vertices.
-  py::tuple forward(py::handle betas, py::handle trait, py::handle expression, py::handle global_orient,
-                    py::handle jaw_pose, py::handle jaw_transl, py::handle transl,
-                    std::optional<py::ssize_t> batch_size, int threads, bool shaped_only) const {
+  // with shaped_only, the unposed shape T + S beta + D gamma + E phi in place of the posed
+  // vertices.
+  py::tuple forward(py::handle betas, py::handle trait, py::handle expression,
+                    py::handle global_orient, py::handle jaw_pose, py::handle jaw_transl,
+                    py::handle transl, std::optional<py::ssize_t> batch_size, int threads,
+                    bool shaped_only) const {
     const SculptorModel& m = model_;
     std::array<ParamArg, 7> args{{{"betas", m.num_shape(), false, {}},
                                   {"trait", m.num_trait(), false, {}},
@@ -133,9 +140,11 @@ class PyModel {
                                   {"jaw_pose", 3, true, {}},
                                   {"jaw_transl", 3, true, {}},
                                   {"transl", 3, true, {}}}};
-    const std::array<py::handle, 7> values{betas, trait, expression, global_orient, jaw_pose, jaw_transl, transl};
+    const std::array<py::handle, 7> values{betas,    trait,      expression, global_orient,
+                                           jaw_pose, jaw_transl, transl};
     for (std::size_t i = 0; i < args.size(); ++i) read_arg(args[i], values[i]);
-    SCULPTOR_CHECK(threads >= 0, InvalidArgument, "threads: is {}, expected >= 0 (0 = all)", threads);
+    SCULPTOR_CHECK(threads >= 0, InvalidArgument, "threads: is {}, expected >= 0 (0 = all)",
+                   threads);
     const py::ssize_t B = batch_size_of(args, batch_size);
 
     py::dict echo;
@@ -147,7 +156,9 @@ class PyModel {
     std::vector<ModelParams> params(static_cast<std::size_t>(B));
     for (py::ssize_t b = 0; b < B; ++b) {
       ModelParams& p = params[static_cast<std::size_t>(b)];
-      auto row = [&](int i) { return full[static_cast<std::size_t>(i)].data() + b * args[i].max_cols; };
+      auto row = [&](int i) {
+        return full[static_cast<std::size_t>(i)].data() + b * args[i].max_cols;
+      };
       p.shape = Eigen::Map<const Eigen::VectorXf>(row(0), m.num_shape());
       p.trait = Eigen::Map<const Eigen::VectorXf>(row(1), m.num_trait());
       p.expression = Eigen::Map<const Eigen::VectorXf>(row(2), m.num_expression());
@@ -229,20 +240,25 @@ void bind_model(py::module_& m) {
       .def_property_readonly("source", &PyModel::source)
       .def_property_readonly("name", [](const PyModel& p) { return p.model().name; })
       .def_property_readonly("provenance", [](const PyModel& p) { return p.model().provenance; })
-      .def_property_readonly("num_vertices", [](const PyModel& p) { return p.model().num_vertices(); })
+      .def_property_readonly("num_vertices",
+                             [](const PyModel& p) { return p.model().num_vertices(); })
       .def_property_readonly("num_betas", [](const PyModel& p) { return p.model().num_shape(); })
       .def_property_readonly("num_traits", [](const PyModel& p) { return p.model().num_trait(); })
-      .def_property_readonly("num_expression_coeffs", [](const PyModel& p) { return p.model().num_expression(); })
-      .def_property_readonly("num_appearance", [](const PyModel& p) { return p.model().num_appearance(); })
-      .def_property_readonly("posedirs_learned", [](const PyModel& p) { return p.model().posedirs_learned; })
-      .def_property_readonly("parts",
-                             [](const PyModel& p) {
-                               py::list parts;
-                               for (const ModelPart& part : p.model().parts)
-                                 parts.append(py::make_tuple(part.name, part.first_vertex, part.num_vertices,
-                                                             dense_rows(part.faces)));
-                               return parts;
-                             })
+      .def_property_readonly("num_expression_coeffs",
+                             [](const PyModel& p) { return p.model().num_expression(); })
+      .def_property_readonly("num_appearance",
+                             [](const PyModel& p) { return p.model().num_appearance(); })
+      .def_property_readonly("posedirs_learned",
+                             [](const PyModel& p) { return p.model().posedirs_learned; })
+      .def_property_readonly(
+          "parts",
+          [](const PyModel& p) {
+            py::list parts;
+            for (const ModelPart& part : p.model().parts)
+              parts.append(py::make_tuple(part.name, part.first_vertex, part.num_vertices,
+                                          dense_rows(part.faces)));
+            return parts;
+          })
       .def_property_readonly("expression_part",
                              [](const PyModel& p) -> py::object {
                                const int face = p.model().find_part("face");
@@ -254,41 +270,46 @@ void bind_model(py::module_& m) {
                                const SculptorModel& m = self.cast<const PyModel&>().model();
                                return model_view(self, m.v_template.data(), {m.num_vertices(), 3});
                              })
-      .def_property_readonly("shapedirs",
-                             [](py::object self) {
-                               const SculptorModel& m = self.cast<const PyModel&>().model();
-                               return model_view(self, m.shapedirs.data(), {m.num_shape(), m.num_vertices(), 3});
-                             })
-      .def_property_readonly("traitdirs",
-                             [](py::object self) {
-                               const SculptorModel& m = self.cast<const PyModel&>().model();
-                               return model_view(self, m.traitdirs.data(), {m.num_trait(), m.num_vertices(), 3});
-                             })
+      .def_property_readonly(
+          "shapedirs",
+          [](py::object self) {
+            const SculptorModel& m = self.cast<const PyModel&>().model();
+            return model_view(self, m.shapedirs.data(), {m.num_shape(), m.num_vertices(), 3});
+          })
+      .def_property_readonly(
+          "traitdirs",
+          [](py::object self) {
+            const SculptorModel& m = self.cast<const PyModel&>().model();
+            return model_view(self, m.traitdirs.data(), {m.num_trait(), m.num_vertices(), 3});
+          })
       .def_property_readonly("exprdirs",
                              [](py::object self) {
                                const SculptorModel& m = self.cast<const PyModel&>().model();
                                return model_view(self, m.exprdirs.data(),
                                                  {m.num_expression(), m.exprdirs.rows() / 3, 3});
                              })
-      .def_property_readonly("posedirs",
-                             [](py::object self) {
-                               const SculptorModel& m = self.cast<const PyModel&>().model();
-                               return model_view(self, m.posedirs.data(), {m.posedirs.cols(), m.num_vertices(), 3});
-                             })
-      .def_property_readonly("lbs_weights",
-                             [](py::object self) {
-                               const SculptorModel& m = self.cast<const PyModel&>().model();
-                               return model_view(self, m.lbs_weights.data(), {m.num_vertices(), kNumJoints});
-                             })
-      .def_property_readonly("joint_regressor",
-                             [](const PyModel& p) {
-                               const Eigen::MatrixXf dense = Eigen::MatrixXf(p.model().joint_regressor);
-                               py::array_t<float> a({py::ssize_t{kNumJoints}, py::ssize_t{p.model().num_vertices()}});
-                               auto w = a.mutable_unchecked<2>();
-                               for (int j = 0; j < kNumJoints; ++j)
-                                 for (int v = 0; v < p.model().num_vertices(); ++v) w(j, v) = dense(j, v);
-                               return a;
-                             })
+      .def_property_readonly(
+          "posedirs",
+          [](py::object self) {
+            const SculptorModel& m = self.cast<const PyModel&>().model();
+            return model_view(self, m.posedirs.data(), {m.posedirs.cols(), m.num_vertices(), 3});
+          })
+      .def_property_readonly(
+          "lbs_weights",
+          [](py::object self) {
+            const SculptorModel& m = self.cast<const PyModel&>().model();
+            return model_view(self, m.lbs_weights.data(), {m.num_vertices(), kNumJoints});
+          })
+      .def_property_readonly(
+          "joint_regressor",
+          [](const PyModel& p) {
+            const Eigen::MatrixXf dense = Eigen::MatrixXf(p.model().joint_regressor);
+            py::array_t<float> a({py::ssize_t{kNumJoints}, py::ssize_t{p.model().num_vertices()}});
+            auto w = a.mutable_unchecked<2>();
+            for (int j = 0; j < kNumJoints; ++j)
+              for (int v = 0; v < p.model().num_vertices(); ++v) w(j, v) = dense(j, v);
+            return a;
+          })
       .def("forward", &PyModel::forward, py::arg("betas"), py::arg("trait"), py::arg("expression"),
            py::arg("global_orient"), py::arg("jaw_pose"), py::arg("jaw_transl"), py::arg("transl"),
            py::arg("batch_size"), py::arg("threads"), py::arg("shaped_only"))
@@ -299,8 +320,10 @@ void bind_model(py::module_& m) {
             const FloatArray v = as_array<FloatArray>(vertices, "vertices");
             const py::ssize_t V = m.num_vertices();
             const bool batched = v.ndim() == 3;
-            SCULPTOR_CHECK((v.ndim() == 2 || batched) && v.shape(v.ndim() - 1) == 3 && v.shape(v.ndim() - 2) == V,
-                           InvalidArgument, "vertices: expected shape [V, 3] or [B, V, 3] with V = {}, got {}", V,
+            SCULPTOR_CHECK((v.ndim() == 2 || batched) && v.shape(v.ndim() - 1) == 3 &&
+                               v.shape(v.ndim() - 2) == V,
+                           InvalidArgument,
+                           "vertices: expected shape [V, 3] or [B, V, 3] with V = {}, got {}", V,
                            shape_string(v));
             const py::ssize_t B = batched ? v.shape(0) : 1;
             py::list names;
@@ -313,11 +336,13 @@ void bind_model(py::module_& m) {
             const py::ssize_t L = sets.empty() ? 0 : static_cast<py::ssize_t>(sets[0].names.size());
             if (!sets.empty())
               for (const std::string& n : sets[0].names) names.append(n);
-            py::array_t<double> points(batched ? std::vector<py::ssize_t>{B, L, 3} : std::vector<py::ssize_t>{L, 3});
+            py::array_t<double> points(batched ? std::vector<py::ssize_t>{B, L, 3}
+                                               : std::vector<py::ssize_t>{L, 3});
             double* w = points.mutable_data();
             for (py::ssize_t b = 0; b < B; ++b)
               for (py::ssize_t l = 0; l < L; ++l)
-                for (int c = 0; c < 3; ++c) w[(b * L + l) * 3 + c] = sets[static_cast<std::size_t>(b)].points(l, c);
+                for (int c = 0; c < 3; ++c)
+                  w[(b * L + l) * 3 + c] = sets[static_cast<std::size_t>(b)].points(l, c);
             return py::make_tuple(names, points);
           },
           py::arg("vertices"));

@@ -35,16 +35,17 @@ PYBIND11_MODULE(_sculptor, m) {
   m.doc() = "Compiled core of the sculptor Python module (import sculptor).";
   m.attr("__version__") = SCULPTOR_VERSION;
   g_error = new_exception(m, "Error", PyExc_RuntimeError, "Any error of the sculptor library.");
-  g_io_error = new_exception(m, "IoError", py::make_tuple(py::handle(g_error), py::handle(PyExc_OSError)),
-                             "A file could not be read or written (missing, unreadable, cannot write).");
-  g_format_error =
-      new_exception(m, "FormatError", g_error, "A file's bytes do not form what its format promises.");
-  g_invalid_argument =
-      new_exception(m, "InvalidArgument", py::make_tuple(py::handle(g_error), py::handle(PyExc_ValueError)),
-                    "An argument outside the documented domain (a bad array shape, an unknown name).");
-  g_numerical_error =
-      new_exception(m, "NumericalError", py::make_tuple(py::handle(g_error), py::handle(PyExc_ArithmeticError)),
-                    "A computation produced NaN/Inf or failed to converge.");
+  g_io_error =
+      new_exception(m, "IoError", py::make_tuple(py::handle(g_error), py::handle(PyExc_OSError)),
+                    "A file could not be read or written (missing, unreadable, cannot write).");
+  g_format_error = new_exception(m, "FormatError", g_error,
+                                 "A file's bytes do not form what its format promises.");
+  g_invalid_argument = new_exception(
+      m, "InvalidArgument", py::make_tuple(py::handle(g_error), py::handle(PyExc_ValueError)),
+      "An argument outside the documented domain (a bad array shape, an unknown name).");
+  g_numerical_error = new_exception(
+      m, "NumericalError", py::make_tuple(py::handle(g_error), py::handle(PyExc_ArithmeticError)),
+      "A computation produced NaN/Inf or failed to converge.");
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -66,8 +67,9 @@ PYBIND11_MODULE(_sculptor, m) {
         const spdlog::level::level_enum l = spdlog::level::from_str(level);
         // from_str answers "off" for a name it does not know.
         if (l == spdlog::level::off && level != "off")
-          throw sculptor::InvalidArgument("set_log_level: '" + level +
-                                          "' is not trace, debug, info, warning, error, critical or off");
+          throw sculptor::InvalidArgument(
+              "set_log_level: '" + level +
+              "' is not trace, debug, info, warning, error, critical or off");
         spdlog::set_level(l);
       },
       py::arg("level"),
