@@ -94,6 +94,40 @@ def test_register_a_model_part_to_a_scan(builtin_model):
         m.register("maxilla", {"mandible": mandible})
 
 
+def write_phantom_ct(path):
+    """A 72^3 CT at 2.5 mm (NRRD, HU): a soft-tissue ellipsoid, a bone shell in its upper half
+    (cranium + maxilla) and a U-shaped bone bar below (the mandible)."""
+    n, s = 72, 2.5
+    z, y, x = np.meshgrid(*(np.arange(n) * s - n * s / 2,) * 3, indexing="ij")
+    v = np.full((n, n, n), -1000, np.int16)
+    v[(x / 70) ** 2 + (y / 85) ** 2 + (z / 75) ** 2 < 1] = 40
+    r = np.sqrt((x / 60) ** 2 + (y / 72) ** 2 + (z / 64) ** 2)
+    v[(r > 0.8) & (r < 0.92) & (y > -10)] = 1200
+    v[(np.abs(np.sqrt(x ** 2 + (z + 10) ** 2) - 40) < 6) & (z > -10) & (y > -50) & (y < -30)] = 1200
+    header = (f"NRRD0004\ntype: short\ndimension: 3\nspace: left-posterior-superior\nsizes: {n} {n} {n}\n"
+              f"space directions: ({s},0,0) (0,{s},0) (0,0,{s})\nencoding: raw\nendian: little\n"
+              "space origin: (0,0,0)\n\n")
+    path.write_bytes(header.encode() + v.tobytes())
+    return v.shape
+
+
+def test_ct_segment_of_a_phantom_equals_the_sculptor_command(sculptor_bin, tmp_path):
+    ct = tmp_path / "ct.nrrd"
+    shape = write_phantom_ct(ct)
+    seg = sculptor.ct_segment(ct, model_guide=False)
+    assert seg.labels.shape == shape and seg.labels.dtype == np.uint8
+    counts = np.bincount(seg.labels.ravel(), minlength=7)
+    assert counts[2] > 0 and counts[3] > 0  # maxilla and mandible voxels (measured 3040, 1687)
+    assert {"mandible", "maxilla", "face"} <= set(seg.meshes)
+    assert isinstance(seg.report, dict) and "warnings" in seg.report
+    subprocess.run([sculptor_bin, "ct", "segment", str(ct), "-o", str(tmp_path / "cli"), "--no-model", "--quiet"],
+                   check=True)
+    for part in ("mandible", "maxilla", "face"):
+        cli = sculptor.read_mesh(tmp_path / "cli" / f"{part}.ply")
+        assert cli.vertices.shape == seg.meshes[part].vertices.shape
+        np.testing.assert_allclose(cli.vertices, seg.meshes[part].vertices, rtol=0, atol=1e-4)
+
+
 def test_ct_segment_errors_name_the_file(tmp_path):
     missing = tmp_path / "ct.nii.gz"
     with pytest.raises(sculptor.Error) as e:
