@@ -294,3 +294,86 @@ Run add_predict_surgery(CLI::App& app) {
 }
 
 }  // namespace sculptor::cli
+
+namespace sculptor::cli {
+
+Run add_lipo(CLI::App& app) {
+  auto* cmd = app.add_subcommand("lipo", "Lipo-level change: one person's face at other soft-tissue levels");
+  cmd->footer(
+      "SCANS are two or more folders (or face meshes) of the same person at different soft-tissue levels\n"
+      "(any topology, frame and units). Each face is fitted; the skull of the best fit is kept (an adult\n"
+      "skull does not change with weight); the personal lipo map (omega, max-normalised mean squared\n"
+      "tissue depth) weights the faces' offsets (E_lipo); their PCA gives the puffiness slider delta.\n"
+      "Writes OUT/lipo_map.png (heat map), OUT/level_<delta>/face.ply for each --levels value (sd units;\n"
+      "the scans span the values in report.json's scan_delta; beyond them is extrapolation), OUT/skull.ply,\n"
+      "levels.png and report.json. Every level is checked against the closed skull (clearance 1 mm).\n\n"
+      "Example:\n  sculptor lipo out/lipo/level_0 out/lipo/level_1 out/lipo/level_2 -o out/lipo/model --levels -2,0,2");
+  struct Options {
+    std::string model, out;
+    std::vector<std::string> scans;
+    std::vector<double> levels{-2, -1, 0, 1, 2};
+    double clearance = 1.0;
+    int size = 320;
+    bool picture = true;
+  };
+  auto o = std::make_shared<Options>();
+  cmd->add_option("scans", o->scans, "Scan folders or face meshes of one person")->required()->expected(2, 64)
+      ->check(CLI::ExistingPath);
+  cmd->add_option("-o,--output", o->out, "Output folder")->required();
+  cmd->add_option("--model", o->model, kModelHelp);
+  cmd->add_option("--levels", o->levels, "delta values to write (sd units)")->delimiter(',');
+  cmd->add_option("--clearance", o->clearance, "Minimum face-to-skull distance, mm")->check(CLI::Range(0.0, 10.0));
+  cmd->add_flag("!--no-picture", o->picture, "Do not render lipo_map.png and levels.png");
+  return [o] {
+    const SculptorModel model = load_model_or_default(o->model);
+    std::vector<Scan> scans;
+    for (const std::string& p : o->scans) {
+      if (fs::is_directory(p)) {
+        scans.push_back(read_scan(p));
+      } else {
+        Scan s;
+        s.source = p;
+        s.parts.emplace_back("face", io::read_mesh(p));
+        scans.push_back(std::move(s));
+      }
+    }
+    LipoOptions lo;
+    lo.clearance_mm = o->clearance;
+    const LipoModel l = learn_lipo(model, scans, lo);
+    const fs::path out(o->out);
+    fs::create_directories(out);
+    io::write_mesh(out / "skull.ply", l.skull);
+    nlohmann::json report = l.report();
+    std::vector<Image> pictures;
+    std::vector<std::string> labels;
+    RenderOptions ro;
+    ro.width = ro.height = o->size;
+    ro.view = View::ThreeQuarter;
+    for (double d : o->levels) {
+      const LipoFace f = lipo_face(l, Eigen::VectorXd::Constant(1, d));
+      const fs::path dir = out / fmt::format("level_{:+.1f}", d);
+      fs::create_directories(dir);
+      io::write_mesh(dir / "face.ply", f.face);
+      report["levels"].push_back({{"delta", d}, {"pushed_out_of_skull", f.pushed}, {"face", dir.string()}});
+      if (o->picture) {
+        pictures.push_back(render(skull_face_overlay(l.skull, f.face), ro));
+        labels.push_back(fmt::format("delta {:+.1f}", d));
+      }
+    }
+    write_bytes_atomic(out / "report.json", report.dump(2));
+    if (o->picture) {
+      write_sheet(out / "levels.png", pictures, labels, "lipo levels");
+      RenderOptions hm = ro;
+      hm.width = hm.height = 2 * o->size;
+      hm.view = View::Front;
+      write_png(out / "lipo_map.png", render({{.mesh = l.neutral_face, .name = "lipo map", .scalars = l.lipo_map,
+                                               .scalar_label = "lipo map (normalised)"}},
+                                             hm));
+    }
+    spdlog::info("lipo: {} scans, skull from scan {}, {} levels -> {}", scans.size(), l.skull_scan, o->levels.size(),
+                 o->out);
+    return 0;
+  };
+}
+
+}  // namespace sculptor::cli

@@ -30,6 +30,7 @@ Run add_complete(CLI::App& app);  // apps.cpp
 Run add_fuse(CLI::App& app);
 Run add_edit(CLI::App& app);
 Run add_predict_surgery(CLI::App& app);
+Run add_lipo(CLI::App& app);
 Run add_view(CLI::App& app);
 Run add_export_rig(CLI::App& app);
 

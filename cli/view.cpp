@@ -235,6 +235,9 @@ std::pair<json, std::string> viewer_arrays(const SculptorModel& m, const ViewerO
         {"model_shape", m.num_shape()},
         {"model_trait", m.num_trait()},
         {"model_expression", m.num_expression()}}},
+      {"expression_names", std::vector<std::string>(m.expression_names.begin(),
+                                                    m.expression_names.begin() +
+                                                        std::min<std::ptrdiff_t>(ke, static_cast<std::ptrdiff_t>(m.expression_names.size())))},
       {"expression_first_vertex", expr_first},
       {"pose_correctives", {{"first_vertex", pose_first}, {"num_vertices", pose_count}}},
       {"parts", parts},

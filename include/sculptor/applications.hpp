@@ -12,10 +12,14 @@
 //     E_fuse = E_vert + lambda_b E_beta + lambda_g E_gamma + lambda_sim E_sim -> fuse_heads
 //   Characteristic face editor: fit a face scan, keep its personal skin offset, change gamma
 //     (and beta), add the offset back                                        -> edit_face
+//   Lipo-level change (paper, "Face Generation with Lipo Level Change Effect"): from scans of one
+//     person at several soft-tissue levels, the skull of the best fit, the lipo map omega, the
+//     puffiness components refined by E_lipo, a delta slider                  -> learn_lipo, lipo_face
 //   Beyond the paper, surgery outcome prediction: the plan moves the fitted bones, gamma is
 //     fitted to the planned bones, the face follows through the trait space -> predict_surgery
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -149,6 +153,43 @@ struct FaceEdit {
 // trait/shape: component deltas added to the fitted coefficients.
 FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const Coefficients& trait_delta,
                    const Coefficients& shape_delta = {}, const EditOptions& options = {});
+
+// ---- Lipo-level change ---------------------------------------------------------------------
+
+struct LipoOptions {
+  HeadFitOptions fit{};     // the face fits (parts: face)
+  int num_components = 1;   // puffiness components kept (the paper's delta slider moves the first)
+  double clearance_mm = 1.0;  // lipo_face keeps every face vertex this far outside the skull
+};
+
+class SurfaceIndex;
+
+struct LipoModel {
+  std::vector<HeadFit> fits;            // one per scan (face only)
+  std::vector<double> fit_rms_mm;       // each fit's face error
+  int skull_scan = 0;                   // the fit with the smallest error: its skull is kept (paper)
+  TriMesh skull;                        // T^_skull: mandible + maxilla of that fit, model frame
+  std::vector<TriMesh> faces;           // T_f^j: each scan's face in the model's face topology
+  TriMesh neutral_face;                 // T^_f = faces[skull_scan]
+  Eigen::VectorXd lipo_map;             // omega per face vertex, max-normalised to [0, 1]
+  Eigen::MatrixXd components;           // 3 V_face x k, orthonormal (PCA of the E_lipo-refined offsets)
+  Eigen::VectorXd sd;                   // k: the components' standard deviations over the scans
+  Eigen::MatrixXd scan_delta;           // N x k: each scan's delta (in sd units)
+  double clearance_mm = 1.0;
+  std::shared_ptr<const SurfaceIndex> skull_index;
+  nlohmann::json report() const;
+};
+
+// scans: one person at several soft-tissue levels; each must hold a face (any topology; faces in
+// the model's face topology are used as they are, others through their fit).
+LipoModel learn_lipo(const SculptorModel& model, const std::vector<Scan>& scans, const LipoOptions& options = {});
+
+struct LipoFace {
+  TriMesh face;     // T^_f + B delta, then pushed out of the skull where it came closer than the clearance
+  int pushed = 0;   // face vertices the collision check moved
+};
+// delta: coefficients of the leading components in sd units (missing ones are 0).
+LipoFace lipo_face(const LipoModel& lipo, const Eigen::VectorXd& delta);
 
 // ---- Surgery outcome prediction (beyond the paper) ------------------------------------------
 

@@ -12,7 +12,9 @@
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/applications.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/geometry.hpp"
 #include "sculptor/core/surface_distance.hpp"
+#include "sculptor/core/surface_index.hpp"
 #include "sculptor/io/mesh_io.hpp"
 
 namespace sculptor {
@@ -331,6 +333,81 @@ TEST(SurgeryPrediction, RefusesAScanWithoutAFaceAndImpossiblePlans) {
   EXPECT_THROW(predict_surgery(model(), subject_scan(held_out(0), {"mandible"}), plan), InvalidArgument);
   plan.bsso_mm = 45;
   EXPECT_THROW(predict_surgery(model(), subject_scan(held_out(0), {"face"}), plan), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace sculptor
+
+namespace sculptor {
+namespace {
+
+// The virtual LUCY at a soft-tissue level: the regional thicknesses of the subject scaled, more on
+// the cheeks, jaw and chin (where fat accumulates) than over the nasion, glabella and zygion; the
+// skeletal parameters, hence the bones, unchanged.
+double mean_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
+  double sum = 0;
+  for (Eigen::Index i = 0; i < a.rows(); ++i) sum += (a.row(i) - b.row(i)).norm();
+  return sum / static_cast<double>(a.rows());
+}
+
+anatomy::Subject at_lipo_level(std::uint64_t seed, double level) {
+  anatomy::AnatomyParams p = anatomy::sample_params(seed);
+  anatomy::SoftTissueThickness& t = p.soft_tissue;
+  for (double* v : {&t.buccal, &t.gonion, &t.menton, &t.pogonion, &t.soft_b, &t.labrale_inferius})
+    *v *= 1.0 + level;
+  for (double* v : {&t.glabella, &t.nasion, &t.zygion, &t.mid_philtrum, &t.labrale_superius}) *v *= 1.0 + 0.3 * level;
+  return anatomy::generate_subject(p);
+}
+
+TEST(Lipo, RecoversTheSkullTheLipoMapAndTheLevelsOfOnePerson) {
+  const std::vector<double> levels = {-0.2, 0.0, 0.3, 0.6};
+  std::vector<anatomy::Subject> s;
+  for (double l : levels) s.push_back(at_lipo_level(9201, l));
+  ASSERT_LT((s[0].mandible.V - s[3].mandible.V).cwiseAbs().maxCoeff(), 1e-9) << "the skull must not change";
+  std::vector<Scan> scans;
+  for (const anatomy::Subject& x : s) scans.push_back(subject_scan(x, {"face"}));
+  const LipoModel l = learn_lipo(model(), scans);
+
+  // The skull of the best fit vs the true skull (the same for every level).
+  const TriMesh truth = concatenate(std::vector<const TriMesh*>{&s[0].mandible, &s[0].maxilla});
+  const double skull_err = mean_distance(l.skull.V, truth.V);
+  // The lipo map vs the true change of the face from the thinnest to the thickest level.
+  Eigen::VectorXd change(s[0].face.V.rows());
+  for (Eigen::Index i = 0; i < change.size(); ++i) change(i) = (s[3].face.V.row(i) - s[0].face.V.row(i)).norm();
+  const double corr = [&] {
+    const Eigen::ArrayXd a = l.lipo_map.array() - l.lipo_map.mean(), b = change.array() - change.mean();
+    return (a * b).sum() / std::sqrt((a * a).sum() * (b * b).sum());
+  }();
+  // Each level reproduced by its own delta, and an interpolated level (0.3) by the best delta.
+  double worst = 0;
+  for (std::size_t j = 0; j < s.size(); ++j) {
+    const LipoFace f = lipo_face(l, Eigen::VectorXd::Constant(1, l.scan_delta(static_cast<Eigen::Index>(j), 0)));
+    worst = std::max(worst, mean_distance(f.face.V, s[j].face.V));
+  }
+  const LipoFace far = lipo_face(l, Eigen::VectorXd::Constant(1, -6.0));
+  std::printf("lipo: skull from scan %d, %.2f mm mean from the true skull; lipo map vs true change r = %.2f; "
+              "levels reproduced within %.2f mm mean; delta -6: %d vertices pushed out of the skull\n",
+              l.skull_scan, skull_err, corr, worst, far.pushed);
+  for (std::size_t j = 0; j < s.size(); ++j) std::printf("  level %+.1f: delta %+.2f\n", levels[j], l.scan_delta(j, 0));
+  // Bounds: measured values (printed above; docs/applications.md) plus margins.
+  EXPECT_LT(skull_err, 3.0);
+  EXPECT_GT(corr, 0.5);
+  EXPECT_LT(worst, 1.0);
+  // The levels are ordered along delta (thin to thick or the reverse).
+  const double d01 = l.scan_delta(1, 0) - l.scan_delta(0, 0), d23 = l.scan_delta(3, 0) - l.scan_delta(2, 0);
+  EXPECT_GT(d01 * d23, 0.0);
+  // Never inside the skull, however far the slider goes.
+  const SurfaceIndex skull(l.skull);
+  double inside = 0;
+  for (Eigen::Index i = 0; i < far.face.V.rows(); ++i) {
+    const SurfacePoint cp = skull.closest_point(far.face.V.row(i).transpose());
+    inside = std::max(inside, -(far.face.V.row(i).transpose() - cp.point).dot(cp.normal));
+  }
+  EXPECT_LT(inside, 0.0);  // every vertex at least the clearance (1 mm) outside
+}
+
+TEST(Lipo, NeedsTwoScans) {
+  EXPECT_THROW(learn_lipo(model(), {subject_scan(held_out(0), {"face"})}), InvalidArgument);
 }
 
 }  // namespace

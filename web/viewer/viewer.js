@@ -117,7 +117,9 @@ async function main() {
   const shapeInputs = [], traitInputs = [], exprInputs = [];
   for (let k = 0; k < n.shape; ++k) shapeInputs.push(slider($('shape-sliders'), `shape-${k}`, `β${k + 1}`, -3, 3, 0.01));
   for (let k = 0; k < n.trait; ++k) traitInputs.push(slider($('trait-sliders'), `trait-${k}`, `γ${k + 1}`, -3, 3, 0.01));
-  for (let k = 0; k < n.expression; ++k) exprInputs.push(slider($('expression-sliders'), `expression-${k}`, `φ${k + 1}`, 0, 1, 0.01));
+  const exprNames = model.manifest.expression_names || [];
+  for (let k = 0; k < n.expression; ++k)
+    exprInputs.push(slider($('expression-sliders'), `expression-${k}`, exprNames[k] || `φ${k + 1}`, 0, 1, 0.01));
   if (n.shape === 0) $('shape-section').hidden = true;
   if (n.trait === 0) $('trait-section').hidden = true;
   if (n.expression === 0) $('expression-section').hidden = true;
