@@ -73,7 +73,10 @@ function(sculptor_add_module name)
   target_link_libraries(sculptor_${name} PUBLIC ${M_DEPS})
 endfunction()
 
+# OpenSSL (libssl-dev): SHA-256 of files (the templates' provenance, the fetched assets).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 sculptor_add_module(core DEPS Eigen3::Eigen fmt::fmt spdlog::spdlog OpenMP::OpenMP_CXX)
+target_link_libraries(sculptor_core PRIVATE OpenSSL::Crypto)
 # Our loops own the threads: Eigen must not start its own OpenMP team inside them (with
 # num_threads(1) regions it would, and oversubscribe).
 target_compile_definitions(sculptor_core PUBLIC EIGEN_DONT_PARALLELIZE)
@@ -86,6 +89,11 @@ endif()
 sculptor_add_module(io DEPS sculptor::core nlohmann_json::nlohmann_json PkgConfig::LIBZIP ZLIB::ZLIB
                     TinyGLTF::TinyGLTF)
 sculptor_add_module(model DEPS sculptor::io)
+# Fetching the public assets (docs/assets.md): libcurl (libcurl4-openssl-dev) for HTTP(S) with
+# resume, libzip (above) for downloaded archives.
+find_package(CURL REQUIRED)
+sculptor_add_module(assets DEPS sculptor::io)
+target_link_libraries(sculptor_assets PRIVATE CURL::libcurl)
 sculptor_add_module(render DEPS sculptor::core stb)  # stb: Debian's compiled libstb
 sculptor_add_module(anatomy DEPS sculptor::io)
 # learning: render for PNG textures (appearance), registration for the MakeHuman alignment
@@ -120,10 +128,8 @@ target_link_libraries(sculptor_volume PRIVATE ${ITK_LIBRARIES} gdcmMSFF VTK::Com
 sculptor_add_module(registration DEPS sculptor::io cholmod_lib)
 # Real-anatomy templates from ../shared/data (ICT-FaceKit skin, ArtiSynth dynjaw bones): voxel
 # steps (volume), the ICT reader (learning), rigid placement (registration).
-# OpenSSL (libssl-dev): SHA-256 of the source files, the provenance of the cache.
-find_package(OpenSSL REQUIRED COMPONENTS Crypto)
-sculptor_add_module(templates DEPS sculptor::volume sculptor::learning sculptor::registration)
-target_link_libraries(sculptor_templates PRIVATE OpenSSL::Crypto)
+# assets: the fetched ICT-FaceKit and dynjaw serve as a data root (find_data_root)
+sculptor_add_module(templates DEPS sculptor::volume sculptor::learning sculptor::registration sculptor::assets)
 # Re-meshed registration targets for the tests and benchmarks (VTK stays out of the library).
 if(SCULPTOR_BUILD_TESTS OR SCULPTOR_BUILD_BENCH)
   find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore FiltersModeling)
@@ -141,7 +147,7 @@ add_library(sculptor::sculptor ALIAS sculptor_sculptor)
 # sculptor::sculptor (README, "From C++").
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-set(SCULPTOR_INSTALLED_MODULES core io model render anatomy learning builtin eval volume registration templates api)
+set(SCULPTOR_INSTALLED_MODULES core io assets model render anatomy learning builtin eval volume registration templates api)
 foreach(m IN LISTS SCULPTOR_INSTALLED_MODULES)
   set_target_properties(sculptor_${m} PROPERTIES EXPORT_NAME ${m})
   target_include_directories(sculptor_${m} INTERFACE $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "commands.hpp"
+#include "model_arg.hpp"
 #include "sculptor/model/evaluate.hpp"
 #include "sculptor/model/model_io.hpp"
 
@@ -54,7 +55,7 @@ Run add_bench(CLI::App& app) {
   return [o, load, run_load] {
     if (load->parsed()) return run_load();
     const auto t0 = std::chrono::steady_clock::now();
-    const SculptorModel model = load_model(o->model);
+    const SculptorModel model = load_model(resolve_model_path(o->model));
     const double load_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     std::mt19937 rng(1);

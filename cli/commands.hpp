@@ -26,6 +26,11 @@ Run add_ct(CLI::App& app);
 Run add_register(CLI::App& app);
 Run add_fit(CLI::App& app);
 Run add_pipeline(CLI::App& app);
+Run add_assets(CLI::App& app);
+Run add_completion(CLI::App& app);
+
+// version.cpp: `sculptor --version`.
+std::string version_text();
 
 // ct_series.cpp: `sculptor ct series`, and report.json's DICOM facts (empty for other formats).
 Run add_ct_series(CLI::App& ct);

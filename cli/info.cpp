@@ -19,7 +19,7 @@ Run add_info(CLI::App& app) {
   return [=] {
     const SculptorModel model = load_model_or_default(*model_path);
     nlohmann::json meta = model_meta(model);
-    meta["file"] = model_path->empty() ? "(built-in default)" : *model_path;
+    meta["file"] = model_path->empty() ? "(built-in default)" : resolve_model_path(*model_path);
     meta["array_bytes"] = model.array_bytes();
     if (*json) {
       fmt::print("{}\n", meta.dump(2));

@@ -1,7 +1,11 @@
 // The `sculptor` command: one subcommand per job (cli/<name>.cpp).
 #include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <memory>
 
 #include "commands.hpp"
+#include "progress_bar.hpp"
 #include "sculptor/core/error.hpp"
 
 int main(int argc, char** argv) {
@@ -9,14 +13,16 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   bool verbose = false, quiet = false;
   app.add_flag("-v,--verbose", verbose, "Log details");
-  app.add_flag("-q,--quiet", quiet, "Only print errors");
+  app.add_flag("-q,--quiet", quiet, "Only print errors (and no progress bar)");
+  app.set_version_flag("--version", [] { return sculptor::cli::version_text(); }, "Print the version and the libraries'");
   std::vector<std::pair<CLI::App*, sculptor::cli::Run>> commands;
   for (auto add :
        {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
         sculptor::cli::add_import_official, sculptor::cli::add_bench, sculptor::cli::add_render,
         sculptor::cli::add_synth, sculptor::cli::add_generate, sculptor::cli::add_learn,
         sculptor::cli::add_evaluate, sculptor::cli::add_ct,
-        sculptor::cli::add_register, sculptor::cli::add_fit, sculptor::cli::add_pipeline}) {
+        sculptor::cli::add_register, sculptor::cli::add_fit, sculptor::cli::add_pipeline,
+        sculptor::cli::add_assets, sculptor::cli::add_completion}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));
@@ -24,7 +30,7 @@ int main(int argc, char** argv) {
   // Global flags may also be given after the subcommand, at any depth.
   std::function<void(CLI::App*)> add_global_flags = [&](CLI::App* sub) {
     sub->add_flag("-v,--verbose", verbose, "Log details");
-    sub->add_flag("-q,--quiet", quiet, "Only print errors");
+    sub->add_flag("-q,--quiet", quiet, "Only print errors (and no progress bar)");
     for (CLI::App* child : sub->get_subcommands({})) add_global_flags(child);
   };
   for (auto& [sub, run] : commands) add_global_flags(sub);
@@ -33,6 +39,15 @@ int main(int argc, char** argv) {
   spdlog::set_level(quiet     ? spdlog::level::err
                     : verbose ? spdlog::level::debug
                               : spdlog::level::info);
+  // Progress of long steps on stderr: a bar on a terminal, plain lines in a log.
+  std::unique_ptr<sculptor::cli::ProgressBar> progress;
+  if (!quiet) {
+    progress = std::make_unique<sculptor::cli::ProgressBar>(stderr, isatty(fileno(stderr)) == 1);
+    sculptor::set_progress_sink(progress.get());
+  }
+  struct Unset {
+    ~Unset() { sculptor::set_progress_sink(nullptr); }
+  } unset;
   try {
     for (auto& [sub, run] : commands)
       if (sub->parsed()) return run();

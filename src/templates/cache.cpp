@@ -1,6 +1,5 @@
-// The real templates' cache file (one .npz) and the SHA-256 of their sources.
+// The real templates' cache file (one .npz), checked against the SHA-256 of their sources.
 #include <fmt/format.h>
-#include <openssl/evp.h>
 #include <spdlog/spdlog.h>
 
 #include <nlohmann/json.hpp>
@@ -192,17 +191,6 @@ int real_templates_version() { return kTemplatesVersion; }
 
 std::filesystem::path real_templates_cache_path() {
   return cache_dir() / fmt::format("real_templates_v{}.npz", kTemplatesVersion);
-}
-
-std::string sha256_of_file(const std::filesystem::path& path) {
-  const std::string bytes = read_file_bytes(path);
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  SCULPTOR_CHECK(EVP_Digest(bytes.data(), bytes.size(), md, &n, EVP_sha256(), nullptr) == 1, IoError,
-                 "{}: SHA-256 failed", path.string());
-  std::string hex;
-  for (unsigned int i = 0; i < n; ++i) hex += fmt::format("{:02x}", md[i]);
-  return hex;
 }
 
 std::shared_ptr<const anatomy::RealTemplates> load_or_build_real_templates(const std::filesystem::path& data_root,

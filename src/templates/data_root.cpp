@@ -1,5 +1,6 @@
 #include <cstdlib>
 
+#include "sculptor/assets/assets.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/io/mesh_io.hpp"
 #include "sculptor/templates/real_templates.hpp"
@@ -17,7 +18,10 @@ std::filesystem::path find_data_root() {
     return usable(p) ? p : fs::path{};
   }
   const fs::path shared = fs::path("..") / "shared" / "data";
-  return usable(shared) ? shared : fs::path{};
+  if (usable(shared)) return shared;
+  // `sculptor assets fetch ict-facekit` and `... artisynth` lay the cache out as the data root is.
+  const fs::path fetched = assets::assets_dir();
+  return usable(fetched) ? fetched : fs::path{};
 }
 
 TriMesh read_dynjaw_mesh(const std::filesystem::path& path) {

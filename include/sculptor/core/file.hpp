@@ -27,4 +27,7 @@ std::string lower_extension(const std::filesystem::path& path);
 // else $XDG_CACHE_HOME/sculptor, else ~/.cache/sculptor, else <tmp>/sculptor. Not created.
 std::filesystem::path cache_dir();
 
+// SHA-256 of a file's bytes, lower-case hex (OpenSSL), read in pieces (any size).
+std::string sha256_of_file(const std::filesystem::path& path);
+
 }  // namespace sculptor

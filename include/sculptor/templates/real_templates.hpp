@@ -16,11 +16,13 @@
 
 #include "sculptor/anatomy/soft_tissue.hpp"
 #include "sculptor/anatomy/templates.hpp"
+#include "sculptor/core/file.hpp"
 
 namespace sculptor::templates {
 
 // The public data root: $SCULPTOR_DATA_DIR when set, else ../shared/data relative to the
-// working directory when it holds ict-facekit/ and skull/artisynth/dynjaw/; else empty.
+// working directory when it holds ict-facekit/ and skull/artisynth/dynjaw/, else the asset
+// cache (assets::assets_dir()) when `sculptor assets fetch` put both there; else empty.
 std::filesystem::path find_data_root();
 
 // ---- face (ICT-FaceKit) -------------------------------------------------------------------
@@ -134,7 +136,7 @@ std::filesystem::path real_templates_cache_path();
 // from data_root and cached (logged: a build takes seconds).
 std::shared_ptr<const anatomy::RealTemplates> load_or_build_real_templates(const std::filesystem::path& data_root,
                                                                           const RealTemplateOptions& options = {});
-// SHA-256 of a file's bytes, lower-case hex (OpenSSL).
-std::string sha256_of_file(const std::filesystem::path& path);
+// SHA-256 of a file's bytes (core/file.hpp).
+using sculptor::sha256_of_file;
 
 }  // namespace sculptor::templates
