@@ -40,7 +40,7 @@ Run add_ct(CLI::App& app) {
     std::vector<double> spacing;
     int bone_vertices = 0, face_vertices = 0, smoothing = 15;
     double face_resolution = 1.0;
-    bool no_split = false, no_crop = false;
+    bool no_split = false, no_crop = false, json = false;
     std::vector<std::string> flip;
     double window_lo = -1000, window_hi = 2000;
     std::string orientation = "auto";
@@ -90,6 +90,7 @@ Run add_ct(CLI::App& app) {
                 "No model guide: no cranium label, no landmarks, the face cropped in front of the condyles");
   seg->add_flag("--no-split", o->no_split, "Do not separate the jaws (all bone in maxilla.ply)");
   seg->add_flag("--no-crop", o->no_crop, "Keep the whole skin (not only in front of the condyles)");
+  seg->add_flag("--json", o->json, "Print report.json (thresholds, volumes, vertex counts) to stdout");
   return [o, window_lo, window_hi, series, series_cmd, run_series] {
     if (series_cmd->parsed()) return run_series();
     namespace fs = std::filesystem;
@@ -166,6 +167,7 @@ Run add_ct(CLI::App& app) {
                  s.report.maxilla_vertices, s.report.cranium_ml, s.report.face_vertices, s.landmarks.points.rows(),
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
                  dir.string());
+    if (o->json) fmt::print("{}\n", j.dump(2));
     return 0;
   };
 }

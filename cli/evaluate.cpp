@@ -23,6 +23,7 @@ Run add_evaluate(CLI::App& app) {
     int test = 12;
     double lambda = 0.08;
     int render_size = 320;
+    bool json = false;
   };
   auto o = std::make_shared<Opts>();
   cmd->add_option("model", o->model, kModelHelp);
@@ -31,6 +32,7 @@ Run add_evaluate(CLI::App& app) {
   cmd->add_option("--test", o->test, "Test subjects (the last ones)");
   cmd->add_option("--lambda", o->lambda, "Regularisation of the fits (paper: 0.08)");
   cmd->add_option("--render-size", o->render_size, "Pixels per rendered view");
+  cmd->add_flag("--json", o->json, "Print a JSON summary (the whole report is OUT/report.json)");
   return [=] {
     const SculptorModel model = load_model_or_default(o->model);
     const learning::RegisteredDataset data = load_dataset_arg(o->data);
@@ -40,6 +42,17 @@ Run add_evaluate(CLI::App& app) {
     eo.render_size = o->render_size;
     const nlohmann::json r = eval::evaluate_model(model, data, o->out, eo);
     const auto& post = r["skull_fitting"]["post"];
+    if (o->json) {
+      nlohmann::json j = {{"report", (std::filesystem::path(o->out) / "index.html").string()},
+                          {"report_json", (std::filesystem::path(o->out) / "report.json").string()},
+                          {"seconds", r["seconds"]},
+                          {"dataset", r["dataset"]},
+                          {"model", r["model"]},
+                          {"skull_fitting", r["skull_fitting"]}};
+      if (r.contains("face_fitting")) j["face_fitting"] = r["face_fitting"];
+      fmt::print("{}\n", j.dump(2));
+      return 0;
+    }
     fmt::print("{}/index.html: skull fitting (post) SIMPLE {:.3f} mm vs SCULPTOR {:.3f} mm ({:.1f} s)\n",
                o->out, post["simple_mean_mm"]["mean"].get<double>(),
                post["sculptor_mean_mm"]["mean"].get<double>(), r["seconds"].get<double>());

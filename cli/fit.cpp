@@ -47,7 +47,7 @@ Run add_fit(CLI::App& app) {
     std::string model, scan, out, report, meshes, format = "obj";
     std::vector<std::string> parts;
     std::string landmarks;
-    bool pose = false, no_translation = false, closest_point = false, no_rigid = false;
+    bool pose = false, no_translation = false, closest_point = false, no_rigid = false, json = false;
     int num_shape = -1, num_trait = -1;
     double lambda = 0.08;
   };
@@ -75,6 +75,7 @@ Run add_fit(CLI::App& app) {
   cmd->add_flag("--no-rigid", o->no_rigid,
                 "Closest points: keep the scan's placement fixed (it is in the model frame)");
   cmd->add_option("--report", o->report, "Also write the fit's report (.json)");
+  cmd->add_flag("--json", o->json, "Print the fitted parameters and the report as JSON");
   cmd->add_option("--meshes", o->meshes,
                   "Also write the fitted part meshes into this folder (with the model's landmarks on them, "
                   "landmarks.mrk.json)");
@@ -115,6 +116,7 @@ Run add_fit(CLI::App& app) {
                  r.placement,
                  o->pose ? fmt::format(", jaw {:.2f} deg", r.report["jaw_rotation_deg"].get<double>()) : std::string(),
                  r.seconds, o->out);
+    if (o->json) fmt::print("{}\n", nlohmann::json{{"params", params_to_json(r.params)}, {"report", r.report}}.dump(2));
     return 0;
   };
 }

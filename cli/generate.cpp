@@ -4,9 +4,11 @@
 #include <random>
 
 #include "commands.hpp"
+#include "disk_space.hpp"
 #include "model_arg.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/evaluate.hpp"
@@ -83,17 +85,6 @@ Run add_generate(CLI::App& app) {
     std::normal_distribution<float> normal(0.0f, static_cast<float>(o->shape_sd));
     const Eigen::VectorXf trait =
         o->trait.empty() ? Eigen::VectorXf() : parse_trait(o->trait, model.num_trait());
-    std::vector<ModelParams> params(static_cast<std::size_t>(o->count));
-    for (ModelParams& p : params) {
-      p.shape = Eigen::VectorXf::NullaryExpr(model.num_shape(),
-                                             [&] { return o->shape_sd > 0 ? normal(rng) : 0.0f; });
-      p.trait = trait;
-      // Opening turns the chin down: a positive rotation about +X (the condyle axis).
-      p.jaw_rot =
-          Eigen::Vector3f(static_cast<float>(o->jaw_open_deg * 3.14159265358979 / 180.0), 0, 0);
-    }
-    ForwardBatch out;
-    ModelEvaluator(model).evaluate(params, out);
     if (o->appearance_seed && format_opt->count() == 0) o->format = "obj";
     SCULPTOR_CHECK(!o->appearance_seed || o->format == "obj" || o->format == "glb",
                    InvalidArgument,
@@ -106,27 +97,36 @@ Run add_generate(CLI::App& app) {
     std::mt19937_64 appearance_rng(o->appearance_seed.value_or(0));
     std::normal_distribution<float> appearance_normal(0.0f, static_cast<float>(o->appearance_sd));
     const io::MeshFormat format = io::mesh_format_from_name(o->format);
-    for (int b = 0; b < o->count; ++b) {
-      const std::filesystem::path dir =
-          std::filesystem::path(o->out) / fmt::format("head_{:03d}", b);
+    const ModelEvaluator evaluator(model);
+    auto draw_params = [&] {
+      ModelParams p;
+      p.shape = Eigen::VectorXf::NullaryExpr(model.num_shape(),
+                                             [&] { return o->shape_sd > 0 ? normal(rng) : 0.0f; });
+      p.trait = trait;
+      // Opening turns the chin down: a positive rotation about +X (the condyle axis).
+      p.jaw_rot =
+          Eigen::Vector3f(static_cast<float>(o->jaw_open_deg * 3.14159265358979 / 180.0), 0, 0);
+      return p;
+    };
+    auto write_head = [&](const std::filesystem::path& dir, const ModelParams& params, const float* vertices,
+                          std::mt19937_64& arng) {
       std::string texture_png;
       nlohmann::json appearance;
       if (o->appearance_seed) {
         const Eigen::VectorXf alpha = Eigen::VectorXf::NullaryExpr(model.num_appearance(), [&] {
-          return o->appearance_sd > 0 ? appearance_normal(appearance_rng) : 0.0f;
+          return o->appearance_sd > 0 ? appearance_normal(arng) : 0.0f;
         });
         texture_png = encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
         appearance = {{"appearance", std::vector<float>(alpha.data(), alpha.data() + alpha.size())},
                       {"appearance_seed", *o->appearance_seed},
                       {"appearance_sd", o->appearance_sd}};
       }
-      write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
-      write_bytes_atomic(dir / "params.json",
-                         params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
+      write_part_meshes(dir, model, vertices, format, texture_png);
+      write_bytes_atomic(dir / "params.json", params_to_json(params).dump(2));
       // Beside params.json (which `sculptor forward` reads and which holds geometry only).
       if (!appearance.is_null()) write_bytes_atomic(dir / "appearance.json", appearance.dump(2));
       io::LandmarkSet lm;
-      const Eigen::Map<const VerticesF> V(out.vertices.row(b).data(), model.num_vertices(), 3);
+      const Eigen::Map<const VerticesF> V(vertices, model.num_vertices(), 3);
       for (const LandmarkGroup& g : model.landmarks) {
         if (g.name != "skeletal" && g.name != "facial") continue;
         for (Eigen::Index i = 0; i < g.vertices.rows(); ++i) {
@@ -138,6 +138,35 @@ Run add_generate(CLI::App& app) {
         }
       }
       if (!lm.names.empty()) io::write_landmarks(dir / "landmarks.mrk.json", lm);
+    };
+    // Heads are drawn, evaluated and written in chunks (memory stays bounded for any --count; the
+    // random streams are the same as one batch's). The first chunk's first head is also written
+    // once to a probe folder to measure a head, so that a request the disk cannot hold is refused
+    // before anything is written.
+    constexpr int kChunk = 64;
+    std::vector<ModelParams> params;
+    ForwardBatch out;
+    std::filesystem::create_directories(o->out);
+    ProgressTask progress("generate", o->count);
+    for (int first = 0; first < o->count; first += kChunk) {
+      const int n = std::min(kChunk, o->count - first);
+      params.clear();
+      for (int i = 0; i < n; ++i) params.push_back(draw_params());
+      evaluator.evaluate(params, out);
+      if (first == 0) {
+        const std::filesystem::path probe = std::filesystem::path(o->out) / ".size_probe";
+        std::mt19937_64 arng = appearance_rng;  // the real stream is not advanced
+        write_head(probe, params[0], out.vertices.row(0).data(), arng);
+        const std::uint64_t head_bytes = folder_bytes(probe);
+        std::filesystem::remove_all(probe);
+        check_output_fits("generate", o->out, head_bytes, o->count, "head");
+      }
+      for (int i = 0; i < n; ++i) {
+        const int b = first + i;
+        write_head(std::filesystem::path(o->out) / fmt::format("head_{:03d}", b), params[static_cast<std::size_t>(i)],
+                   out.vertices.row(i).data(), appearance_rng);
+        progress.advance();
+      }
     }
     spdlog::info("generate: {} head(s) from {} -> {}", o->count, model.name, o->out);
     return 0;

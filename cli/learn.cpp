@@ -7,9 +7,11 @@
 #include "commands.hpp"
 #include "dataset_arg.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/assets/assets.hpp"
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/learning/learn.hpp"
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/model/model_io.hpp"
 #include "sculptor/render/image.hpp"
 
@@ -48,6 +50,7 @@ Run add_learn(CLI::App& app) {
     int alternations = 1;
     std::string neutralise = "on";
     int neutralise_iterations = 3;
+    bool json = false;
     std::string identity_basis = "dataset";
   };
   auto o = std::make_shared<Opts>();
@@ -87,6 +90,7 @@ Run add_learn(CLI::App& app) {
       ->check(CLI::Range(16, 2048));
   cmd->add_option("--dump-textures", o->dump_textures,
                   "Folder to write the appearance training textures into (PNG, for inspection)");
+  cmd->add_flag("--json", o->json, "Print a JSON summary of the learned model");
   cmd->add_option("--appearance", o->appearance,
                   "Appearance components (-1 = as many as explain 99 % of the variance)");
   return [=] {
@@ -120,12 +124,19 @@ Run add_learn(CLI::App& app) {
     lo.neutralise.identity_basis = o->identity_basis == "ict"    ? IdentityBasis::IctFaceKit
                                    : o->identity_basis == "both" ? IdentityBasis::Both
                                                                  : IdentityBasis::Dataset;
+    // Three stages: T, S, D (and W, P, E) learned; the appearance space; the file written.
+    ProgressTask progress("learn", 3);
     learning::LearnReport lr;
     SculptorModel m = learning::learn_model(data, lo, &lr);
+    progress.advance();
     learning::AppearanceOptions ao;
     ao.width = ao.height = o->texture_size;
     ao.num_components = o->appearance;
-    const std::filesystem::path default_textures = "../shared/data/texture/makehuman";
+    // ../shared/data's, else the fetched asset (`sculptor assets fetch makehuman`).
+    std::filesystem::path default_textures = "../shared/data/texture/makehuman";
+    if (!std::filesystem::is_directory(default_textures) &&
+        std::filesystem::is_directory(assets::assets_dir() / "texture" / "makehuman"))
+      default_textures = assets::assets_dir() / "texture" / "makehuman";
     if (o->textures) {
       if (*o->textures != "none") {
         SCULPTOR_CHECK(std::filesystem::is_directory(*o->textures), InvalidArgument,
@@ -148,7 +159,31 @@ Run add_learn(CLI::App& app) {
                     fmt::format("{}_{:03d}.png", mh ? "makehuman" : "procedural", i),
                 learning::to_image(ar.samples[i]));
     }
+    progress.advance();
     save_model(o->out, m);
+    progress.advance();
+    if (o->json) {
+      nlohmann::json j = {{"model", o->out},
+                          {"vertices", m.num_vertices()},
+                          {"shape", m.num_shape()},
+                          {"trait", m.num_trait()},
+                          {"expression", m.num_expression()},
+                          {"appearance", m.num_appearance()},
+                          {"appearance_explained", ar.explained},
+                          {"appearance_source", ar.source},
+                          {"provenance", m.provenance},
+                          {"neutralisation", nlohmann::json::array()},
+                          {"alternations", nlohmann::json::array()},
+                          {"kept_alternation", lr.kept}};
+      for (const learning::NeutralisationIteration& n : lr.neutralisation)
+        j["neutralisation"].push_back({{"expression", n.expression}, {"E_vert", n.vert}, {"E_sreg", n.sreg},
+                                       {"posed_scans", n.posed_scans}, {"max_jaw_rot_deg", n.max_jaw_rot_deg},
+                                       {"mean_phi", n.mean_phi}});
+      for (const auto& it : lr.iterations)
+        j["alternations"].push_back({{"E_L", it.lucy_energy}, {"E_F", it.pose_energy}, {"total", it.total()}});
+      fmt::print("{}\n", j.dump(2));
+      return 0;
+    }
     fmt::print("{}: {} vertices, {} shape + {} trait components; {}\n", o->out, m.num_vertices(),
                m.num_shape(), m.num_trait(), m.provenance);
     for (std::size_t i = 0; i < lr.neutralisation.size(); ++i) {

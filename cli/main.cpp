@@ -1,4 +1,5 @@
 // The `sculptor` command: one subcommand per job (cli/<name>.cpp).
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -35,6 +36,8 @@ int main(int argc, char** argv) {
   };
   for (auto& [sub, run] : commands) add_global_flags(sub);
   CLI11_PARSE(app, argc, argv);
+  // Logs on stderr, results (--json included) on stdout.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("sculptor"));
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(quiet     ? spdlog::level::err
                     : verbose ? spdlog::level::debug

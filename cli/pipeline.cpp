@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
+#include <optional>
 #include <tuple>
 #include <filesystem>
 #include <fstream>
@@ -23,6 +24,7 @@
 #include "commands.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/progress.hpp"
 
 extern char** environ;
 
@@ -150,8 +152,10 @@ int run_pipeline(const PipelineOptions& o) {
                  o.dir);
   spdlog::info("pipeline: {} scans in {} -> {}", inputs.size(), o.dir, out.string());
 
+  ProgressTask stages("pipeline", 4);
   // 1. scans: CTs segmented, meshes copied; plan.json beside each case.
   const auto t1 = std::chrono::steady_clock::now();
+  std::optional<ProgressTask> scan_progress(std::in_place, "pipeline: scans", static_cast<std::int64_t>(inputs.size()));
   int seg_done = 0, seg_run = 0;
   double seg_seconds = 0;
   for (std::size_t k = 0; k < inputs.size(); ++k) {
@@ -163,6 +167,10 @@ int run_pipeline(const PipelineOptions& o) {
       fs::create_directories(scans / in.case_id);
       write_bytes_atomic(scans / in.case_id / "plan.json", read_file_bytes(plan));
     }
+    const struct Step {
+      std::optional<ProgressTask>& p;
+      ~Step() { p->advance(); }
+    } step{scan_progress};
     if (fs::is_directory(dst) && !o.force) {
       row = {{"status", "done before"}, {"source", in.ct.empty() ? "meshes" : "ct"}};
       ++seg_done;
@@ -201,6 +209,8 @@ int run_pipeline(const PipelineOptions& o) {
                  seg_run > 0 ? fmt::format(" (about {:.0f} s left)", seg_seconds / seg_run * static_cast<double>(left)) : "");
   }
   summary["stages"]["scans"] = {{"seconds", since(t1)}, {"done_before", seg_done}};
+  scan_progress.reset();
+  stages.advance();
 
   // 2. registration (resumable itself: finished scans are skipped).
   const auto t2 = std::chrono::steady_clock::now();
@@ -215,6 +225,7 @@ int run_pipeline(const PipelineOptions& o) {
     if (at != std::string::npos) spdlog::info("pipeline: [2/4 register] {}", l.substr(at + 16));
   });
   summary["stages"]["register"] = {{"seconds", since(t2)}, {"exit_code", reg_rc}};
+  stages.advance();
   if (fs::exists(registered / "summary.json")) {
     const nlohmann::json rs = nlohmann::json::parse(read_file_bytes(registered / "summary.json"));
     for (const auto& r : rs["rows"]) {
@@ -243,6 +254,7 @@ int run_pipeline(const PipelineOptions& o) {
     learn_rc = run_self({"learn", registered.string(), "-o", model.string()}, logs / "learn.log");
   }
   summary["stages"]["learn"] = {{"seconds", since(t3)}, {"exit_code", learn_rc}};
+  stages.advance();
   SCULPTOR_CHECK(learn_rc == 0, Error, "pipeline: learn failed: {}", last_error(logs / "learn.log"));
   const auto t4 = std::chrono::steady_clock::now();
   spdlog::info("pipeline: [4/4 evaluate] -> {}", (out / "report").string());

@@ -42,7 +42,7 @@ struct RegisterOptions {
   std::string templ, target, lm_template, lm_target, part = "mandible", method = "paper", out,
       report, reg_scalar;
   double target_scale = 1.0;
-  bool allow_nonmanifold = false;
+  bool allow_nonmanifold = false, json = false;
   bool strict = false, no_repair = false;
   bool landmarks_optional = false;  // batch: a scan's landmark file may hold none of this part's
   bool face_coarse_ed = false;
@@ -267,7 +267,8 @@ int run_register(const RegisterOptions& o) {
   const TemplateInput T = load_template(o.templ, o.part, o.lm_template);
   std::optional<io::LandmarkSet> target_lm;
   if (!o.lm_target.empty()) target_lm = io::read_landmarks(o.lm_target);
-  register_one(o, T, target_lm);
+  const nlohmann::json j = register_one(o, T, target_lm);
+  if (o.json) fmt::print("{}\n", j.dump(2));
   return 0;
 }
 
@@ -564,6 +565,7 @@ Run add_register(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", o->out, "Registered mesh");
   cmd->add_option("--report", o->report, "Report JSON");
+  cmd->add_flag("--json", o->json, "Print the report as JSON");
   cmd->add_option("--threads", o->threads, "Threads (0 = all)")->check(CLI::NonNegativeNumber);
 
   auto* batch = cmd->add_subcommand("batch", "Register every scan in a folder (resumable)");

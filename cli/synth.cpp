@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "dataset_arg.hpp"
+#include "disk_space.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
 #include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
@@ -17,6 +18,7 @@
 #include "sculptor/anatomy/surgery.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/io/volume_io.hpp"
 #include "sculptor/volume/dicom.hpp"
 
@@ -120,14 +122,10 @@ Run add_synth(CLI::App& app) {
     if (po->resolution == "coarse") options.resolution = anatomy::AnatomyResolution::coarse();
     if (po->templates == "real") options.templates = real_templates_or_throw("synth population --templates real");
     options.threads = 1;  // subjects run in parallel instead
-    std::atomic<int> done{0};
-    std::exception_ptr error;
-    std::mutex error_mutex;
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int n = 0; n < po->subjects; ++n) {
-      try {
+    auto subject_dir = [&](int n) { return fs::path(po->out) / fmt::format("subject_{:03d}", n); };
+    auto make_subject = [&](int n) {
         const std::uint64_t seed = po->seed + static_cast<std::uint64_t>(n);
-        const fs::path dir = fs::path(po->out) / fmt::format("subject_{:03d}", n);
+        const fs::path dir = subject_dir(n);
         if (!fs::exists(dir / "plan.json")) {
           const anatomy::Subject pre =
               anatomy::generate_subject(anatomy::sample_params(seed), options);
@@ -187,7 +185,32 @@ Run add_synth(CLI::App& app) {
           j["overjet_pre_mm"] = before.overjet_mm;
           write_bytes_atomic(dir / "plan.json", j.dump(2));  // last: marks the subject complete
         }
-        spdlog::info("synth population: {}/{} subject_{:03d}", ++done, po->subjects, n);
+    };
+    // The first subject alone, then the request is checked against the free disk: its folder's
+    // size times the subjects still to make must fit (refused up front, not when the disk is full).
+    ProgressTask progress("synth population", po->subjects);
+    make_subject(0);
+    progress.advance();
+    // Complete subjects counted from the folder's listing (not a lookup per index: --subjects may be huge).
+    std::int64_t missing = po->subjects - 1;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(po->out, ec)) {
+      int n = -1;
+      const std::string name = e.path().filename().string();
+      if (std::sscanf(name.c_str(), "subject_%d", &n) == 1 && n >= 1 && n < po->subjects &&
+          fs::exists(e.path() / "plan.json"))
+        --missing;
+    }
+    check_output_fits("synth population", po->out, folder_bytes(subject_dir(0)), missing, "subject");
+    std::atomic<int> done{1};
+    std::exception_ptr error;
+    std::mutex error_mutex;
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int n = 1; n < po->subjects; ++n) {
+      try {
+        make_subject(n);
+        spdlog::debug("synth population: {}/{} subject_{:03d}", ++done, po->subjects, n);
+        progress.advance();
       } catch (...) {
         const std::lock_guard<std::mutex> lock(error_mutex);
         if (!error) error = std::current_exception();

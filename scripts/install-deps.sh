@@ -7,9 +7,9 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev nlohmann-json3-dev libcli11-dev libfmt-dev libspdlog-dev
-  libzip-dev zlib1g-dev libssl-dev libtinygltf-dev libstb-dev libnanoflann-dev libsuitesparse-dev libvtk9-dev
+  libzip-dev zlib1g-dev libssl-dev libcurl4-openssl-dev libtinygltf-dev libstb-dev libnanoflann-dev libsuitesparse-dev libvtk9-dev
   liblbfgspp-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcpp-httplib-dev  # httplib: the assets tests' local server
   libinsighttoolkit5-dev libgdcm-dev libvtk9-dev
   python3 python3-numpy python3-dev pybind11-dev python3-pytest  # the Python module (python/)
   chromium                     # headless browser for the GLB and viewer tests (web/)

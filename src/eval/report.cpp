@@ -12,6 +12,7 @@
 
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/eval/experiments.hpp"
 #include "sculptor/eval/plot.hpp"
 #include "sculptor/model/mesh_export.hpp"
@@ -298,31 +299,41 @@ nlohmann::json evaluate_model(const SculptorModel& model, const RegisteredDatase
                      "distance + &lambda; (|&beta;|&sup2; + |&gamma;|&sup2;), &lambda; = {} (paper).",
                      N, n_train, n_test, o.lambda));
 
+  // The experiments, one progress step each (the curves and the skull fits take most of the time).
+  ProgressTask progress("evaluate-model", 8);
   const SpaceCurvesResult curves = space_curves_experiment(split.train, o.curves);
+  progress.advance();
   J["curves"] = to_json(curves);
   write_curves(out, curves, html);
   const std::optional<AppearanceCompactness> appearance = appearance_compactness(model);
   if (appearance) J["curves"]["appearance"] = to_json(*appearance);
   write_appearance(out, model, appearance, html);
+  progress.advance();
 
   const AblationModels models = learn_ablation_models(split.train);
+  progress.advance();
   const SkullFitting skull = skull_fitting(models, split.test, o.lambda);
   J["skull_fitting"] = to_json(skull);
   write_skull_fitting(skull, html);
+  progress.advance();
   const FaceFitting face = face_fitting(models.sculptor, split.test, o.lambda, o.face_totals);
   if (!face.rows.empty()) J["face_fitting"] = to_json(face);
   write_face_fitting(face, html);
+  progress.advance();
   const Completion comp = completion(models.sculptor, split.test, o.lambda);
   J["completion"] = to_json(comp);
   write_completion(comp, html);
+  progress.advance();
   if (const std::optional<PoseFitting> pose = pose_fitting(split.train, split.test, o.lambda)) {
     J["pose_fitting"] = to_json(*pose);
     write_pose_fitting(*pose, o.lambda, html);
   }
   const std::optional<TraitCorrelation> traits = trait_correlation(model, models.sculptor, data);
   if (traits) J["trait_correlation"] = to_json(*traits);
+  progress.advance();
   write_trait_correlation(traits, html);
   write_trait_renders(out, model, o, html);
+  progress.advance();
 
   J["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   check_finite(J, "report");

@@ -8,6 +8,7 @@
 #include <exception>
 
 #include "sculptor/core/error.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/learning/expression_basis.hpp"
 #include "sculptor/learning/face_only.hpp"
 #include "sculptor/model/fit.hpp"
@@ -280,7 +281,12 @@ void neutralise_scans(const RegisteredDataset& data, const LearnOptions& o, Eige
   IctFaceKit ict;
   if (with_ict || ict_sreg) ict = read_ict_facekit(o.ict_facekit);
   ExpressionBasis ict_identity;  // transferred once, to the first iteration's mean face
+  ProgressTask progress("learn: neutralisation", no.iterations);
   for (int iter = 0; iter < no.iterations; ++iter) {
+    const struct Step {
+      ProgressTask& p;
+      ~Step() { p.advance(); }
+    } step{progress};
     NeutralisationIteration rec;
     rec.expression = iter > 0;
     const Eigen::MatrixXd tpre = T.topRows(N), tpost = T.bottomRows(N);
@@ -410,7 +416,12 @@ SculptorModel learn_model(const RegisteredDataset& data, const LearnOptions& o, 
     for (int i = 0; i < N; ++i) scans.push_back(pre.row(i).transpose());
     for (int i = 0; i < N; ++i) scans.push_back(post.row(i).transpose());
   }
+  ProgressTask progress("learn: alternations", o.max_alternations);
   for (int iter = 0; iter < o.max_alternations; ++iter) {
+    const struct Step {
+      ProgressTask& p;
+      ~Step() { p.advance(); }
+    } step{progress};
     LearnIteration it;
     SculptorModel cand = identity_model(data, pre, post, o, shape_samples);
     if (with_pose) it.pose_energy = learn_pose_stage(cand, *stage_data, o, it);
