@@ -77,7 +77,7 @@ Run add_completion(CLI::App& app) {
   auto shell = std::make_shared<std::string>();
   cmd->add_option("shell", *shell, "Shell")->required()->check(CLI::IsMember({"bash"}));
   const CLI::App* root = &app;
-  return [root] {
+  return [root, shell] {  // `shell` kept alive: CLI11 writes into it while parsing
     fmt::print("{}", bash_script(*root));
     return 0;
   };

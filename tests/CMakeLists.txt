@@ -40,6 +40,8 @@ sculptor_add_test_suite(api DEPS sculptor::api sculptor::anatomy)
 sculptor_add_test_suite(cli DEPS sculptor::model)
 if(TARGET test_cli)
   target_compile_definitions(test_cli PRIVATE SCULPTOR_BIN="$<TARGET_FILE:sculptor>")
+  # habits_test.cpp tests the CLI's progress display directly.
+  target_sources(test_cli PRIVATE ${PROJECT_SOURCE_DIR}/cli/progress_bar.cpp)
   add_dependencies(test_cli sculptor)
 endif()
 
