@@ -16,7 +16,8 @@ namespace sculptor::cli {
 class ProgressBar : public ProgressSink {
  public:
   // tty: draw a bar (else plain lines). Tasks shorter than `quiet_below` show nothing.
-  ProgressBar(std::FILE* out, bool tty, std::chrono::milliseconds quiet_below = std::chrono::milliseconds(2000));
+  ProgressBar(std::FILE* out, bool tty,
+              std::chrono::milliseconds quiet_below = std::chrono::milliseconds(2000));
   ~ProgressBar() override;
   void begin(const std::string& task, std::int64_t total) override;
   void update(std::int64_t done) override;

@@ -111,87 +111,93 @@ Run add_synth(CLI::App& app) {
   pop->add_option("--resolution", po->resolution, "default (official vertex counts) or coarse")
       ->check(CLI::IsMember({"default", "coarse"}));
   pop->add_option("--templates", po->templates,
-                  "procedural (the generator's own meshes) or real (ICT-FaceKit skin and ArtiSynth dynjaw bones "
+                  "procedural (the generator's own meshes) or real (ICT-FaceKit skin and ArtiSynth "
+                  "dynjaw bones "
                   "from ../shared/data; --resolution is then not used)")
       ->check(CLI::IsMember({"procedural", "real"}));
   auto run_population = [po] {
     namespace fs = std::filesystem;
-    SCULPTOR_CHECK(po->ct || !po->ct_dicom, InvalidArgument, "synth population: --ct-dicom needs --ct");
+    SCULPTOR_CHECK(po->ct || !po->ct_dicom, InvalidArgument,
+                   "synth population: --ct-dicom needs --ct");
     const auto t0 = std::chrono::steady_clock::now();
     anatomy::AnatomyOptions options;
     if (po->resolution == "coarse") options.resolution = anatomy::AnatomyResolution::coarse();
-    if (po->templates == "real") options.templates = real_templates_or_throw("synth population --templates real");
+    if (po->templates == "real")
+      options.templates = real_templates_or_throw("synth population --templates real");
     options.threads = 1;  // subjects run in parallel instead
     auto subject_dir = [&](int n) { return fs::path(po->out) / fmt::format("subject_{:03d}", n); };
     auto make_subject = [&](int n) {
-        const std::uint64_t seed = po->seed + static_cast<std::uint64_t>(n);
-        const fs::path dir = subject_dir(n);
-        if (!fs::exists(dir / "plan.json")) {
-          const anatomy::Subject pre =
-              anatomy::generate_subject(anatomy::sample_params(seed), options);
-          const anatomy::Measurements before = anatomy::measure(pre);
-          const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, before);
-          const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
-          // The scans as taken: one of them possibly not neutral (the truth kept beside them).
-          const auto nn = anatomy::sample_nonneutral_scan(seed, po->nonneutral_fraction);
-          const anatomy::Subject pre_scan = nn && !nn->post ? nn->apply(pre) : pre;
-          const anatomy::Subject post_scan = nn && nn->post ? nn->apply(post) : post;
-          anatomy::write_subject(dir / "pre", pre_scan);
-          anatomy::write_subject(dir / "post", post_scan);
-          if (nn) anatomy::write_subject(dir / "truth" / (nn->post ? "post" : "pre"), nn->post ? post : pre);
-          std::filesystem::create_directories(dir / "truth");
-          write_bytes_atomic(dir / "truth" / "nonneutral.json",
-                             (nn ? nn->to_json() : nlohmann::json::object()).dump(2));
-          if (anatomy::has_jaw_open_scan(seed, po->jaw_open_fraction)) {
-            const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
-            anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
-            write_bytes_atomic(dir / "open" / "pose.json", pose.to_json().dump(2));
-          }
-          if (anatomy::has_expression_scan(seed, po->expression_fraction)) {
-            const anatomy::FaceExpression e = anatomy::sample_expression(seed);
-            anatomy::write_subject(dir / "expression", anatomy::express_face(post, e));
-            write_bytes_atomic(dir / "expression" / "expression.json", e.to_json().dump(2));
-          }
-          if (po->ct) {
-            for (int state = 0; state < 2; ++state) {
-              const anatomy::Subject& s = state == 0 ? pre_scan : post_scan;
-              std::vector<Eigen::Vector3d> metal;
-              const auto structures = anatomy::subject_ct_structures(
-                  s, {.metal_teeth = po->ct_metal, .seed = seed}, &metal);
-              anatomy::CtSynthesisOptions co;
-              co.seed = 2 * seed + static_cast<std::uint64_t>(state);
-              co.metal_centres_mm = metal;
-              co.threads = 1;
-              if (po->ct_voxel > 0) {
-                // Coarser voxels over LUCY's field of view (512 x 0.48 mm in-plane), slices >= 1 mm.
-                co.spacing_mm = {po->ct_voxel, po->ct_voxel, std::max(1.0, po->ct_voxel)};
-                const int n = static_cast<int>(std::ceil(512 * 0.48 / po->ct_voxel));
-                co.dims = {n, n, 0};
-              }
-              const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, co);
-              const fs::path sd = dir / (state == 0 ? "pre" : "post");
-              io::write_volume(sd / "ct.nii.gz", ct.hu);
-              io::write_volume(sd / "labels.nii.gz", ct.labels);
-              if (po->ct_dicom)
-                volume::write_dicom_series(sd / "ct_dicom", ct.hu,
-                                           {.series_description = fmt::format(
-                                                "sculptor synthetic CT, seed {} {}", seed,
-                                                state == 0 ? "pre" : "post")});
-            }
-          }
-          nlohmann::json j = plan.to_json();
-          j["seed"] = seed;
-          j["skeletal_class"] = anatomy::to_string(before.skeletal_class);
-          j["overjet_pre_mm"] = before.overjet_mm;
-          write_bytes_atomic(dir / "plan.json", j.dump(2));  // last: marks the subject complete
+      const std::uint64_t seed = po->seed + static_cast<std::uint64_t>(n);
+      const fs::path dir = subject_dir(n);
+      if (!fs::exists(dir / "plan.json")) {
+        const anatomy::Subject pre =
+            anatomy::generate_subject(anatomy::sample_params(seed), options);
+        const anatomy::Measurements before = anatomy::measure(pre);
+        const anatomy::SurgeryPlan plan = anatomy::sample_plan(seed, before);
+        const anatomy::Subject post = anatomy::apply_surgery(pre, plan);
+        // The scans as taken: one of them possibly not neutral (the truth kept beside them).
+        const auto nn = anatomy::sample_nonneutral_scan(seed, po->nonneutral_fraction);
+        const anatomy::Subject pre_scan = nn && !nn->post ? nn->apply(pre) : pre;
+        const anatomy::Subject post_scan = nn && nn->post ? nn->apply(post) : post;
+        anatomy::write_subject(dir / "pre", pre_scan);
+        anatomy::write_subject(dir / "post", post_scan);
+        if (nn)
+          anatomy::write_subject(dir / "truth" / (nn->post ? "post" : "pre"),
+                                 nn->post ? post : pre);
+        std::filesystem::create_directories(dir / "truth");
+        write_bytes_atomic(dir / "truth" / "nonneutral.json",
+                           (nn ? nn->to_json() : nlohmann::json::object()).dump(2));
+        if (anatomy::has_jaw_open_scan(seed, po->jaw_open_fraction)) {
+          const anatomy::JawPose pose = anatomy::sample_jaw_pose(seed);
+          anatomy::write_subject(dir / "open", anatomy::pose_jaw(post, pose));
+          write_bytes_atomic(dir / "open" / "pose.json", pose.to_json().dump(2));
         }
+        if (anatomy::has_expression_scan(seed, po->expression_fraction)) {
+          const anatomy::FaceExpression e = anatomy::sample_expression(seed);
+          anatomy::write_subject(dir / "expression", anatomy::express_face(post, e));
+          write_bytes_atomic(dir / "expression" / "expression.json", e.to_json().dump(2));
+        }
+        if (po->ct) {
+          for (int state = 0; state < 2; ++state) {
+            const anatomy::Subject& s = state == 0 ? pre_scan : post_scan;
+            std::vector<Eigen::Vector3d> metal;
+            const auto structures = anatomy::subject_ct_structures(
+                s, {.metal_teeth = po->ct_metal, .seed = seed}, &metal);
+            anatomy::CtSynthesisOptions co;
+            co.seed = 2 * seed + static_cast<std::uint64_t>(state);
+            co.metal_centres_mm = metal;
+            co.threads = 1;
+            if (po->ct_voxel > 0) {
+              // Coarser voxels over LUCY's field of view (512 x 0.48 mm in-plane), slices >= 1 mm.
+              co.spacing_mm = {po->ct_voxel, po->ct_voxel, std::max(1.0, po->ct_voxel)};
+              const int n = static_cast<int>(std::ceil(512 * 0.48 / po->ct_voxel));
+              co.dims = {n, n, 0};
+            }
+            const anatomy::SyntheticCt ct = anatomy::synthesize_ct(structures, co);
+            const fs::path sd = dir / (state == 0 ? "pre" : "post");
+            io::write_volume(sd / "ct.nii.gz", ct.hu);
+            io::write_volume(sd / "labels.nii.gz", ct.labels);
+            if (po->ct_dicom)
+              volume::write_dicom_series(
+                  sd / "ct_dicom", ct.hu,
+                  {.series_description = fmt::format("sculptor synthetic CT, seed {} {}", seed,
+                                                     state == 0 ? "pre" : "post")});
+          }
+        }
+        nlohmann::json j = plan.to_json();
+        j["seed"] = seed;
+        j["skeletal_class"] = anatomy::to_string(before.skeletal_class);
+        j["overjet_pre_mm"] = before.overjet_mm;
+        write_bytes_atomic(dir / "plan.json", j.dump(2));  // last: marks the subject complete
+      }
     };
     // The first subject alone, then the request is checked against the free disk: its folder's
     // size times the subjects still to make must fit (refused up front, not when the disk is full).
     ProgressTask progress("synth population", po->subjects);
     make_subject(0);
     progress.advance();
-    // Complete subjects counted from the folder's listing (not a lookup per index: --subjects may be huge).
+    // Complete subjects counted from the folder's listing (not a lookup per index: --subjects may
+    // be huge).
     std::int64_t missing = po->subjects - 1;
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(po->out, ec)) {
@@ -201,7 +207,8 @@ Run add_synth(CLI::App& app) {
           fs::exists(e.path() / "plan.json"))
         --missing;
     }
-    check_output_fits("synth population", po->out, folder_bytes(subject_dir(0)), missing, "subject");
+    check_output_fits("synth population", po->out, folder_bytes(subject_dir(0)), missing,
+                      "subject");
     std::atomic<int> done{1};
     std::exception_ptr error;
     std::mutex error_mutex;

@@ -79,13 +79,16 @@ std::uint64_t size_or_zero(const fs::path& p) {
 
 }  // namespace
 
-std::string curl_version_text() { return curl_version(); }
+std::string curl_version_text() {
+  return curl_version();
+}
 
 std::string download_file(const std::string& url, const fs::path& dest, const DownloadOptions& o) {
   global_init();
   std::error_code ec;
   if (dest.has_parent_path()) fs::create_directories(dest.parent_path(), ec);
-  SCULPTOR_CHECK(!ec, IoError, "{}: cannot create the folder: {}", dest.parent_path().string(), ec.message());
+  SCULPTOR_CHECK(!ec, IoError, "{}: cannot create the folder: {}", dest.parent_path().string(),
+                 ec.message());
   fs::path part = dest;
   part += ".part";
   for (int attempt = 0; attempt < 2; ++attempt) {
@@ -94,7 +97,8 @@ std::string download_file(const std::string& url, const fs::path& dest, const Do
     t.offset = size_or_zero(part);
     t.file = std::fopen(part.c_str(), t.offset > 0 ? "ab" : "wb");
     SCULPTOR_CHECK(t.file != nullptr, IoError, "{}: cannot open for writing", part.string());
-    const std::unique_ptr<CURL, decltype(&curl_easy_cleanup)> curl(curl_easy_init(), &curl_easy_cleanup);
+    const std::unique_ptr<CURL, decltype(&curl_easy_cleanup)> curl(curl_easy_init(),
+                                                                   &curl_easy_cleanup);
     SCULPTOR_CHECK(curl != nullptr, IoError, "{}: libcurl could not start", url);
     t.curl = curl.get();
     char error[CURL_ERROR_SIZE] = {0};
@@ -104,7 +108,8 @@ std::string download_file(const std::string& url, const fs::path& dest, const Do
     curl_easy_setopt(t.curl, CURLOPT_MAXREDIRS, 10L);
     curl_easy_setopt(t.curl, CURLOPT_FAILONERROR, 1L);
     curl_easy_setopt(t.curl, CURLOPT_ERRORBUFFER, error);
-    curl_easy_setopt(t.curl, CURLOPT_USERAGENT, "sculptor (https://github.com/sculptor2022/sculptor assets)");
+    curl_easy_setopt(t.curl, CURLOPT_USERAGENT,
+                     "sculptor (https://github.com/sculptor2022/sculptor assets)");
     curl_easy_setopt(t.curl, CURLOPT_CONNECTTIMEOUT, o.connect_timeout_s);
     curl_easy_setopt(t.curl, CURLOPT_LOW_SPEED_LIMIT, 1L);
     curl_easy_setopt(t.curl, CURLOPT_LOW_SPEED_TIME, o.stall_timeout_s);
@@ -133,11 +138,12 @@ std::string download_file(const std::string& url, const fs::path& dest, const Do
       const std::string why = error[0] ? error : curl_easy_strerror(rc);
       const std::uint64_t kept = size_or_zero(part);
       if (code >= 400 || kept == 0) fs::remove(part, ec);
-      throw IoError(fmt::format("download {}: {}{}{}", url, why, code > 0 ? fmt::format(" (HTTP {})", code) : "",
-                                code < 400 && kept > 0
-                                    ? fmt::format("; {} bytes kept in {}: run the same command again to resume",
-                                                  kept, part.string())
-                                    : ""));
+      throw IoError(fmt::format(
+          "download {}: {}{}{}", url, why, code > 0 ? fmt::format(" (HTTP {})", code) : "",
+          code < 400 && kept > 0
+              ? fmt::format("; {} bytes kept in {}: run the same command again to resume", kept,
+                            part.string())
+              : ""));
     }
     SCULPTOR_CHECK(closed, IoError, "{}: write failed (disk full?)", part.string());
     const std::string got = sha256_of_file(part);
@@ -145,14 +151,15 @@ std::string download_file(const std::string& url, const fs::path& dest, const Do
       fs::remove(part, ec);
       // A stale .part from another version of the file: once more from the start.
       if (t.offset > 0 && attempt == 0) {
-        spdlog::warn("download: {}: the continued file has SHA-256 {}, expected {}; starting over", url, got,
-                     o.sha256);
+        spdlog::warn("download: {}: the continued file has SHA-256 {}, expected {}; starting over",
+                     url, got, o.sha256);
         continue;
       }
-      throw IoError(fmt::format("download {}: SHA-256 {}, expected {} (the file is not the one this build "
-                                "knows; removed it). A changed upstream or a mirror: check it and pass "
-                                "--sha256 {}",
-                                url, got, o.sha256, got));
+      throw IoError(
+          fmt::format("download {}: SHA-256 {}, expected {} (the file is not the one this build "
+                      "knows; removed it). A changed upstream or a mirror: check it and pass "
+                      "--sha256 {}",
+                      url, got, o.sha256, got));
     }
     fs::rename(part, dest, ec);
     SCULPTOR_CHECK(!ec, IoError, "{}: cannot rename into place: {}", dest.string(), ec.message());

@@ -32,8 +32,8 @@ std::vector<float> obj_positions(const fs::path& path) {
         while (p < e && (*p == ' ' || *p == '\t')) ++p;
         float x = 0;
         const auto r = std::from_chars(p, e, x);
-        SCULPTOR_CHECK(r.ec == std::errc(), FormatError, "{}: vertex {}: cannot read coordinate {}", path.string(),
-                       v.size() / 3, c);
+        SCULPTOR_CHECK(r.ec == std::errc(), FormatError, "{}: vertex {}: cannot read coordinate {}",
+                       path.string(), v.size() / 3, c);
         v.push_back(x);
         p = r.ptr;
       }
@@ -49,8 +49,8 @@ io::NpyArray stack(const std::vector<fs::path>& files, std::size_t values) {
   all.reserve(files.size() * values);
   for (const fs::path& f : files) {
     const std::vector<float> v = obj_positions(f);
-    SCULPTOR_CHECK(v.size() == values, FormatError, "{}: {} vertices, the neutral mesh has {}", f.string(),
-                   v.size() / 3, values / 3);
+    SCULPTOR_CHECK(v.size() == values, FormatError, "{}: {} vertices, the neutral mesh has {}",
+                   f.string(), v.size() / 3, values / 3);
     all.insert(all.end(), v.begin(), v.end());
   }
   const auto V = static_cast<std::int64_t>(values / 3);
@@ -64,15 +64,19 @@ void pack_ict_facekit_shapes(const fs::path& dir, const fs::path& out) {
   const fs::path json_path = dir / "vertex_indices.json";
   std::vector<std::string> expressions;
   try {
-    expressions = nlohmann::json::parse(read_file_bytes(json_path)).at("expressions").get<std::vector<std::string>>();
+    expressions = nlohmann::json::parse(read_file_bytes(json_path))
+                      .at("expressions")
+                      .get<std::vector<std::string>>();
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(fmt::format("{}: 'expressions': {}", json_path.string(), e.what()));
   }
   std::vector<fs::path> identity, expression;
-  for (int i = 0; i < 100; ++i) identity.push_back(dir / "FaceXModel" / fmt::format("identity{:03d}.obj", i));
+  for (int i = 0; i < 100; ++i)
+    identity.push_back(dir / "FaceXModel" / fmt::format("identity{:03d}.obj", i));
   for (const std::string& e : expressions) expression.push_back(dir / "FaceXModel" / (e + ".obj"));
   io::NpzArchive npz;
-  npz["neutral"] = io::NpyArray::from<float>(neutral.data(), {static_cast<std::int64_t>(neutral.size() / 3), 3});
+  npz["neutral"] =
+      io::NpyArray::from<float>(neutral.data(), {static_cast<std::int64_t>(neutral.size() / 3), 3});
   npz["identity"] = stack(identity, neutral.size());
   npz["expression"] = stack(expression, neutral.size());
   io::write_npz(out, npz);

@@ -36,7 +36,8 @@ bool names_file(const std::string& path, const AssetFile& f) {
   const std::string tail = any ? f.source.substr(2) : f.source;
   if (path == tail || ends_with(path, "/" + tail)) return true;
   const std::string dest_name = fs::path(f.dest).filename().string();
-  return path == f.dest || ends_with(path, "/" + f.dest) || path == dest_name || ends_with(path, "/" + dest_name);
+  return path == f.dest || ends_with(path, "/" + f.dest) || path == dest_name ||
+         ends_with(path, "/" + dest_name);
 }
 
 void move_into_place(const fs::path& part, const fs::path& target) {
@@ -56,7 +57,8 @@ void copy_checked(const fs::path& from, const fs::path& target) {
   fs::create_directories(target.parent_path(), ec);
   const fs::path part = part_of(target);
   fs::copy_file(from, part, fs::copy_options::overwrite_existing, ec);
-  SCULPTOR_CHECK(!ec, IoError, "{} -> {}: cannot copy: {}", from.string(), part.string(), ec.message());
+  SCULPTOR_CHECK(!ec, IoError, "{} -> {}: cannot copy: {}", from.string(), part.string(),
+                 ec.message());
   move_into_place(part, target);
 }
 
@@ -73,9 +75,10 @@ class FolderSource : public Source {
  public:
   explicit FolderSource(fs::path root) : root_(std::move(root)) {
     std::error_code ec;
-    for (auto it = fs::recursive_directory_iterator(root_, ec); !ec && it != fs::recursive_directory_iterator();
-         it.increment(ec))
-      if (it->is_regular_file(ec)) files_.push_back(fs::relative(it->path(), root_, ec).generic_string());
+    for (auto it = fs::recursive_directory_iterator(root_, ec);
+         !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+      if (it->is_regular_file(ec))
+        files_.push_back(fs::relative(it->path(), root_, ec).generic_string());
     SCULPTOR_CHECK(!ec, IoError, "{}: cannot list: {}", root_.string(), ec.message());
   }
   bool get(const AssetFile& f, const fs::path& target) override {
@@ -108,7 +111,8 @@ class ZipSource : public Source {
     }
     const zip_int64_t n = zip_get_num_entries(zip_, 0);
     for (zip_int64_t i = 0; i < n; ++i)
-      if (const char* name = zip_get_name(zip_, static_cast<zip_uint64_t>(i), 0); name && !ends_with(name, "/"))
+      if (const char* name = zip_get_name(zip_, static_cast<zip_uint64_t>(i), 0);
+          name && !ends_with(name, "/"))
         entries_.emplace_back(name, i);
   }
   ~ZipSource() override {
@@ -125,12 +129,13 @@ class ZipSource : public Source {
     fs::create_directories(target.parent_path(), ec);
     const fs::path part = part_of(target);
     zip_file_t* zf = zip_fopen_index(zip_, static_cast<zip_uint64_t>(best->second), 0);
-    SCULPTOR_CHECK(zf != nullptr, IoError, "{}: cannot open member {}: {}", path_.string(), best->first,
-                   zip_strerror(zip_));
+    SCULPTOR_CHECK(zf != nullptr, IoError, "{}: cannot open member {}: {}", path_.string(),
+                   best->first, zip_strerror(zip_));
     std::ofstream out(part, std::ios::binary | std::ios::trunc);
     std::vector<char> buf(std::size_t{1} << 20);
     zip_int64_t got = 0;
-    while ((got = zip_fread(zf, buf.data(), buf.size())) > 0) out.write(buf.data(), static_cast<std::streamsize>(got));
+    while ((got = zip_fread(zf, buf.data(), buf.size())) > 0)
+      out.write(buf.data(), static_cast<std::streamsize>(got));
     zip_fclose(zf);
     out.close();
     SCULPTOR_CHECK(got == 0, IoError, "{}: member {} is damaged", path_.string(), best->first);
@@ -168,8 +173,8 @@ std::uint64_t size_of(const fs::path& p) {
 std::uint64_t folder_bytes(const fs::path& dir) {
   std::uint64_t n = 0;
   std::error_code ec;
-  for (auto it = fs::recursive_directory_iterator(dir, ec); !ec && it != fs::recursive_directory_iterator();
-       it.increment(ec))
+  for (auto it = fs::recursive_directory_iterator(dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
     if (it->is_regular_file(ec)) n += size_of(it->path());
   return n;
 }
@@ -206,14 +211,17 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
   const fs::path root = o.root.empty() ? assets_dir() : o.root;
   const fs::path final_dir = root / a.folder;
   std::error_code ec;
-  if (!o.force && fs::is_regular_file(final_dir / kManifest, ec)) return read_manifest(a, final_dir);
+  if (!o.force && fs::is_regular_file(final_dir / kManifest, ec))
+    return read_manifest(a, final_dir);
   const bool single = a.files.size() == 1;
-  SCULPTOR_CHECK(o.sha256.empty() || single, InvalidArgument,
-                 "--sha256 applies to an asset of one file; '{}' has {} (their hashes are built in)", a.name,
-                 a.files.size());
-  SCULPTOR_CHECK(o.sha256.empty() || (o.sha256.size() == 64 && o.sha256.find_first_not_of("0123456789abcdef") ==
-                                                                  std::string::npos),
-                 InvalidArgument, "--sha256 '{}': expected 64 lower-case hex digits", o.sha256);
+  SCULPTOR_CHECK(
+      o.sha256.empty() || single, InvalidArgument,
+      "--sha256 applies to an asset of one file; '{}' has {} (their hashes are built in)", a.name,
+      a.files.size());
+  SCULPTOR_CHECK(
+      o.sha256.empty() || (o.sha256.size() == 64 &&
+                           o.sha256.find_first_not_of("0123456789abcdef") == std::string::npos),
+      InvalidArgument, "--sha256 '{}': expected 64 lower-case hex digits", o.sha256);
 
   const fs::path work = root / ".partial" / a.name, tree = work / "tree";
   fs::create_directories(tree, ec);
@@ -230,15 +238,17 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
   std::unique_ptr<Source> source;
   std::string base_url = a.base_url;
   if (!o.from.empty()) {
-    SCULPTOR_CHECK(fs::exists(o.from, ec), IoError, "--from {}: no such file or folder", o.from.string());
+    SCULPTOR_CHECK(fs::exists(o.from, ec), IoError, "--from {}: no such file or folder",
+                   o.from.string());
     if (fs::is_directory(o.from, ec)) {
       source = std::make_unique<FolderSource>(o.from);
     } else if (lower_extension(o.from) == "zip") {
       source = std::make_unique<ZipSource>(o.from);
     } else {
-      SCULPTOR_CHECK(single, InvalidArgument,
-                     "--from {}: '{}' has {} files; give the downloaded folder or .zip instead of one file",
-                     o.from.string(), a.name, a.files.size());
+      SCULPTOR_CHECK(
+          single, InvalidArgument,
+          "--from {}: '{}' has {} files; give the downloaded folder or .zip instead of one file",
+          o.from.string(), a.name, a.files.size());
       source = std::make_unique<FileSource>(o.from);
     }
     report.source = fs::absolute(o.from).string();
@@ -295,8 +305,9 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
         }
       }
       if (!got) {
-        SCULPTOR_CHECK(f->optional, IoError, "{}: {} holds no {} (looked for '{}' and '{}')", a.name,
-                       source ? source->describe() : report.source, f->dest, f->source, f->dest);
+        SCULPTOR_CHECK(f->optional, IoError, "{}: {} holds no {} (looked for '{}' and '{}')",
+                       a.name, source ? source->describe() : report.source, f->dest, f->source,
+                       f->dest);
         report.skipped.push_back(f->dest);
         progress.advance();
         continue;
@@ -305,11 +316,12 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
     const std::string sha = sha256_of_file(target);
     if (!expected.empty() && sha != expected) {
       fs::remove(target, ec);
-      throw IoError(fmt::format("{}: {} has SHA-256 {}, expected {}: not the file this build knows (removed it "
-                                "from {}){}",
-                                a.name, f->dest, sha, expected, tree.string(),
-                                single ? fmt::format("; if it is a newer release you trust, pass --sha256 {}", sha)
-                                       : ""));
+      throw IoError(fmt::format(
+          "{}: {} has SHA-256 {}, expected {}: not the file this build knows (removed it "
+          "from {}){}",
+          a.name, f->dest, sha, expected, tree.string(),
+          single ? fmt::format("; if it is a newer release you trust, pass --sha256 {}", sha)
+                 : ""));
     }
     if (!f->pack_input) report.files.push_back({f->dest, sha, size_of(target), !expected.empty()});
     progress.advance();
@@ -325,11 +337,17 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
     report.files.push_back({kIctShapesFile, sha256_of_file(npz), size_of(npz), false});
   }
 
-  nlohmann::json m = {{"name", a.name},       {"title", a.title},        {"licence", a.licence},
-                      {"homepage", a.homepage}, {"source", report.source}, {"installed_utc", utc_now()},
-                      {"files", nlohmann::json::array()}, {"skipped", report.skipped}};
+  nlohmann::json m = {{"name", a.name},
+                      {"title", a.title},
+                      {"licence", a.licence},
+                      {"homepage", a.homepage},
+                      {"source", report.source},
+                      {"installed_utc", utc_now()},
+                      {"files", nlohmann::json::array()},
+                      {"skipped", report.skipped}};
   for (const InstalledFile& f : report.files)
-    m["files"].push_back({{"path", f.path}, {"sha256", f.sha256}, {"bytes", f.bytes}, {"pinned", f.pinned}});
+    m["files"].push_back(
+        {{"path", f.path}, {"sha256", f.sha256}, {"bytes", f.bytes}, {"pinned", f.pinned}});
   write_bytes_atomic(tree / kManifest, m.dump(2));
 
   // Into place: the old folder aside, the new one in, the old one removed.
@@ -338,11 +356,12 @@ InstallReport fetch_asset(const Asset& a, const FetchOptions& o) {
   fs::remove_all(old, ec);
   if (fs::exists(final_dir, ec)) {
     fs::rename(final_dir, old, ec);
-    SCULPTOR_CHECK(!ec, IoError, "{}: cannot move the old install aside: {}", final_dir.string(), ec.message());
+    SCULPTOR_CHECK(!ec, IoError, "{}: cannot move the old install aside: {}", final_dir.string(),
+                   ec.message());
   }
   fs::rename(tree, final_dir, ec);
-  SCULPTOR_CHECK(!ec, IoError, "{} -> {}: cannot move into place: {}", tree.string(), final_dir.string(),
-                 ec.message());
+  SCULPTOR_CHECK(!ec, IoError, "{} -> {}: cannot move into place: {}", tree.string(),
+                 final_dir.string(), ec.message());
   fs::remove_all(old, ec);
   fs::remove_all(work, ec);
   return report;

@@ -5,8 +5,12 @@ namespace {
 std::atomic<ProgressSink*> g_sink{nullptr};
 }
 
-void set_progress_sink(ProgressSink* sink) { g_sink.store(sink); }
-ProgressSink* progress_sink() { return g_sink.load(); }
+void set_progress_sink(ProgressSink* sink) {
+  g_sink.store(sink);
+}
+ProgressSink* progress_sink() {
+  return g_sink.load();
+}
 
 ProgressTask::ProgressTask(const std::string& task, std::int64_t total) : sink_(progress_sink()) {
   if (sink_) sink_->begin(task, total);

@@ -1,6 +1,8 @@
 // Fetching assets from a local HTTP server (cpp-httplib on 127.0.0.1, a free port; no network):
 // a checked download, a refused checksum, an interrupted download resumed with a Range request,
 // installs from a folder and from a zip, ICT-FaceKit's pack step.
+#include "sculptor/assets/assets.hpp"
+
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <unistd.h>
@@ -14,7 +16,6 @@
 #include <thread>
 
 #include "../../src/assets/ict_pack.hpp"
-#include "sculptor/assets/assets.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
 #include "sculptor/io/npz.hpp"
@@ -57,7 +58,8 @@ class Server {
         // Announces the whole length, sends half, then drops the connection.
         res.set_content_provider(size, "application/octet-stream",
                                  [half](std::size_t offset, std::size_t, httplib::DataSink& sink) {
-                                   if (offset < half.size()) sink.write(half.data() + offset, half.size() - offset);
+                                   if (offset < half.size())
+                                     sink.write(half.data() + offset, half.size() - offset);
                                    return offset < half.size();
                                  });
         return;
@@ -77,7 +79,9 @@ class Server {
     files_[path] = bytes;
     cut_[path] = cut_first;
   }
-  std::string url(const std::string& path = "") const { return fmt::format("http://127.0.0.1:{}/{}", port_, path); }
+  std::string url(const std::string& path = "") const {
+    return fmt::format("http://127.0.0.1:{}/{}", port_, path);
+  }
   std::vector<std::string> ranges() {
     std::lock_guard<std::mutex> lock(mutex_);
     return ranges_;
@@ -97,7 +101,8 @@ class Assets : public ::testing::Test {
  protected:
   void SetUp() override {
     root_ = fs::temp_directory_path() /
-            fmt::format("sculptor_assets_{}_{}", getpid(), ::testing::UnitTest::GetInstance()->current_test_info()->name());
+            fmt::format("sculptor_assets_{}_{}", getpid(),
+                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_);
   }
@@ -173,11 +178,14 @@ TEST_F(Assets, RefusesAFileWhoseChecksumDiffers) {
   } catch (const IoError& e) {
     const std::string m = e.what();
     EXPECT_NE(m.find("SHA-256"), std::string::npos) << m;
-    EXPECT_NE(m.find("43b0773ef04c20afd12789d68c492115d6ffe11038d600eb9b989a4af4c91f00"), std::string::npos) << m;
+    EXPECT_NE(m.find("43b0773ef04c20afd12789d68c492115d6ffe11038d600eb9b989a4af4c91f00"),
+              std::string::npos)
+        << m;
     EXPECT_NE(m.find("--sha256"), std::string::npos) << m;
   }
   EXPECT_FALSE(fs::exists(root_ / "cache" / "official"));  // nothing installed
-  EXPECT_FALSE(fs::exists(root_ / "cache" / ".partial" / "official" / "tree" / "paradict.npy.part"));
+  EXPECT_FALSE(
+      fs::exists(root_ / "cache" / ".partial" / "official" / "tree" / "paradict.npy.part"));
 }
 
 TEST_F(Assets, OneFileAssetTakesAnotherUrlAndHash) {
@@ -264,7 +272,8 @@ TEST_F(Assets, InstallsFromADownloadedFolder) {
   fs::create_directories(root_ / "dl" / "repo-main" / "deep" / "er");
   write_bytes_atomic(root_ / "dl" / "repo-main" / "dir" / "a.bin", a);
   write_bytes_atomic(root_ / "dl" / "repo-main" / "deep" / "er" / "b.txt", b);
-  const Asset asset = two_file_asset("http://127.0.0.1:1/unused/", sha_of(a, root_ / "x"), sha_of(b, root_ / "y"));
+  const Asset asset =
+      two_file_asset("http://127.0.0.1:1/unused/", sha_of(a, root_ / "x"), sha_of(b, root_ / "y"));
   FetchOptions o = options();
   o.from = root_ / "dl";
   const InstallReport r = fetch_asset(asset, o);
@@ -274,7 +283,8 @@ TEST_F(Assets, InstallsFromADownloadedFolder) {
   write_bytes_atomic(root_ / "dl" / "repo-main" / "dir" / "a.bin", "changed");
   o.force = true;
   EXPECT_THROW(fetch_asset(asset, o), IoError);
-  EXPECT_EQ(read_file_bytes(root_ / "cache" / "nested" / "fixture" / "a.bin"), a);  // the old install stays
+  EXPECT_EQ(read_file_bytes(root_ / "cache" / "nested" / "fixture" / "a.bin"),
+            a);  // the old install stays
 }
 
 TEST_F(Assets, InstallsFromADownloadedZip) {
@@ -284,10 +294,13 @@ TEST_F(Assets, InstallsFromADownloadedZip) {
   zip_t* z = zip_open(zip.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &err);
   ASSERT_NE(z, nullptr);
   zip_add_dir(z, "repo-HEAD/");
-  zip_file_add(z, "repo-HEAD/dir/a.bin", zip_source_buffer(z, a.data(), a.size(), 0), ZIP_FL_OVERWRITE);
-  zip_file_add(z, "repo-HEAD/x/y/b.txt", zip_source_buffer(z, b.data(), b.size(), 0), ZIP_FL_OVERWRITE);
+  zip_file_add(z, "repo-HEAD/dir/a.bin", zip_source_buffer(z, a.data(), a.size(), 0),
+               ZIP_FL_OVERWRITE);
+  zip_file_add(z, "repo-HEAD/x/y/b.txt", zip_source_buffer(z, b.data(), b.size(), 0),
+               ZIP_FL_OVERWRITE);
   ASSERT_EQ(zip_close(z), 0);
-  const Asset asset = two_file_asset("http://127.0.0.1:1/unused/", sha_of(a, root_ / "x"), sha_of(b, root_ / "y"));
+  const Asset asset =
+      two_file_asset("http://127.0.0.1:1/unused/", sha_of(a, root_ / "x"), sha_of(b, root_ / "y"));
   FetchOptions o = options();
   o.from = zip;
   fetch_asset(asset, o);
@@ -324,7 +337,8 @@ TEST_F(Assets, ListShowsWhatIsInstalled) {
 void write_obj(const fs::path& p, const std::vector<float>& v) {
   std::ofstream out(p);
   out << "# fixture\nmtllib x.mtl\n";
-  for (std::size_t i = 0; i < v.size(); i += 3) out << "v " << v[i] << " " << v[i + 1] << " " << v[i + 2] << "\n";
+  for (std::size_t i = 0; i < v.size(); i += 3)
+    out << "v " << v[i] << " " << v[i + 1] << " " << v[i + 2] << "\n";
   out << "vt 0 0\nf 1/1 2/1 3/1 4/1\n";
 }
 
@@ -352,7 +366,7 @@ TEST_F(Assets, PacksIctFaceKitObjFilesIntoTheShapesNpz) {
   const std::vector<float> id = npz.at("identity").to_vector<float>("identity");
   EXPECT_EQ(id[57 * 12], 57.0f);
   const std::vector<float> ex = npz.at("expression").to_vector<float>("expression");
-  EXPECT_EQ(ex[11], -2.0f);       // jawOpen first, as vertex_indices.json orders them
+  EXPECT_EQ(ex[11], -2.0f);  // jawOpen first, as vertex_indices.json orders them
   EXPECT_EQ(ex[12 + 11], 3.0f);
   // A vertex count that differs, and a Git LFS pointer instead of a mesh, are named.
   write_obj(dir / "FaceXModel" / "identity042.obj", {0, 0, 0});
@@ -360,10 +374,12 @@ TEST_F(Assets, PacksIctFaceKitObjFilesIntoTheShapesNpz) {
     pack_ict_facekit_shapes(dir, dir / "x.npz");
     FAIL();
   } catch (const FormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("identity042.obj: 1 vertices, the neutral mesh has 4"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("identity042.obj: 1 vertices, the neutral mesh has 4"),
+              std::string::npos)
         << e.what();
   }
-  std::ofstream(dir / "FaceXModel" / "identity042.obj") << "version https://git-lfs.github.com/spec/v1\noid sha256:00\n";
+  std::ofstream(dir / "FaceXModel" / "identity042.obj")
+      << "version https://git-lfs.github.com/spec/v1\noid sha256:00\n";
   try {
     pack_ict_facekit_shapes(dir, dir / "x.npz");
     FAIL();
@@ -378,7 +394,8 @@ TEST_F(Assets, IctFromTheSharedDataFolderNeedsNoObjFiles) {
   FetchOptions o = options();
   o.from = shared;
   const InstallReport r = fetch_asset(find_asset("ict-facekit"), o);
-  EXPECT_EQ(r.files.size(), 4u);  // the neutral mesh, vertex_indices.json, LICENSE (checked) + the npz
+  EXPECT_EQ(r.files.size(),
+            4u);  // the neutral mesh, vertex_indices.json, LICENSE (checked) + the npz
   int pinned = 0;
   for (const auto& f : r.files) pinned += f.pinned;
   EXPECT_EQ(pinned, 3);

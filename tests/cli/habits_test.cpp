@@ -1,16 +1,16 @@
 // `sculptor assets` end to end (an offline install, `--model official` after it) and the
 // habits: --version, bash completion, --json on stdout, requests refused before writing, the
 // progress display.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
-#include <functional>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "../../cli/progress_bar.hpp"
@@ -24,7 +24,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // stdout only (logs go to stderr).
-std::string run_stdout(const std::string& args, int* exit_code = nullptr, const std::string& env = "") {
+std::string run_stdout(const std::string& args, int* exit_code = nullptr,
+                       const std::string& env = "") {
   const std::string cmd = env + std::string(SCULPTOR_BIN) + " " + args + " 2>/dev/null";
   std::string out;
   FILE* pipe = popen(cmd.c_str(), "r");
@@ -75,7 +76,8 @@ TEST_F(Habits, VersionNamesTheBuildAndTheLibraries) {
   EXPECT_NE(r.output.find("sculptor 0."), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("git "), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("build"), std::string::npos) << r.output;
-  for (const char* lib : {"Eigen", "ITK", "VTK", "CLI11", "fmt", "spdlog", "tinygltf", "libzip", "OpenSSL", "libcurl"})
+  for (const char* lib : {"Eigen", "ITK", "VTK", "CLI11", "fmt", "spdlog", "tinygltf", "libzip",
+                          "OpenSSL", "libcurl"})
     EXPECT_NE(r.output.find(lib), std::string::npos) << lib << "\n" << r.output;
 }
 
@@ -86,8 +88,9 @@ TEST_F(Habits, BashCompletionCompletesSubcommandsAndOptions) {
   ASSERT_EQ(rc, 0);
   auto complete = [&](const std::string& words, int cword) {
     const std::string cmd = fmt::format(
-        "bash -c 'source {}; COMP_WORDS=({}); COMP_CWORD={}; _sculptor; echo \"${{COMPREPLY[@]}}\"' 2>&1", script,
-        words, cword);
+        "bash -c 'source {}; COMP_WORDS=({}); COMP_CWORD={}; _sculptor; echo "
+        "\"${{COMPREPLY[@]}}\"' 2>&1",
+        script, words, cword);
     std::string out;
     FILE* p = popen(cmd.c_str(), "r");
     std::array<char, 4096> buf{};
@@ -101,7 +104,8 @@ TEST_F(Habits, BashCompletionCompletesSubcommandsAndOptions) {
   const std::string opts = complete("sculptor synth population --sub", 3);
   EXPECT_NE(opts.find("--subjects"), std::string::npos) << opts;
   EXPECT_NE(complete("sculptor assets fetch --fr", 3).find("--from"), std::string::npos);
-  EXPECT_EQ(complete("sculptor generate --sub", 2).find("--subjects"), std::string::npos);  // not generate's
+  EXPECT_EQ(complete("sculptor generate --sub", 2).find("--subjects"),
+            std::string::npos);  // not generate's
 }
 
 TEST_F(Habits, ModelOfficialBeforeInstallSaysHowToFetchIt) {
@@ -112,9 +116,11 @@ TEST_F(Habits, ModelOfficialBeforeInstallSaysHowToFetchIt) {
 
 TEST_F(Habits, OfficialModelInstalledFromAFileIsUsedByModelOfficial) {
   const std::string npy = path("paradict.npy");
-  const std::string make = fmt::format("{} {}/tests/reference/make_official_model.py {} --size small > /dev/null 2>&1",
-                                       SCULPTOR_PYTHON, SCULPTOR_SOURCE_DIR, npy);
-  if (std::system(make.c_str()) != 0 || !fs::exists(npy)) GTEST_SKIP() << "no numpy in " << SCULPTOR_PYTHON;
+  const std::string make =
+      fmt::format("{} {}/tests/reference/make_official_model.py {} --size small > /dev/null 2>&1",
+                  SCULPTOR_PYTHON, SCULPTOR_SOURCE_DIR, npy);
+  if (std::system(make.c_str()) != 0 || !fs::exists(npy))
+    GTEST_SKIP() << "no numpy in " << SCULPTOR_PYTHON;
   // The fixture is not the release: its checksum is refused, and accepted when given.
   test::RunResult r = run_env(env(), "assets fetch official --from " + npy);
   EXPECT_EQ(r.exit_code, 1) << r.output;
@@ -125,7 +131,8 @@ TEST_F(Habits, OfficialModelInstalledFromAFileIsUsedByModelOfficial) {
   const fs::path installed = dir_ / "cache" / "assets" / "official" / "paradict.npy";
   EXPECT_TRUE(fs::is_regular_file(installed));
   // Also through a URL (libcurl's file://): already installed, then --force.
-  r = run_env(env(), fmt::format("assets fetch official --url file://{} --sha256 {} --force --json", npy, sha));
+  r = run_env(env(), fmt::format("assets fetch official --url file://{} --sha256 {} --force --json",
+                                 npy, sha));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   int rc = -1;
   const std::string out = run_stdout("info official --json", &rc, env());
@@ -133,7 +140,8 @@ TEST_F(Habits, OfficialModelInstalledFromAFileIsUsedByModelOfficial) {
   const nlohmann::json j = nlohmann::json::parse(out);
   EXPECT_EQ(j["file"].get<std::string>(), installed.string());
   EXPECT_GT(j["n_vertices"].get<int>(), 0) << out;
-  r = run_env(env(), fmt::format("generate --model official --count 2 -o {}", path("official_heads")));
+  r = run_env(env(),
+              fmt::format("generate --model official --count 2 -o {}", path("official_heads")));
   EXPECT_EQ(r.exit_code, 0) << r.output;
   EXPECT_TRUE(fs::is_directory(dir_ / "official_heads" / "head_001"));
   r = run_env(env(), "assets list --json");
@@ -142,8 +150,8 @@ TEST_F(Habits, OfficialModelInstalledFromAFileIsUsedByModelOfficial) {
 }
 
 TEST_F(Habits, GenerateRefusesACountTheDiskCannotHold) {
-  const test::RunResult r = run(fmt::format("generate --model {} --count 100000000 -o {}", path("model.npz"),
-                                            path("huge")));
+  const test::RunResult r = run(
+      fmt::format("generate --model {} --count 100000000 -o {}", path("model.npz"), path("huge")));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("free"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("would fit"), std::string::npos) << r.output;
@@ -152,19 +160,22 @@ TEST_F(Habits, GenerateRefusesACountTheDiskCannotHold) {
 }
 
 TEST_F(Habits, SynthPopulationRefusesACountTheDiskCannotHold) {
-  const test::RunResult r =
-      run(fmt::format("synth population --subjects 100000000 --resolution coarse -o {}", path("lucy")));
+  const test::RunResult r = run(
+      fmt::format("synth population --subjects 100000000 --resolution coarse -o {}", path("lucy")));
   EXPECT_EQ(r.exit_code, 1) << r.output;
-  EXPECT_NE(r.output.find("synth population: 99999999 more subjects"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("synth population: 99999999 more subjects"), std::string::npos)
+      << r.output;
   EXPECT_FALSE(fs::exists(dir_ / "lucy" / "subject_001"));
 }
 
 TEST_F(Habits, GenerateInChunksGivesTheSameHeadsAsBefore) {
   // 70 heads cross one chunk boundary (64); head 66 must match a run that asks for 67.
-  ASSERT_EQ(run(fmt::format("generate --model {} --count 70 --seed 5 -o {} -q", path("model.npz"), path("g70")))
+  ASSERT_EQ(run(fmt::format("generate --model {} --count 70 --seed 5 -o {} -q", path("model.npz"),
+                            path("g70")))
                 .exit_code,
             0);
-  ASSERT_EQ(run(fmt::format("generate --model {} --count 67 --seed 5 -o {} -q", path("model.npz"), path("g67")))
+  ASSERT_EQ(run(fmt::format("generate --model {} --count 67 --seed 5 -o {} -q", path("model.npz"),
+                            path("g67")))
                 .exit_code,
             0);
   EXPECT_EQ(read_file_bytes(dir_ / "g70" / "head_066" / "params.json"),
@@ -173,11 +184,15 @@ TEST_F(Habits, GenerateInChunksGivesTheSameHeadsAsBefore) {
 }
 
 TEST_F(Habits, JsonOnStdoutIsParseable) {
-  ASSERT_EQ(run(fmt::format("generate --model {} --seed 3 -o {} -q", path("model.npz"), path("fitme"))).exit_code, 0);
+  ASSERT_EQ(
+      run(fmt::format("generate --model {} --seed 3 -o {} -q", path("model.npz"), path("fitme")))
+          .exit_code,
+      0);
   int rc = -1;
-  const std::string out = run_stdout(fmt::format("fit {} --model {} -o {} --json", path("fitme/head_000"),
-                                                 path("model.npz"), path("fit_params.json")),
-                                     &rc);
+  const std::string out =
+      run_stdout(fmt::format("fit {} --model {} -o {} --json", path("fitme/head_000"),
+                             path("model.npz"), path("fit_params.json")),
+                 &rc);
   ASSERT_EQ(rc, 0) << out;
   const nlohmann::json j = nlohmann::json::parse(out);
   EXPECT_TRUE(j.contains("params") && j.contains("report")) << out;
@@ -185,8 +200,8 @@ TEST_F(Habits, JsonOnStdoutIsParseable) {
 }
 
 TEST_F(Habits, QuietPrintsNothing) {
-  const test::RunResult r =
-      run(fmt::format("generate --model {} --count 3 -o {} --quiet", path("model.npz"), path("quiet")));
+  const test::RunResult r = run(
+      fmt::format("generate --model {} --count 3 -o {} --quiet", path("model.npz"), path("quiet")));
   EXPECT_EQ(r.exit_code, 0);
   EXPECT_EQ(r.output, "");
 }

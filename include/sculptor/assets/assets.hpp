@@ -16,11 +16,11 @@
 namespace sculptor::assets {
 
 struct AssetFile {
-  std::string dest;    // path inside the asset's folder
+  std::string dest;  // path inside the asset's folder
   // Per-file assets: the path appended to Asset::base_url. Archive assets: the member's path
   // inside the archive below its top folder, or "*/tail" for any member ending in "/tail".
   std::string source;
-  std::string sha256;  // expected, lower-case hex; empty: not known to this build (recorded)
+  std::string sha256;       // expected, lower-case hex; empty: not known to this build (recorded)
   bool optional = false;    // missing upstream: skipped with a note
   bool pack_input = false;  // read by the asset's pack step, then removed (ICT's 153 OBJs)
 };
@@ -94,7 +94,7 @@ InstallReport fetch_asset(const Asset& asset, const FetchOptions& options = {});
 struct AssetStatus {
   const Asset* asset = nullptr;
   std::filesystem::path folder;
-  bool installed = false;     // its manifest.json is there
+  bool installed = false;      // its manifest.json is there
   std::string installed_from;  // the manifest's source
   std::uint64_t bytes = 0;
 };
