@@ -33,6 +33,11 @@ Run add_predict_surgery(CLI::App& app);
 Run add_lipo(CLI::App& app);
 Run add_view(CLI::App& app);
 Run add_export_rig(CLI::App& app);
+Run add_assets(CLI::App& app);
+Run add_completion(CLI::App& app);
+
+// version.cpp: `sculptor --version`.
+std::string version_text();
 
 // ct_series.cpp: `sculptor ct series`, and report.json's DICOM facts (empty for other formats).
 Run add_ct_series(CLI::App& ct);

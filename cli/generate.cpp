@@ -4,11 +4,13 @@
 #include <random>
 
 #include "commands.hpp"
+#include "disk_space.hpp"
 #include "model_arg.hpp"
 #include "pictures.hpp"
 #include "sculptor/applications.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/file.hpp"
+#include "sculptor/core/progress.hpp"
 #include "sculptor/io/landmarks_io.hpp"
 #include "sculptor/learning/appearance.hpp"
 #include "sculptor/model/evaluate.hpp"
@@ -96,9 +98,7 @@ Run add_generate(CLI::App& app) {
     g.jaw_open_max_deg = o->jaw_open_max_deg;
     if (!o->jaw_trans.empty()) g.jaw_trans = Eigen::Vector3f(o->jaw_trans[0], o->jaw_trans[1], o->jaw_trans[2]);
     g.jaw_trans_sd_mm = o->jaw_trans_sd;
-    const std::vector<ModelParams> params = generate_params(model, g, o->seed, o->count);
-    ForwardBatch out;
-    ModelEvaluator(model).evaluate(params, out);
+    g.validate(model);
     if (o->appearance_seed && format_opt->count() == 0) o->format = "obj";
     SCULPTOR_CHECK(!o->appearance_seed || o->format == "obj" || o->format == "glb",
                    InvalidArgument,
@@ -111,14 +111,14 @@ Run add_generate(CLI::App& app) {
     std::mt19937_64 appearance_rng(o->appearance_seed.value_or(0));
     std::normal_distribution<float> appearance_normal(0.0f, static_cast<float>(o->appearance_sd));
     const io::MeshFormat format = io::mesh_format_from_name(o->format);
-    for (int b = 0; b < o->count; ++b) {
-      const std::filesystem::path dir =
-          std::filesystem::path(o->out) / fmt::format("head_{:03d}", b);
+    const ModelEvaluator evaluator(model);
+    auto write_head = [&](const std::filesystem::path& dir, const ModelParams& params, const float* vertices,
+                          std::mt19937_64& arng) {
       std::string texture_png;
       nlohmann::json appearance;
       if (o->appearance_seed) {
         const Eigen::VectorXf alpha = Eigen::VectorXf::NullaryExpr(model.num_appearance(), [&] {
-          return o->appearance_sd > 0 ? appearance_normal(appearance_rng) : 0.0f;
+          return o->appearance_sd > 0 ? appearance_normal(arng) : 0.0f;
         });
         texture_png = encode_png(learning::to_image(learning::appearance_texture(model, alpha)));
         appearance = {{"appearance", std::vector<float>(alpha.data(), alpha.data() + alpha.size())},
@@ -128,35 +128,61 @@ Run add_generate(CLI::App& app) {
       if (format == io::MeshFormat::Glb && !o->static_glb) {
         RigExportOptions rig;
         rig.face_texture_png = texture_png;
-        write_rigged_glb(dir / "head.glb", model, params[static_cast<std::size_t>(b)], rig);
+        write_rigged_glb(dir / "head.glb", model, params, rig);
       } else {
-        write_part_meshes(dir, model, out.vertices.row(b).data(), format, texture_png);
+        write_part_meshes(dir, model, vertices, format, texture_png);
       }
-      write_bytes_atomic(dir / "params.json",
-                         params_to_json(params[static_cast<std::size_t>(b)]).dump(2));
+      write_bytes_atomic(dir / "params.json", params_to_json(params).dump(2));
       // Beside params.json (which `sculptor forward` reads and which holds geometry only).
       if (!appearance.is_null()) write_bytes_atomic(dir / "appearance.json", appearance.dump(2));
       io::LandmarkSet lm;
-      const Eigen::Map<const VerticesF> V(out.vertices.row(b).data(), model.num_vertices(), 3);
-      for (const LandmarkGroup& g : model.landmarks) {
-        if (g.name != "skeletal" && g.name != "facial") continue;
-        for (Eigen::Index i = 0; i < g.vertices.rows(); ++i) {
+      const Eigen::Map<const VerticesF> V(vertices, model.num_vertices(), 3);
+      for (const LandmarkGroup& lg : model.landmarks) {
+        if (lg.name != "skeletal" && lg.name != "facial") continue;
+        for (Eigen::Index i = 0; i < lg.vertices.rows(); ++i) {
           Eigen::RowVector3d p = Eigen::RowVector3d::Zero();
-          for (int c = 0; c < 3; ++c) p += g.weights(i, c) * V.row(g.vertices(i, c)).cast<double>();
-          lm.names.push_back(g.names[static_cast<std::size_t>(i)]);
+          for (int c = 0; c < 3; ++c) p += lg.weights(i, c) * V.row(lg.vertices(i, c)).cast<double>();
+          lm.names.push_back(lg.names[static_cast<std::size_t>(i)]);
           lm.points.conservativeResize(lm.points.rows() + 1, 3);
           lm.points.bottomRows(1) = p;
         }
       }
       if (!lm.names.empty()) io::write_landmarks(dir / "landmarks.mrk.json", lm);
+    };
+    // Heads are drawn, evaluated and written in chunks (memory stays bounded for any --count; head
+    // b's coefficients do not depend on the chunking, generate_params draws one stream per head).
+    // The first chunk's first head is also written once to a probe folder to measure a head, so
+    // that a request the disk cannot hold is refused before anything is written.
+    constexpr int kChunk = 64;
+    ForwardBatch out;
+    std::filesystem::create_directories(o->out);
+    ProgressTask progress("generate", o->count);
+    std::vector<Image> pictures;
+    std::vector<std::string> labels;
+    for (int first = 0; first < o->count; first += kChunk) {
+      const int n = std::min(kChunk, o->count - first);
+      const std::vector<ModelParams> params = generate_params(model, g, o->seed, n, first);
+      evaluator.evaluate(params, out);
+      if (first == 0) {
+        const std::filesystem::path probe = std::filesystem::path(o->out) / ".size_probe";
+        std::mt19937_64 arng = appearance_rng;  // the real stream is not advanced
+        write_head(probe, params[0], out.vertices.row(0).data(), arng);
+        const std::uint64_t head_bytes = folder_bytes(probe);
+        std::filesystem::remove_all(probe);
+        check_output_fits("generate", o->out, head_bytes, o->count, "head");
+      }
+      for (int i = 0; i < n; ++i) {
+        const int b = first + i;
+        write_head(std::filesystem::path(o->out) / fmt::format("head_{:03d}", b), params[static_cast<std::size_t>(i)],
+                   out.vertices.row(i).data(), appearance_rng);
+        if (o->picture && b < 16) {
+          pictures.push_back(head_picture(model, part_meshes(model, out.vertices.row(i).data()), View::ThreeQuarter, 360));
+          labels.push_back(fmt::format("head_{:03d}", b));
+        }
+        progress.advance();
+      }
     }
     if (o->picture) {
-      std::vector<Image> pictures;
-      std::vector<std::string> labels;
-      for (int b = 0; b < o->count && b < 16; ++b) {
-        pictures.push_back(head_picture(model, part_meshes(model, out.vertices.row(b).data()), View::ThreeQuarter, 360));
-        labels.push_back(fmt::format("head_{:03d}", b));
-      }
       ContactSheetOptions so;
       so.labels = labels;
       so.columns = std::min(o->count, 4);

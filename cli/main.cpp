@@ -1,7 +1,12 @@
 // The `sculptor` command: one subcommand per job (cli/<name>.cpp).
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <memory>
 
 #include "commands.hpp"
+#include "progress_bar.hpp"
 #include "sculptor/core/error.hpp"
 
 int main(int argc, char** argv) {
@@ -9,7 +14,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   bool verbose = false, quiet = false;
   app.add_flag("-v,--verbose", verbose, "Log details");
-  app.add_flag("-q,--quiet", quiet, "Only print errors");
+  app.add_flag("-q,--quiet", quiet, "Only print errors (and no progress bar)");
+  app.set_version_flag("--version", [] { return sculptor::cli::version_text(); }, "Print the version and the libraries'");
   std::vector<std::pair<CLI::App*, sculptor::cli::Run>> commands;
   for (auto add :
        {sculptor::cli::add_info, sculptor::cli::add_forward, sculptor::cli::add_convert,
@@ -19,7 +25,8 @@ int main(int argc, char** argv) {
         sculptor::cli::add_register, sculptor::cli::add_fit, sculptor::cli::add_pipeline,
         sculptor::cli::add_complete, sculptor::cli::add_fuse, sculptor::cli::add_edit,
         sculptor::cli::add_predict_surgery, sculptor::cli::add_lipo, sculptor::cli::add_view,
-        sculptor::cli::add_export_rig}) {
+        sculptor::cli::add_export_rig, sculptor::cli::add_assets,
+        sculptor::cli::add_completion}) {
     const std::size_t before = app.get_subcommands({}).size();
     sculptor::cli::Run run = add(app);
     commands.emplace_back(app.get_subcommands({})[before], std::move(run));
@@ -27,15 +34,26 @@ int main(int argc, char** argv) {
   // Global flags may also be given after the subcommand, at any depth.
   std::function<void(CLI::App*)> add_global_flags = [&](CLI::App* sub) {
     sub->add_flag("-v,--verbose", verbose, "Log details");
-    sub->add_flag("-q,--quiet", quiet, "Only print errors");
+    sub->add_flag("-q,--quiet", quiet, "Only print errors (and no progress bar)");
     for (CLI::App* child : sub->get_subcommands({})) add_global_flags(child);
   };
   for (auto& [sub, run] : commands) add_global_flags(sub);
   CLI11_PARSE(app, argc, argv);
+  // Logs on stderr, results (--json included) on stdout.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("sculptor"));
   spdlog::set_pattern("%^[%l]%$ %v");
   spdlog::set_level(quiet     ? spdlog::level::err
                     : verbose ? spdlog::level::debug
                               : spdlog::level::info);
+  // Progress of long steps on stderr: a bar on a terminal, plain lines in a log.
+  std::unique_ptr<sculptor::cli::ProgressBar> progress;
+  if (!quiet) {
+    progress = std::make_unique<sculptor::cli::ProgressBar>(stderr, isatty(fileno(stderr)) == 1);
+    sculptor::set_progress_sink(progress.get());
+  }
+  struct Unset {
+    ~Unset() { sculptor::set_progress_sink(nullptr); }
+  } unset;
   try {
     for (auto& [sub, run] : commands)
       if (sub->parsed()) return run();

@@ -53,9 +53,10 @@ struct GeneratorOptions {
   void validate(const SculptorModel& model) const;
 };
 
-// `count` parameter sets; the same (model, options, seed) gives the same sets.
+// Parameter sets of heads first .. first + count - 1; head b's set depends only on (model,
+// options, seed, b), so heads can be drawn in chunks.
 std::vector<ModelParams> generate_params(const SculptorModel& model, const GeneratorOptions& options,
-                                         std::uint64_t seed, int count);
+                                         std::uint64_t seed, int count, int first = 0);
 
 // "0=1.5,3=-2" -> {(0, 1.5), (3, -2)}; names are resolved through `names` when given
 // ("jawOpen=0.6"; a model's expression_names). Throws InvalidArgument naming `what` and the bad item.

@@ -41,13 +41,13 @@ void GeneratorOptions::validate(const SculptorModel& model) const {
 }
 
 std::vector<ModelParams> generate_params(const SculptorModel& model, const GeneratorOptions& o, std::uint64_t seed,
-                                         int count) {
+                                         int count, int first) {
   o.validate(model);
-  SCULPTOR_CHECK(count > 0, InvalidArgument, "generator: count {} is not positive", count);
+  SCULPTOR_CHECK(count > 0 && first >= 0, InvalidArgument, "generator: count {} / first {} out of range", count, first);
   // One stream per head, so that head b does not depend on the count.
   std::vector<ModelParams> out(static_cast<std::size_t>(count));
   for (int b = 0; b < count; ++b) {
-    std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(b));
+    std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(first + b));
     std::normal_distribution<float> normal(0.0f, 1.0f);
     const auto draw = [&](int n, double sd) {
       return Eigen::VectorXf(Eigen::VectorXf::NullaryExpr(n, [&] { return static_cast<float>(sd) * normal(rng); }));
