@@ -157,8 +157,14 @@ FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const C
 
 // ---- Lipo-level change ---------------------------------------------------------------------
 
+enum class LipoMap {
+  Depth,      // the paper's omega_i = 1/N sum_j min_u |v_ij - u|^2: squared tissue depth over the skull
+  Variation,  // the variance over the scans of that depth: where the tissue changed between them
+};
+
 struct LipoOptions {
   HeadFitOptions fit{};     // the face fits (parts: face)
+  LipoMap map = LipoMap::Depth;  // the paper's
   int num_components = 1;   // puffiness components kept (the paper's delta slider moves the first)
   double clearance_mm = 1.0;  // lipo_face keeps every face vertex this far outside the skull
 };
@@ -177,6 +183,7 @@ struct LipoModel {
   Eigen::VectorXd sd;                   // k: the components' standard deviations over the scans
   Eigen::MatrixXd scan_delta;           // N x k: each scan's delta (in sd units)
   double clearance_mm = 1.0;
+  LipoMap map = LipoMap::Depth;
   std::shared_ptr<const SurfaceIndex> skull_index;
   nlohmann::json report() const;
 };

@@ -42,6 +42,7 @@ LipoModel learn_lipo(const SculptorModel& model, const std::vector<Scan>& scans,
   const ModelPart& face_part = model.parts[static_cast<std::size_t>(fp)];
   LipoModel l;
   l.clearance_mm = o.clearance_mm;
+  l.map = o.map;
   HeadFitOptions fo = o.fit;
   fo.parts = {"face"};
   for (const Scan& s : scans) {
@@ -68,12 +69,16 @@ LipoModel learn_lipo(const SculptorModel& model, const std::vector<Scan>& scans,
   l.skull_index = std::make_shared<const SurfaceIndex>(l.skull);
 
   const Eigen::Index nv = l.neutral_face.V.rows();
-  l.lipo_map = Eigen::VectorXd::Zero(nv);
+  const double n_faces = static_cast<double>(l.faces.size());
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(nv), sum_sq = Eigen::VectorXd::Zero(nv);
   for (const TriMesh& f : l.faces)
     for (Eigen::Index i = 0; i < nv; ++i) {
       const double d = l.skull_index->closest_point(f.V.row(i).transpose()).distance;
-      l.lipo_map(i) += d * d / static_cast<double>(l.faces.size());
+      sum(i) += d;
+      sum_sq(i) += d * d;
     }
+  l.lipo_map = o.map == LipoMap::Depth ? Eigen::VectorXd(sum_sq / n_faces)
+                                       : Eigen::VectorXd((sum_sq / n_faces - (sum / n_faces).cwiseAbs2()).cwiseMax(0.0));
   SCULPTOR_CHECK(l.lipo_map.maxCoeff() > 0, NumericalError, "lipo: every face vertex lies on the skull");
   l.lipo_map /= l.lipo_map.maxCoeff();
 
@@ -92,7 +97,7 @@ LipoModel learn_lipo(const SculptorModel& model, const std::vector<Scan>& scans,
   SCULPTOR_CHECK(l.sd(0) > 0, NumericalError, "lipo: the scans' faces do not differ over the skull");
   l.scan_delta = offsets * l.components;
   for (Eigen::Index c = 0; c < l.scan_delta.cols(); ++c) l.scan_delta.col(c) /= l.sd(c);
-  spdlog::info("lipo: skull from scan {} (face RMS {:.2f} mm); first puffiness component sd {:.2f} mm",
+  spdlog::info("lipo: skull from scan {} (face RMS {:.2f} mm); first puffiness component sd {:.2f} mm (norm over the face)",
                l.skull_scan, l.fit_rms_mm[static_cast<std::size_t>(l.skull_scan)], l.sd(0));
   return l;
 }
@@ -109,11 +114,21 @@ LipoFace lipo_face(const LipoModel& l, const Eigen::VectorXd& delta) {
   for (Eigen::Index i = 0; i < out.face.V.rows(); ++i) {
     Eigen::Vector3d p = x.segment<3>(3 * i);
     // The collision check: outside the closed skull by at least the clearance, along its normal.
-    const SurfacePoint cp = l.skull_index->closest_point(p);
-    if ((p - cp.point).dot(cp.normal) < l.clearance_mm) {
-      p = cp.point + l.clearance_mm * cp.normal;
-      ++out.pushed;
+    // Pushed out along the normal until the clearance holds (a push can bring the point near
+    // another piece of bone: teeth, the other jaw); a few rounds.
+    bool moved = false;
+    for (int round = 0; round < 8; ++round) {
+      const SurfacePoint cp = l.skull_index->closest_point(p);
+      Eigen::Vector3d n = cp.normal;
+      if (n.squaredNorm() < 0.25) {  // a degenerate vertex normal: the triangle's
+        const Eigen::Vector3i t = l.skull.F.row(cp.face).transpose();
+        n = (l.skull.V.row(t(1)) - l.skull.V.row(t(0))).cross(l.skull.V.row(t(2)) - l.skull.V.row(t(0))).normalized();
+      }
+      if ((p - cp.point).dot(n) >= 0.999 * l.clearance_mm) break;
+      p = cp.point + l.clearance_mm * n;
+      moved = true;
     }
+    out.pushed += moved ? 1 : 0;
     out.face.V.row(i) = p.transpose();
   }
   return out;
@@ -132,6 +147,7 @@ nlohmann::json LipoModel::report() const {
     j["scan_delta"].push_back(row);
   }
   j["clearance_mm"] = clearance_mm;
+  j["lipo_map"] = map == LipoMap::Depth ? "depth (paper)" : "variation";
   return j;
 }
 
