@@ -312,6 +312,7 @@ Run add_lipo(CLI::App& app) {
     std::string model, out;
     std::vector<std::string> scans;
     std::vector<double> levels{-2, -1, 0, 1, 2};
+    std::string map = "depth";
     double clearance = 1.0;
     int size = 320;
     bool picture = true;
@@ -323,6 +324,10 @@ Run add_lipo(CLI::App& app) {
   cmd->add_option("--model", o->model, kModelHelp);
   cmd->add_option("--levels", o->levels, "delta values to write (sd units)")->delimiter(',');
   cmd->add_option("--clearance", o->clearance, "Minimum face-to-skull distance, mm")->check(CLI::Range(0.0, 10.0));
+  cmd->add_option("--map", o->map,
+                  "depth (the paper's lipo map: mean squared tissue depth over the skull) or variation (its "
+                  "variance over the scans: where the tissue changed)")
+      ->check(CLI::IsMember({"depth", "variation"}));
   cmd->add_flag("!--no-picture", o->picture, "Do not render lipo_map.png and levels.png");
   return [o] {
     const SculptorModel model = load_model_or_default(o->model);
@@ -339,6 +344,7 @@ Run add_lipo(CLI::App& app) {
     }
     LipoOptions lo;
     lo.clearance_mm = o->clearance;
+    lo.map = o->map == "depth" ? LipoMap::Depth : LipoMap::Variation;
     const LipoModel l = learn_lipo(model, scans, lo);
     const fs::path out(o->out);
     fs::create_directories(out);

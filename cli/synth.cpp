@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <optional>
 #include <cmath>
 #include <exception>
 #include <mutex>
@@ -11,6 +12,7 @@
 #include "dataset_arg.hpp"
 #include "disk_space.hpp"
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/lipo_level.hpp"
 #include "sculptor/anatomy/expression.hpp"
 #include "sculptor/anatomy/jaw_pose.hpp"
 #include "sculptor/anatomy/nonneutral.hpp"
@@ -40,6 +42,7 @@ Run add_synth(CLI::App& app) {
     std::string out, cls = "mix", templates = "procedural";
     std::uint64_t seed = 0;
     int count = 1;
+    std::optional<double> lipo_level;
   };
   auto o = std::make_shared<Options>();
   subj->add_option("-o,--output", o->out, "Output folder")->required();
@@ -51,6 +54,10 @@ Run add_synth(CLI::App& app) {
                    "procedural (the generator's own meshes) or real (ICT-FaceKit skin and ArtiSynth dynjaw bones "
                    "from ../shared/data, warped to the parameters; docs/templates.md)")
       ->check(CLI::IsMember({"procedural", "real"}));
+  subj->add_option("--lipo-level", o->lipo_level,
+                   "Soft-tissue level: the same skeleton with the fat regions scaled by 1 + L (-0.5..1.5); the folder "
+                   "gets _lipo<L> (ground truth for `sculptor lipo`)")
+      ->check(CLI::Range(-0.5, 1.5));
   auto* pop =
       cmd->add_subcommand("population", "A virtual LUCY: subjects with pre- and post-op states");
   pop->footer(
@@ -236,16 +243,17 @@ Run add_synth(CLI::App& app) {
     if (o->templates == "real") subject_options.templates = real_templates_or_throw("synth subject --templates real");
     for (int n = 0; n < o->count; ++n) {
       const std::uint64_t seed = o->seed + static_cast<std::uint64_t>(n);
-      const anatomy::AnatomyParams params =
+      anatomy::AnatomyParams params =
           o->cls == "mix"
               ? anatomy::sample_params(seed)
               : anatomy::sample_params(seed, o->cls == "I"    ? anatomy::SkeletalClass::I
                                              : o->cls == "II" ? anatomy::SkeletalClass::II
                                                               : anatomy::SkeletalClass::III);
+      if (o->lipo_level) params = anatomy::at_lipo_level(params, *o->lipo_level);
       const anatomy::Subject subject = anatomy::generate_subject(params, subject_options);
       const anatomy::Measurements m = anatomy::measure(subject);
-      const std::string name = fmt::format(
-          "{}_{:04d}", anatomy::to_string(anatomy::skeletal_class_of_anb(m.anb_deg)), seed);
+      std::string name = fmt::format("{}_{:04d}", anatomy::to_string(anatomy::skeletal_class_of_anb(m.anb_deg)), seed);
+      if (o->lipo_level) name += fmt::format("_lipo{:+.2f}", *o->lipo_level);
       anatomy::write_subject(std::filesystem::path(o->out) / name, subject);
       spdlog::info("synth subject {}/{}: {} (ANB {:.1f} deg, gonial {:.1f} deg, ramus {:.1f} mm)",
                    n + 1, o->count, name, m.anb_deg, m.gonial_angle_deg, m.ramus_height_mm);

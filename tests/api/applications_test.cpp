@@ -10,6 +10,7 @@
 #include <numeric>
 
 #include "sculptor/anatomy/anatomy.hpp"
+#include "sculptor/anatomy/lipo_level.hpp"
 #include "sculptor/applications.hpp"
 #include "sculptor/core/error.hpp"
 #include "sculptor/core/geometry.hpp"
@@ -341,22 +342,15 @@ TEST(SurgeryPrediction, RefusesAScanWithoutAFaceAndImpossiblePlans) {
 namespace sculptor {
 namespace {
 
-// The virtual LUCY at a soft-tissue level: the regional thicknesses of the subject scaled, more on
-// the cheeks, jaw and chin (where fat accumulates) than over the nasion, glabella and zygion; the
-// skeletal parameters, hence the bones, unchanged.
 double mean_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
   double sum = 0;
   for (Eigen::Index i = 0; i < a.rows(); ++i) sum += (a.row(i) - b.row(i)).norm();
   return sum / static_cast<double>(a.rows());
 }
 
+// The virtual LUCY at a soft-tissue level (anatomy/lipo_level.hpp): the same skeleton.
 anatomy::Subject at_lipo_level(std::uint64_t seed, double level) {
-  anatomy::AnatomyParams p = anatomy::sample_params(seed);
-  anatomy::SoftTissueThickness& t = p.soft_tissue;
-  for (double* v : {&t.buccal, &t.gonion, &t.menton, &t.pogonion, &t.soft_b, &t.labrale_inferius})
-    *v *= 1.0 + level;
-  for (double* v : {&t.glabella, &t.nasion, &t.zygion, &t.mid_philtrum, &t.labrale_superius}) *v *= 1.0 + 0.3 * level;
-  return anatomy::generate_subject(p);
+  return anatomy::generate_subject(anatomy::at_lipo_level(anatomy::sample_params(seed), level));
 }
 
 TEST(Lipo, RecoversTheSkullTheLipoMapAndTheLevelsOfOnePerson) {
