@@ -35,6 +35,15 @@ void write_sheet(const fs::path& path, const std::vector<Image>& images, const s
   spdlog::info("picture: {}", path.string());
 }
 
+// Part meshes (the model's part order) as one 3V vector.
+Eigen::VectorXd head_vector(const SculptorModel& model, const std::vector<TriMesh>& parts) {
+  Eigen::VectorXd v(3 * model.num_vertices());
+  for (std::size_t i = 0; i < parts.size(); ++i)
+    for (int k = 0; k < model.parts[i].num_vertices; ++k)
+      v.segment<3>(3 * (model.parts[i].first_vertex + k)) = parts[i].V.row(k).transpose();
+  return v;
+}
+
 std::vector<TriMesh> head_meshes(const SculptorModel& model, const Eigen::VectorXd& v) {
   const Eigen::VectorXf vf = v.cast<float>();
   return part_meshes(model, vf.data());
@@ -145,10 +154,7 @@ Run add_fuse(CLI::App& app) {
       const HeadFit c = fit(model, read_scan(o->pose_from), po);
       f.params.jaw_rot = c.params.jaw_rot;
       f.params.jaw_trans = c.params.jaw_trans;
-      const std::vector<TriMesh> posed = meshes(model, f.params);
-      for (std::size_t i = 0; i < posed.size(); ++i)
-        for (int v = 0; v < model.parts[i].num_vertices; ++v)
-          f.vertices.segment<3>(3 * (model.parts[i].first_vertex + v)) = posed[i].V.row(v).transpose();
+      f.vertices = head_vector(model, meshes(model, f.params));
       report["pose_from"] = {{"head", o->pose_from},
                              {"jaw_rotation_deg", c.params.jaw_rot.cast<double>().norm() * 180.0 / 3.14159265358979}};
     }
@@ -206,11 +212,7 @@ Run add_edit(CLI::App& app) {
     const fs::path out(o->out);
     fs::create_directories(out);
     io::write_mesh(out / "face_edited.ply", e.edited_scan);
-    Eigen::VectorXd edited(3 * model.num_vertices());
-    for (std::size_t i = 0; i < e.edited_head.size(); ++i)
-      for (int v = 0; v < model.parts[i].num_vertices; ++v)
-        edited.segment<3>(3 * (model.parts[i].first_vertex + v)) = e.edited_head[i].V.row(v).transpose();
-    write_head(out / "head", model, edited, e.edited_params);
+    write_head(out / "head", model, head_vector(model, e.edited_head), e.edited_params);
     write_bytes_atomic(out / "report.json", e.report().dump(2));
     if (o->picture) {
       RenderOptions ro;
@@ -277,11 +279,7 @@ Run add_predict_surgery(CLI::App& app) {
     io::write_mesh(out / "ratio_face.ply", r.ratio_face);
     io::write_mesh(out / "planned" / "mandible.ply", r.planned_mandible);
     io::write_mesh(out / "planned" / "maxilla.ply", r.planned_maxilla);
-    Eigen::VectorXd head(3 * model.num_vertices());
-    for (std::size_t i = 0; i < r.predicted_head.size(); ++i)
-      for (int v = 0; v < model.parts[i].num_vertices; ++v)
-        head.segment<3>(3 * (model.parts[i].first_vertex + v)) = r.predicted_head[i].V.row(v).transpose();
-    write_head(out / "head", model, head, r.predicted_params);
+    write_head(out / "head", model, head_vector(model, r.predicted_head), r.predicted_params);
     write_bytes_atomic(out / "report.json", r.report().dump(2));
     if (o->picture) {
       std::vector<Image> pictures{head_picture(model, r.patient.parts, View::Side, o->size),

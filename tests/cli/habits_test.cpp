@@ -24,18 +24,10 @@ namespace {
 namespace fs = std::filesystem;
 
 // stdout only (logs go to stderr).
-std::string run_stdout(const std::string& args, int* exit_code = nullptr,
-                       const std::string& env = "") {
-  const std::string cmd = env + std::string(SCULPTOR_BIN) + " " + args + " 2>/dev/null";
-  std::string out;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return out;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) out.append(buf.data(), n);
-  const int status = pclose(pipe);
-  if (exit_code) *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return out;
+std::string run_stdout(const std::string& args, int* exit_code = nullptr, const std::string& env = "") {
+  const test::RunResult r = test::run_sculptor(args, env, /*with_stderr=*/false);
+  if (exit_code) *exit_code = r.exit_code;
+  return r.output;
 }
 
 class Habits : public ::testing::Test {
@@ -57,18 +49,7 @@ class Habits : public ::testing::Test {
 };
 fs::path Habits::dir_;
 
-test::RunResult run_env(const std::string& env, const std::string& args) {
-  const std::string cmd = env + std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
-  test::RunResult r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+test::RunResult run_env(const std::string& env, const std::string& args) { return test::run_sculptor(args, env); }
 
 TEST_F(Habits, VersionNamesTheBuildAndTheLibraries) {
   const test::RunResult r = run("--version");

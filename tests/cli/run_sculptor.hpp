@@ -17,8 +17,9 @@ struct RunResult {
   std::string output;  // stdout + stderr
 };
 
-inline RunResult run_sculptor(const std::string& args) {
-  const std::string cmd = std::string(SCULPTOR_BIN) + " " + args + " 2>&1";
+// env: "NAME=value " assignments put before the command; with_stderr false: stdout only.
+inline RunResult run_sculptor(const std::string& args, const std::string& env = {}, bool with_stderr = true) {
+  const std::string cmd = env + std::string(SCULPTOR_BIN) + " " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
   RunResult r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
