@@ -114,24 +114,43 @@ TEST(Generator, ParsesIndicesAndNamesAndRefusesNonsense) {
 
 TEST(Completion, PredictsTheMissingBoneOfHeldOutSubjects) {
   // The paper's table protocol (given the face and one bone, predict the other) on 6 held-out
-  // subjects, fitting beta and gamma as the table does. Bounds: the measured max (see the printed
-  // lines in the log; docs/applications.md) plus 50 %.
+  // subjects, pre-op and post-op (a class-typical plan applied), fitting beta and gamma as the
+  // table does; mean vertex error and Hausdorff distance with 95 % intervals (t, 5 dof).
+  // Measured pre-op: maxilla 2.12 mm mean (max 3.38), mandible 2.28 (max 3.43) (paper on LUCY:
+  // 2.15 / 2.26); post-op and the Hausdorff distances in the printed lines and
+  // docs/applications.md. Bound: each subject's mean vertex error under 5.1 mm (the pre-op max + 50 %).
   CompletionOptions o;
   o.fit_trait = true;
-  // Measured: maxilla 2.12 mm mean (max 3.38), mandible 2.28 (max 3.43) (paper: 2.15 / 2.26 on LUCY).
-  for (const auto& [missing, bound] : {std::pair<std::string, double>{"maxilla", 5.1}, {"mandible", 5.1}}) {
-    const std::string other = missing == "maxilla" ? "mandible" : "maxilla";
-    std::vector<double> err;
-    for (int i = 0; i < 6; ++i) {
-      const Completion c = complete_head(model(), subject_scan(held_out(i), {"face", other}), o);
-      ASSERT_EQ(c.predicted, std::vector<std::string>{missing});
-      err.push_back(mean_vertex_distance(c.base.vertices, model(), missing,
-                                         missing == "maxilla" ? held_out(i).maxilla : held_out(i).mandible));
+  const auto ci = [](const std::vector<double>& v) {
+    const double n = static_cast<double>(v.size()), m = std::accumulate(v.begin(), v.end(), 0.0) / n;
+    double sq = 0;
+    for (double x : v) sq += (x - m) * (x - m);
+    return std::pair<double, double>{m, 2.571 * std::sqrt(sq / (n - 1) / n)};
+  };
+  for (const bool post : {false, true}) {
+    for (const std::string missing : {"maxilla", "mandible"}) {
+      const std::string other = missing == "maxilla" ? "mandible" : "maxilla";
+      std::vector<double> err, haus;
+      for (int i = 0; i < 6; ++i) {
+        const anatomy::Subject s =
+            post ? anatomy::apply_surgery(held_out(i), anatomy::sample_plan(300 + static_cast<std::uint64_t>(i),
+                                                                            anatomy::measure(held_out(i))))
+                 : held_out(i);
+        const Completion c = complete_head(model(), subject_scan(s, {"face", other}), o);
+        ASSERT_EQ(c.predicted, std::vector<std::string>{missing});
+        const TriMesh& truth = missing == "maxilla" ? s.maxilla : s.mandible;
+        err.push_back(mean_vertex_distance(c.base.vertices, model(), missing, truth));
+        haus.push_back(chamfer_hausdorff(c.base.parts[static_cast<std::size_t>(model().find_part(missing))].V, truth.V)
+                           .hausdorff_mm);
+      }
+      const auto [m, h] = ci(err);
+      const auto [hm, hh] = ci(haus);
+      std::printf("completion %s: %s from face + %s: mean vertex error %.2f +- %.2f mm (max %.2f), Hausdorff %.2f +- "
+                  "%.2f mm\n",
+                  post ? "post" : "pre", missing.c_str(), other.c_str(), m, h, *std::max_element(err.begin(), err.end()),
+                  hm, hh);
+      EXPECT_LT(*std::max_element(err.begin(), err.end()), 5.1) << missing << (post ? " post" : " pre");
     }
-    const double mean = std::accumulate(err.begin(), err.end(), 0.0) / err.size();
-    std::printf("completion: %s from face + %s: mean vertex error %.2f mm (max %.2f)\n", missing.c_str(),
-                other.c_str(), mean, *std::max_element(err.begin(), err.end()));
-    EXPECT_LT(*std::max_element(err.begin(), err.end()), bound) << missing;
   }
 }
 
