@@ -101,6 +101,23 @@ void closest_point_fit(const SculptorModel& model, const Scan& scan, const FitOp
   } else {
     out.placement = "as given";
   }
+  // A mesh much smaller or larger than the model's part (after the units) is probably another
+  // part (a bone given as the face, say): said, not refused (partial scans are smaller). A closed
+  // mesh a quarter smaller than the face is taken for a bone (face scans are open, or head-sized).
+  for (std::size_t k = 0; k < observed.size(); ++k) {
+    const double model_size = (means[k].V.colwise().maxCoeff() - means[k].V.colwise().minCoeff()).norm();
+    const double scan_size = (observed[k].V.colwise().maxCoeff() - observed[k].V.colwise().minCoeff()).norm();
+    const std::vector<bool> rim = boundary_vertex_mask(observed[k].F, static_cast<int>(observed[k].V.rows()));
+    const bool closed = std::find(rim.begin(), rim.end(), true) == rim.end();
+    const bool bone_like = observed[k].part == "face" && closed && scan_size < 0.75 * model_size;
+    if (bone_like || scan_size < 0.45 * model_size || scan_size > 2.5 * model_size) {
+      const std::string w = fmt::format(
+          "the {} mesh of {} is {:.0f} mm across, the model's {} {:.0f} mm: is it the {}?", observed[k].part,
+          scan.source, scan_size, observed[k].part, model_size, observed[k].part);
+      spdlog::warn("fit: {}", w);
+      out.report["warnings"].push_back(w);
+    }
+  }
   const auto tf = std::chrono::steady_clock::now();
   const MeshFitResult r = fit_to_surfaces(model, observed, fo, po, mo);
   out.report["fit_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - tf).count();

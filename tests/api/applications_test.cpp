@@ -179,6 +179,16 @@ TEST(Completion, DiverseVariantsFitTheGivenBoneAndDifferInTheRest) {
   }
 }
 
+TEST(Completion, WarnsWhenABoneIsGivenAsTheFace) {
+  Scan s;
+  s.source = "a mandible named face";
+  TriMesh jaw = held_out(0).mandible;
+  s.parts.emplace_back("face", jaw);
+  const Completion c = complete_head(model(), s);
+  ASSERT_TRUE(c.base.report.contains("warnings"));
+  EXPECT_NE(c.base.report["warnings"][0].get<std::string>().find("is it the face?"), std::string::npos);
+}
+
 TEST(Completion, RefusesACompleteHeadOrAnEmptyScan) {
   EXPECT_THROW(complete_head(model(), subject_scan(held_out(0), {"mandible", "maxilla", "face"})), InvalidArgument);
   EXPECT_THROW(complete_head(model(), Scan{}), InvalidArgument);
