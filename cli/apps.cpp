@@ -220,7 +220,7 @@ Run add_edit(CLI::App& app) {
       ro.view = View::Side;
       // In the model frame, where the views are defined.
       const auto in_model = [&](TriMesh m) {
-        m.V = ((e.fit.rotation * (e.fit.unit_scale * m.V.transpose())).colwise() + e.fit.translation).transpose();
+        m.V = scan_to_model(e.fit, m.V);
         return m;
       };
       std::vector<Image> pictures{render({{.mesh = in_model(face), .name = "scan", .color = kSkinColor}}, ro),
@@ -231,10 +231,6 @@ Run add_edit(CLI::App& app) {
     return 0;
   };
 }
-
-}  // namespace sculptor::cli
-
-namespace sculptor::cli {
 
 Run add_predict_surgery(CLI::App& app) {
   auto* cmd = app.add_subcommand("predict-surgery", "Predict the post-operative face for an orthognathic plan");
@@ -290,10 +286,6 @@ Run add_predict_surgery(CLI::App& app) {
     return 0;
   };
 }
-
-}  // namespace sculptor::cli
-
-namespace sculptor::cli {
 
 Run add_lipo(CLI::App& app) {
   auto* cmd = app.add_subcommand("lipo", "Lipo-level change: one person's face at other soft-tissue levels");

@@ -86,6 +86,12 @@ struct HeadFit {
 };
 HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& options = {});
 
+// Scan points into the model frame by a fit's placement (x_m = R (s x) + t), and back.
+Eigen::MatrixX3d scan_to_model(const HeadFit& fit, const Eigen::MatrixX3d& scan_points);
+Eigen::MatrixX3d model_to_scan(const HeadFit& fit, const Eigen::MatrixX3d& model_points);
+// The fit's RMS on a fitted part: vertex RMS (model topology) or model -> scan surface RMS.
+double part_rms_mm(const HeadFit& fit, const std::string& part);
+
 // The model's landmarks (every group but the condyle vertex sets) at a head's vertices (3V, the
 // model's order), by their barycentric weights.
 io::LandmarkSet model_landmarks(const SculptorModel& model, const Eigen::VectorXd& vertices);

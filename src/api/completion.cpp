@@ -17,29 +17,13 @@ namespace {
 
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 
-// The fit's RMS on a given part: vertex RMS (model topology) or model -> scan surface RMS.
-double given_rms(const HeadFit& f, const std::string& part) {
-  if (f.report.contains("parts") && f.report["parts"].contains(part))
-    return f.report["parts"][part]["model_to_scan_rms_mm"].get<double>();
-  return f.report.at("rms_mm").at(part).get<double>();
-}
-
-// The scan moved into the model frame by a fit's placement (x_m = R (s x) + t).
+// The scan moved into the model frame by a fit's placement.
 Scan in_model_frame(const Scan& scan, const HeadFit& f) {
   Scan out = scan;
   if (f.method == "vertex") return out;
-  for (auto& [name, mesh] : out.parts)
-    mesh.V = ((f.rotation * (f.unit_scale * mesh.V.transpose())).colwise() + f.translation).transpose();
+  for (auto& [name, mesh] : out.parts) mesh.V = scan_to_model(f, mesh.V);
   out.landmarks.reset();
   return out;
-}
-
-void pad_trait(const SculptorModel& model, ModelParams& p) {
-  if (p.trait.size() < model.num_trait()) {
-    const Eigen::Index n = p.trait.size();
-    p.trait.conservativeResize(model.num_trait());
-    p.trait.tail(model.num_trait() - n).setZero();
-  }
 }
 
 }  // namespace
@@ -66,7 +50,6 @@ Completion complete_head(const SculptorModel& model, const Scan& partial, const 
   spdlog::info("complete: fitting beta to {} ({} given, {} predicted)", partial.source, c.given.size(),
                c.predicted.size());
   c.base = fit(model, partial, f);
-  pad_trait(model, c.base.params);
 
   if (o.variants == 0) return c;
   const Scan placed = in_model_frame(partial, c.base);
@@ -83,11 +66,8 @@ Completion complete_head(const SculptorModel& model, const Scan& partial, const 
     const Eigen::VectorXf offset = model.traitdirs * v.trait0;
     shifted.v_template = model.v_template + Eigen::Map<const VerticesF>(offset.data(), model.num_vertices(), 3);
     v.fit = fit(shifted, placed, fv);
-    pad_trait(model, v.fit.params);
     v.fit.params.trait += v.trait0;
-    double sq = 0;
-    for (const std::string& part : c.given) sq = std::max(sq, given_rms(v.fit, part));
-    v.given_rms_mm = sq;
+    for (const std::string& part : c.given) v.given_rms_mm = std::max(v.given_rms_mm, part_rms_mm(v.fit, part));
     c.variants.push_back(std::move(v));
   }
   for (const std::string& part : c.predicted) {

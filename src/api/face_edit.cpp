@@ -82,11 +82,9 @@ FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const C
   fo.parts = {"face"};
   FaceEdit e;
   e.fit = fit(model, scan, fo);
-  if (e.fit.params.trait.size() < model.num_trait()) e.fit.params.trait.setZero(model.num_trait());
 
   // The scan in the model frame (x_m = R (s x) + t); vertex fits take the scan as given.
-  const Eigen::MatrixX3d x_model =
-      ((e.fit.rotation * (e.fit.unit_scale * face_scan.V.transpose())).colwise() + e.fit.translation).transpose();
+  const Eigen::MatrixX3d x_model = scan_to_model(e.fit, face_scan.V);
   const TriMesh fitted = meshes(model, e.fit.params)[static_cast<std::size_t>(fp)];
   const PersonalOffset offset = personal_offset(fitted, x_model);
   e.reproduction_max_mm = (apply_offset(fitted, offset) - x_model).rowwise().squaredNorm().maxCoeff();
@@ -98,8 +96,7 @@ FaceEdit edit_face(const SculptorModel& model, const TriMesh& face_scan, const C
   e.edited_head = meshes(model, e.edited_params);
   const Eigen::MatrixX3d moved = apply_offset(e.edited_head[static_cast<std::size_t>(fp)], offset);
   e.edited_scan = face_scan;
-  e.edited_scan.V =
-      (e.fit.rotation.transpose() * (moved.transpose().colwise() - e.fit.translation) / e.fit.unit_scale).transpose();
+  e.edited_scan.V = model_to_scan(e.fit, moved);
   spdlog::info("edit: fitted by {} ({}); unedited round trip within {:.2g} mm; {} trait, {} shape components changed",
                e.fit.method, e.fit.placement, e.reproduction_max_mm, trait_delta.size(), shape_delta.size());
   return e;

@@ -188,6 +188,15 @@ HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& 
   if (by_vertex) vertex_fit(model, scan, fo, po, o.pose, out);
   else closest_point_fit(model, scan, fo, po, o, out);
   if (o.pose) out.report["jaw_rotation_deg"] = out.params.jaw_rot.cast<double>().norm() * 180.0 / std::numbers::pi;
+  // Every coefficient vector at the model's size (a fit over fewer components leaves the rest 0).
+  for (auto [coeffs, n] : {std::pair<Eigen::VectorXf*, int>{&out.params.shape, model.num_shape()},
+                           std::pair<Eigen::VectorXf*, int>{&out.params.trait, model.num_trait()}}) {
+    const Eigen::Index have = coeffs->size();
+    if (have < n) {
+      coeffs->conservativeResize(n);
+      coeffs->tail(n - have).setZero();
+    }
+  }
   const Eigen::VectorXf vf = out.vertices.cast<float>();
   out.parts = part_meshes(model, vf.data());
   out.landmarks = model_landmarks(model, out.vertices);
@@ -195,6 +204,22 @@ HeadFit fit(const SculptorModel& model, const Scan& scan, const HeadFitOptions& 
   out.report["seconds"] = out.seconds;
   out.report["placement_method"] = out.placement;
   return out;
+}
+
+Eigen::MatrixX3d scan_to_model(const HeadFit& f, const Eigen::MatrixX3d& x) {
+  return ((f.rotation * (f.unit_scale * x.transpose())).colwise() + f.translation).transpose();
+}
+
+Eigen::MatrixX3d model_to_scan(const HeadFit& f, const Eigen::MatrixX3d& x) {
+  return (f.rotation.transpose() * (x.transpose().colwise() - f.translation) / f.unit_scale).transpose();
+}
+
+double part_rms_mm(const HeadFit& f, const std::string& part) {
+  if (f.report.contains("parts") && f.report["parts"].contains(part))
+    return f.report["parts"][part]["model_to_scan_rms_mm"].get<double>();
+  SCULPTOR_CHECK(f.report.contains("rms_mm") && f.report["rms_mm"].contains(part), InvalidArgument,
+                 "part_rms_mm: the fit has no RMS for part '{}'", part);
+  return f.report["rms_mm"][part].get<double>();
 }
 
 }  // namespace sculptor

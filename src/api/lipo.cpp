@@ -17,12 +17,6 @@
 namespace sculptor {
 namespace {
 
-double face_rms(const HeadFit& f) {
-  if (f.report.contains("parts") && f.report["parts"].contains("face"))
-    return f.report["parts"]["face"]["model_to_scan_rms_mm"].get<double>();
-  return f.report.at("rms_mm").at("face").get<double>();
-}
-
 Eigen::VectorXd flat(const TriMesh& m) {
   Eigen::VectorXd v(3 * m.V.rows());
   for (Eigen::Index i = 0; i < m.V.rows(); ++i) v.segment<3>(3 * i) = m.V.row(i).transpose();
@@ -52,7 +46,7 @@ LipoModel learn_lipo(const SculptorModel& model, const std::vector<Scan>& scans,
     only_face.source = s.source;
     only_face.parts.emplace_back("face", *face);
     l.fits.push_back(fit(model, only_face, fo));
-    l.fit_rms_mm.push_back(face_rms(l.fits.back()));
+    l.fit_rms_mm.push_back(part_rms_mm(l.fits.back(), "face"));
     // In the model's face topology the scan itself (its detail), else the fitted face.
     if (face->num_vertices() == face_part.num_vertices && l.fits.back().method == "vertex") {
       l.faces.push_back(*face);

@@ -54,7 +54,6 @@ SurgeryPrediction predict_surgery(const SculptorModel& model, const Scan& patien
   r.plan = plan;
   r.patient = fit(model, patient, o.fit);
   ModelParams& p0 = r.patient.params;
-  if (p0.trait.size() < model.num_trait()) p0.trait.setZero(model.num_trait());
 
   anatomy::Subject pre;
   pre.mandible = part_mesh(model, r.patient.parts, "mandible");
@@ -100,15 +99,11 @@ SurgeryPrediction predict_surgery(const SculptorModel& model, const Scan& patien
   r.planned_bone_rms_mm = std::sqrt(sq / n);
 
   // The scan's face over the fitted face, carried onto the predicted face (the face editor's offset).
-  const Eigen::MatrixX3d x_model =
-      ((r.patient.rotation * (r.patient.unit_scale * scan_face->V.transpose())).colwise() + r.patient.translation)
-          .transpose();
+  const Eigen::MatrixX3d x_model = scan_to_model(r.patient, scan_face->V);
   const PersonalOffset offset = personal_offset(part_mesh(model, r.patient.parts, "face"), x_model);
   const Eigen::MatrixX3d moved = apply_offset(part_mesh(model, r.predicted_head, "face"), offset);
   r.predicted_face = *scan_face;
-  r.predicted_face.V = (r.patient.rotation.transpose() * (moved.transpose().colwise() - r.patient.translation) /
-                        r.patient.unit_scale)
-                           .transpose();
+  r.predicted_face.V = model_to_scan(r.patient, moved);
   spdlog::info("predict-surgery: {}: planned bones reached within {:.2f} mm RMS by the trait space", plan.name(),
                r.planned_bone_rms_mm);
   return r;
